@@ -1,0 +1,168 @@
+"""Command-line interface (typer).
+
+Every user error — bad config, missing file, unreadable result — ends with one line on stderr
+naming the file, the field and the problem, and exit code 2. Numerical outcomes (divergence,
+solver failure) are not errors: they are written to the result with their status.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from .config import ConfigError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Batch experiments on friction compensation for a stabilised inverted pendulum on a cart.",
+)
+
+
+class UserError(Exception):
+    """Raised for any error that should be shown as one line with exit code 2."""
+
+
+def fail(msg: str, code: int = 2):
+    typer.echo(f"fricctl: error: {msg}", err=True)
+    raise typer.Exit(code)
+
+
+SUMMARY_KEYS = [
+    ("status", "status", "{}"),
+    ("stabilized", "stabilized", "{}"),
+    ("converged", "converged to the origin", "{}"),
+    ("ise_position", "∫(p_ref−p)² dt  [m² s]", "{:.6g}"),
+    ("ise_angle", "∫θ² dt  [rad² s]", "{:.6g}"),
+    ("cost", "cost J", "{:.6g}"),
+    ("predicted_cost", "predicted V(x0)", "{:.6g}"),
+    ("control_energy", "∫u² dt  [N² s]", "{:.6g}"),
+    ("steady_state_error", "steady-state error [m]", "{:.4g}"),
+    ("lc_amplitude", "limit cycle p  [m]", "{:.4g}"),
+    ("lc_amplitude_theta", "limit cycle θ  [rad]", "{:.4g}"),
+    ("lc_frequency_hz", "limit-cycle freq [Hz]", "{:.4g}"),
+    ("stuck_fraction", "time stuck (fraction)", "{:.3f}"),
+]
+
+
+def _fmt(v, spec):
+    try:
+        return spec.format(v)
+    except (ValueError, TypeError):
+        return str(v)
+
+
+def print_summary(res, out: Path) -> None:
+    cfg = res.config
+    c = cfg.controller
+    ctrl = c.kind
+    if c.kind in ("lqr", "noc"):
+        ctrl += f" (order {getattr(c, 'order', 1)}, design {c.design.model}"
+        ctrl += f", {res.controller.attrs.get('smoothing', 'exact')})"
+    typer.echo(f"run {cfg.name}: plant {cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {ctrl}, "
+               f"compensator {cfg.compensator.kind}")
+    s = res.sim
+    typer.echo(f"solver {s.options.get('method')} rtol={s.options.get('rtol'):g} atol={s.options.get('atol'):g}: "
+               f"{s.status} ({s.message}); nfev={s.nfev}, stick/slip switches={s.n_switches}, wall {res.wall_time:.2f} s")
+    w = max(len(lbl) for _, lbl, _ in SUMMARY_KEYS)
+    for key, lbl, spec in SUMMARY_KEYS:
+        if key in res.metrics:
+            typer.echo(f"  {lbl:<{w}}  {_fmt(res.metrics[key], spec)}")
+    for name, grp in res.extra.items():
+        table = grp.get("table")
+        if table:
+            typer.echo(table)
+    typer.echo(f"written {out}")
+
+
+@app.command()
+def run(
+    config: Path = typer.Argument(..., help="YAML experiment config"),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="result file (default results/<name>.h5)"),
+    set_: List[str] = typer.Option([], "--set", help="override a field: dotted.key=value (repeatable)"),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
+):
+    """Run one experiment and write an HDF5 result."""
+    from .config import load_config
+    from .experiments import DesignError, run_experiment
+    from .store import write_run
+
+    cfg, _ = load_config(config, set_)
+    out = output or Path("results") / f"{cfg.name}.h5"
+    if out.exists() and out.is_dir():
+        raise UserError(f"{out}: output path is a directory")
+    try:
+        res = run_experiment(cfg)
+    except DesignError as exc:
+        raise UserError(f"{config}: {exc}") from None
+    write_run(out, res)
+    if quiet:
+        typer.echo(str(out))
+    else:
+        print_summary(res, out)
+
+
+@app.command()
+def validate(
+    config: Path = typer.Argument(..., help="YAML experiment config"),
+    set_: List[str] = typer.Option([], "--set", help="override a field: dotted.key=value"),
+):
+    """Check a config; print the resolved config on success."""
+    from .config import load_config
+
+    cfg, _ = load_config(config, set_)
+    typer.echo(f"{config}: ok ({cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {cfg.controller.kind})")
+
+
+@app.command()
+def schema():
+    """Print the JSON Schema of experiment configs."""
+    from .config import json_schema
+
+    typer.echo(json.dumps(json_schema(), indent=2))
+
+
+def _register_optional():
+    """Commands that live in their own modules (sweep, report, reproduce)."""
+    for mod in ("sweep_cli", "report_cli"):
+        try:
+            __import__(f"fricctl.{mod}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"fricctl.{mod}":
+                raise
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .store import ResultFileError
+
+    _register_optional()
+    try:
+        app(args=argv, standalone_mode=False)
+    except (ConfigError, UserError, ResultFileError) as exc:
+        typer.echo(f"fricctl: error: {exc}", err=True)
+        return 2
+    except typer.Exit as exc:
+        return exc.exit_code
+    except typer.Abort:
+        typer.echo("fricctl: aborted", err=True)
+        return 130
+    except KeyboardInterrupt:
+        typer.echo("fricctl: interrupted; nothing partial was written under a final name", err=True)
+        return 130
+    except Exception as exc:  # click usage errors and the like
+        import click
+
+        if isinstance(exc, click.exceptions.ClickException):
+            exc.show()
+            return exc.exit_code
+        raise
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

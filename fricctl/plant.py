@@ -1,0 +1,86 @@
+"""Plants: the cart with pendulum (SIPC) and a 1-DOF block on a track.
+
+The equations are written once, over an ``ops`` namespace (``fricctl.friction.NUMPY`` or
+``SYMPY``), so the simulator and the symbolic design model share them.
+
+Cart-pole (DESIGN.md §2), state x = [p, θ, v, ω] (+ z for LuGre), input u (N), friction F (N)::
+
+    (M + m) p̈ + m l (θ̈ cos θ − θ̇² sin θ) = u − F
+    (J + m l²) θ̈ + m l p̈ cos θ − m g l sin θ = −b_p θ̇
+
+    D = (M+m)(J+ml²) − (ml cos θ)²,  a = u − F + m l θ̇² sin θ,  b = m g l sin θ − b_p θ̇
+    p̈ = ((J+ml²) a − m l cos θ · b) / D,   θ̈ = ((M+m) b − m l cos θ · a) / D
+
+Both accelerations are affine in F, and ∂p̈/∂F = −(J+ml²)/D < 0: the simulator uses that to
+compute the force that holds a stuck cart (``fricctl.simulate``).
+
+Block (mass on a track, optional spring whose far end moves at ``spring_velocity``)::
+
+    mass · ẍ = k (x_end0 + v_pull t − x) + u − F
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .friction import NUMPY
+
+#: Default pole inertia: a uniform rod of length 0.6413 m about its centre, J = m L²/12.
+QUANSER_ROD_LENGTH = 0.6413
+
+
+@dataclass(frozen=True)
+class CartPoleParams:
+    """Cart-pole parameters. Defaults: Quanser IP02 cart with the long pendulum (an assumption:
+    the seed's own numbers are in a reference that is not available; DESIGN.md §2)."""
+
+    M: float = 0.57  # cart mass (kg)
+    m: float = 0.230  # pole mass (kg)
+    l: float = 0.3302  # pivot to pole centre of mass (m)
+    J: float = 0.230 * QUANSER_ROD_LENGTH**2 / 12  # pole inertia about its centre of mass (kg m²)
+    g: float = 9.81  # gravity (m/s²)
+    b_p: float = 0.0  # pivot damping (N m s/rad)
+
+
+def cartpole_accel(theta, omega, u, F, p: CartPoleParams, ops=NUMPY):
+    """Return (p̈, θ̈) of the cart-pole for input u and friction force F."""
+    s, c = ops.sin(theta), ops.cos(theta)
+    ml = p.m * p.l
+    Jt = p.J + p.m * p.l**2
+    Mt = p.M + p.m
+    D = Mt * Jt - (ml * c) ** 2
+    a = u - F + ml * omega**2 * s
+    b = p.m * p.g * p.l * s - p.b_p * omega
+    return (Jt * a - ml * c * b) / D, (Mt * b - ml * c * a) / D
+
+
+def cartpole_energy(x, p: CartPoleParams, ops=NUMPY):
+    """Total mechanical energy (J), zero at rest upright: kinetic + potential m g l (cos θ − 1).
+
+    Conserved when u = F = b_p = 0.
+    """
+    pos, theta, v, omega = x[0], x[1], x[2], x[3]
+    c = ops.cos(theta)
+    kin = 0.5 * (p.M + p.m) * v**2 + p.m * p.l * c * v * omega + 0.5 * (p.J + p.m * p.l**2) * omega**2
+    return kin + p.m * p.g * p.l * (c - 1)
+
+
+@dataclass(frozen=True)
+class BlockParams:
+    """1-DOF block on a track. Defaults: Canudas de Wit et al. 1995 stick-slip benchmark
+    (unit mass, spring k = 2 N/m whose far end moves at 0.1 m/s)."""
+
+    mass: float = 1.0
+    spring_k: float = 0.0
+    spring_velocity: float = 0.0
+    spring_x0: float = 0.0  # position of the spring's far end at t = 0
+
+
+def block_spring_force(t, x, p: BlockParams):
+    """Spring force k (x_end(t) − x) on the block."""
+    return p.spring_k * (p.spring_x0 + p.spring_velocity * t - x)
+
+
+def block_accel(t, x, u, F, p: BlockParams):
+    """ẍ of the block."""
+    return (block_spring_force(t, x, p) + u - F) / p.mass

@@ -1,0 +1,313 @@
+"""Single-run simulator: scipy ``solve_ivp`` with exact stick/slip switching.
+
+A hard sign(v) makes v = 0 a set-valued point. It is never integrated blindly through an adaptive
+solver (that chatters, crawls and creeps). Instead the run is split into phases, each a smooth ODE
+restarted at an event (the Karnopp / Otter–Elmqvist–Mattsson stick/slip state machine):
+
+* **slip** with direction s = ±1: F = s·L(v) + F_v v, L the sliding level (F_c, or the Stribeck
+  curve), until s·v crosses zero (event, direction −1);
+* **stick**: v ≡ 0 and p fixed; the friction force is whatever holds the body still,
+  F_stick = a₀ / c with a₀ = v̇(F = 0) and c = −∂v̇/∂F > 0 (the accelerations are affine in F);
+  it lasts while |F_stick| ≤ F_break (F_s for Stribeck, F_c for Coulomb); the event
+  |F_stick| = F_break starts a slip in the direction s = sign(F_stick).
+
+At every velocity zero crossing the state machine decides: stick if |F_stick| ≤ F_break, else
+reverse. A force below the break-away level therefore produces no motion at all.
+
+Smooth models (none, viscous, smoothed, LuGre) are one ODE. Divergence (|θ| or |p| above a
+bound), solver failure, non-finite values, the stick/slip switch budget and the wall-clock budget
+all end the run with a status and message — never a crash or a hang.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+
+@dataclass(frozen=True)
+class SetValuedFriction:
+    """Hard friction F ∈ L(v)·Sign(v) + F_v v with break-away level ``breakaway`` = L(0)."""
+
+    level: Callable[[float], float]
+    F_v: float
+    breakaway: float
+
+
+@dataclass(frozen=True)
+class SmoothFriction:
+    """Friction as a function of the (full) state: F = force(t, X)."""
+
+    force: Callable[[float, np.ndarray], float]
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    method: str = "DOP853"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_step: float | None = None
+    max_events: int = 20000
+    max_wall_time: float = 120.0
+
+    def as_dict(self) -> dict:
+        return {
+            "method": self.method,
+            "rtol": self.rtol,
+            "atol": self.atol,
+            "max_step": np.inf if self.max_step is None else self.max_step,
+            "max_events": self.max_events,
+            "max_wall_time": self.max_wall_time,
+        }
+
+
+@dataclass
+class SimResult:
+    """Outcome of one run, in the spirit of scipy's OdeResult.
+
+    ``status``: ``"success"``, ``"diverged"`` (a bound was crossed), ``"failed"`` (the solver
+    gave up), ``"nonfinite"``, ``"event_budget"`` or ``"timeout"``. Fields are sampled on the save
+    grid up to the time the run ended.
+    """
+
+    t: np.ndarray
+    x: np.ndarray  # (n_t, n)
+    friction: np.ndarray  # (n_t,)
+    stuck: np.ndarray  # (n_t,) bool: in a stick phase
+    status: str
+    message: str
+    t_end: float
+    nfev: int = 0
+    njev: int = 0
+    nlu: int = 0
+    n_steps: int = 0
+    n_switches: int = 0
+    wall_time: float = 0.0
+    options: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status == "success"
+
+
+class _Abort(Exception):
+    def __init__(self, status: str, message: str):
+        super().__init__(message)
+        self.status = status
+        self.message = message
+
+
+class _Guard:
+    """Wraps a vector field: counts calls, checks the wall clock and finiteness."""
+
+    def __init__(self, fun, t_wall0: float, budget: float):
+        self.fun, self.t0, self.budget, self.calls = fun, t_wall0, budget, 0
+
+    def __call__(self, t, x):
+        self.calls += 1
+        if self.calls % 200 == 0 and _time.perf_counter() - self.t0 > self.budget:
+            raise _Abort("timeout", f"wall-clock budget of {self.budget:g} s exhausted at t = {t:.6g} s")
+        dx = self.fun(t, x)
+        if not np.all(np.isfinite(dx)):
+            raise _Abort("nonfinite", f"non-finite state derivative at t = {t:.6g} s")
+        return dx
+
+
+def _bound_events(bounds: dict[int, float]):
+    evs = []
+    for i, b in bounds.items():
+        def ev(t, x, i=i, b=b):
+            return b - abs(x[i])
+        ev.terminal = True
+        ev.direction = -1
+        ev.bound = (i, b)
+        evs.append(ev)
+    return evs
+
+
+def simulate(
+    rhs: Callable[[float, np.ndarray, float], np.ndarray],
+    x0,
+    t_final: float,
+    friction: SetValuedFriction | SmoothFriction,
+    *,
+    vel_index: int,
+    pos_index: int,
+    t_save: np.ndarray | None = None,
+    options: SolverOptions = SolverOptions(),
+    bounds: dict[int, float] | None = None,
+    names: tuple[str, ...] | None = None,
+) -> SimResult:
+    """Integrate ẋ = rhs(t, x, F) from x0 over [0, t_final].
+
+    Parameters
+    ----------
+    rhs : callable
+        Full closed-loop vector field given the friction force F (N) as a third argument.
+    friction : SetValuedFriction or SmoothFriction
+        How F is determined. Set-valued friction triggers the stick/slip state machine.
+    vel_index, pos_index : int
+        Index of the contact's sliding velocity and position in x.
+    t_save : array, optional
+        Save grid (default 1001 points).
+    bounds : dict, optional
+        {state index: bound}; |x_i| reaching a bound ends the run with status ``diverged``.
+    """
+    t0_wall = _time.perf_counter()
+    x = np.array(x0, dtype=float)
+    t_save = np.linspace(0.0, t_final, 1001) if t_save is None else np.asarray(t_save, dtype=float)
+    n = x.size
+    bounds = bounds or {}
+    names = names or tuple(f"x{i}" for i in range(n))
+    bound_evs = _bound_events(bounds)
+    out_x = np.full((t_save.size, n), np.nan)
+    out_F = np.full(t_save.size, np.nan)
+    out_stuck = np.zeros(t_save.size, dtype=bool)
+    stats = {"nfev": 0, "njev": 0, "nlu": 0, "n_steps": 0}
+    status, message = "success", "reached t_final"
+    n_switches = 0
+    t = 0.0
+    filled = np.zeros(t_save.size, dtype=bool)
+
+    def _solve(fun, t_start, x_start, events):
+        g = _Guard(fun, t0_wall, options.max_wall_time)
+        kw = {}
+        if options.max_step is not None:
+            kw["max_step"] = options.max_step
+        sol = solve_ivp(
+            g, (t_start, t_final), x_start, method=options.method, rtol=options.rtol, atol=options.atol,
+            dense_output=True, events=events or None, **kw,
+        )
+        stats["nfev"] += sol.nfev
+        stats["njev"] += sol.njev
+        stats["nlu"] += sol.nlu
+        stats["n_steps"] += max(len(sol.t) - 1, 0)
+        return sol
+
+    def _fill(sol, t_a, t_b, force_of, stuck):
+        if sol.sol is None:
+            return
+        mask = (t_save >= t_a) & (t_save <= t_b) & ~filled
+        if not mask.any():
+            return
+        xs = sol.sol(t_save[mask]).T
+        out_x[mask] = xs
+        out_F[mask] = [force_of(tt, xx) for tt, xx in zip(t_save[mask], xs)]
+        out_stuck[mask] = stuck
+        filled[mask] = True
+
+    def _which_bound(sol):
+        for k, ev in enumerate(bound_evs, start=len(sol.t_events) - len(bound_evs)):
+            if sol.t_events[k].size:
+                i, b = ev.bound
+                return f"|{names[i]}| reached the bound {b:g} at t = {sol.t_events[k][0]:.4g} s"
+        return None
+
+    try:
+        if isinstance(friction, SmoothFriction):
+            fun = lambda tt, xx: rhs(tt, xx, friction.force(tt, xx))  # noqa: E731
+            sol = _solve(fun, 0.0, x, bound_evs)
+            _fill(sol, 0.0, sol.t[-1], friction.force, False)
+            t = sol.t[-1]
+            if sol.status == -1:
+                status, message = "failed", sol.message
+            elif sol.status == 1:
+                status, message = "diverged", _which_bound(sol)
+        else:
+            vi = vel_index
+
+            def stick_force(tt, xx):
+                xx = xx.copy()
+                xx[vi] = 0.0
+                a0 = rhs(tt, xx, 0.0)[vi]
+                a1 = rhs(tt, xx, 1.0)[vi]
+                return a0 / (a0 - a1)
+
+            def stick_rhs(tt, xx):
+                xx = xx.copy()
+                xx[vi] = 0.0
+                dx = rhs(tt, xx, stick_force(tt, xx))
+                dx[vi] = 0.0
+                dx[pos_index] = 0.0
+                return dx
+
+            def slip_force(s):
+                return lambda tt, xx: s * friction.level(xx[vi]) + friction.F_v * xx[vi]
+
+            def decide(tt, xx):
+                Fst = stick_force(tt, xx)
+                if abs(Fst) <= friction.breakaway:
+                    return 0
+                return 1 if Fst > 0 else -1
+
+            mode = (1 if x[vi] > 0 else -1) if x[vi] != 0 else decide(0.0, x)
+            if mode != 0 and x[vi] == 0:
+                pass  # starts slipping from rest
+            while True:
+                if mode == 0:
+                    x[vi] = 0.0
+
+                    def brk(tt, xx):
+                        return abs(stick_force(tt, xx)) - friction.breakaway
+
+                    brk.terminal, brk.direction = True, 1
+                    sol = _solve(stick_rhs, t, x, [brk, *bound_evs])
+                    _fill(sol, t, sol.t[-1], stick_force, True)
+                else:
+                    s = mode
+                    Ff = slip_force(s)
+
+                    def fun(tt, xx, Ff=Ff):
+                        return rhs(tt, xx, Ff(tt, xx))
+
+                    def vzero(tt, xx, s=s):
+                        return s * xx[vi]
+
+                    vzero.terminal, vzero.direction = True, -1
+                    sol = _solve(fun, t, x, [vzero, *bound_evs])
+                    _fill(sol, t, sol.t[-1], Ff, False)
+                t = float(sol.t[-1])
+                x = sol.y[:, -1].copy()
+                if sol.status == -1:
+                    status, message = "failed", sol.message
+                    break
+                if sol.status == 0:
+                    break
+                b = _which_bound(sol)
+                if b is not None:
+                    status, message = "diverged", b
+                    break
+                n_switches += 1
+                if n_switches > options.max_events:
+                    status = "event_budget"
+                    message = f"more than {options.max_events} stick/slip switches by t = {t:.4g} s (Zeno-like chattering?)"
+                    break
+                x[vi] = 0.0
+                mode = decide(t, x)
+    except _Abort as ab:
+        status, message = ab.status, ab.message
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        status, message = "failed", f"{type(exc).__name__}: {exc}"
+
+    keep = filled.copy()
+    # trajectory ends where the run ended; the last sample is the last state reached
+    last = np.flatnonzero(keep)
+    upto = (last[-1] + 1) if last.size else 0
+    if status != "success" or upto < t_save.size:
+        tt = np.append(t_save[:upto][keep[:upto]], t)
+        xx = np.vstack([out_x[:upto][keep[:upto]], x[None, :]])
+        FF = np.append(out_F[:upto][keep[:upto]], np.nan)
+        ss = np.append(out_stuck[:upto][keep[:upto]], False)
+        if tt.size > 1 and tt[-1] <= tt[-2]:
+            tt, xx, FF, ss = tt[:-1], xx[:-1], FF[:-1], ss[:-1]
+    else:
+        tt, xx, FF, ss = t_save, out_x, out_F, out_stuck
+    return SimResult(
+        t=tt, x=xx, friction=FF, stuck=ss, status=status, message=message, t_end=float(t),
+        n_switches=n_switches, wall_time=_time.perf_counter() - t0_wall,
+        options=options.as_dict(), **stats,
+    )
