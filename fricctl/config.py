@@ -324,6 +324,18 @@ class Config(_Model):
     simulation: SimulationConfig = SimulationConfig()
     metrics: MetricsConfig = MetricsConfig()
 
+    @model_validator(mode="before")
+    @classmethod
+    def _default_kinds(cls, data):
+        # a plant or controller mapping without `kind:` means the common case
+        if isinstance(data, dict):
+            data = dict(data)
+            for key, default in (("plant", "cartpole"), ("controller", "lqr")):
+                sub = data.get(key)
+                if isinstance(sub, dict) and "kind" not in sub:
+                    data[key] = {"kind": default, **sub}
+        return data
+
     @model_validator(mode="after")
     def _consistency(self):
         if isinstance(self.plant, BlockPlant) and self.controller.kind in ("lqr", "noc"):

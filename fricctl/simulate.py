@@ -251,8 +251,12 @@ def simulate(
                 if mode == 0:
                     x[vi] = 0.0
 
-                    def brk(tt, xx):
-                        return abs(stick_force(tt, xx)) - friction.breakaway
+                    # a hair above the level, so the slip that follows starts with a strictly
+                    # positive acceleration (root finding lands within tolerance of the threshold)
+                    thr = friction.breakaway * (1 + 1e-9) + 1e-12
+
+                    def brk(tt, xx, thr=thr):
+                        return abs(stick_force(tt, xx)) - thr
 
                     brk.terminal, brk.direction = True, 1
                     sol = _solve(stick_rhs, t, x, [brk, *bound_evs])
@@ -287,7 +291,10 @@ def simulate(
                     message = f"more than {options.max_events} stick/slip switches by t = {t:.4g} s (Zeno-like chattering?)"
                     break
                 x[vi] = 0.0
-                mode = decide(t, x)
+                if mode == 0:  # break-away event: slip in the direction of the holding force
+                    mode = 1 if stick_force(t, x) > 0 else -1
+                else:  # velocity zero crossing: stick, or reverse
+                    mode = decide(t, x)
     except _Abort as ab:
         status, message = ab.status, ab.message
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:

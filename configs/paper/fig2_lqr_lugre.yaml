@@ -1,0 +1,11 @@
+# Mirrors the seed's Fig. 2 (LQR with friction, θ0 = 0.2325 rad). Plant defaults: Quanser IP02 + long pendulum (DESIGN.md §2, an assumption).
+name: fig2_lqr_lugre
+description: LQR designed on the viscous model (only the known linear friction), lugre plant, theta0 = 0.2325 rad
+plant:
+  kind: cartpole
+  friction: {model: lugre}
+  initial: {theta: 0.2325}
+controller:
+  kind: lqr
+  design: {model: viscous}
+simulation: {t_final: 20.0}

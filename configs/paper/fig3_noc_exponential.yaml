@@ -1,0 +1,12 @@
+# Mirrors the seed's Fig. 3 (NOC with friction, θ0 = 0.4235 rad). Plant defaults: Quanser IP02 + long pendulum (DESIGN.md §2, an assumption).
+name: fig3_noc_exponential
+description: NOC (order 5) designed on the viscous model, exponential plant, theta0 = 0.4235 rad
+plant:
+  kind: cartpole
+  friction: {model: exponential}
+  initial: {theta: 0.4235}
+controller:
+  kind: noc
+  order: 5
+  design: {model: viscous}
+simulation: {t_final: 20.0}

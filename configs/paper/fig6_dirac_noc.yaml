@@ -1,0 +1,15 @@
+# Mirrors the seed's Fig. 6b (augmented design, Dirac/erf sign, θ0 = 0.08 rad). Plant defaults: Quanser IP02 + long pendulum (DESIGN.md §2, an assumption).
+# sign(v) ~ erf(v/a), the integral of twice the Dirac approximation; sharper as a -> 0.
+name: fig6_dirac_noc
+description: noc designed on the Stribeck model with sign(v) ~ erf(v/a), a = 0.01; hard-sign plant
+plant:
+  kind: cartpole
+  friction: {model: exponential}
+  initial: {theta: 0.08}
+controller:
+  kind: noc
+  order: 3
+  design:
+    model: augmented
+    smoothing: {sign: dirac, a: 0.01}
+simulation: {t_final: 20.0}
