@@ -1,0 +1,258 @@
+"""The seed paper's claims, checked against a set of results.
+
+Each claim gets a verdict — ``supported``, ``not supported``, ``partly supported`` or
+``not evaluated (missing …)`` — and the numbers that decide it. Runs are found by their figure
+group (``figN`` prefix of the file or run name, see :func:`fricctl.report.figure_group`) and by
+what they are (controller kind, friction model, design model, compensator), so renamed files still
+work as long as the prefix is kept.
+
+Criteria (stated in the report next to each verdict):
+
+(a) fig1: ``ise_position`` of NOC < that of LQR (frictionless plant, same θ0).
+(b) fig2/fig3: for each static-friction model (Coulomb/Da Vinci, exponential, LuGre) that has both an
+    LQR (fig2) and a NOC (fig3) run, NOC copes where LQR does not: NOC is stabilised, and LQR is not
+    or its limit-cycle amplitude of p is at least twice NOC's.
+(c) lugre_aad: AAD removes the limit cycle: ``after`` lc amplitude ≤ 0.1 × ``before``.
+(d) sigmoid vs Dirac domain of attraction: from a domain-of-attraction sweep (stabilised fraction of
+    the (θ0, ω0) grid per sign smoothing, or largest stabilised |θ0|), else from the fig6 runs (only
+    decisive when exactly one of the two is stabilised from θ0 = 0.08).
+(e) fig7 vs the fig2 LuGre LQR run: ``lc_amplitude`` ratio ≥ 5 ("about tenfold", within a factor 2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+STATIC_MODELS = ("coulomb", "exponential", "lugre")
+
+
+@dataclass
+class Claim:
+    """One claim's outcome."""
+
+    key: str
+    statement: str
+    verdict: str
+    evidence: str
+    criterion: str
+
+
+def _f(v, spec="{:.3g}"):
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    return spec.format(x) if math.isfinite(x) else str(x)
+
+
+def _num(v):
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _pick(runs, group=None, **want):
+    """Runs (in group if given, and it has any) whose properties match ``want``."""
+    pool = [r for r in runs if group is None or r.group == group]
+    out = []
+    for r in pool:
+        ok = True
+        for k, v in want.items():
+            val = getattr(r, k)
+            if callable(v):
+                ok = ok and bool(v(val))
+            else:
+                ok = ok and val == v
+        if ok:
+            out.append(r)
+    return out
+
+
+def _stab(r) -> bool:
+    return bool(r.metrics.get("stabilized", False))
+
+
+def _not_aug(dm) -> bool:
+    return dm != "augmented"
+
+
+def _no_comp(c) -> bool:
+    return c == "none"
+
+
+def claim_a(runs, sweeps) -> Claim:
+    st = "NOC beats LQR in error energy (Fig. 1: frictionless, θ0 = 0.5232)"
+    crit = "ise_position(NOC) < ise_position(LQR)"
+    lqr = _pick(runs, "fig1", controller_kind="lqr")
+    noc = _pick(runs, "fig1", controller_kind="noc")
+    missing = [n for n, rs in (("fig1 LQR run", lqr), ("fig1 NOC run", noc)) if not rs]
+    if missing:
+        return Claim("a", st, f"not evaluated (missing {', '.join(missing)})", "–", crit)
+    L, N = lqr[0], noc[0]
+    el, en = _num(L.metrics.get("ise_position")), _num(N.metrics.get("ise_position"))
+    if el is None or en is None:
+        return Claim("a", st, "not evaluated (missing ise_position)", "–", crit)
+    ev = f"ise_position NOC{N.order} {_f(en)} vs LQR {_f(el)} m² s (ratio {_f(en / el if el else math.inf)})"
+    if not _stab(N) or not _stab(L):
+        ev += f"; stabilised: NOC {_stab(N)}, LQR {_stab(L)}"
+    return Claim("a", st, "supported" if en < el else "not supported", ev, crit)
+
+
+def claim_b(runs, sweeps) -> Claim:
+    st = "NOC copes with static friction where LQR does not (Figs. 2–3)"
+    crit = "per static model: NOC stabilised and (LQR not stabilised or lc_amplitude(LQR) ≥ 2 × lc_amplitude(NOC))"
+    parts, verdicts, missing = [], [], []
+    for fm in STATIC_MODELS:
+        lq = _pick(runs, "fig2", controller_kind="lqr", friction_model=fm, design_model=_not_aug,
+                   compensator=_no_comp)
+        nc = _pick(runs, "fig3", controller_kind="noc", friction_model=fm, design_model=_not_aug,
+                   compensator=_no_comp)
+        if not lq or not nc:
+            missing.append(f"{fm}: " + " and ".join(x for x, y in (("fig2 LQR", lq), ("fig3 NOC", nc)) if not y))
+            continue
+        L, N = lq[0], nc[0]
+        al, an = _num(L.metrics.get("lc_amplitude")), _num(N.metrics.get("lc_amplitude"))
+        ok = _stab(N) and (not _stab(L) or (al is not None and an is not None and al >= 2 * an))
+        verdicts.append(ok)
+        parts.append(f"{fm}: LQR stab={_stab(L)} lc={_f(al)} m, NOC stab={_stab(N)} lc={_f(an)} m")
+    if not verdicts:
+        return Claim("b", st, f"not evaluated (missing {'; '.join(missing)})", "–", crit)
+    if all(verdicts):
+        v = "supported"
+    elif any(verdicts):
+        v = f"partly supported ({sum(verdicts)} of {len(verdicts)} models)"
+    else:
+        v = "not supported"
+    ev = "; ".join(parts) + (f" (missing {'; '.join(missing)})" if missing else "")
+    return Claim("b", st, v, ev, crit)
+
+
+def _before_after(metrics):
+    before = after = None
+    kb = ka = None
+    for k, v in metrics.items():
+        lk = k.lower()
+        if "lc_amplitude" in lk and "theta" not in lk and "before" in lk and _num(v) is not None:
+            before, kb = _num(v), k
+        if "lc_amplitude" in lk and "theta" not in lk and "after" in lk and _num(v) is not None:
+            after, ka = _num(v), k
+    if before is not None and after is None and _num(metrics.get("lc_amplitude")) is not None:
+        after, ka = _num(metrics["lc_amplitude"]), "lc_amplitude"
+    return before, after, kb, ka
+
+
+def claim_c(runs, sweeps) -> Claim:
+    st = "AAD removes the LuGre limit cycle (Figs. 4–5)"
+    crit = "after_lc_amplitude ≤ 0.1 × before_lc_amplitude (p, over the tail)"
+    cands = _pick(runs, None, compensator=lambda c: c.startswith("aad"), friction_model="lugre")
+    if not cands:
+        return Claim("c", st, "not evaluated (missing a LuGre run with the AAD compensator, e.g. lugre_aad)", "–", crit)
+    for r in cands:
+        before, after, kb, ka = _before_after(r.metrics)
+        if before is not None and after is not None:
+            ratio = after / before if before > 0 else math.inf
+            ev = f"{r.name}: {ka} {_f(after)} m vs {kb} {_f(before)} m (ratio {_f(ratio)}), stabilised {_stab(r)}"
+            ok = before > 0 and after <= 0.1 * before
+            return Claim("c", st, "supported" if ok else "not supported", ev, crit)
+    return Claim("c", st, f"not evaluated (missing before/after lc_amplitude metrics in {cands[0].name})", "–", crit)
+
+
+def _doa_from_sweep(sw):
+    """{sign smoothing label: (stabilised fraction, largest stabilised |θ0| at ω0≈0, n)} or None."""
+    df = sw.table
+    cols = {c.lower(): c for c in df.columns}
+    th = next((cols[c] for c in ("theta0", "theta_0", "initial_theta") if c in cols), None)
+    om = next((cols[c] for c in ("omega0", "omega_0", "initial_omega") if c in cols), None)
+    st = next((cols[c] for c in ("stabilized", "stable") if c in cols), None)
+    lab = next((cols[c] for c in ("sign", "smoothing", "smoothing_sign", "series", "label", "design", "variant",
+                                   "controller") if c in cols), None)
+    if th is None or st is None or lab is None:
+        return None
+    out = {}
+    for key, sub in df.groupby(lab):
+        k = str(key).lower()
+        name = "sigmoid" if "sigmoid" in k else "dirac" if "dirac" in k else None
+        if name is None:
+            continue
+        ok = sub[st].astype(bool)
+        frac = float(ok.mean()) if len(sub) else 0.0
+        zero = sub if om is None else sub[sub[om].astype(float).abs() <= 1e-9]
+        zs = zero[zero[st].astype(bool)]
+        big = float(zs[th].astype(float).abs().max()) if len(zs) else 0.0
+        out[name] = (frac, big, len(sub))
+    return out if {"sigmoid", "dirac"} <= set(out) else None
+
+
+def claim_d(runs, sweeps) -> Claim:
+    st = "Sigmoid smoothing gives a larger domain of attraction than Dirac (Fig. 6)"
+    crit = ("DOA sweep: stabilised fraction of the (θ0, ω0) grid, sigmoid > Dirac; fig6 runs decide only if "
+            "exactly one is stabilised")
+    for sw in sweeps:
+        if "doa" not in sw.sweep_kind.lower() and "attraction" not in sw.sweep_kind.lower():
+            continue
+        d = _doa_from_sweep(sw)
+        if d:
+            (fs, bs, ns), (fd, bd, nd) = d["sigmoid"], d["dirac"]
+            ev = (f"{sw.name}: stabilised fraction sigmoid {_f(fs)} ({ns} pts) vs Dirac {_f(fd)} ({nd} pts); "
+                  f"largest stabilised |θ0| at ω0=0: {_f(bs)} vs {_f(bd)} rad")
+            v = "supported" if fs > fd else "not supported"
+            return Claim("d", st, v, ev, crit)
+    sig = _pick(runs, "fig6", design_model="augmented", sign_smoothing="sigmoid")
+    dir_ = _pick(runs, "fig6", design_model="augmented", sign_smoothing="dirac")
+    if not sig or not dir_:
+        miss = [n for n, rs in (("sigmoid", sig), ("Dirac", dir_)) if not rs]
+        return Claim("d", st, f"not evaluated (missing DOA sweep and fig6 {' and '.join(miss)} runs)", "–", crit)
+    pairs = []
+    decisive = []
+    for s in sig:
+        d = next((x for x in dir_ if x.controller_kind == s.controller_kind), None)
+        if d is None:
+            continue
+        pairs.append(f"{s.controller_kind.upper()}: sigmoid stab={_stab(s)} lc={_f(s.metrics.get('lc_amplitude'))} m, "
+                     f"Dirac stab={_stab(d)} lc={_f(d.metrics.get('lc_amplitude'))} m")
+        if _stab(s) != _stab(d):
+            decisive.append(_stab(s))
+    ev = "; ".join(pairs) or "no sigmoid/Dirac pair with the same controller"
+    if decisive:
+        v = "supported" if all(decisive) else "not supported" if not any(decisive) else "partly supported"
+        return Claim("d", st, v, ev + " (single initial state, not a full DOA)", crit)
+    return Claim("d", st, "not evaluated (missing DOA sweep; fig6 runs do not separate the two)", ev, crit)
+
+
+def claim_e(runs, sweeps) -> Claim:
+    st = "The sqrt(v²+ε) augmented LuGre design cuts the oscillation amplitude about tenfold (Fig. 7 vs Fig. 2)"
+    crit = "lc_amplitude(fig2 LuGre LQR) / lc_amplitude(fig7) ≥ 5"
+    aug = _pick(runs, "fig7", friction_model="lugre", design_model="augmented")
+    base = _pick(runs, "fig2", friction_model="lugre", controller_kind="lqr", design_model=_not_aug,
+                 compensator=_no_comp)
+    missing = [n for n, rs in (("fig7 augmented LuGre run", aug), ("fig2 LuGre LQR run", base)) if not rs]
+    if missing:
+        return Claim("e", st, f"not evaluated (missing {', '.join(missing)})", "–", crit)
+    A, B = aug[0], base[0]
+    aa, ab = _num(A.metrics.get("lc_amplitude")), _num(B.metrics.get("lc_amplitude"))
+    if aa is None or ab is None:
+        return Claim("e", st, "not evaluated (missing lc_amplitude)", "–", crit)
+    ratio = ab / aa if aa > 0 else math.inf
+    ev = (f"lc_amplitude {B.name} {_f(ab)} m vs {A.name} {_f(aa)} m: ratio {_f(ratio)}× "
+          f"(θ0 {_f(B.theta0)} vs {_f(A.theta0)} rad; stabilised {_stab(B)} / {_stab(A)})")
+    if not _stab(A):
+        return Claim("e", st, "not supported", ev + "; augmented run not stabilised", crit)
+    return Claim("e", st, "supported" if ratio >= 5 else "not supported", ev, crit)
+
+
+CLAIMS = (claim_a, claim_b, claim_c, claim_d, claim_e)
+
+
+def evaluate_claims(runs, sweeps) -> list:
+    """Evaluate every claim; returns a list of :class:`Claim` in the order (a)–(e)."""
+    out = []
+    for fn in CLAIMS:
+        try:
+            out.append(fn(runs, sweeps))
+        except Exception as exc:  # noqa: BLE001 - one odd input must not hide the other claims
+            key = fn.__name__.split("_")[-1]
+            out.append(Claim(key, fn.__name__, f"not evaluated (error: {type(exc).__name__}: {exc})", "–", ""))
+    return out

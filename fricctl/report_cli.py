@@ -1,0 +1,278 @@
+"""``fricctl report`` and ``fricctl reproduce`` (registered on the typer app of :mod:`fricctl.cli`).
+
+``reproduce`` runs every config under ``configs/paper/`` (recursively, ``*.yaml``), plus
+``configs/lugre_aad.yaml`` (seed Figs. 4–5) and the sweeps under ``configs/sweeps/`` when
+:mod:`fricctl.sweep` exists, writes one result file per config into ``DIR/runs`` and
+``DIR/sweeps`` and then the report into ``DIR``. Figure groups come from the file names
+(``fig3_noc_lugre.yaml`` → ``fig3``; a config in ``configs/paper/fig1_noc_vs_lqr/lqr.yaml`` is
+written as ``fig1_noc_vs_lqr_lqr.h5`` → ``fig1``). A config that fails (invalid, design error, an
+exception in the run) is recorded in the report and does not stop the others.
+
+``--quick`` caps run horizons at ``QUICK_T_FINAL`` s, stores samples every ``QUICK_DT_SAVE`` s and asks
+sweeps for coarse grids; it finishes in a few minutes on one core.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+import traceback
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from .cli import UserError, app
+
+QUICK_T_FINAL = 20.0
+QUICK_DT_SAVE = 0.01
+
+#: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model,
+#: plus a design cost for NOC (measured on the 2-core reference box; the printed ETA is refined as runs finish)
+_RATE = {"none": 0.03, "viscous": 0.03, "coulomb": 0.08, "exponential": 0.08, "lugre": 0.06}
+_NOC_DESIGN = 4.0
+
+
+@app.command()
+def report(
+    results: List[Path] = typer.Argument(..., help="run/sweep result files (.h5) or folders of them"),
+    output: Path = typer.Option(Path("report"), "-o", "--output", help="output folder"),
+    title: str = typer.Option("fricctl report", "--title", help="report title"),
+):
+    """Summary table, figures, report.md and self-contained report.html from result files."""
+    from .report import build_report
+
+    rep = build_report(results, output, title=title, echo=typer.echo)
+    if not rep.collection.runs and not rep.collection.sweeps:
+        raise UserError(f"{', '.join(map(str, results))}: no readable fricctl results found")
+
+
+def discover_configs(root: Path) -> list:
+    """Paper configs under ``root/paper`` (recursive) + ``root/lugre_aad.yaml``, sorted by figure.
+
+    Parameters
+    ----------
+    root : Path
+        The ``configs`` folder.
+
+    Returns
+    -------
+    list of (Path, str)
+        Config path and its result stem (sub-folders joined with ``_``).
+    """
+    out = []
+    paper = root / "paper"
+    if paper.is_dir():
+        for p in sorted(paper.rglob("*.yaml")) + sorted(paper.rglob("*.yml")):
+            rel = p.relative_to(paper).with_suffix("")
+            out.append((p, "_".join(rel.parts)))
+    aad = root / "lugre_aad.yaml"
+    if aad.is_file() and not any(p.resolve() == aad.resolve() for p, _ in out):
+        out.append((aad, "lugre_aad"))
+
+    def key(item):
+        m = re.match(r"fig(\d+)", item[1])
+        return (int(m.group(1)) if m else 4, item[1])  # lugre_aad sits with figs 4–5
+
+    return sorted(out, key=key)
+
+
+def _estimate(cfg) -> float:
+    T = cfg.simulation.t_final
+    rate = _RATE.get(cfg.plant.friction.model, 0.08)
+    est = rate * T * (1.0 + 0.002 / cfg.simulation.dt_save)
+    if cfg.controller.kind == "noc":
+        est += _NOC_DESIGN * max(1.0, (getattr(cfg.controller, "order", 3) / 5.0) ** 2)
+    if cfg.compensator.kind == "aad":
+        est *= 2.5  # identification run + compensated run with observer states
+    return est
+
+
+def _fmt_s(s: float) -> str:
+    s = max(0.0, s)
+    return f"{s:.0f} s" if s < 120 else f"{s / 60:.1f} min"
+
+
+@app.command()
+def reproduce(
+    output: Path = typer.Option(None, "-o", "--output", help="output folder (default results/reproduce[-quick])"),
+    quick: bool = typer.Option(False, "--quick", help="short horizons and coarse sweep grids (a few minutes)"),
+    configs: Path = typer.Option(None, "--configs", help="configs folder (default ./configs, else the package's)"),
+    only: str = typer.Option(None, "--only", help="run only configs whose result name matches this regex"),
+):
+    """Run the configs that mirror the seed's experiments, then write the report."""
+    from .config import ConfigError, load_config
+    from .experiments import run_experiment
+    from .report import build_report
+    from .store import write_run
+
+    root = configs or _default_configs()
+    if not root.is_dir():
+        raise UserError(f"{root}: configs folder not found (give --configs DIR)")
+    items = discover_configs(root)
+    if only:
+        try:
+            rx = re.compile(only)
+        except re.error as exc:
+            raise UserError(f"--only {only!r}: invalid regex ({exc})") from None
+        items = [it for it in items if rx.search(it[1])]
+    sweep_items = _discover_sweeps(root)
+    if only:
+        sweep_items = [it for it in sweep_items if rx.search(it[1])]
+    if not items and not sweep_items:
+        raise UserError(f"{root}: no configs found under paper/ (nor lugre_aad.yaml, sweeps/)")
+    out = output or Path("results") / ("reproduce-quick" if quick else "reproduce")
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: output path exists and is not a folder")
+    runs_dir, sweeps_dir = out / "runs", out / "sweeps"
+    overrides_quick = []
+
+    failures: list = []
+    loaded = []
+    for path, stem in items:
+        try:
+            cfg, _ = load_config(path)
+            if quick:
+                sets = []
+                if cfg.simulation.t_final > QUICK_T_FINAL:
+                    sets.append(f"simulation.t_final={QUICK_T_FINAL}")
+                if cfg.simulation.dt_save < QUICK_DT_SAVE:
+                    sets.append(f"simulation.dt_save={QUICK_DT_SAVE}")
+                if sets:
+                    cfg, _ = load_config(path, sets)
+                    overrides_quick.append(f"{stem}: {', '.join(sets)}")
+            loaded.append((path, stem, cfg))
+        except ConfigError as exc:
+            failures.append((str(path), f"invalid config: {exc}"))
+    est = {stem: _estimate(cfg) for _, stem, cfg in loaded}
+    sweep_mod, sweep_note = _sweep_module()
+    sweep_est = 0.0
+    if sweep_mod is not None and sweep_items:
+        sweep_est = (60.0 if quick else 600.0) * len(sweep_items)
+    total = sum(est.values()) + sweep_est
+    mode = "quick" if quick else "full"
+    typer.echo(f"reproduce ({mode}): {len(loaded)} run config(s) from {root}"
+               + (f", {len(sweep_items)} sweep config(s)" if sweep_items and sweep_mod else "")
+               + f"; expected time ≈ {_fmt_s(total)} (rough; refined as runs finish); output {out}")
+    if quick and overrides_quick:
+        typer.echo(f"  --quick: horizons capped at {QUICK_T_FINAL:g} s, dt_save ≥ {QUICK_DT_SAVE:g} s")
+
+    t_start = time.perf_counter()
+    done_est = done_wall = 0.0
+    n = len(loaded)
+    for i, (path, stem, cfg) in enumerate(loaded, 1):
+        t0 = time.perf_counter()
+        typer.echo(f"[{i}/{n}] {stem} ({cfg.plant.friction.model}, {cfg.controller.kind}"
+                   f"{', ' + cfg.compensator.kind if cfg.compensator.kind != 'none' else ''}) ...", nl=False)
+        try:
+            res = run_experiment(cfg)
+            write_run(runs_dir / f"{stem}.h5", res)
+            m = res.metrics
+            msg = (f" {res.sim.status}, stabilized={m.get('stabilized')}, ise_p={m.get('ise_position', float('nan')):.4g},"
+                   f" lc={m.get('lc_amplitude', float('nan')):.3g} m")
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a failing config is recorded, not fatal
+            line = str(exc).splitlines()[0] if str(exc) else ""
+            where = traceback.extract_tb(exc.__traceback__)[-1]
+            failures.append((str(path), f"{type(exc).__name__}: {line} (at {Path(where.filename).name}:{where.lineno})"))
+            msg = f" FAILED ({type(exc).__name__}: {line})"
+        wall = time.perf_counter() - t0
+        done_est += est[stem]
+        done_wall += wall
+        scale = done_wall / done_est if done_est > 0 else 1.0
+        remaining = (sum(est.values()) - done_est) * scale + sweep_est * scale
+        typer.echo(f"{msg} [{wall:.1f} s; elapsed {_fmt_s(time.perf_counter() - t_start)}, "
+                   f"ETA {_fmt_s(remaining)}]")
+
+    notes = [f"Produced by `fricctl reproduce{' --quick' if quick else ''}` from {root}: {len(loaded)} run "
+             f"config(s), {len(failures)} failure(s)."]
+    if quick:
+        notes.append(f"Quick mode: horizons capped at {QUICK_T_FINAL:g} s and dt_save ≥ {QUICK_DT_SAVE:g} s "
+                     "(limit-cycle metrics use the last quarter of the horizon, so they are less precise"
+                     " than in the full run); sweeps on coarse grids.")
+    notes.append("Plant parameters are those of a Quanser IP02 teaching rig (DESIGN.md §2), an assumption: "
+                 "the seed's own cart-pole numbers are not available, so numbers are not expected to match the "
+                 "seed's figures; the claims are checked qualitatively with the criteria stated.")
+    if sweep_items:
+        if sweep_mod is None:
+            notes.append(f"Sweeps under {root / 'sweeps'} skipped: {sweep_note}.")
+        else:
+            for j, (path, stem) in enumerate(sweep_items, 1):
+                t0 = time.perf_counter()
+                typer.echo(f"[sweep {j}/{len(sweep_items)}] {stem} ...", nl=False)
+                try:
+                    _run_sweep(sweep_mod, path, sweeps_dir / f"{stem}.h5", quick)
+                    typer.echo(f" done [{time.perf_counter() - t0:.1f} s]")
+                except KeyboardInterrupt:
+                    raise
+                except Exception as exc:  # noqa: BLE001
+                    line = str(exc).splitlines()[0] if str(exc) else ""
+                    failures.append((str(path), f"{type(exc).__name__}: {line}"))
+                    typer.echo(f" FAILED ({type(exc).__name__}: {line})")
+    elif sweep_mod is None:
+        notes.append(f"No sweeps run: {sweep_note}.")
+    else:
+        notes.append(f"No sweep configs found under {root / 'sweeps'}.")
+    inputs = [d for d in (runs_dir, sweeps_dir) if d.is_dir()]
+    typer.echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
+    build_report(inputs, out, title="fricctl reproduce: the seed's experiments" + (" (quick)" if quick else ""),
+                 notes=notes, failures=failures, strict=False, echo=typer.echo)
+    if failures:
+        typer.echo(f"{len(failures)} config(s) failed; see 'Configs that failed' in {out / 'report.md'}")
+
+
+def _default_configs() -> Path:
+    here = Path("configs")
+    if (here / "paper").is_dir():
+        return here
+    return Path(__file__).resolve().parent.parent / "configs"
+
+
+def _discover_sweeps(root: Path) -> list:
+    d = root / "sweeps"
+    if not d.is_dir():
+        return []
+    return [(p, "_".join(p.relative_to(d).with_suffix("").parts)) for p in sorted(d.rglob("*.yaml"))]
+
+
+def _sweep_module():
+    try:
+        from . import sweep  # noqa: F401
+    except ModuleNotFoundError as exc:
+        if exc.name == "fricctl.sweep":
+            return None, "fricctl.sweep is not available in this install"
+        raise
+    return sweep, ""
+
+
+def _run_sweep(mod, path: Path, out: Path, quick: bool) -> None:
+    """Run one sweep config through fricctl.sweep (API discovered at call time)."""
+    for name in ("run_sweep_file", "run_sweep_config", "run_sweep"):
+        fn = getattr(mod, name, None)
+        if fn is not None:
+            break
+    else:
+        raise RuntimeError("fricctl.sweep has no run_sweep function")
+    import inspect
+
+    sig = inspect.signature(fn)
+    kw = {}
+    if "quick" in sig.parameters:
+        kw["quick"] = quick
+    first = next(iter(sig.parameters))
+    if first in ("cfg", "config", "sweep_config", "spec"):
+        loader = getattr(mod, "load_sweep_config", None) or getattr(mod, "load_sweep", None)
+        if loader is None:
+            raise RuntimeError("fricctl.sweep has no loader for sweep configs")
+        arg = loader(path)
+        arg = arg[0] if isinstance(arg, tuple) else arg
+    else:
+        arg = path
+    res = fn(arg, **kw) if "out" not in sig.parameters and "output" not in sig.parameters else (
+        fn(arg, **{("out" if "out" in sig.parameters else "output"): out}, **kw))
+    writer = getattr(mod, "write_sweep", None)
+    if not out.exists() and writer is not None and res is not None:
+        writer(out, res)
+    if not out.exists():
+        raise RuntimeError(f"sweep wrote no file at {out}")
