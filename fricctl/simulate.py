@@ -290,6 +290,12 @@ def simulate(
                     status = "event_budget"
                     message = f"more than {options.max_events} stick/slip switches by t = {t:.4g} s (Zeno-like chattering?)"
                     break
+                # the guard's clock check is per phase (every 200 calls); many short phases
+                # would never trip it, so the budget is also checked at every switch
+                if _time.perf_counter() - t0_wall > options.max_wall_time:
+                    status = "timeout"
+                    message = f"wall-clock budget of {options.max_wall_time:g} s exhausted at t = {t:.6g} s"
+                    break
                 x[vi] = 0.0
                 if mode == 0:  # break-away event: slip in the direction of the holding force
                     mode = 1 if stick_force(t, x) > 0 else -1
