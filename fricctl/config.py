@@ -165,6 +165,15 @@ class DesignConfig(_Model):
         None, description="override plant parameters for the design (robustness studies): M, m, l, J, g"
     )
 
+    @field_validator("nominal")
+    @classmethod
+    def _nominal_keys(cls, v):
+        allowed = ("M", "m", "l", "J", "g", "b_p")
+        bad = sorted(set(v or {}) - set(allowed))
+        if bad:
+            raise ValueError(f"unknown plant parameter(s) {', '.join(bad)}; allowed: {', '.join(allowed)}")
+        return v
+
 
 class _FeedbackController(_Model):
     design: DesignConfig = DesignConfig()
