@@ -333,6 +333,20 @@ class Config(_Model):
     simulation: SimulationConfig = SimulationConfig()
     metrics: MetricsConfig = MetricsConfig()
 
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str) -> str:
+        # the name is the default result file name (results/<name>.h5) and an HDF5 attribute
+        if not v.strip() or v in (".", ".."):
+            raise ValueError("must be a non-empty file-name stem")
+        if any(c in v for c in "/\\") or any(ord(c) < 32 or ord(c) == 127 for c in v):
+            raise ValueError("must not contain path separators or control characters (it names the result file)")
+        try:
+            v.encode("utf-8")
+        except UnicodeEncodeError:
+            raise ValueError("must be valid Unicode text") from None
+        return v
+
     @model_validator(mode="before")
     @classmethod
     def _default_kinds(cls, data):
