@@ -8,6 +8,7 @@ solver failure) are not errors: they are written to the result with their status
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 from typing import List, Optional
@@ -96,11 +97,24 @@ def run(
     out = output or Path("results") / f"{cfg.name}.h5"
     if out.exists() and out.is_dir():
         raise UserError(f"{out}: output path is a directory")
+    try:  # refuse an unwritable output before spending the run on it
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise UserError(f"{out}: a parent of the output path is a file, not a folder") from None
+    except OSError as exc:
+        raise UserError(f"{out}: cannot create the output folder ({exc.strerror or exc})") from None
+    if not os.access(out.parent, os.W_OK):
+        raise UserError(f"{out.parent}: output folder is not writable")
     try:
         res = run_experiment(cfg)
     except DesignError as exc:
         raise UserError(f"{config}: {exc}") from None
-    write_run(out, res)
+    except MemoryError:
+        raise UserError(f"{config}: not enough memory for this run (simulation.t_final/dt_save too large?)") from None
+    try:
+        write_run(out, res)
+    except OSError as exc:
+        raise UserError(f"{out}: cannot write the result ({exc.strerror or exc}); nothing was written under this name") from None
     if quiet:
         typer.echo(str(out))
     else:
