@@ -237,13 +237,17 @@ def _discover_sweeps(root: Path) -> list:
 
 
 def _sweep_module():
+    import importlib
+
     try:
-        from . import sweep  # noqa: F401
+        mod = importlib.import_module("fricctl.sweep")
     except ModuleNotFoundError as exc:
         if exc.name == "fricctl.sweep":
             return None, "fricctl.sweep is not available in this install"
-        raise
-    return sweep, ""
+        return None, f"fricctl.sweep failed to import ({type(exc).__name__}: {exc})"
+    except Exception as exc:  # noqa: BLE001 - a broken optional module must not stop the runs
+        return None, f"fricctl.sweep failed to import ({type(exc).__name__}: {exc})"
+    return mod, ""
 
 
 def _run_sweep(mod, path: Path, out: Path, quick: bool) -> None:
