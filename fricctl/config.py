@@ -140,6 +140,19 @@ PlantConfig = Annotated[Union[CartPolePlant, BlockPlant], Field(discriminator="k
 # --------------------------------------------------------------------------- controllers
 
 
+def _check_small(value, name: str, max_len: int, max_depth: int) -> None:
+    """Refuse oversized or deeply nested input before numpy expands it (YAML alias bombs)."""
+    stack = [(value, 0)]
+    while stack:
+        v, d = stack.pop()
+        if isinstance(v, (list, tuple)):
+            if d >= max_depth or len(v) > max_len:
+                raise ValueError(f"{name} has too many entries or is nested too deeply")
+            stack.extend((x, d + 1) for x in v)
+        elif isinstance(v, dict):
+            raise ValueError(f"{name} must be numbers (scalar, list or matrix), not a mapping")
+
+
 def _matrix(value, n: int | None, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
@@ -185,9 +198,10 @@ class _FeedbackController(_Model):
     @field_validator("Q", "R")
     @classmethod
     def _finite(cls, v, info):
+        _check_small(v, info.field_name, max_len=16, max_depth=2)
         try:
             arr = np.asarray(v, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ValueError(f"{info.field_name} must be numbers (scalar, list or matrix)") from None
         if arr.size == 0 or not np.all(np.isfinite(arr)):
             raise ValueError(f"{info.field_name} must be finite numbers")
@@ -277,7 +291,11 @@ class AADCompensator(_Model):
     @field_validator("gamma")
     @classmethod
     def _gamma(cls, v):
-        arr = np.asarray(v, dtype=float) if not isinstance(v, str) else None
+        _check_small(v, "gamma", max_len=200, max_depth=1)
+        try:
+            arr = np.asarray(v, dtype=float) if not isinstance(v, str) else None
+        except (TypeError, ValueError, OverflowError):
+            arr = None
         if arr is None or arr.ndim > 1 or arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr < 0):
             raise ValueError("gamma must be a non-negative scalar or list")
         return arr.tolist()
