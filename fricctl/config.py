@@ -320,7 +320,7 @@ class SimulationConfig(_Model):
     max_wall_time: PositiveFloat = Field(120.0, description="wall-clock budget of one run (s)")
     theta_bound: PositiveFloat = Field(1.5, description="|θ| above this ends the run as diverged (rad)")
     position_bound: PositiveFloat = Field(50.0, description="|p| above this ends the run as diverged (m)")
-    max_samples: Annotated[int, Field(ge=10)] = Field(5_000_000, description="refuse runs that would store more samples")
+    max_samples: Annotated[int, Field(ge=10, le=10**12)] = Field(5_000_000, description="refuse runs that would store more samples")
 
     @model_validator(mode="after")
     def _samples(self):
