@@ -222,7 +222,7 @@ class _Basis:
 
     def diff(self, p: np.ndarray, i: int) -> np.ndarray:
         src, dst, fac = self._grad_map(i)
-        out = self.zeros()
+        out = np.zeros(self.M, dtype=p.dtype)
         out[dst] = p[src] * fac
         return out
 
@@ -473,13 +473,115 @@ def _lyapunov_operator(basis: _Basis, Acl: np.ndarray, d: int) -> sps.csc_matrix
     return sps.csc_matrix((vals, (rows, col)), shape=(Nd, Nd))
 
 
-def _solve_degree(basis: _Basis, Acl: np.ndarray, d: int, rhs: np.ndarray, solver: str) -> np.ndarray:
-    L = _lyapunov_operator(basis, Acl, d)
+def _mulvar_map(basis: _Basis, j: int):
+    key = ("mulvar", j)
+    if key not in basis._grad:
+        src = np.flatnonzero(basis.deg < basis.D)
+        dst = basis.index_of_keys(basis.keys[src] + basis.weights[j])
+        basis._grad[key] = (src, dst)
+    return basis._grad[key]
+
+
+class _LinearSubstitution:
+    r"""The map :math:`p(x) \mapsto p(My)` on the monomial basis, degree by degree.
+
+    :math:`M = P L D \tilde U` (LU with partial pivoting, :math:`\tilde U` unit upper). A
+    permutation and a diagonal scaling are re-indexings; :math:`L` and :math:`\tilde U` are
+    products of elementary factors :math:`G = I + g e_j^T`, and
+    :math:`p(z + z_j g) = \sum_k z_j^k (g \cdot \nabla)^k p / k!` costs :math:`O(d\,n\,N)`.
+    The whole substitution is :math:`O(n^2 d N)` for N monomials: no dense N x N matrix.
+    """
+
+    def __init__(self, basis: _Basis, M: np.ndarray):
+        self.b = basis
+        n = M.shape[0]
+        P, L, U = sla.lu(M)
+        perm = P.argmax(axis=1)  # (P z)_i = z_perm[i]
+        self.perm_idx = basis.index_of_keys(basis.exps @ basis.weights[perm])
+        dvec = np.diag(U).copy()
+        Ut = U / dvec[:, None]
+        self.lower = [(j, L[:, j] * (np.arange(n) > j)) for j in range(n - 1)]
+        self.scale = np.prod(dvec[None, :] ** basis.exps, axis=1)
+        self.upper = [(j, Ut[:, j] * (np.arange(n) < j)) for j in range(n - 1, 0, -1)]
+
+    def _shear(self, p, j, g):
+        b = self.b
+        terms = [p]
+        T = p
+        for k in range(1, b.D + 1):
+            nz = np.flatnonzero(g)
+            acc = np.zeros_like(p)
+            for i in nz:
+                src, dst, fac = b._grad_map(i)
+                acc[dst] += g[i] * fac * T[src]
+            T = acc / k
+            if not np.any(T):
+                break
+            terms.append(T)
+        src, dst = _mulvar_map(b, j)
+        q = terms[-1]
+        for T in terms[-2::-1]:
+            nq = np.zeros_like(p)
+            nq[dst] = q[src]
+            q = nq + T
+        return q
+
+    def __call__(self, p: np.ndarray) -> np.ndarray:
+        q = np.zeros(self.b.M, dtype=complex)
+        q[self.perm_idx] = p  # p(Pz)
+        for j, g in self.lower:
+            q = self._shear(q, j, g)
+        q = q * self.scale
+        for j, g in self.upper:
+            q = self._shear(q, j, g)
+        return q
+
+
+class _SchurSolver:
+    r"""Solve :math:`W_x A_{cl} x = r` with :math:`A_{cl} = Z T Z^H` (complex Schur).
+
+    In :math:`y = Z^H x` the equation is :math:`\tilde W_y T y = \tilde r(y)` with
+    :math:`\tilde r(y) = r(Zy)`; since T is upper triangular the operator maps
+    :math:`y^\alpha` to itself (eigenvalue :math:`\sum_i \alpha_i T_{ii}`) and to monomials
+    with exponent moved to a later variable, which are later in the sorted-multi-index
+    order: the matrix is lower triangular and solved by substitution.
+    """
+
+    def __init__(self, basis: _Basis, Acl: np.ndarray):
+        self.b = basis
+        T, Z = sla.schur(Acl.astype(complex), output="complex")
+        self.T = T
+        self.to_y = _LinearSubstitution(basis, Z)  # r(x) -> r(Zy)
+        self.to_x = _LinearSubstitution(basis, Z.conj().T)  # W~(y) -> W~(Z^H x)
+
+    def solve(self, d: int, rhs: np.ndarray) -> np.ndarray:
+        b = self.b
+        sl = b.block(d)
+        full = np.zeros(b.M, dtype=complex)
+        full[sl] = rhs
+        ry = self.to_y(full)[sl]
+        Lt = _lyapunov_operator(b, self.T, d).tocsr()
+        wy = spla.spsolve_triangular(Lt, ry, lower=True)
+        full[:] = 0
+        full[sl] = wy
+        w = self.to_x(full)[sl]
+        return w.real
+
+
+_AUTO_SPLU_MAX = 800  # monomials per degree below which sparse LU is used by "auto"
+
+
+def _solve_degree(basis: _Basis, Acl: np.ndarray, d: int, rhs: np.ndarray, solver,
+                  schur: "_SchurSolver | None" = None) -> np.ndarray:
+    if solver == "auto":
+        solver = "splu" if rhs.size <= _AUTO_SPLU_MAX else "schur"
     if solver == "splu":
-        return spla.splu(L).solve(rhs)
+        return spla.splu(_lyapunov_operator(basis, Acl, d)).solve(rhs)
+    if solver == "schur":
+        return (schur or _SchurSolver(basis, Acl)).solve(d, rhs)
     if solver == "dense":
-        return np.linalg.solve(L.toarray(), rhs)
-    raise ValueError(f"unknown solver {solver!r} (use 'splu' or 'dense')")
+        return np.linalg.solve(_lyapunov_operator(basis, Acl, d).toarray(), rhs)
+    raise ValueError(f"unknown solver {solver!r} (use 'auto', 'splu', 'schur' or 'dense')")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -510,11 +612,12 @@ class DesignTiming:
 
 def _monomials(x: np.ndarray, exps: np.ndarray) -> np.ndarray:
     """Evaluate monomials ``x**exps`` for x of shape (..., n) → (..., n_monomials)."""
-    x = np.asarray(x, dtype=float)
+    x = np.asarray(x)
+    x = x.astype(complex if np.iscomplexobj(x) else float, copy=False)
     maxp = int(exps.max()) if exps.size else 0
     pw = x[..., :, None] ** np.arange(maxp + 1)  # (..., n, maxp+1)
     n = exps.shape[1]
-    out = np.ones(x.shape[:-1] + (exps.shape[0],))
+    out = np.ones(x.shape[:-1] + (exps.shape[0],), dtype=x.dtype)
     for i in range(n):
         out = out * pw[..., i, exps[:, i]]
     return out
@@ -716,7 +819,7 @@ def design(
     R,
     order: int,
     *,
-    solver: str = "splu",
+    solver: str = "auto",
 ) -> NOCPolicy:
     r"""Al'brekht power-series nonlinear optimal controller.
 
@@ -744,9 +847,12 @@ def design(
         Input weight, symmetric positive definite.
     order : int
         N >= 1: u up to degree N, V up to degree N + 1. ``order=1`` is the LQR.
-    solver : {"splu", "dense"}
-        Linear solver of each degree's operator on the monomial basis (sparse LU, or a dense
-        solve kept for cross-checks).
+    solver : {"auto", "splu", "schur", "dense"}
+        Solver of each degree's operator :math:`\mathcal L_d` on the monomial basis:
+        ``"splu"`` sparse LU of the operator matrix; ``"schur"`` complex Schur form of
+        :math:`A+BK`, in whose coordinates the operator is triangular (substitution, no
+        fill-in); ``"auto"`` (default) uses splu for small degrees and schur above
+        800 monomials per degree; ``"dense"`` a dense solve, kept for cross-checks.
 
     Returns
     -------
@@ -762,6 +868,8 @@ def design(
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
         raise ValueError(f"order must be an integer >= 1, got {order!r}")
     N = int(order)
+    if solver not in ("auto", "splu", "schur", "dense"):
+        raise ValueError(f"unknown solver {solver!r} (use 'auto', 'splu', 'schur' or 'dense')")
     states = tuple(np.atleast_1d(np.asarray(states, dtype=object)).ravel())
     inputs = tuple(np.atleast_1d(np.asarray(inputs, dtype=object)).ravel())
     f = tuple(sp.sympify(e) for e in (list(f) if not isinstance(f, sp.Basic) else [f]))
@@ -835,6 +943,7 @@ def design(
         nz = np.flatnonzero(e)
         xQx[sl2.start + r] = Q[nz[0], nz[0]] if len(nz) == 1 else 2 * Q[nz[0], nz[1]]
 
+    schur = None
     for k in range(2, N + 1):
         # u-powers of the current truncation u^[k-1]
         upow = {(0,) * m: xb.const(1.0)}
@@ -863,7 +972,11 @@ def design(
                 if R[a, c_] != 0:
                     H += R[a, c_] * xb.mul(U[a], U[c_], k + 1, k + 1)
         slk = xb.block(k + 1)
-        V[slk] = _solve_degree(xb, Acl, k + 1, -H[slk], solver)
+        if solver in ("schur", "auto") and schur is None and (
+            solver == "schur" or slk.stop - slk.start > _AUTO_SPLU_MAX
+        ):
+            schur = _SchurSolver(xb, Acl)
+        V[slk] = _solve_degree(xb, Acl, k + 1, -H[slk], solver, schur)
 
         # u^(k) = -1/2 R^-1 [ f_u(x, u^[k-1])^T V_x^T ]_k
         gradV = [xb.diff(V, i) for i in range(n)]

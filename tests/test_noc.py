@@ -244,15 +244,19 @@ def test_value_predicts_closed_loop_cost():
 # ---------------------------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("solver", ["splu", "schur"])
 @pytest.mark.parametrize("n, d", [(2, 4), (3, 3), (3, 4)])
-def test_structured_solver_matches_dense_kronecker(n, d):
+def test_structured_solver_matches_dense_kronecker(n, d, solver):
     rng = np.random.default_rng(n * 10 + d)
     Acl = rng.normal(size=(n, n)) - 3 * np.eye(n)
     assert np.all(np.linalg.eigvals(Acl).real < 0)
     basis = noc._Basis(n, d)
     sl = basis.block(d)
     rhs = rng.normal(size=sl.stop - sl.start)
-    w = noc._solve_degree(basis, Acl, d, rhs, "splu")
+    if n == 3:  # a complex pair of closed-loop eigenvalues (exercises the complex Schur form)
+        Acl[0, 1], Acl[1, 0] = 2.5, -2.5
+    assert np.all(np.linalg.eigvals(Acl).real < 0)
+    w = noc._solve_degree(basis, Acl, d, rhs, solver)
     # Kronecker: W(x) = c^T x^{⊗d}; W_x A x = (Σ_k I⊗..⊗A⊗..⊗I)^T c · x^{⊗d}
     Lk = np.zeros((n**d, n**d))
     for k in range(d):
@@ -283,13 +287,33 @@ def functools_reduce_kron(p, d):
     return out
 
 
-def test_splu_and_dense_designs_agree():
+def test_solvers_agree_on_a_design():
     f, xs, us = _cartpole(Fv=3.0)
     Q = np.diag([10.0, 100.0, 1.0, 1.0])
-    a = design(f, xs, us, Q, 1.0, 5, solver="splu")
-    b = design(f, xs, us, Q, 1.0, 5, solver="dense")
-    for d in a.V_terms:
-        np.testing.assert_allclose(a.V_terms[d].coeffs, b.V_terms[d].coeffs, rtol=1e-8, atol=1e-9)
+    ref = design(f, xs, us, Q, 1.0, 5, solver="dense")
+    for solver in ("splu", "schur", "auto"):
+        a = design(f, xs, us, Q, 1.0, 5, solver=solver)
+        for d in a.V_terms:
+            scale = np.abs(ref.V_terms[d].coeffs).max()
+            np.testing.assert_allclose(a.V_terms[d].coeffs, ref.V_terms[d].coeffs, rtol=1e-8,
+                                       atol=1e-10 * scale)
+        for d in a.u_terms:
+            scale = np.abs(ref.u_terms[d].coeffs).max()
+            np.testing.assert_allclose(a.u_terms[d].coeffs, ref.u_terms[d].coeffs, rtol=1e-8,
+                                       atol=1e-10 * scale)
+
+
+def test_linear_substitution_is_composition():
+    # p(M y) computed by the shear factorisation equals direct evaluation
+    rng = np.random.default_rng(5)
+    n, D = 4, 5
+    basis = noc._Basis(n, D)
+    p = rng.normal(size=basis.M)
+    M = rng.normal(size=(n, n)) + 1j * rng.normal(size=(n, n))
+    q = noc._LinearSubstitution(basis, M)(p)
+    Y = rng.normal(size=(10, n))
+    direct = noc._monomials(Y @ M.T, basis.exps) @ p
+    np.testing.assert_allclose(noc._monomials(Y, basis.exps) @ q, direct, rtol=1e-10)
 
 
 def test_taylor_expansion_matches_sympy():
@@ -351,6 +375,7 @@ def test_policy_shapes_and_arrays_roundtrip():
         (dict(f=[x2, sp.Symbol("k") * x1 + u]), "neither a state nor an input"),
         (dict(f=[x2]), "components"),
         (dict(Q=np.eye(3)), "Q must be 2x2"),
+        (dict(solver="magic"), "unknown solver"),
         (dict(f=[x2, sp.sqrt(x1**2 + x2**2) + u]), "not analytic"),
     ],
 )
