@@ -11,7 +11,8 @@ Criteria (stated in the report next to each verdict):
 (a) fig1: ``ise_position`` of NOC < that of LQR (frictionless plant, same θ0).
 (b) fig2/fig3: for each static-friction model (Coulomb/Da Vinci, exponential, LuGre) that has both an
     LQR (fig2) and a NOC (fig3) run, NOC copes where LQR does not: NOC is stabilised, and LQR is not
-    or its limit-cycle amplitude of p is at least twice NOC's.
+    or its residual (limit-cycle amplitude + |steady-state error| of p; a stuck cart with an offset
+    counts as well as a limit cycle) is at least twice NOC's.
 (c) lugre_aad: AAD removes the limit cycle: ``after`` lc amplitude ≤ 0.1 × ``before``.
 (d) sigmoid vs Dirac domain of attraction: from a domain-of-attraction sweep (stabilised fraction of
     the (θ0, ω0) grid per sign smoothing, or largest stabilised |θ0|), else from the fig6 runs (only
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 STATIC_MODELS = ("coulomb", "exponential", "lugre")
 
@@ -101,9 +103,18 @@ def claim_a(runs, sweeps) -> Claim:
     return Claim("a", st, "supported" if en < el else "not supported", ev, crit)
 
 
+def residual(r):
+    """Tail deviation of p from p_ref: limit-cycle amplitude + |steady-state error| (m)."""
+    a, s = _num(r.metrics.get("lc_amplitude")), _num(r.metrics.get("steady_state_error"))
+    if a is None and s is None:
+        return None
+    return (a or 0.0) + abs(s or 0.0)
+
+
 def claim_b(runs, sweeps) -> Claim:
     st = "NOC copes with static friction where LQR does not (Figs. 2–3)"
-    crit = "per static model: NOC stabilised and (LQR not stabilised or lc_amplitude(LQR) ≥ 2 × lc_amplitude(NOC))"
+    crit = ("per static model: NOC stabilised and (LQR not stabilised or residual(LQR) ≥ 2 × residual(NOC)), "
+            "residual = lc_amplitude + |steady_state_error| of p")
     parts, verdicts, missing = [], [], []
     for fm in STATIC_MODELS:
         lq = _pick(runs, "fig2", controller_kind="lqr", friction_model=fm, design_model=_not_aug,
@@ -114,10 +125,10 @@ def claim_b(runs, sweeps) -> Claim:
             missing.append(f"{fm}: " + " and ".join(x for x, y in (("fig2 LQR", lq), ("fig3 NOC", nc)) if not y))
             continue
         L, N = lq[0], nc[0]
-        al, an = _num(L.metrics.get("lc_amplitude")), _num(N.metrics.get("lc_amplitude"))
-        ok = _stab(N) and (not _stab(L) or (al is not None and an is not None and al >= 2 * an))
+        rl, rn = residual(L), residual(N)
+        ok = _stab(N) and (not _stab(L) or (rl is not None and rn is not None and rl >= 2 * rn))
         verdicts.append(ok)
-        parts.append(f"{fm}: LQR stab={_stab(L)} lc={_f(al)} m, NOC stab={_stab(N)} lc={_f(an)} m")
+        parts.append(f"{fm}: LQR stab={_stab(L)} residual={_f(rl)} m, NOC{N.order} stab={_stab(N)} residual={_f(rn)} m")
     if not verdicts:
         return Claim("b", st, f"not evaluated (missing {'; '.join(missing)})", "–", crit)
     if all(verdicts):
@@ -246,13 +257,36 @@ def claim_e(runs, sweeps) -> Claim:
 CLAIMS = (claim_a, claim_b, claim_c, claim_d, claim_e)
 
 
-def evaluate_claims(runs, sweeps) -> list:
-    """Evaluate every claim; returns a list of :class:`Claim` in the order (a)–(e)."""
+#: figure groups each claim reads (to name failed configs when inputs are missing)
+CLAIM_GROUPS = {"a": ("fig1",), "b": ("fig2", "fig3"), "c": ("lugre_aad", "aad"), "d": ("fig6", "doa"),
+                "e": ("fig7", "fig2")}
+
+
+def evaluate_claims(runs, sweeps, failed: list | None = None) -> list:
+    """Evaluate every claim.
+
+    Parameters
+    ----------
+    runs, sweeps : list
+        :class:`fricctl.report.RunData` and :class:`fricctl.report.SweepData`.
+    failed : list of str, optional
+        Paths of configs that failed to run; named in 'not evaluated' verdicts they may explain.
+
+    Returns
+    -------
+    list of Claim
+        In the order (a)–(e).
+    """
     out = []
     for fn in CLAIMS:
+        key = fn.__name__.split("_")[-1]
         try:
-            out.append(fn(runs, sweeps))
+            c = fn(runs, sweeps)
         except Exception as exc:  # noqa: BLE001 - one odd input must not hide the other claims
-            key = fn.__name__.split("_")[-1]
-            out.append(Claim(key, fn.__name__, f"not evaluated (error: {type(exc).__name__}: {exc})", "–", ""))
+            c = Claim(key, fn.__name__, f"not evaluated (error: {type(exc).__name__}: {exc})", "–", "")
+        if failed and c.verdict.startswith(("not evaluated", "partly")):
+            hit = [Path(n).name for n in failed if any(g in str(n).lower() for g in CLAIM_GROUPS[key])]
+            if hit:
+                c.verdict += f"; failed config(s): {', '.join(hit)}"
+        out.append(c)
     return out

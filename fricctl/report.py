@@ -233,15 +233,17 @@ class Collection:
     skipped: list = field(default_factory=list)
 
 
+#: Compensator metrics shown as extra columns when any run has them (all stay in the run files).
+EXTRA_METRIC_KEYS = ["before_lc_amplitude", "after_lc_amplitude", "lc_amplitude_reduction", "before_ise_position",
+                     "after_ise_position"]
+
+
 def extra_metric_keys(runs) -> list:
-    """Compensator metrics present in any run (``before_*``, ``after_*``, ``aad_*``), sorted."""
-    keys = set()
+    """Those of :data:`EXTRA_METRIC_KEYS` present in any run, in that order."""
+    have = set()
     for r in runs:
-        for k in r.metrics:
-            if re.match(r"^(before|after|aad)_", k) or re.search(r"_(before|after)$", k):
-                if isinstance(r.metrics[k], (int, float, np.number, bool)):
-                    keys.add(k)
-    return sorted(keys)
+        have.update(k for k, v in r.metrics.items() if isinstance(v, (int, float, np.number)))
+    return [k for k in EXTRA_METRIC_KEYS if k in have]
 
 
 def figure_group(*names: str) -> str:
@@ -1016,7 +1018,7 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
     write_csv(out_dir / "summary.csv", keys, runs)
     (out_dir / "summary.md").write_text(md_table(headers, rows) + "\n", encoding="utf-8")
 
-    claims = evaluate_claims(runs, col.sweeps)
+    claims = evaluate_claims(runs, col.sweeps, failed=[str(c) for c, _ in (failures or [])])
     claim_headers = ["claim", "seed statement", "verdict", "deciding numbers", "criterion"]
     claim_rows = [[c.key, c.statement, c.verdict, c.evidence, c.criterion] for c in claims]
     with open(out_dir / "claims.csv", "w", newline="", encoding="utf-8") as fh:

@@ -174,8 +174,7 @@ def reproduce(
             raise
         except Exception as exc:  # noqa: BLE001 - a failing config is recorded, not fatal
             line = str(exc).splitlines()[0] if str(exc) else ""
-            where = traceback.extract_tb(exc.__traceback__)[-1]
-            failures.append((str(path), f"{type(exc).__name__}: {line} (at {Path(where.filename).name}:{where.lineno})"))
+            failures.append((str(path), f"{type(exc).__name__}: {line} (at {_where(exc)})"))
             msg = f" FAILED ({type(exc).__name__}: {line})"
         wall = time.perf_counter() - t0
         done_est += est[stem]
@@ -220,6 +219,15 @@ def reproduce(
                  notes=notes, failures=failures, strict=False, echo=typer.echo)
     if failures:
         typer.echo(f"{len(failures)} config(s) failed; see 'Configs that failed' in {out / 'report.md'}")
+
+
+def _where(exc: BaseException) -> str:
+    """``file:line`` of the deepest traceback frame inside fricctl (else the deepest frame)."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    pkg = str(Path(__file__).resolve().parent)
+    own = [f for f in frames if str(Path(f.filename).resolve()).startswith(pkg)]
+    f = (own or frames or [None])[-1]
+    return f"{Path(f.filename).name}:{f.lineno}" if f is not None else "?"
 
 
 def _default_configs() -> Path:

@@ -390,3 +390,17 @@ def test_result_file_error_for_output_that_is_a_file(tmp_path, results):
     f.write_text("x")
     with pytest.raises(ResultFileError, match="not a folder"):
         rp.build_report([d / "fig1_lqr.h5"], f)
+
+
+def test_claim_b_counts_a_stuck_offset_as_failure_and_names_failed_configs():
+    class R:
+        def __init__(self, group, kind, fm, stab, lc, sse):
+            self.group, self.controller_kind, self.friction_model = group, kind, fm
+            self.design_model, self.compensator, self.name, self.order = "viscous", "none", f"{group}_{fm}", 5
+            self.metrics = {"stabilized": stab, "lc_amplitude": lc, "steady_state_error": sse}
+
+    # LQR sticks 0.14 m off the reference without oscillating; NOC ends near the origin
+    runs = [R("fig2", "lqr", "coulomb", True, 1e-8, -0.14), R("fig3", "noc", "coulomb", True, 1e-4, 0.002)]
+    assert evaluate_claims(runs, [])[1].verdict == "supported"
+    v = evaluate_claims(runs[:1], [], failed=["configs/paper/fig3_noc_coulomb.yaml"])[1].verdict
+    assert v.startswith("not evaluated (missing") and "fig3_noc_coulomb.yaml" in v
