@@ -102,12 +102,14 @@ def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
         attrs["order"] = int(c.order)
         attrs["design_time"] = time.perf_counter() - t0
         dt = getattr(pol_obj, "design_time", None)
-        if isinstance(dt, dict):
-            for k, v in dt.items():
-                attrs[f"design_time_{k}"] = float(v)
-        arrs = pol_obj.to_arrays() if hasattr(pol_obj, "to_arrays") else {}
-        for key, val in arrs.items():
-            groups[key] = val
+        for k in ("expansion", "recursion", "total"):
+            if hasattr(dt, k):
+                attrs[f"design_time_{k}"] = float(getattr(dt, k))
+        # homogeneous coefficients per degree: /controller/u_terms/<d>/{exponents,coeffs}, V_terms
+        for key, val in pol_obj.to_arrays().items():
+            parts = key.split("/")
+            if len(parts) == 3:
+                groups.setdefault(f"{parts[0]}_terms", {}).setdefault(parts[1], {})[parts[2]] = np.asarray(val)
     z_source = c.design.z_source if n == 5 else None
     ctrl = StateFeedback(
         policy=policy, n_design=n, z_source=z_source, friction=cfg.plant.friction.to_params(),

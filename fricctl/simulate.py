@@ -172,9 +172,11 @@ def simulate(
     n_switches = 0
     t = 0.0
     filled = np.zeros(t_save.size, dtype=bool)
+    guards: list[_Guard] = []
 
     def _solve(fun, t_start, x_start, events):
         g = _Guard(fun, t0_wall, options.max_wall_time)
+        guards.append(g)
         kw = {}
         if options.max_step is not None:
             kw["max_step"] = options.max_step
@@ -306,6 +308,8 @@ def simulate(
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         status, message = "failed", f"{type(exc).__name__}: {exc}"
 
+    if status in ("timeout", "nonfinite", "failed"):
+        stats["nfev"] = max(stats["nfev"], sum(g.calls for g in guards))
     keep = filled.copy()
     # trajectory ends where the run ended; the last sample is the last state reached
     last = np.flatnonzero(keep)

@@ -1,16 +1,19 @@
 # Mirrors the seed's Fig. 6a (augmented design, sigmoid sign, θ0 = 0.08 rad). Plant defaults: Quanser IP02 + long pendulum (DESIGN.md §2, an assumption).
-# The static friction model of the figure is taken as the exponential (Stribeck) model; the plant
+# The static friction model of the figure is taken as Coulomb + viscous (Da Vinci); the plant
 # keeps the hard sign (event-driven stick/slip), only the design model is smoothed.
 name: fig6_sigmoid_noc
-description: noc designed on the Stribeck model with sign(v) ~ tanh(a v/2), a = 100; hard-sign plant
+description: noc designed on the Coulomb (Da Vinci) model with sign(v) ~ tanh(a v/2), a = 10; hard-sign plant
 plant:
   kind: cartpole
-  friction: {model: exponential}
+  friction: {model: coulomb}
   initial: {theta: 0.08}
 controller:
   kind: noc
   order: 3
   design:
     model: augmented
-    smoothing: {sign: sigmoid, a: 100.0}
+    smoothing: {sign: sigmoid, a: 10.0}
 simulation: {t_final: 20.0}
+# Why a = 10 and not sharper: the power series of tanh(a v/2) converges only for |v| < π/a, so a
+# NOC of a much sharper sigmoid (a = 20 already) is wrong at the cart speeds of this manoeuvre and
+# the loop diverges (a recorded outcome: try --set controller.design.smoothing.a=20). LQR copes.
