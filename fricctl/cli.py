@@ -156,7 +156,12 @@ def main(argv: list[str] | None = None) -> int:
 
     _register_optional()
     try:
-        app(args=argv, standalone_mode=False)
+        # typer (non-standalone) turns Ctrl-C and typer.Exit(n) into a *returned* exit code
+        rv = app(args=argv, standalone_mode=False)
+        if isinstance(rv, int) and not isinstance(rv, bool) and rv != 0:
+            if rv == 130:
+                raise KeyboardInterrupt
+            return rv
     except (ConfigError, UserError, ResultFileError) as exc:
         typer.echo(f"fricctl: error: {exc}", err=True)
         return 2
