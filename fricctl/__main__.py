@@ -1,0 +1,7 @@
+"""``python -m fricctl`` = the ``fricctl`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
