@@ -901,6 +901,12 @@ def plot_robustness(sw: SweepData, fig_dir: Path) -> FigureOut | None:
         xs, ys = piv.columns.values.astype(float), piv.index.values.astype(float)
         im = a.pcolormesh(xs, ys, piv.values.astype(float), shading="nearest", cmap="viridis")
         fig.colorbar(im, ax=a, label=_metric_label(m))
+        if piv.size <= 144:
+            for iy, yv in enumerate(ys):
+                for ix, xv in enumerate(xs):
+                    val = piv.values[iy, ix]
+                    if np.isfinite(val):
+                        a.text(xv, yv, f"{val:.2g}", ha="center", va="center", fontsize=7, color="w")
         if stab is not None:
             bad = sub[~sub[stab].astype(bool)]
             if len(bad):
@@ -925,21 +931,26 @@ def plot_doa(sw: SweepData, fig_dir: Path) -> FigureOut | None:
         return None
     series = _label_cols(df)
     groups = list(df.groupby(series)) if series else [("", df)]
-    fig, ax = _new_figure(1, len(groups), size=(4.4 * len(groups) + 0.6, 4.0), sharey=True)
+    ncol = min(len(groups), 2 if len(groups) == 4 else 3)
+    nrow = int(math.ceil(len(groups) / ncol))
+    fig, ax = _new_figure(nrow, ncol, size=(4.3 * ncol + 0.6, 3.6 * nrow + 0.5), sharex=True, sharey=True)
     for j, (key, sub) in enumerate(groups):
-        a = ax[0, j]
+        a = ax[j // ncol, j % ncol]
         ok = sub[st].astype(bool).values
         ys = sub[cy].astype(float).values if cy is not None else np.zeros(len(sub))
         xs = sub[cx].astype(float).values
         a.scatter(xs[ok], ys[ok], s=28, marker="s", color="C2", label="stabilised")
         a.scatter(xs[~ok], ys[~ok], s=28, marker="x", color="C3", label="not stabilised")
         a.set_xlabel("initial pole angle θ0 [rad]")
-        if j == 0:
-            a.set_ylabel("initial angular velocity ω0 [rad/s]")
+        a.set_ylabel("initial angular velocity ω0 [rad/s]")
         lab = key if isinstance(key, str) else ", ".join(map(str, key if isinstance(key, tuple) else [key]))
-        a.set_title(lab or sw.name, fontsize=9)
+        frac = float(ok.mean()) if ok.size else 0.0
+        a.set_title(f"{lab or sw.name}: {frac:.0%} stabilised", fontsize=9)
         a.grid(True, alpha=0.3)
-        a.legend(fontsize=7, loc="best")
+        if j == 0:
+            a.legend(fontsize=7, loc="upper right", framealpha=0.9)
+    for j in range(len(groups), nrow * ncol):
+        ax[j // ncol, j % ncol].set_visible(False)
     cap = f"Domain of attraction ({sw.name}): stabilised (green squares) vs not (red crosses) initial states (θ0, ω0)."
     return _save(fig, fig_dir, f"{_safe(sw.name)}_doa", cap)
 
