@@ -1,0 +1,163 @@
+"""`fricctl run / validate / schema`: results written, bad input refused with one line, exit 2."""
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from fricctl.cli import main
+
+CONFIGS = sorted(p for p in Path("configs").rglob("*.yaml") if "sweeps" not in p.parts)
+
+
+def run_cli(args, capsys):
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def write(tmp_path, text, name="c.yaml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_run_writes_complete_result(tmp_path, capsys):
+    out = tmp_path / "deep" / "dir" / "r.h5"  # missing parents are created
+    code, so, se = run_cli(["run", "configs/paper/fig2_lqr_coulomb.yaml", "-o", out,
+                            "--set", "simulation.t_final=3"], capsys)
+    assert code == 0, se
+    assert "limit cycle p" in so and str(out) in so
+    with h5py.File(out) as f:
+        for a in ("fricctl_version", "created", "config_sha256", "versions", "layout_version", "git_commit"):
+            assert a in f.attrs
+        assert "t_final: 3.0" in f["config"][()].decode()
+        ts = f["timeseries"]
+        n = ts["time"].shape[0]
+        assert ts["state"].shape == (n, 4) and list(ts["state"].attrs["names"]) == ["p", "theta", "v", "omega"]
+        assert ts["u"].shape == (n,) and ts["friction"].shape == (n,)
+        assert f["controller/K"].shape == (1, 4) and f["controller/A"].shape == (4, 4)
+        m = f["metrics"].attrs
+        for k in ("ise_position", "ise_angle", "cost", "control_energy", "steady_state_error", "lc_amplitude",
+                  "lc_frequency_hz", "stabilized"):
+            assert k in m
+        s = f["solver"].attrs
+        for k in ("method", "rtol", "atol", "nfev", "status", "message"):
+            assert k in s
+        # the stored gain is the gain that was applied: u = K x at every sample
+        X = ts["state"][:]
+        np.testing.assert_allclose(ts["u"][:], X @ f["controller/K"][0], rtol=1e-9, atol=1e-12)
+    assert not list(out.parent.glob("*.tmp-*"))
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=lambda p: str(p))
+def test_every_shipped_config_validates(cfg, capsys):
+    code, so, se = run_cli(["validate", cfg], capsys)
+    assert code == 0, se
+
+
+def test_schema_is_json(capsys):
+    code, so, _ = run_cli(["schema"], capsys)
+    assert code == 0
+    sch = json.loads(so)
+    assert "plant" in sch["properties"] and "controller" in sch["properties"]
+
+
+BAD = [
+    ("plant:\n  frictoin: {model: lugre}\n", "plant.frictoin", "unknown key"),
+    ("plant:\n  M: -1\n", "plant.M", "greater than 0"),
+    ("plant:\n  m: 0\n", "plant.m", "greater than 0"),
+    ("plant:\n  M: heavy\n", "plant.M", "number"),
+    ("plant:\n  friction: {model: exponential, F_s: 0.2}\n", "plant.friction", "F_s"),
+    ("plant:\n  friction: {model: foo}\n", "plant.friction.model", "Input should be"),
+    ("controller:\n  design: {model: augmented, smoothing: {sign: sigmoid, a: 0}}\n", "controller.design.smoothing.a", "greater than 0"),
+    ("controller:\n  design: {smoothing: {eps: -1}}\n", "controller.design.smoothing.eps", "greater than 0"),
+    ("simulation: {t_final: 0}\n", "simulation.t_final", "greater than 0"),
+    ("simulation: {t_final: .nan}\n", "simulation.t_final", "finite"),
+    ("controller: {Q: [1, -1, 1, 1]}\n", "controller", "positive semidefinite"),
+    ("controller: {R: 0}\n", "controller", "positive"),
+    ("controller: {kind: pid}\n", "controller", "kind"),
+    ("plant:\n  friction: {model: coulomb}\ncontroller:\n  design: {model: augmented}\n", "controller.design.smoothing.sign", "sigmoid or dirac"),
+]
+
+
+@pytest.mark.parametrize("text,field,problem", BAD)
+@pytest.mark.parametrize("cmd", ["validate", "run"])
+def test_bad_config_one_line_exit_2(tmp_path, capsys, text, field, problem, cmd):
+    p = write(tmp_path, text)
+    out = tmp_path / "r.h5"
+    args = [cmd, p] + (["-o", out] if cmd == "run" else [])
+    code, so, se = run_cli(args, capsys)
+    assert code == 2
+    lines = se.strip().splitlines()
+    assert len(lines) == 1, se
+    assert str(p) in lines[0] and field in lines[0] and problem in lines[0], lines[0]
+    assert "Traceback" not in se
+    assert not out.exists()
+
+
+def test_yaml_error_has_line_number(tmp_path, capsys):
+    p = write(tmp_path, "plant:\n  M: 1\n  m: [1, 2\n")
+    code, _, se = run_cli(["validate", p], capsys)
+    assert code == 2 and f"{p}:" in se and "malformed YAML" in se
+    assert se.count("\n") == 1
+
+
+def test_field_error_reports_line(tmp_path, capsys):
+    p = write(tmp_path, "name: x\nplant:\n  kind: cartpole\n  M: -3\n")
+    code, _, se = run_cli(["validate", p], capsys)
+    assert code == 2 and f"{p}:4:" in se
+
+
+@pytest.mark.parametrize("text,problem", [("", "empty"), ("[1, 2]\n", "mapping"), ("just a string\n", "mapping")])
+def test_not_a_mapping(tmp_path, capsys, text, problem):
+    p = write(tmp_path, text)
+    code, _, se = run_cli(["validate", p], capsys)
+    assert code == 2 and problem in se and se.count("\n") == 1
+
+
+def test_missing_file(tmp_path, capsys):
+    code, _, se = run_cli(["run", tmp_path / "nope.yaml"], capsys)
+    assert code == 2 and "file not found" in se and "nope.yaml" in se
+
+
+def test_set_override_and_bad_set(tmp_path, capsys):
+    out = tmp_path / "r.h5"
+    code, _, se = run_cli(["run", "configs/benchmarks/breakaway_block.yaml", "-o", out,
+                           "--set", "controller.amplitude=0.9", "--set", "simulation.t_final=1"], capsys)
+    assert code == 0, se
+    with h5py.File(out) as f:
+        assert f["timeseries/state"][-1, 0] > 0  # 0.9 N > F_s breaks it away
+    code, _, se = run_cli(["validate", "configs/benchmarks/breakaway_block.yaml", "--set", "plant.mass=-2"], capsys)
+    assert code == 2 and "plant.mass" in se
+    code, _, se = run_cli(["validate", "configs/benchmarks/breakaway_block.yaml", "--set", "novalue"], capsys)
+    assert code == 2 and "dotted.key=value" in se
+
+
+def test_diverging_run_is_written_with_status(tmp_path, capsys):
+    out = tmp_path / "r.h5"
+    code, so, se = run_cli(["run", "configs/paper/fig1_lqr.yaml", "-o", out, "--set", "controller.u_max=0.3",
+                            "--set", "plant.initial.theta=0.8"], capsys)
+    assert code == 0, se
+    with h5py.File(out) as f:
+        assert bool(f["metrics"].attrs["stabilized"]) is False
+        assert f["solver"].attrs["status"] == "diverged"
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=lambda p: str(p))
+def test_every_shipped_config_runs_short(cfg, tmp_path, capsys):
+    """Every config runs end to end (horizon cut to 3 s here; full length: -m slow)."""
+    out = tmp_path / "r.h5"
+    code, so, se = run_cli(["run", cfg, "-o", out, "--set", "simulation.t_final=3"], capsys)
+    assert code == 0, se
+    with h5py.File(out) as f:
+        assert f["solver"].attrs["status"] in ("success", "diverged")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cfg", CONFIGS, ids=lambda p: str(p))
+def test_every_shipped_config_runs_full(cfg, tmp_path, capsys):
+    code, so, se = run_cli(["run", cfg, "-o", tmp_path / "r.h5"], capsys)
+    assert code == 0, se
