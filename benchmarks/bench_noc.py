@@ -102,8 +102,9 @@ def weights(n: int):
 # ---------------------------------------------------------------------------------------------
 
 
-def naive_design(f, xs, us, Q, R, N):
+def naive_design(f, xs, us, Q, R, N, progress=lambda *a: None):
     """Symbolic series + symbolic polynomial recursion + sympy linsolve per degree."""
+    t0 = time.perf_counter()
     t = sp.Symbol("t")
     allv = list(xs) + list(us)
     zero = {s: 0 for s in allv}
@@ -119,6 +120,7 @@ def naive_design(f, xs, us, Q, R, N):
                 ser += d.subs(t, 0) / sp.factorial(k)
         fser.append(sp.expand(ser))
     fm = sp.Matrix(fser)
+    progress("expansion", time.perf_counter() - t0)
     A = np.array(fm.jacobian(xs).subs(zero), dtype=float)
     B = np.array(fm.jacobian(us).subs(zero), dtype=float)
     P = sla.solve_continuous_are(A, B, Q, R)
@@ -148,6 +150,7 @@ def naive_design(f, xs, us, Q, R, N):
             pj = sp.Poly(sp.expand(new[j]), *xs)
             U[j] = sp.expand(U[j] + sum(c * sp.prod([s**e for s, e in zip(xs, mo)])
                                         for mo, c in zip(pj.monoms(), pj.coeffs()) if sum(mo) == k))
+        progress("degree", k, time.perf_counter() - t0)
     return V, U
 
 
@@ -155,26 +158,38 @@ def _naive_worker(order, q):
     f, xs, us, _ = cartpole(False)
     Q, R = weights(4)
     t0 = time.perf_counter()
-    V, U = naive_design(f, xs, us, Q, R, order)
+    V, U = naive_design(f, xs, us, Q, R, order, progress=lambda *a: q.put(a))
     el = time.perf_counter() - t0
     # value at a test point to cross-check the fast design
     x0 = {s: v for s, v in zip(xs, [0.1, 0.2, -0.1, 0.3])}
-    q.put((el, float(V.subs(x0)), float(U[0].subs(x0))))
+    q.put(("done", el, float(V.subs(x0)), float(U[0].subs(x0))))
 
 
 def time_naive(order, timeout):
+    """Run the naive design in a subprocess; returns a dict (total None if timed out)."""
     ctx = mp.get_context("fork")
     q = ctx.Queue()
     proc = ctx.Process(target=_naive_worker, args=(order, q))
     t0 = time.perf_counter()
     proc.start()
     proc.join(timeout)
+    wall = time.perf_counter() - t0
     if proc.is_alive():
         proc.terminate()
         proc.join()
-        return None, time.perf_counter() - t0, None, None
-    el, Vv, uv = q.get(timeout=5)
-    return el, el, Vv, uv
+    out = dict(total=None, wall=wall, expansion=None, degree=1, V=None, u=None)
+    while True:
+        try:
+            msg = q.get(timeout=0.5)
+        except Exception:  # noqa: BLE001 - queue empty
+            break
+        if msg[0] == "expansion":
+            out["expansion"] = msg[1]
+        elif msg[0] == "degree":
+            out["degree"] = msg[1]
+        elif msg[0] == "done":
+            out.update(total=msg[1], V=msg[2], u=msg[3])
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -189,7 +204,7 @@ def time_fast(f, xs, us, Q, R, N, repeat=3):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--naive-timeout", type=float, default=150.0, help="seconds per naive run")
+    ap.add_argument("--naive-timeout", type=float, default=120.0, help="seconds per naive run")
     ap.add_argument("--quick", action="store_true", help="skip the naive order-7 run")
     args = ap.parse_args(argv)
 
@@ -222,21 +237,26 @@ def main(argv=None):
           f"(target < 2 s: {'met' if t57 < 2 else 'NOT met'})")
 
     print("\nNaive sympy implementation (symbolic series + linsolve), 4-state cart-pole")
-    hdr = f"{'order':>5}{'naive [s]':>14}{'fast [s]':>11}{'speed-up':>12}{'|dV| at x0':>12}{'|du| at x0':>12}"
+    print(f"(each run in a subprocess, timeout {args.naive_timeout:.0f} s; |dV|, |du|: difference of")
+    print(" V and u from fricctl.noc at x0 = (0.1, 0.2, -0.1, 0.3), a correctness cross-check)")
+    hdr = (f"{'order':>5}{'naive exp.':>12}{'naive total':>13}{'fast [s]':>10}{'speed-up':>11}"
+           f"{'|dV| at x0':>12}{'|du| at x0':>12}")
     print(hdr)
     print("-" * len(hdr))
     x0 = np.array([0.1, 0.2, -0.1, 0.3])
     orders = (3, 5) if args.quick else (3, 5, 7)
     for N in orders:
-        el, wall, Vv, uv = time_naive(N, args.naive_timeout)
+        r = time_naive(N, args.naive_timeout)
         pol, tt = fast[(4, N)]
-        if el is None:
-            print(f"{N:>5}{'> ' + format(wall, '.1f'):>14}{tt:>11.4f}{'> ' + format(wall / tt, '.0f') + 'x':>12}"
-                  f"{'-':>12}{'-':>12}   (timed out)")
+        te = "> %.1f" % r["wall"] if r["expansion"] is None else "%.2f" % r["expansion"]
+        if r["total"] is None:
+            print(f"{N:>5}{te:>12}{'> %.1f' % r['wall']:>13}{tt:>10.4f}{'> %.0fx' % (r['wall'] / tt):>11}"
+                  f"{'-':>12}{'-':>12}   timed out after degree {r['degree']} of u")
         else:
-            dV = abs(Vv - pol.value(x0))
-            du = abs(uv - pol(x0)[0])
-            print(f"{N:>5}{el:>14.2f}{tt:>11.4f}{el / tt:>11.0f}x{dV:>12.1e}{du:>12.1e}")
+            dV = abs(r["V"] - pol.value(x0))
+            du = abs(r["u"] - pol(x0)[0])
+            print(f"{N:>5}{te:>12}{r['total']:>13.2f}{tt:>10.4f}{r['total'] / tt:>10.0f}x"
+                  f"{dV:>12.1e}{du:>12.1e}")
 
 
 if __name__ == "__main__":

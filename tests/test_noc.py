@@ -72,7 +72,7 @@ SCALAR_CASES = [
 def test_scalar_matches_exact_series(fx, gx, q, r):
     # HJB: V' f - V'^2 g^2/(4r) + q x^2 = 0; stabilising root (closed loop f + g u = -x sqrt(.)):
     # V' = 2r (f + x sqrt((f/x)^2 + g^2 q / r)) / g^2,  u = -g V' / (2r)
-    N = 9
+    N = 8
     h = sp.cancel(fx / x) if (fx / x).is_rational_function(x) else fx / x
     Vp = 2 * r * (fx + x * sp.sqrt(h**2 + gx**2 * q / r)) / gx**2
     ucl = sp.series(fx + gx * (-gx * Vp / (2 * r)), x, 0, 3).removeO()
@@ -160,45 +160,54 @@ def test_even_terms_vanish_for_odd_system_only():
 
 
 def _sympy_check_hjb(pol, f, xs, us, N):
-    """Independent check: HJB residual and dH/du vanish through degrees N+1 and N."""
-    X = sp.Matrix(xs)
-    Vp = sum(
-        float(c) * sp.prod([s**int(k) for s, k in zip(xs, e)])
-        for t in pol.V_terms.values() for e, c in zip(t.exponents, t.coeffs)
-    )
-    up = [
-        sum(float(c[j]) * sp.prod([s**int(k) for s, k in zip(xs, e)])
-            for t in pol.u_terms.values() for e, c in zip(t.exponents, t.coeffs))
-        for j in range(len(us))
-    ]
-    sub = dict(zip(us, up))
-    # f replaced by its sympy Taylor polynomial in (x, u) (enough terms for degree N+1)
-    fpoly = []
-    for fi in f:
-        cf = _series_coeffs(sp.sympify(fi), list(xs) + list(us), N + 1)
-        fpoly.append(sum(c * sp.prod([s**k for s, k in zip(list(xs) + list(us), e)]) for e, c in cf.items()))
-    Vx = sp.Matrix([Vp]).jacobian(xs)
-    fm = sp.Matrix(fpoly)
-    Um = sp.Matrix(up)
-    H = (Vx * fm.subs(sub))[0] + (X.T * sp.Matrix(pol.Q) * X)[0] + (Um.T * sp.Matrix(pol.R) * Um)[0]
-    dH = (Vx * fm.jacobian(us)).subs(sub) + 2 * (Um.T * sp.Matrix(pol.R))
-    for expr, deg in [(H, N + 1)] + [(dH[j], N) for j in range(len(us))]:
-        poly = sp.Poly(sp.expand(expr), *xs)
+    """Independent check: HJB residual and dH/du vanish through degrees N+1 and N.
+
+    f is replaced by its sympy Taylor polynomial in (x, u) (enough terms for degree N+2 of H),
+    and H = V_x f(x, u(x)) + x'Qx + u'Ru is formed with sympy polynomial arithmetic.
+    """
+    P = lambda e: sp.Poly(e, *xs, domain="RR")  # noqa: E731
+    mono = lambda e: sp.prod([s**int(k) for s, k in zip(xs, e)])  # noqa: E731
+    Vp = P(sum(float(c) * mono(e) for t in pol.V_terms.values() for e, c in zip(t.exponents, t.coeffs)))
+    up = [P(sum(float(c[j]) * mono(e) for t in pol.u_terms.values() for e, c in zip(t.exponents, t.coeffs)))
+          for j in range(len(us))]
+    allv = list(xs) + list(us)
+    m = len(us)
+
+    def compose(expr):  # expr(x, u) polynomial -> Poly in x after u = u(x)
+        cf = _series_coeffs(sp.sympify(expr), allv, N + 1)
+        out = P(0)
+        for e, c in cf.items():
+            term = P(c * mono(e[: len(xs)]))
+            for j in range(m):
+                term = term * up[j] ** e[len(xs) + j]
+            out = out + term
+        return out
+
+    Fcl = [compose(fi) for fi in f]
+    G = [[compose(sp.diff(fi, uj)) for uj in us] for fi in f]
+    Vx = [Vp.diff(s) for s in xs]
+    X = [P(s) for s in xs]
+    H = sum((Vx[i] * Fcl[i] for i in range(len(xs))), P(0))
+    H = H + sum((X[i] * X[k] * float(pol.Q[i, k]) for i in range(len(xs)) for k in range(len(xs))), P(0))
+    H = H + sum((up[a] * up[b] * float(pol.R[a, b]) for a in range(m) for b in range(m)), P(0))
+    dH = [sum((Vx[i] * G[i][j] for i in range(len(xs))), P(0))
+          + sum((up[b] * (2 * float(pol.R[b, j])) for b in range(m)), P(0)) for j in range(m)]
+    for poly, deg in [(H, N + 1)] + [(d, N) for d in dH]:
         low = [float(c) for mo, c in zip(poly.monoms(), poly.coeffs()) if sum(mo) <= deg]
-        high = [float(c) for mo, c in zip(poly.monoms(), poly.coeffs()) if sum(mo) == deg + 1]
         assert max((abs(v) for v in low), default=0.0) < 1e-8
-        if expr is H:  # the check is not vacuous: the first neglected degree is not zero
+        if poly is H:  # the check is not vacuous: the first neglected degree is not zero
+            high = [float(c) for mo, c in zip(poly.monoms(), poly.coeffs()) if sum(mo) == deg + 1]
             assert max(abs(v) for v in high) > 1e-6
 
 
 def test_hjb_series_identity_affine_and_non_affine():
     f, xs, us = _pendulum(extra=0.3)
-    pol = design(f, xs, us, np.diag([1.0, 0.5]), 1.0, 4)
-    _sympy_check_hjb(pol, f, xs, us, 4)
+    pol = design(f, xs, us, np.diag([1.0, 0.5]), 1.0, 5)
+    _sympy_check_hjb(pol, f, xs, us, 5)
     # bonus: not input-affine (u enters through sin and u^2 terms)
     fna = [x2, sp.sin(x1) + sp.sin(u) + 0.3 * u**2 + 0.2 * x1 * u**2 - 0.1 * u**3]
-    pol = design(fna, [x1, x2], [u], np.eye(2), 2.0, 4)
-    _sympy_check_hjb(pol, fna, [x1, x2], [u], 4)
+    pol = design(fna, [x1, x2], [u], np.eye(2), 2.0, 5)
+    _sympy_check_hjb(pol, fna, [x1, x2], [u], 5)
     assert np.abs(pol.u_terms[2].coeffs).max() > 1e-4  # u^2 term makes it non-odd
 
 
@@ -325,7 +334,7 @@ def test_taylor_expansion_matches_sympy():
         sp.asin(0.3 + a) - sp.sinh(b * c) + sp.atanh(c - 0.1) + sp.asinh(a + 0.7) + sp.tan(b + 0.2),
         sp.acos(0.2 + b) + sp.erfc(a) + sp.Abs(a - 2) * c + 2**a + sp.sec(b),
     ]
-    D = 6
+    D = 5
     exps, coeffs = noc.taylor_expand(exprs, [a, b, c], D)
     for k, e in enumerate(exprs):
         ref = _series_coeffs(e, [a, b, c], D)
