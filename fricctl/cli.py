@@ -134,11 +134,14 @@ def validate(
 
 
 @app.command()
-def schema():
-    """Print the JSON Schema of experiment configs."""
-    from .config import json_schema
+def schema(markdown: bool = typer.Option(False, "--markdown", help="print the field reference as Markdown")):
+    """Print the JSON Schema of experiment configs (or the Markdown field reference)."""
+    from .config import config_reference_markdown, json_schema
 
-    typer.echo(json.dumps(json_schema(), indent=2))
+    if markdown:
+        typer.echo(config_reference_markdown())
+    else:
+        typer.echo(json.dumps(json_schema(), indent=2))
 
 
 def _register_optional():

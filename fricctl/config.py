@@ -287,6 +287,11 @@ class AADCompensator(_Model):
         None, description="[t0, t1] of the identification window; default: last half of the run"
     )
     frequencies_hz: list[PositiveFloat] | None = Field(None, description="skip identification and use these")
+    bias: Literal["none", "estimate", "cancel"] = Field(
+        "none",
+        description="constant term in the regressor: none (sinusoids only, seed law); estimate (absorbs the DC "
+        "part of d so it does not wind up θ, not fed to u); cancel (also added to u: adaptive integral action)",
+    )
 
     @field_validator("gamma")
     @classmethod
@@ -553,3 +558,45 @@ def json_schema() -> dict:
 
 def is_finite_number(x) -> bool:
     return isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def config_reference_markdown() -> str:
+    """Markdown reference of every config field (type, default, description), from the models."""
+    import typing
+
+    def tname(ann) -> str:
+        s = str(ann).replace("typing.", "")
+        s = s.replace("<class '", "").replace("'>", "")
+        s = s.replace("fricctl.config.", "")
+        if "Annotated[" in s:  # drop pydantic constraint metadata: keep the base type
+            base = s.split("Annotated[", 1)[1].split(",", 1)[0]
+            s = f"{base} or None" if s.startswith("Optional") else base
+        return s.replace("|", "\\|")
+
+    seen: set = set()
+    lines = ["# Config reference", "", "Generated from `fricctl/config.py` (`fricctl schema --markdown`). "
+             "Unknown keys are errors. Units: SI (m, kg, s, N, rad).", ""]
+
+    def walk(model, prefix: str, title: str):
+        if model in seen and prefix:
+            pass
+        seen.add(model)
+        lines.extend([f"## {title}", "", (model.__doc__ or "").strip().splitlines()[0] if model.__doc__ else "", "",
+                      "| field | type | default | description |", "|---|---|---|---|"])
+        subs = []
+        for name, f in model.model_fields.items():
+            d = f.default
+            if isinstance(d, BaseModel):
+                d = "(see below)"
+            lines.append(f"| `{prefix}{name}` | {tname(f.annotation)} | `{d}` | {(f.description or '').replace('|', '/')} |")
+            ann = f.annotation
+            for arg in (typing.get_args(ann) or (ann,)):
+                for a2 in (typing.get_args(arg) or (arg,)):
+                    if isinstance(a2, type) and issubclass(a2, BaseModel):
+                        subs.append((a2, f"{prefix}{name}.", f"`{prefix}{name}` — {a2.__name__}"))
+        lines.append("")
+        for m, p, t in subs:
+            walk(m, p, t)
+
+    walk(Config, "", "Config (top level)")
+    return "\n".join(lines) + "\n"
