@@ -98,6 +98,9 @@ def claim_a(runs, sweeps) -> Claim:
     if el is None or en is None:
         return Claim("a", st, "not evaluated (missing ise_position)", "–", crit)
     ev = f"ise_position NOC{N.order} {_f(en)} vs LQR {_f(el)} m² s (ratio {_f(en / el if el else math.inf)})"
+    cl, cn = _num(L.metrics.get("cost")), _num(N.metrics.get("cost"))
+    if cl is not None and cn is not None:
+        ev += f"; for information, cost J NOC {_f(cn)} vs LQR {_f(cl)}"
     if not _stab(N) or not _stab(L):
         ev += f"; stabilised: NOC {_stab(N)}, LQR {_stab(L)}"
     return Claim("a", st, "supported" if en < el else "not supported", ev, crit)
@@ -138,6 +141,9 @@ def claim_b(runs, sweeps) -> Claim:
     else:
         v = "not supported"
     ev = "; ".join(parts) + (f" (missing {'; '.join(missing)})" if missing else "")
+    th = sorted({_f(r.theta0) for r in runs if r.group in ("fig2", "fig3") and getattr(r, "theta0", None) is not None})
+    if th:
+        ev += f" [θ0 used: {', '.join(th)} rad]"
     return Claim("b", st, v, ev, crit)
 
 

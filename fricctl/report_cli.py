@@ -29,8 +29,9 @@ QUICK_DT_SAVE = 0.01
 
 #: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model,
 #: plus a design cost for NOC (measured on the 2-core reference box; the printed ETA is refined as runs finish)
-_RATE = {"none": 0.03, "viscous": 0.03, "coulomb": 0.08, "exponential": 0.08, "lugre": 0.06}
-_NOC_DESIGN = 4.0
+_RATE = {"none": 0.015, "viscous": 0.015, "coulomb": 0.02, "exponential": 0.02, "lugre": 0.05}
+_NOC_DESIGN = 1.0
+_REPORT = 20.0  # tables + figures
 
 
 @app.command()
@@ -84,7 +85,7 @@ def _estimate(cfg) -> float:
     if cfg.controller.kind == "noc":
         est += _NOC_DESIGN * max(1.0, (getattr(cfg.controller, "order", 3) / 5.0) ** 2)
     if cfg.compensator.kind == "aad":
-        est *= 2.5  # identification run + compensated run with observer states
+        est *= 4.0  # identification run + compensated run with observer states
     return est
 
 
@@ -149,7 +150,7 @@ def reproduce(
     sweep_est = 0.0
     if sweep_mod is not None and sweep_items:
         sweep_est = (60.0 if quick else 600.0) * len(sweep_items)
-    total = sum(est.values()) + sweep_est
+    total = sum(est.values()) + sweep_est + _REPORT
     mode = "quick" if quick else "full"
     typer.echo(f"reproduce ({mode}): {len(loaded)} run config(s) from {root}"
                + (f", {len(sweep_items)} sweep config(s)" if sweep_items and sweep_mod else "")
