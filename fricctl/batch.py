@@ -505,12 +505,13 @@ class BatchRun:
     metrics: dict
 
 
-def run_batch_metrics(cfgs: list[Config], step: float | None = None, engine: str = "auto"
+def run_batch_metrics(cfgs: list[Config], step: float | None = None, engine: str = "auto", **kw
                       ) -> tuple[list[BatchRun], BatchResult]:
-    """Integrate a batch and compute each row's metrics with :func:`fricctl.experiments.metrics_for`."""
+    """Integrate a batch (``run_batch(cfgs, step, engine=engine, **kw)``) and compute each row's
+    metrics with :func:`fricctl.experiments.metrics_for`."""
     from .experiments import metrics_for
 
-    res = run_batch(cfgs, step, engine=engine)
+    res = run_batch(cfgs, step, engine=engine, **kw)
     out = []
     for b, cfg in enumerate(cfgs):
         sim, u = res.sim_result(b)
