@@ -396,8 +396,17 @@ class Config(_Model):
 # --------------------------------------------------------------------------- loading
 
 
+def _field_path(loc) -> list:
+    """The user's field path: drop the union tag pydantic inserts after plant/controller/compensator
+    (only there — a user's unknown key may well be spelt 'none' or 'lqr')."""
+    loc = list(loc)
+    if len(loc) > 1 and loc[0] in ("plant", "controller", "compensator") and loc[1] in _UNION_TAGS:
+        del loc[1]
+    return loc
+
+
 def _loc(err: dict) -> str:
-    return ".".join(str(p) for p in err["loc"] if not (isinstance(p, str) and p in _UNION_TAGS))
+    return ".".join(str(p) for p in _field_path(err["loc"]))
 
 
 _UNION_TAGS = {"cartpole", "block", "lqr", "noc", "open_loop", "none", "aad"}
@@ -437,7 +446,7 @@ def format_validation_error(exc: ValidationError, source: str, text: str | None 
     if text is not None:
         try:
             node = yaml.compose(text)
-            path = [p for p in e["loc"] if not (isinstance(p, str) and p in _UNION_TAGS)]
+            path = _field_path(e["loc"])
             ln = _line_of(node, path) if node is not None else None
             if ln:
                 where = f"{source}:{ln}"
