@@ -275,17 +275,23 @@ class AADBlock:
     f_design: Callable[[float], float]
     P0: float = 0.0
     theta0: np.ndarray | None = None
+    bias: str = "none"
     _gain: np.ndarray = field(default_factory=lambda: np.zeros(0))
     _phase: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self):
         self.omegas = np.asarray(self.omegas, dtype=float).reshape(-1)
-        n = 2 * self.omegas.size
+        if self.bias not in ("none", "estimate", "cancel"):
+            raise ValueError(f"compensator.bias: unknown {self.bias!r}")
+        n = 2 * self.omegas.size + (self.bias != "none")
         g = np.asarray(self.gamma, dtype=float).reshape(-1)
         if g.size == 1:
             g = np.full(n, g[0])
+        elif g.size == n - 1 and self.bias != "none":
+            g = np.append(g, g.mean())  # bias gain: mean of the given diagonal
         if g.size != n:
-            raise ValueError(f"compensator.gamma: expected a scalar or {n} values (2 per frequency), got {g.size}")
+            raise ValueError(f"compensator.gamma: expected a scalar or {n} values (2 per frequency"
+                             f"{', +1 for the bias' if self.bias != 'none' else ''}), got {g.size}")
         self.gamma = g
         lam = self.bandwidth
         if self.source == "observer":
@@ -301,19 +307,25 @@ class AADBlock:
         return 2 * self.omegas.size
 
     @property
+    def n_bias(self) -> int:
+        return 0 if self.bias == "none" else 1
+
+    @property
     def n_states(self) -> int:
-        return self.n_theta + 1
+        return self.n_theta + self.n_bias + 1
 
     @property
     def state_names(self) -> tuple[str, ...]:
         names = []
         for j in range(self.omegas.size):
             names += [f"aad_alpha{j + 1}_1", f"aad_alpha{j + 1}_2"]
+        if self.n_bias:
+            names.append("aad_bias")
         return tuple(names) + ("aad_Phat",)
 
     def initial_state(self) -> np.ndarray:
         th = np.zeros(self.n_theta) if self.theta0 is None else np.asarray(self.theta0, dtype=float)
-        return np.concatenate([th, [self.P0]])
+        return np.concatenate([th, np.zeros(self.n_bias), [self.P0]])
 
     # -- signals
     def regressor(self, t: float) -> np.ndarray:
@@ -336,22 +348,26 @@ class AADBlock:
         return self.bandwidth * (xs[-1] - self.momentum(xp))
 
     def output(self, t, xp, xs) -> float:
-        """d̂ = θᵀψ, added to the control."""
-        if self.n_theta == 0:
-            return 0.0
-        return float(xs[: self.n_theta] @ self.regressor(t))
+        """d̂ = θᵀψ (+ b with ``bias='cancel'``), added to the control."""
+        out = float(xs[: self.n_theta] @ self.regressor(t)) if self.n_theta else 0.0
+        if self.bias == "cancel":
+            out += float(xs[self.n_theta])
+        return out
 
     def derivative(self, t, xp, xs, u, F) -> np.ndarray:
-        """[θ̇, P̂̇] with θ̇ = Γ ε ψ_f, ε = (y − θᵀψ_f)/(1 + ψ_fᵀψ_f), P̂̇ = u − F_design(v) − r."""
+        """[θ̇, (ḃ), P̂̇]: θ̇ = Γ ε φ, ε = (y − θᵀφ)/(1 + φᵀφ), φ = [ψ_f (, 1)]; P̂̇ = u − F_design(v) − r."""
         out = np.empty(self.n_states)
         r = self.observer_output(xp, xs)
         out[-1] = u - self.f_design(xp[2]) - r
-        if self.n_theta:
+        n = self.n_theta + self.n_bias
+        if n:
             y = r if self.source == "observer" else F - self.f_design(xp[2])
-            psi = self.filtered_regressor(t)
-            th = xs[: self.n_theta]
-            eps = (y - th @ psi) / (1.0 + psi @ psi)
-            out[: self.n_theta] = self.gamma * eps * psi
+            phi = self.filtered_regressor(t)
+            if self.n_bias:
+                phi = np.append(phi, 1.0)
+            th = xs[:n]
+            eps = (y - th @ phi) / (1.0 + phi @ phi)
+            out[:n] = self.gamma * eps * phi
         return out
 
     def amplitudes_phases(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -381,7 +397,7 @@ class DisturbedLoop:
 # --------------------------------------------------------------------------- orchestration
 
 
-def make_block(cfg, info, omegas, gamma, source=None) -> AADBlock:
+def make_block(cfg, info, omegas, gamma, source=None, bias="none") -> AADBlock:
     """AADBlock for ``cfg`` (design parameters, F_design, P(0) from the initial state)."""
     from .experiments import design_params
 
@@ -393,7 +409,7 @@ def make_block(cfg, info, omegas, gamma, source=None) -> AADBlock:
     P0 = (params.M + params.m) * ic.v + params.m * params.l * ic.omega * np.cos(ic.theta)
     return AADBlock(omegas=np.asarray(omegas, dtype=float), gamma=np.asarray(gamma, dtype=float),
                     source=source or comp.source, bandwidth=comp.observer_bandwidth, params=params,
-                    f_design=f_design, P0=float(P0))
+                    f_design=f_design, P0=float(P0), bias=bias)
 
 
 def _simulate(cfg, ctrl, block, t_final, disturbance):
@@ -418,17 +434,40 @@ def _signals(loop, sim, block: AADBlock, disturbance):
     dext = np.array([disturbance(tt) for tt in sim.t]) if disturbance is not None else 0.0
     d_true = sim.friction + dext - fd
     theta = xs[:, : block.n_theta]
+    bias = xs[:, block.n_theta] if block.n_bias else np.zeros(sim.t.size)
     if block.n_theta:
         wt = np.outer(sim.t, block.omegas)
         psi = np.stack([np.sin(wt), np.cos(wt)], axis=-1).reshape(sim.t.size, -1)
         d_hat = np.sum(theta * psi, axis=1)
     else:
         d_hat = np.zeros(sim.t.size)
-    return r, d_true, d_hat, theta
+    if block.bias == "cancel":
+        d_hat = d_hat + bias
+    return r, d_true, d_hat, theta, bias
+
+
+def tail_oscillation(cfg, sim) -> dict:
+    """Separate oscillation from creep in the tail (the shared ``lc_amplitude`` counts both).
+
+    ``p_drift`` = change of the least-squares line through p over the tail (m);
+    ``lc_amplitude_detrended`` = half peak-to-peak of p minus that line (m).
+    """
+    t = sim.t
+    if t.size < 4:
+        return {}
+    tail = t >= t[-1] - cfg.metrics.tail_fraction * (t[-1] - t[0])
+    tt, pt = t[tail], sim.x[tail, 0]
+    if tt.size < 4 or not np.all(np.isfinite(pt)):
+        return {}
+    c = np.polyfit(tt - tt[0], pt, 1)
+    res = pt - np.polyval(c, tt - tt[0])
+    return {"p_drift": float(c[0] * (tt[-1] - tt[0])), "lc_amplitude_detrended": float(0.5 * np.ptp(res))}
 
 
 METRIC_ROWS = [
     ("lc_amplitude", "limit cycle p [m]", "{:.4g}"),
+    ("lc_amplitude_detrended", "  same, p detrended [m]", "{:.4g}"),
+    ("p_drift", "  p drift over tail [m]", "{:.4g}"),
     ("lc_amplitude_theta", "limit cycle θ [rad]", "{:.4g}"),
     ("lc_frequency_hz", "limit-cycle freq [Hz]", "{:.4g}"),
     ("steady_state_error", "steady-state error [m]", "{:.4g}"),
@@ -490,7 +529,7 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
 
     # ---- 1. identification run: same loop, no compensation (observer only, θ empty)
     id_loop, id_sim, id_U = _simulate(cfg, ctrl, mon, T_id, disturbance)
-    r_id, d_id, _, _ = _signals(id_loop, id_sim, mon, disturbance)
+    r_id, d_id, _, _, _ = _signals(id_loop, id_sim, mon, disturbance)
     y_id = r_id if comp.source == "observer" else d_id
     win = tuple(comp.id_window) if comp.id_window else (0.5 * T_id, T_id)
     ident = None
@@ -512,19 +551,24 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
             id_status = f"identification failed ({exc}); no compensation"
     omegas = 2 * np.pi * f_hz
     g = np.asarray(comp.gamma, dtype=float).reshape(-1)
-    if g.size not in (1, 2 * omegas.size) and omegas.size:
-        raise DesignError(f"compensator.gamma: expected a scalar or {2 * omegas.size} values (2 per frequency), got {g.size}")
-    if omegas.size == 0:
+    bias = comp.bias
+    if omegas.size == 0 and bias == "none":
         g = np.zeros(0)
 
     # ---- 2. compensated run
-    block = make_block(cfg, info, omegas, g)
+    try:
+        block = make_block(cfg, info, omegas, g, bias=bias)
+    except ValueError as exc:
+        raise DesignError(str(exc)) from None
+    g = block.gamma
     loop, sim, U = _simulate(cfg, ctrl, block, T, disturbance)
-    r, d_true, d_hat, theta = _signals(loop, sim, block, disturbance)
+    r, d_true, d_hat, theta, b_t = _signals(loop, sim, block, disturbance)
     A, phi = block.amplitudes_phases(theta)
 
     before = metrics_for(cfg, id_sim, id_U[:, 0] if id_U.size else np.zeros(0), info)
     after = metrics_for(cfg, sim, U[:, 0] if U.size else np.zeros(0), info)
+    before.update(tail_oscillation(cfg, id_sim))
+    after.update(tail_oscillation(cfg, sim))
     keys = [k for k, _, _ in METRIC_ROWS] + ["status", "cost"]
     metrics = {}
     for k in keys:
@@ -541,12 +585,14 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
         metrics["aad_tail_rms_d_true"] = float(np.sqrt(np.mean(d_true[tail] ** 2)))
         metrics["aad_tail_rms_estimation_error"] = float(np.sqrt(np.mean((d_true[tail] - d_hat[tail]) ** 2)))
 
-    gamma_attr = g.tolist() if g.size != 1 else float(g[0])
+    uniform = g.size > 0 and np.all(g == g[0])
+    gamma_attr = float(g[0]) if uniform else (g.tolist() if g.size else comp.gamma)
     attrs = {
         "source": src_label,
-        "gamma": gamma_attr if omegas.size else comp.gamma,
+        "gamma": gamma_attr,
         "bandwidth": comp.observer_bandwidth,
         "harmonics": int(omegas.size),
+        "bias": bias,
         "harmonics_requested": comp.harmonics,
         "power_threshold": comp.power_threshold,
         "identification": id_status,
@@ -563,6 +609,7 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
         "d_observer": r,
         "d_true": d_true,
         "theta": theta,
+        "bias": b_t,
         "amplitude": A,
         "phase": phi,
         "frequencies_hz": f_hz,
@@ -587,7 +634,9 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
         attrs["bin_hz"] = ident.bin_hz
         attrs["nls_refinement"] = "ok" if ident.nls_ok else "failed (parabolic estimates kept)"
     fl = ", ".join(f"{f:.4g}" for f in f_hz) or "none"
-    g_txt = f"{g[0]:g}" if g.size == 1 else ("diag" if g.size else "-")
+    g_txt = f"{g[0]:g}" if uniform else ("diag(" + ", ".join(f"{x:g}" for x in g) + ")" if g.size else "-")
+    if bias != "none":
+        g_txt += f", bias {bias}"
     header = (f"AAD before/after (source: {src_label}; Γ = {g_txt}, λ = {comp.observer_bandwidth:g} rad/s; "
               f"frequencies [Hz]: {fl}; {id_status})")
     table = before_after_table(before, after, header)

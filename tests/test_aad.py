@@ -283,3 +283,75 @@ def test_augmented_lugre_design_is_refused():
     ctrl, info = build_controller(cfg)
     with pytest.raises(DesignError, match="augmented LuGre"):
         run_with_aad(cfg, ctrl, info)
+
+
+# --------------------------------------------------------------------------- LuGre plant (headline config)
+
+
+def _run_cli(tmp_path, capsys, *sets):
+    import h5py
+
+    from fricctl.cli import main
+
+    out = tmp_path / "aad.h5"
+    args = ["run", str(ROOT / "configs" / "lugre_aad.yaml"), "-o", str(out)]
+    for s in sets:
+        args += ["--set", s]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    with h5py.File(out, "r") as f:
+        g = f["aad"]
+        ds = {k: g[k][()] for k in g if isinstance(g[k], h5py.Dataset)}
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
+        met = dict(g["metrics"].attrs)
+        run_met = dict(f["metrics"].attrs)
+    return text, ds, attrs, met, run_met
+
+
+def _check_lugre_improvement(ds, met):
+    # without AAD: a genuine limit cycle (the physics this compensator is for)
+    assert met["before_lc_amplitude"] > 0.1
+    assert met["before_lc_amplitude_theta"] > 0.03
+    # the frequency identified from d agrees with the oscillation frequency of p (independent estimates)
+    assert ds["frequencies_hz"][0] == pytest.approx(met["before_lc_frequency_hz"], rel=0.02)
+    # with AAD: the pendulum oscillation is gone, the cart's late-time motion is ≥ 10× smaller
+    # (measured: θ 0.057 → 3e-6 rad, p 0.177 → 0.004 m of slow creep into a stuck offset)
+    assert met["after_lc_amplitude_theta"] < 1e-3 * met["before_lc_amplitude_theta"]
+    assert met["after_lc_amplitude"] < 0.1 * met["before_lc_amplitude"]
+    assert met["after_lc_amplitude_detrended"] < 0.05 * met["before_lc_amplitude"]
+    assert met["after_ise_angle"] < met["before_ise_angle"]
+    assert met["after_status"] == "success"
+
+
+def test_lugre_aad_observer_headline(tmp_path, capsys):
+    text, ds, attrs, met, run_met = _run_cli(tmp_path, capsys)
+    assert "AAD before/after" in text and "before (no AAD)" in text
+    assert attrs["source"] == "observer"
+    assert attrs["harmonics"] == 1
+    for k in ("d_hat", "d_observer", "d_true", "theta", "amplitude", "phase", "frequencies_hz", "spectrum_freqs",
+              "spectrum_magnitude", "id_p", "id_theta"):
+        assert k in ds
+    assert ds["theta"].shape == (ds["time"].size, 2)
+    # before/after metrics are merged into the run's metrics
+    assert run_met["after_lc_amplitude"] == pytest.approx(run_met["lc_amplitude"])
+    # the observer's r (measured signals only) is exactly the λ-low-pass of the true residual friction
+    # d = F − F_v v of the identification run: filter d (bilinear discretisation of λ/(s+λ)) and compare.
+    # (r − d itself is ≈ 40 % of rms d: the sharp stick-slip spikes of d are smoothed by the low-pass.)
+    from scipy.signal import lfilter
+
+    t, r, d = ds["id_time"], ds["id_disturbance"], ds["id_d_true"]
+    a = attrs["bandwidth"] * (t[1] - t[0]) / 2
+    r_ref = lfilter([a / (1 + a), a / (1 + a)], [1.0, (a - 1) / (1 + a)], d)
+    late = t > 5.0
+    rms_d = np.sqrt(np.mean(d[late] ** 2))
+    assert np.sqrt(np.mean((r - r_ref)[late] ** 2)) < 0.01 * rms_d
+    assert np.sqrt(np.mean((r - d)[late] ** 2)) > 0.1 * rms_d  # the comparison above is not vacuous
+    _check_lugre_improvement(ds, met)
+
+
+@pytest.mark.slow
+def test_lugre_aad_oracle(tmp_path, capsys):
+    text, ds, attrs, met, _ = _run_cli(tmp_path, capsys, "compensator.source=oracle")
+    assert attrs["source"].startswith("oracle (idealised")
+    assert "oracle (idealised" in text
+    _check_lugre_improvement(ds, met)
