@@ -12,10 +12,16 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
+import os
 import statistics
 import sys
 import time
 from pathlib import Path
+
+# The design works on small matrices: BLAS threads only add overhead (tens of ms per LAPACK call
+# on a loaded machine). Set before numpy is imported; an explicit setting in the caller wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import numpy as np
 import scipy.linalg as sla
@@ -211,6 +217,8 @@ def main(argv=None):
     cp4 = cartpole(False)
     cp5 = cartpole(True)
     print(f"cart-pole model source: {cp4[3]}")
+    print(f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     systems = [
         ("pendulum", 2, pendulum()),
         ("cart-pole", 4, cp4[:3]),

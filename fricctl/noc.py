@@ -62,7 +62,12 @@ Numerics
   numeric truncated-power-series algebra (add, multiply, compose with univariate series of
   exp, sin, cos, log, powers, tanh, erf, atan, ...): exact to float precision and fast.
 * Each :math:`\mathcal L_d` is assembled as a sparse matrix on the monomial basis (at most
-  :math:`n^2` entries per column) and solved by a sparse LU (``scipy.sparse.linalg.splu``).
+  :math:`n^2` entries per column). Small degrees are solved by a sparse LU
+  (``scipy.sparse.linalg.splu``). Large ones (fill-in makes the LU nearly dense) use the
+  complex Schur form :math:`A+BK = Z T Z^H`: in :math:`y = Z^H x` the operator is lower
+  triangular in the sorted-multi-index order (diagonal :math:`\sum_i \alpha_i T_{ii}`), so
+  it is solved by substitution; the basis change :math:`p(x) \mapsto p(Zy)` is applied as a
+  product of elementary shears from an LU factorisation of Z, never as a dense matrix.
 """
 
 from __future__ import annotations
@@ -644,7 +649,8 @@ class NOCPolicy:
     V_terms : dict[int, HomogeneousTerm]
         Degrees 2..N+1 of V; ``coeffs`` shape (n_monomials,).
     design_time : DesignTiming
-        ``expansion``, ``recursion`` and ``total`` seconds (``float(design_time)`` is the total).
+        ``expansion`` (Taylor series of f), ``recursion`` (Riccati + degrees 3..N+1) and
+        ``total`` seconds (``float(design_time)`` is the total).
     closed_loop_eigenvalues : ndarray
         Eigenvalues of A + BK.
     """
@@ -872,7 +878,11 @@ def design(
         raise ValueError(f"unknown solver {solver!r} (use 'auto', 'splu', 'schur' or 'dense')")
     states = tuple(np.atleast_1d(np.asarray(states, dtype=object)).ravel())
     inputs = tuple(np.atleast_1d(np.asarray(inputs, dtype=object)).ravel())
-    f = tuple(sp.sympify(e) for e in (list(f) if not isinstance(f, sp.Basic) else [f]))
+    if isinstance(f, sp.MatrixBase):
+        f = list(f)
+    elif isinstance(f, sp.Basic):
+        f = [f]
+    f = tuple(sp.sympify(e) for e in f)
     n, m = len(states), len(inputs)
     if n == 0 or m == 0:
         raise ValueError("need at least one state and one input")
