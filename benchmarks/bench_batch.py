@@ -1,0 +1,142 @@
+"""Benchmark: batched integrator (fricctl.batch) vs a plain per-trajectory scipy solve_ivp loop.
+
+Run: ``python benchmarks/bench_batch.py`` (``--quick`` for a smaller grid).
+
+1. **Per-trajectory time at equal accuracy.** LuGre plant, LQR on the viscous design, 20 s runs
+   from a spread of (θ0, ω0). A reference per trajectory comes from the scipy path at
+   DOP853 rtol 1e-11. The batch (numba DP5, default tolerances) integrates a batch of rows; its
+   error is max |Δp| on the save grid against the references. The scipy loop
+   (``fricctl.experiments.simulate_loop`` — event-driven solve_ivp, one trajectory at a time) is
+   then run over a ladder of rtol, and the loosest rtol whose error is ≤ the batch's error gives the
+   scipy time at equal accuracy. The same is done for the hard Coulomb model (numpy RK4 +
+   stick/slip time stepping against the event-driven stick/slip state machine).
+2. **Domain-of-attraction grid.** 100 × 100 (θ0, ω0), LuGre plant, 20 s each, dt_save = 0.01 s:
+   integration plus metrics (``fricctl.metrics.compute_metrics`` per trajectory), in chunks,
+   wall-clock time on this machine (numba threads use every core).
+
+Timings are wall-clock and include whatever else runs on the machine: the ratios are measured in
+the same run, so they are comparable; absolute times are not.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from fricctl.batch import run_batch, run_batch_metrics
+from fricctl.config import set_dotted, validate
+from fricctl.experiments import build_controller, build_loop, simulate_loop
+
+BASE = {
+    "plant": {"kind": "cartpole", "friction": {"model": "lugre"}},
+    "controller": {"kind": "lqr", "design": {"model": "viscous"}},
+    "simulation": {"t_final": 20.0, "dt_save": 0.01},
+}
+
+
+def cfgs_for(model, thetas, omegas, **sim):
+    d = set_dotted(BASE, "plant.friction.model", model)
+    for k, v in sim.items():
+        d = set_dotted(d, f"simulation.{k}", v)
+    return [validate(set_dotted(set_dotted(d, "plant.initial.theta", float(th)), "plant.initial.omega", float(om)))
+            for th, om in zip(thetas, omegas)]
+
+
+def scipy_loop(cfgs):
+    """Plain loop: one event-driven solve_ivp per trajectory (the single-run path)."""
+    out = []
+    t0 = time.perf_counter()
+    for c in cfgs:
+        ctrl, _ = build_controller(c)
+        sim, _ = simulate_loop(c, build_loop(c, ctrl))
+        out.append(sim.x[:, 0] if sim.success else None)
+    return out, (time.perf_counter() - t0) / len(cfgs)
+
+
+def err(xs, refs):
+    e = 0.0
+    for x, r in zip(xs, refs):
+        if x is None or r is None or x.shape != r.shape:
+            return np.inf
+        e = max(e, float(np.max(np.abs(x - r))))
+    return e
+
+
+def equal_accuracy(model, n_sample, n_batch, rtols, method, engine, step=None):
+    rng = np.random.default_rng(0)
+    th = rng.uniform(-0.35, 0.35, n_batch)
+    om = rng.uniform(-1.0, 1.0, n_batch)
+    th[:n_sample] = np.linspace(-0.3, 0.3, n_sample)
+    om[:n_sample] = np.linspace(0.5, -0.5, n_sample)
+    ref_cfgs = cfgs_for(model, th[:n_sample], om[:n_sample], method="DOP853", rtol=1e-11, atol=1e-13)
+    refs, _ = scipy_loop(ref_cfgs)
+    cfgs = cfgs_for(model, th, om)
+    t0 = time.perf_counter()
+    res = run_batch(cfgs, step=step, engine=engine)
+    t_batch = (time.perf_counter() - t0) / n_batch
+    e_batch = err([res.x[b, :, 0] for b in range(n_sample)], refs)
+    rows = []
+    chosen = None
+    for rt in rtols:
+        xs, t_s = scipy_loop(cfgs_for(model, th[:n_sample], om[:n_sample], method=method, rtol=rt, atol=rt * 1e-2))
+        e = err(xs, refs)
+        rows.append((rt, e, t_s))
+        if e <= e_batch and chosen is None:
+            chosen = (rt, e, t_s)
+    if chosen is None:  # scipy never reached the batch's accuracy on the ladder: take the tightest
+        chosen = rows[-1]
+    return dict(model=model, engine=res.engine, n_batch=n_batch, t_batch=t_batch, e_batch=e_batch,
+                ladder=rows, chosen=chosen, ratio=chosen[2] / t_batch)
+
+
+def doa_grid(n, chunk):
+    th = np.linspace(-0.8, 0.8, n)
+    om = np.linspace(-3.0, 3.0, n)
+    TH, OM = np.meshgrid(th, om, indexing="ij")
+    t0 = time.perf_counter()
+    cfgs = cfgs_for("lugre", TH.ravel(), OM.ravel())
+    t_cfg = time.perf_counter() - t0
+    stab = np.zeros(TH.size, bool)
+    t_int = 0.0
+    for s in range(0, len(cfgs), chunk):
+        runs, res = run_batch_metrics(cfgs[s:s + chunk])
+        t_int += res.wall_time
+        stab[s:s + chunk] = [r.metrics["stabilized"] for r in runs]
+    total = time.perf_counter() - t0
+    return dict(n=n, total=total, t_cfg=t_cfg, t_int=t_int, stabilized=int(stab.sum()),
+                max_theta=float(np.max(np.abs(TH.ravel()[stab & (OM.ravel() == om[np.argmin(np.abs(om))])]), initial=0)))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="smaller batch and grid")
+    a = ap.parse_args()
+    nb = 256 if a.quick else 1024
+    ngrid = 30 if a.quick else 100
+    # warm up (numba compile / cache load) outside the timings
+    run_batch(cfgs_for("lugre", [0.1], [0.0]))
+    rtols = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
+    results = [
+        equal_accuracy("lugre", 6, nb, rtols, "LSODA", "auto"),
+        equal_accuracy("coulomb", 6, nb // 4, rtols, "DOP853", "numpy", step=5e-4),
+    ]
+    print("\n== per-trajectory time at equal accuracy (20 s runs) ==")
+    print(f"{'plant':<9} {'batch engine':<13} {'rows':>5} {'batch ms/traj':>14} {'batch max|dp|':>14} "
+          f"{'scipy rtol':>10} {'scipy max|dp|':>14} {'scipy ms/traj':>14} {'ratio':>8}")
+    for r in results:
+        rt, e, ts = r["chosen"]
+        print(f"{r['model']:<9} {r['engine']:<13} {r['n_batch']:>5} {r['t_batch'] * 1e3:>14.3f} {r['e_batch']:>14.2e} "
+              f"{rt:>10.0e} {e:>14.2e} {ts * 1e3:>14.1f} {ts / r['t_batch']:>7.1f}x")
+    for r in results:
+        print(f"  scipy ladder ({r['model']}): " + ", ".join(f"rtol {rt:.0e}: err {e:.1e}, {t * 1e3:.0f} ms" for rt, e, t in r["ladder"]))
+    g = doa_grid(ngrid, 2500)
+    print(f"\n== domain of attraction {ngrid}x{ngrid}, LuGre, 20 s each ==")
+    print(f"total {g['total']:.1f} s (configs {g['t_cfg']:.1f} s, integration {g['t_int']:.1f} s, "
+          f"metrics {g['total'] - g['t_cfg'] - g['t_int']:.1f} s); stabilised {g['stabilized']}/{ngrid * ngrid}; "
+          f"target < 60 s: {'met' if g['total'] < 60 else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()
