@@ -177,13 +177,28 @@ def main(argv: list[str] | None = None) -> int:
         typer.echo("fricctl: interrupted; nothing partial was written under a final name", err=True)
         return 130
     except Exception as exc:  # click usage errors and the like
-        import click
-
-        if isinstance(exc, click.exceptions.ClickException):
+        if not _is_click_exception(exc):
+            raise
+        if type(exc).__name__ == "NoArgsIsHelpError":  # bare `fricctl`: show the help
             exc.show()
             return exc.exit_code
-        raise
+        ctx = getattr(exc, "ctx", None)
+        sub = f" {ctx.info_name}" if ctx is not None and ctx.parent is not None else ""
+        hint = f" (see `fricctl{sub} --help`)" if exc.exit_code == 2 else ""
+        typer.echo(f"fricctl: error: {exc.format_message()}{hint}", err=True)
+        return exc.exit_code
     return 0
+
+
+def _is_click_exception(exc) -> bool:
+    """Click's exceptions — typer ≥ 0.16 vendors click as ``typer._click``, so check both."""
+    classes = []
+    for mod in ("click.exceptions", "typer._click.exceptions"):
+        try:
+            classes.append(__import__(mod, fromlist=["ClickException"]).ClickException)
+        except (ImportError, AttributeError):
+            pass
+    return isinstance(exc, tuple(classes))
 
 
 if __name__ == "__main__":  # pragma: no cover
