@@ -548,8 +548,11 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> tuple[C
     """Load, override (``--set``) and validate a YAML config. Returns (config, raw mapping)."""
     data, text = read_yaml(path)
     for expr in overrides or []:
-        key, value = parse_set(expr)
-        data = set_dotted(data, key, value)
+        try:
+            key, value = parse_set(expr)
+            data = set_dotted(data, key, value)
+        except ConfigError as exc:  # name the file too: the override may clash with it
+            raise ConfigError(f"{path}: {exc}") from None
         text = None  # line numbers refer to the file, not the overridden mapping
     if "name" not in data:
         data = {**data, "name": Path(path).stem}
