@@ -148,14 +148,19 @@ def claim_b(runs, sweeps) -> Claim:
 
 
 def _before_after(metrics):
-    before = after = None
-    kb = ka = None
-    for k, v in metrics.items():
-        lk = k.lower()
-        if "lc_amplitude" in lk and "theta" not in lk and "before" in lk and _num(v) is not None:
-            before, kb = _num(v), k
-        if "lc_amplitude" in lk and "theta" not in lk and "after" in lk and _num(v) is not None:
-            after, ka = _num(v), k
+    """(before, after, key_before, key_after) lc amplitude of p; exact keys preferred."""
+    def find(word):
+        exact = f"{word}_lc_amplitude"
+        if _num(metrics.get(exact)) is not None:
+            return _num(metrics[exact]), exact
+        for k in sorted(metrics):
+            lk = k.lower()
+            if "lc_amplitude" in lk and "theta" not in lk and word in lk and _num(metrics[k]) is not None:
+                return _num(metrics[k]), k
+        return None, None
+
+    before, kb = find("before")
+    after, ka = find("after")
     if before is not None and after is None and _num(metrics.get("lc_amplitude")) is not None:
         after, ka = _num(metrics["lc_amplitude"]), "lc_amplitude"
     return before, after, kb, ka
@@ -172,8 +177,14 @@ def claim_c(runs, sweeps) -> Claim:
         if before is not None and after is not None:
             ratio = after / before if before > 0 else math.inf
             ev = f"{r.name}: {ka} {_f(after)} m vs {kb} {_f(before)} m (ratio {_f(ratio)}), stabilised {_stab(r)}"
+            sb, sa = _num(r.metrics.get("before_steady_state_error")), _num(r.metrics.get("after_steady_state_error"))
+            if sb is not None and sa is not None:
+                ev += f"; for information, steady-state error before {_f(sb)} m, after {_f(sa)} m"
             ok = before > 0 and after <= 0.1 * before
-            return Claim("c", st, "supported" if ok else "not supported", ev, crit)
+            verdict = "supported" if ok else "not supported"
+            if ok and sa is not None and abs(sa) > max(0.05, 2 * abs(sb or 0.0)):
+                verdict += f" (but the cart ends {_f(abs(sa))} m off the reference)"
+            return Claim("c", st, verdict, ev, crit)
     return Claim("c", st, f"not evaluated (missing before/after lc_amplitude metrics in {cands[0].name})", "–", crit)
 
 

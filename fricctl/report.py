@@ -684,6 +684,7 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
     if sf is not None and sa is not None and sf.size == sa.size:
         panels.append("spectrum")
     theta = on_t(_get(ds, ["theta", "theta_t", "alpha"], 2))
+    bias = on_t(_get(ds, ["bias", "theta_bias", "bias_estimate"], 1))
     if theta is not None and theta.shape[1]:
         panels.append("theta")
     amps = on_t(_get(ds, ["amplitude", "amplitudes", "A"], 2))
@@ -731,6 +732,8 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
         elif kind == "theta":
             for j in range(theta.shape[1]):
                 a.plot(tt, theta[:, j], lw=1.0, label=f"α_{j // 2 + 1},{1 + j % 2}")
+            if bias is not None:
+                a.plot(tt, bias, lw=1.0, color="k", ls="--", label="bias (constant regressor)")
             a.set_xlabel("time t [s]")
             a.set_ylabel("adapted parameter [N]")
             a.set_title("adapted parameters θ(t) = [α_11, α_12, α_21, …]")

@@ -245,6 +245,12 @@ def test_claims_that_fail_or_lack_inputs(report):
         assert evaluate_claims(runs, [])[2].verdict == "not supported"
     finally:
         a.metrics["after_lc_amplitude"] = 0.004
+    # (c) limit cycle gone but the cart parked far off the reference: said so in the verdict
+    a.metrics.update(before_steady_state_error=0.001, after_steady_state_error=0.31)
+    try:
+        assert evaluate_claims(runs, [])[2].verdict == "supported (but the cart ends 0.31 m off the reference)"
+    finally:
+        del a.metrics["before_steady_state_error"], a.metrics["after_steady_state_error"]
     # nothing given -> not evaluated, naming what is missing
     for cl in evaluate_claims([], []):
         assert cl.verdict.startswith("not evaluated (missing")
