@@ -185,7 +185,8 @@ def refine_frequencies(t, y, f0_hz, bin_hz) -> tuple[np.ndarray, bool]:
     return sol.x, True
 
 
-def identify(t, y, window: tuple[float, float], harmonics: int = 3, power_threshold: float = 0.05) -> Identification:
+def identify(t, y, window: tuple[float, float], harmonics: int = 3, power_threshold: float = 0.05,
+             lowpass: float | None = None) -> Identification:
     """Dominant frequencies of y(t) in ``window`` (see module docstring).
 
     Parameters
@@ -198,6 +199,10 @@ def identify(t, y, window: tuple[float, float], harmonics: int = 3, power_thresh
         Number of frequencies; 0 = automatic by ``power_threshold``.
     power_threshold : float
         Automatic mode: keep peaks whose power is at least this fraction of the strongest.
+    lowpass : float, optional
+        y is d through λ/(s + λ) with this λ (rad/s), as the observer's r is: the spectrum is divided
+        by |H(jω)| = 1/√(1 + (ω/λ)²) before peaks are ranked, and the fitted amplitudes and phases
+        are corrected by 1/|H| and +atan(ω/λ), so the result describes d, not r.
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -206,14 +211,21 @@ def identify(t, y, window: tuple[float, float], harmonics: int = 3, power_thresh
     if tw.size < 16:
         raise ValueError(f"identification window [{window[0]:g}, {window[1]:g}] s holds only {tw.size} samples")
     freqs, mag = hann_spectrum(tw, yw)
+    if lowpass is not None:
+        mag = mag * np.sqrt(1.0 + (2 * np.pi * freqs / lowpass) ** 2)
     bin_hz = float(freqs[1] - freqs[0])
     peaks = pick_peaks(mag, harmonics, power_threshold)
     coarse = np.array([parabolic_peak(mag, k) * bin_hz for k in peaks])
     fine, ok = refine_frequencies(tw, yw, coarse, bin_hz)
     coef, _ = fit_sinusoids(tw, yw, 2 * np.pi * fine)
     a1, a2 = coef[1::2], coef[2::2]
+    amps, phases = np.hypot(a1, a2), np.arctan2(a2, a1)
+    if lowpass is not None:
+        wl = 2 * np.pi * np.asarray(fine) / lowpass
+        amps = amps * np.sqrt(1.0 + wl**2)
+        phases = np.angle(np.exp(1j * (phases + np.arctan(wl))))
     return Identification(
-        frequencies_hz=np.asarray(fine), coarse_hz=coarse, amplitudes=np.hypot(a1, a2), phases=np.arctan2(a2, a1),
+        frequencies_hz=np.asarray(fine), coarse_hz=coarse, amplitudes=amps, phases=phases,
         spectrum_freqs=freqs, spectrum_magnitude=mag, bin_hz=bin_hz, window=(float(tw[0]), float(tw[-1])),
         nls_ok=ok, offset=float(coef[0]),
     )
@@ -542,7 +554,8 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
         id_status = f"identification run ended early ({id_sim.status}: {id_sim.message}); no compensation"
     else:
         try:
-            ident = identify(id_sim.t, y_id, win, comp.harmonics, comp.power_threshold)
+            ident = identify(id_sim.t, y_id, win, comp.harmonics, comp.power_threshold,
+                             lowpass=comp.observer_bandwidth if comp.source == "observer" else None)
             f_hz = ident.frequencies_hz
             if f_hz.size == 0:
                 id_status = "no spectral peak found; no compensation"

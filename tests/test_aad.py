@@ -235,6 +235,12 @@ def test_injected_identification_finds_frequencies(injected):
     # in fact far better than the 0.1 Hz bin spacing of the 10 s window
     assert np.max(np.abs(f - F_HZ)) < 1e-3
     assert extra["aad"]["attrs"]["bin_hz"] == pytest.approx(0.1, rel=1e-2)
+    # the offline fit of the observer's r, corrected for its low-pass λ/(s+λ), gives d's amplitude and
+    # phase (uncorrected, the 1.87 Hz phase would be off by atan(2π·1.87/50) = 0.23 rad)
+    ds = extra["aad"]["datasets"]
+    order = np.argsort(ds["frequencies_hz"])
+    assert ds["id_amplitudes"][order] == pytest.approx(AMP, rel=0.01)
+    assert ds["id_phases"][order] == pytest.approx(PHI, abs=0.02)
 
 
 def test_injected_adaptation_converges_to_true_amplitude_and_phase(injected):
