@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import List, Optional
 
 import typer
-
-from .config import ConfigError
 
 app = typer.Typer(
     add_completion=False,
@@ -155,9 +155,37 @@ def _register_optional():
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .store import ResultFileError
+    installed, prev_term = _sigterm_as_interrupt()
+    try:
+        return _main(argv)
+    finally:
+        if installed:
+            signal.signal(signal.SIGTERM, prev_term if prev_term is not None else signal.SIG_DFL)
 
-    _register_optional()
+
+def _sigterm_as_interrupt():
+    """SIGTERM (kill, timeout, a scheduler) cleans up like Ctrl-C: temp files removed, message."""
+    if threading.current_thread() is not threading.main_thread():
+        return False, None
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    try:
+        return True, signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):
+        return False, None
+
+
+def _main(argv: list[str] | None) -> int:
+    try:  # the heavy imports (scipy, sympy) take seconds: Ctrl-C during them is an interrupt too
+        from .config import ConfigError
+        from .store import ResultFileError
+
+        _register_optional()
+    except KeyboardInterrupt:
+        typer.echo("fricctl: interrupted while starting; nothing was written", err=True)
+        return 130
     try:
         # typer (non-standalone) turns Ctrl-C and typer.Exit(n) into a *returned* exit code
         rv = app(args=argv, standalone_mode=False)
