@@ -66,6 +66,9 @@ OBSERVER_LABEL = "observer"
 PEAK_FLOOR = 1e-3
 #: minimum separation (bins) between picked peaks; the Hann main lobe is ±2 bins wide
 PEAK_SEPARATION = 3
+#: a disturbance whose strongest spectral peak is below this amplitude (N) is not oscillating (e.g. a
+#: stuck cart: d is the constant holding force); nothing is compensated
+MIN_PEAK_AMPLITUDE = 1e-4
 
 
 # --------------------------------------------------------------------------- identification
@@ -557,8 +560,13 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
             ident = identify(id_sim.t, y_id, win, comp.harmonics, comp.power_threshold,
                              lowpass=comp.observer_bandwidth if comp.source == "observer" else None)
             f_hz = ident.frequencies_hz
+            peak = float(ident.spectrum_magnitude[1:].max()) if ident.spectrum_magnitude.size > 1 else 0.0
             if f_hz.size == 0:
                 id_status = "no spectral peak found; no compensation"
+            elif peak < MIN_PEAK_AMPLITUDE:
+                f_hz = np.zeros(0)
+                id_status = (f"no oscillation in the disturbance (largest spectral peak {peak:.2g} N < "
+                             f"{MIN_PEAK_AMPLITUDE:g} N); no compensation")
         except ValueError as exc:
             f_hz = np.zeros(0)
             id_status = f"identification failed ({exc}); no compensation"

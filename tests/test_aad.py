@@ -361,3 +361,40 @@ def test_lugre_aad_oracle(tmp_path, capsys):
     assert attrs["source"].startswith("oracle (idealised")
     assert "oracle (idealised" in text
     _check_lugre_improvement(ds, met)
+
+
+def test_bias_regressor_absorbs_a_constant():
+    """y = c + θ*ᵀψ: without a bias term θ cannot fit c (it winds up); with it θ → θ*, b → c."""
+    omegas = np.array([3.0])
+    theta_star, c = np.array([0.4, -0.3]), 0.8
+    xp = np.zeros(4)
+    out = {}
+    for bias in ("none", "estimate", "cancel"):
+        blk = AADBlock(omegas, np.array([4.0]), "oracle", 50.0, CartPoleParams(), lambda v: 0.0, bias=bias)
+        n = blk.n_theta + blk.n_bias
+
+        def f(t, th, blk=blk, n=n):
+            return blk.derivative(t, xp, np.append(th, 0.0), 0.0, c + theta_star @ blk.regressor(t))[:n]
+
+        sol = solve_ivp(f, (0, 40), np.zeros(n), rtol=1e-10, atol=1e-12, method="DOP853")
+        out[bias] = (blk, sol.y[:, -1])
+    blk, th = out["estimate"]
+    assert th[:2] == pytest.approx(theta_star, abs=1e-4)
+    assert th[2] == pytest.approx(c, abs=1e-4)
+    xs = np.append(th, 0.0)
+    assert blk.output(1.0, xp, xs) == pytest.approx(th[:2] @ blk.regressor(1.0))  # estimated, not fed to u
+    blk_c, th_c = out["cancel"]
+    assert blk_c.output(1.0, xp, np.append(th_c, 0.0)) == pytest.approx(th_c[:2] @ blk_c.regressor(1.0) + th_c[2])
+    # sinusoids only: the constant is not representable, θ keeps an error of the order of c
+    assert np.linalg.norm(out["none"][1] - theta_star) > 0.1 * c
+
+
+def test_no_oscillation_means_no_compensation():
+    cfg = frictionless_cfg()
+    ctrl, info = build_controller(cfg)
+    loop, sim, U, extra = run_with_aad(cfg, ctrl, info)  # no disturbance: the loop settles, d ≡ 0
+    a = extra["aad"]
+    assert a["attrs"]["harmonics"] == 0
+    assert "no compensation" in a["attrs"]["identification"]
+    assert np.all(U[:, 2] == 0.0)
+    assert sim.success
