@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import os
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -204,8 +203,8 @@ def time_naive(order, timeout):
 def time_fast(f, xs, us, Q, R, N, repeat=3):
     runs = [design(f, xs, us, Q, R, N) for _ in range(repeat)]
     tt = [r.design_time for r in runs]
-    med = lambda a: statistics.median(a)  # noqa: E731
-    return runs[-1], med([t.expansion for t in tt]), med([t.recursion for t in tt]), med([t.total for t in tt])
+    best = min(tt, key=lambda t: t.total)  # min of repeats: least disturbed by other load
+    return runs[-1], best.expansion, best.recursion, best.total
 
 
 def main(argv=None):
@@ -226,7 +225,7 @@ def main(argv=None):
         ("pendulum chain", 6, pendulum_chain(3)),
         ("pendulum chain", 8, pendulum_chain(4)),
     ]
-    print("\nDesign time of fricctl.noc.design (median of 3 runs, seconds)")
+    print("\nDesign time of fricctl.noc.design (best of 3 runs, seconds)")
     hdr = f"{'system':<16}{'n':>3}{'order':>6}{'monomials V':>12}{'expansion':>11}{'recursion':>11}{'total':>9}"
     print(hdr)
     print("-" * len(hdr))

@@ -903,7 +903,10 @@ def design(
     F = np.array([ev(e) for e in f])  # (n, Mj)
     scale = max(1.0, np.abs(F[:, jb.block(1)]).max())
     if np.abs(F[:, 0]).max() > 1e-10 * scale:
-        raise ValueError(f"f(0, 0) must be 0 (the origin an equilibrium), got {F[:, 0]}")
+        i = int(np.abs(F[:, 0]).argmax())
+        raise ValueError(
+            f"f(0, 0) must be 0 (the origin an equilibrium), but f[{i}](0, 0) = {F[i, 0]:.6g}"
+        )
     lin = F[:, jb.block(1)]
     A, B = lin[:, :n].copy(), lin[:, n:].copy()
     t_exp = time.perf_counter() - t0

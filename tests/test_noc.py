@@ -49,6 +49,19 @@ def _cartpole(M=0.57, m=0.23, l=0.3302, J=None, g=9.81, Fv=0.0):
     return [v, om, pdd, thdd], [p, th, v, om], [uu]
 
 
+def _lugre_cartpole(eps=1e-4):
+    """5-state cart-pole with the smoothed LuGre bristle state z (DESIGN.md §3-4, Table 1)."""
+    f, xs, us = _cartpole()
+    p, th, v, om = xs
+    z = sp.Symbol("z", real=True)
+    gv = (0.431 + (0.844 - 0.431) * sp.exp(-((v / 0.105) ** 2))) / 121.0
+    zdot = v - sp.sqrt(v**2 + eps) * z / gv
+    F = 121.0 * z + 70.0 * zdot + 3.0 * v
+    # frictionless cart-pole with u -> u - F
+    f = [fi.subs(us[0], us[0] - F) for fi in f] + [zdot]
+    return f, [p, th, v, om, z], us
+
+
 def _pendulum(extra=0):
     """Torque-actuated inverted pendulum θ̈ = sin θ − 0.2 ω + cos θ · u (+ extra)."""
     th, om, uu = sp.symbols("theta omega u", real=True)
@@ -226,6 +239,24 @@ def test_hjb_residual_falls_with_order_cartpole():
         assert ratio > 0.7 * 2 ** (N + 2), (N, ratio)
         worst.append(r)
     assert all(b < 0.2 * a for a, b in zip(worst, worst[1:])), worst
+
+
+def test_lugre_augmented_cartpole_residual_order():
+    f, xs, us = _lugre_cartpole()
+    Q = np.diag([10.0, 100.0, 1.0, 1.0, 1e-3])
+    rng = np.random.default_rng(2)
+    X = rng.normal(size=(100, 5))
+    X = 1e-3 * X / np.linalg.norm(X, axis=1, keepdims=True)  # inside the sqrt(v²+ε) radius
+    prev = np.inf
+    for N in (1, 3, 5, 7):
+        pol = design(f, xs, us, Q, 1.0, N)
+        r = np.abs(pol.hjb_residual(X)).max()
+        # odd system: the residual (even in x) starts at degree N+3
+        ratio = r / np.abs(pol.hjb_residual(X / 2)).max()
+        assert 0.7 * 2 ** (N + 3) < ratio < 1.4 * 2 ** (N + 3), (N, ratio)
+        assert r < 0.3 * prev
+        prev = r
+    assert np.abs(pol.u_terms[4].coeffs).max() <= 1e-12 * np.abs(pol.u_terms[3].coeffs).max()
 
 
 def test_value_predicts_closed_loop_cost():
