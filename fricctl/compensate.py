@@ -44,6 +44,23 @@ model lacks is cancelled. θ is integrated with the plant by the same solver.
   shows up in r as a model residual, as it would on a rig.
 
 The observer state is always simulated (also with the oracle, for comparison); it never reads F.
+For the observer the identification undoes the known low-pass: the spectrum of r is divided by
+|H(jω)| = 1/√(1 + (ω/λ)²) before the peaks are ranked, and the fitted amplitudes and phases are
+corrected, so observer and oracle pick the same frequencies. A disturbance whose largest spectral
+peak is below ``MIN_PEAK_AMPLITUDE`` (a stuck cart: d is a constant holding force) is not compensated.
+
+**Constant part of d** (``bias``). A sum of sinusoids cannot represent a constant. Under a constant
+error e the law gives θ̇ = Γ e ψ/m², so θ rotates at −ω_j with amplitude ≈ Γ e/(m² ω_j) while
+θᵀψ stays (almost) constant: A_j(t), φ_j(t) then no longer describe an oscillation. ``bias:
+estimate`` adds a constant regressor (absorbs the DC part, not fed to u); ``bias: cancel`` also
+adds it to u (adaptive integral action on the friction). Default ``none`` is the seed's law.
+
+**What it does on the LuGre cart-pole** (configs/lugre_aad.yaml, NOC or LQR on the viscous
+design): the uncompensated loop hunts in a 0.143 Hz limit cycle (p ±0.177 m, θ ±0.057 rad). With
+AAD on the fundamental the oscillation never forms: θ → 0 and the cart creeps into a stuck state
+(bristle at its break-away deflection z = −F_s/σ0) at p ≈ −0.31 m. Sinusoids cannot cancel static
+friction, and the controller's position gain K_p = 3.16 N/m cannot pull the cart through
+F_s = 0.844 N within |p| < F_s/K_p ≈ 0.27 m, so the limit cycle is traded for an offset.
 """
 
 from __future__ import annotations
