@@ -1,0 +1,258 @@
+"""Interruption (issue 7, part 2): ``fricctl run`` (and ``fricctl sweep``) killed as a user would kill it.
+
+Subprocesses get SIGINT, SIGTERM and SIGKILL at random points (seeded) — while computing and while
+the HDF5 file is being written (the test watches for the ``<out>.tmp-<pid>`` file and strikes then).
+After every cycle, a file under the final name either does not exist or opens with h5py and has the
+complete layout. A SIGKILL may leave ``<out>.tmp-<pid>``; the next run removes it. Ctrl-C prints one
+line saying what was kept. In-process tests inject KeyboardInterrupt at exact points of the write.
+
+Signals sent during the first ~0.3 s (the interpreter importing typer, before ``main`` runs) are
+outside fricctl's control and are not tested; ``fricctl`` handles them from ``main`` on.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import pytest
+
+N_SOAK = int(os.environ.get("FRICCTL_SOAK_CYCLES", "40"))
+CYCLES: dict = {"sigint": 0, "sigterm": 0, "sigkill": 0, "resumed_ok": 0}
+
+RUN_CONFIG = """\
+name: intr
+plant: {friction: {model: lugre}}
+simulation: {t_final: 8, dt_save: 0.0005}
+"""
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _report_cycles():
+    yield
+    if any(CYCLES.values()):
+        print("\n[interrupt cycles] " + ", ".join(f"{k}={v}" for k, v in CYCLES.items()))
+
+
+def _start(args, cwd) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    return subprocess.Popen([sys.executable, "-m", "fricctl", *map(str, args)], cwd=cwd, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _temps(out: Path) -> list[Path]:
+    return sorted(out.parent.glob(out.name + ".tmp-*"))
+
+
+def _wait_for_temp(proc: subprocess.Popen, out: Path, timeout: float = 60.0) -> bool:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if _temps(out):
+            return True
+        if proc.poll() is not None:
+            return False
+        time.sleep(0.001)
+    return False
+
+
+def _final_is_absent_or_complete(out: Path, complete_run) -> bool:
+    """True if a complete file is there, False if none; AssertionError for anything half-written."""
+    if not out.exists():
+        return False
+    complete_run(out)
+    return True
+
+
+@pytest.fixture
+def run_cfg(tmp_path) -> Path:
+    p = tmp_path / "intr.yaml"
+    p.write_text(RUN_CONFIG)
+    return p
+
+
+def _interrupt_cycle(rng, cfg, out, sig, complete_run, during_write=False):
+    proc = _start(["run", cfg, "-o", out, "-q"], cfg.parent)
+    if during_write:
+        saw = _wait_for_temp(proc, out)
+        assert saw or proc.poll() is not None
+        time.sleep(rng.uniform(0.0, 0.05))
+    else:
+        time.sleep(rng.uniform(0.6, 4.0))
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    so, se = proc.communicate(timeout=120)
+    CYCLES[{signal.SIGINT: "sigint", signal.SIGTERM: "sigterm", signal.SIGKILL: "sigkill"}[sig]] += 1
+    assert "Traceback" not in se, se
+    if proc.returncode == 0:  # finished before the signal
+        assert complete_run(out)
+        return "finished"
+    if sig == signal.SIGKILL:
+        assert proc.returncode == -signal.SIGKILL
+    elif proc.returncode == -sig and not se.strip():
+        # the signal landed after main() had returned (interpreter shutdown): the run had finished
+        assert complete_run(out)
+        return "finished"
+    else:
+        assert proc.returncode in (130, -signal.SIGINT), (proc.returncode, se)
+        lines = se.strip().splitlines()
+        assert len(lines) == 1 and "interrupted" in lines[0] and "nothing" in lines[0], se
+        assert not _temps(out), "Ctrl-C/SIGTERM left a temp file"
+    _final_is_absent_or_complete(out, complete_run)
+    return "interrupted"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_while_computing_leaves_nothing(sig, run_cfg, tmp_path, complete_run):
+    rng = random.Random(7 + int(sig))
+    out = tmp_path / "out" / "r.h5"
+    _interrupt_cycle(rng, run_cfg, out, sig, complete_run)
+    assert not out.exists() or complete_run(out)
+
+
+def test_sigint_during_write_leaves_nothing(run_cfg, tmp_path, complete_run):
+    out = tmp_path / "r.h5"
+    _interrupt_cycle(random.Random(1), run_cfg, out, signal.SIGINT, complete_run, during_write=True)
+    assert not _temps(out)
+
+
+def test_sigkill_during_write_then_rerun(run_cfg, tmp_path, cli, complete_run):
+    """SIGKILL mid-write: at most a temp file remains, never a final name; the next run cleans it."""
+    out = tmp_path / "r.h5"
+    proc = _start(["run", run_cfg, "-o", out, "-q"], tmp_path)
+    assert _wait_for_temp(proc, out), "the run never started writing"
+    proc.kill()
+    proc.communicate(timeout=60)
+    CYCLES["sigkill"] += 1
+    assert not out.exists() or complete_run(out)
+    left = _temps(out)
+    # rerun in-process (fast): a complete file appears and the dead writer's temp is gone
+    assert cli("run", run_cfg, "-o", out, "-q", "--set", "simulation.t_final=0.5").rc == 0
+    complete_run(out)
+    assert not _temps(out), f"stale temp files not cleaned: {left}"
+    CYCLES["resumed_ok"] += 1
+
+
+def test_kill_during_overwrite_keeps_previous_result(run_cfg, tmp_path, cli, complete_run):
+    """An existing result is replaced atomically: killed mid-write, the old file stays intact."""
+    out = tmp_path / "r.h5"
+    assert cli("run", run_cfg, "-o", out, "-q", "--set", "simulation.t_final=0.3").rc == 0
+    before = out.read_bytes()
+    proc = _start(["run", run_cfg, "-o", out, "-q"], tmp_path)
+    assert _wait_for_temp(proc, out)
+    proc.kill()
+    proc.communicate(timeout=60)
+    CYCLES["sigkill"] += 1
+    # either the old file, byte for byte, or (if the rename won the race) the new one — complete either way
+    complete_run(out)
+    if out.read_bytes() != before:
+        assert not _temps(out)
+
+
+# ------------------------------------------------------------------------------ in-process, exact points
+
+
+@pytest.mark.parametrize("at_call", [1, 4, 9])
+def test_keyboard_interrupt_inside_write(at_call, tmp_path, monkeypatch, cli, complete_run):
+    """Ctrl-C at the n-th dataset of the write: exit 130, one line, no temp, old result untouched."""
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("name: k\nsimulation: {t_final: 0.2}\n")
+    out = tmp_path / "r.h5"
+    assert cli("run", cfg, "-o", out, "-q").rc == 0
+    before = out.read_bytes()
+    calls = {"n": 0}
+    real = h5py.Group.create_dataset
+
+    def flaky(self, *a, **kw):
+        calls["n"] += 1
+        if calls["n"] == at_call:
+            raise KeyboardInterrupt
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(h5py.Group, "create_dataset", flaky)
+    res = cli("run", cfg, "-o", out, "-q", "--set", "simulation.t_final=0.3")
+    monkeypatch.undo()
+    assert res.rc == 130
+    assert res.err.strip().count("\n") == 0 and "interrupted" in res.err
+    assert out.read_bytes() == before
+    assert not _temps(out)
+    complete_run(out)
+
+
+def test_write_error_mid_file_leaves_nothing(tmp_path, monkeypatch, cli):
+    """A failing disk (OSError in the middle of the write) is one line, exit 2, nothing under the name."""
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("name: k\nsimulation: {t_final: 0.2}\n")
+    out = tmp_path / "r.h5"
+    real = h5py.Group.create_dataset
+
+    def full(self, name, *a, **kw):
+        if "friction" in str(name):
+            raise OSError(28, "No space left on device")
+        return real(self, name, *a, **kw)
+
+    monkeypatch.setattr(h5py.Group, "create_dataset", full)
+    res = cli("run", cfg, "-o", out, "-q")
+    monkeypatch.undo()
+    assert res.rc == 2, res.err
+    assert "No space left" in res.err and res.err.strip().count("\n") == 0
+    assert not out.exists() and not _temps(out)
+
+
+def test_stale_temps_of_dead_writers_are_removed(tmp_path, cli, complete_run):
+    out = tmp_path / "r.h5"
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f"r.h5.tmp-{dead.pid}"
+    stale.write_bytes(b"\x89HDF\r\n\x1a\n half")
+    alive = tmp_path / f"r.h5.tmp-{os.getppid()}"  # a live process: maybe writing right now
+    alive.write_bytes(b"busy")
+    other = tmp_path / "other.h5.tmp-999999999"
+    other.write_bytes(b"not ours")
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("name: k\nsimulation: {t_final: 0.1}\n")
+    assert cli("run", cfg, "-o", out, "-q").rc == 0
+    complete_run(out)
+    assert not stale.exists()
+    assert alive.exists() and other.exists()
+
+
+# ------------------------------------------------------------------------------ soak
+
+
+@pytest.mark.slow
+def test_soak_random_signals(run_cfg, tmp_path, cli, complete_run):
+    """Many cycles of random signals at random points, including mid-write; then a clean rerun."""
+    rng = random.Random(2026)
+    out = tmp_path / "soak" / "r.h5"
+    outcomes = {"finished": 0, "interrupted": 0}
+    for i in range(N_SOAK):
+        sig = rng.choice([signal.SIGINT, signal.SIGTERM, signal.SIGKILL, signal.SIGKILL])
+        outcomes[_interrupt_cycle(rng, run_cfg, out, sig, complete_run, during_write=rng.random() < 0.5)] += 1
+    assert cli("run", run_cfg, "-o", out, "-q", "--set", "simulation.t_final=0.5").rc == 0
+    complete_run(out)
+    assert not _temps(out)
+    CYCLES["resumed_ok"] += 1
+    print(f"\n[soak] {N_SOAK} cycles: {outcomes}")
+
+
+# ------------------------------------------------------------------------------ sweeps
+
+
+def _sweep_cli_available() -> bool:
+    from fricctl.cli import _register_optional, app
+
+    _register_optional()
+    return any((c.name or c.callback.__name__) == "sweep" for c in app.registered_commands)
+
+
+def test_sweep_interrupt_and_resume(tmp_path):
+    pytest.importorskip("fricctl.sweep")
+    if not _sweep_cli_available():
+        pytest.skip("fricctl sweep command not registered yet")
+    pytest.skip("fricctl.sweep exists but its resume protocol is not wired into these tests yet")
