@@ -217,6 +217,39 @@ class _Basis:
                 base = self.mul(base, base)
         return result
 
+    # -- evaluation ----------------------------------------------------------------------------
+    def _eval_plan(self):
+        if "plan" not in self._grad:
+            parent = np.zeros(self.M, dtype=np.intp)
+            var = np.zeros(self.M, dtype=np.intp)
+            if self.M > 1:
+                e = self.exps[1:]
+                # the last variable with a positive exponent
+                last = self.nv - 1 - np.argmax(e[:, ::-1] > 0, axis=1)
+                var[1:] = last
+                parent[1:] = self.index_of_keys(self.keys[1:] - self.weights[last])
+            self._grad["plan"] = (parent, var)
+        return self._grad["plan"]
+
+    def evaluate_monomials(self, x: np.ndarray, dmax: int | None = None) -> np.ndarray:
+        """All monomials of degree <= dmax at points x (..., nv) → (..., M_dmax).
+
+        Degree by degree: each monomial is its parent (one exponent less) times one variable.
+        """
+        dmax = self.D if dmax is None else dmax
+        parent, var = self._eval_plan()
+        x = np.asarray(x)
+        x = x.astype(complex if np.iscomplexobj(x) else float, copy=False)
+        flat = x.reshape(-1, self.nv).T  # (nv, B): monomial rows contiguous for the gathers
+        Md = int(self.off[dmax + 1])
+        out = np.empty((Md, flat.shape[1]), dtype=flat.dtype)
+        out[0] = 1.0
+        for d in range(1, dmax + 1):
+            sl = self.block(d)
+            out[sl] = out[parent[sl]] * flat[var[sl]]
+        out = out.T
+        return out.reshape(x.shape[:-1] + (Md,))
+
     # -- differentiation -----------------------------------------------------------------------
     def _grad_map(self, i: int):
         if i not in self._grad:
@@ -680,31 +713,32 @@ class NOCPolicy:
 
     # -- stacked coefficient tables ------------------------------------------------------------
     @functools.cached_property
+    def _basis(self) -> _Basis:
+        D = max(max(self.u_terms), max(self.V_terms))
+        return _Basis(self.n, D)
+
+    def _dense(self, terms, width):
+        b = self._basis
+        out = np.zeros((b.M, width))
+        for t in terms.values():
+            out[b.index_of_keys(t.exponents @ b.weights)] = np.asarray(t.coeffs).reshape(-1, width)
+        return out
+
+    @functools.cached_property
     def _u_table(self):
-        return (
-            np.vstack([t.exponents for t in self.u_terms.values()]),
-            np.vstack([t.coeffs for t in self.u_terms.values()]),
-        )
+        """u coefficients on the full basis (M, m) and the highest degree."""
+        return self._dense(self.u_terms, self.m), max(self.u_terms)
 
     @functools.cached_property
     def _V_table(self):
-        return (
-            np.vstack([t.exponents for t in self.V_terms.values()]),
-            np.concatenate([t.coeffs for t in self.V_terms.values()]),
-        )
+        return self._dense(self.V_terms, 1)[:, 0], max(self.V_terms)
 
     @functools.cached_property
     def _grad_table(self):
-        """Gradient of V as polynomials: exponents (M, n) and coeffs (M, n)."""
-        basis = _Basis(self.n, self.order + 1)
-        V = basis.zeros()
-        exps, c = self._V_table
-        V[basis.index_of_keys(exps @ basis.weights)] = c
-        G = np.array([basis.diff(V, i) for i in range(self.n)]).T
-        keep = np.flatnonzero(np.any(G != 0, axis=1))
-        if keep.size == 0:
-            keep = np.array([0])
-        return basis.exps[keep], G[keep]
+        """Gradient of V as polynomials on the basis: coeffs (M, n)."""
+        b = self._basis
+        V, dV = self._V_table
+        return np.array([b.diff(V, i) for i in range(self.n)]).T, dV - 1
 
     @functools.cached_property
     def _f_numeric(self) -> Callable:
@@ -720,20 +754,25 @@ class NOCPolicy:
         return fnum
 
     # -- evaluation ----------------------------------------------------------------------------
+    def _poly(self, x, table):
+        c, d = table
+        x = np.asarray(x, dtype=float)
+        if x.shape[-1:] != (self.n,):
+            raise ValueError(f"x must have shape (..., {self.n}), got {x.shape}")
+        X = self._basis.evaluate_monomials(x, d)
+        return X @ c[: X.shape[-1]]
+
     def __call__(self, x) -> np.ndarray:
         """u(x) for x of shape (..., n); returns shape (..., m)."""
-        exps, c = self._u_table
-        return _monomials(x, exps) @ c
+        return self._poly(x, self._u_table)
 
     def value(self, x) -> np.ndarray:
         """Truncated value V(x) = xᵀPx + V⁽³⁾ + … + V⁽ᴺ⁺¹⁾, x of shape (..., n) → (...)."""
-        exps, c = self._V_table
-        return _monomials(x, exps) @ c
+        return self._poly(x, self._V_table)
 
     def value_gradient(self, x) -> np.ndarray:
         """∂V/∂x of the truncated V, shape (..., n)."""
-        exps, c = self._grad_table
-        return _monomials(x, exps) @ c
+        return self._poly(x, self._grad_table)
 
     def hjb_residual(self, x) -> np.ndarray:
         r"""HJB residual :math:`V_x f(x, u(x)) + x^TQx + u^TRu` with the full nonlinear f.
