@@ -1,0 +1,254 @@
+"""Sweeps: grid resolution, hashing, resume after SIGKILL, failure isolation, Dask vs process pool."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from fricctl.config import ConfigError
+from fricctl.sweep import (
+    SweepError,
+    SweepOptions,
+    load_sweep,
+    load_table,
+    parse_axis_values,
+    point_key,
+    resolve,
+    run_sweep,
+)
+
+BASE = {
+    "plant": {"kind": "cartpole", "friction": {"model": "viscous"}, "initial": {"theta": 0.1}},
+    "controller": {"kind": "lqr", "design": {"model": "viscous"}},
+    "simulation": {"t_final": 2.0, "dt_save": 0.01},
+}
+
+
+def write_sweep(tmp_path, axes, name="sw", base=BASE, **extra):
+    d = {"name": name, "base_config": base, "axes": axes, **extra}
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(yaml.safe_dump(d, sort_keys=False))
+    return p
+
+
+# ------------------------------------------------------------------------- resolution, hashing
+
+
+def test_axis_forms():
+    assert parse_axis_values("linspace(0, 1, 3)", "x") == [0.0, 0.5, 1.0]
+    assert parse_axis_values("logspace(0,4,5)", "x") == pytest.approx([1, 10, 100, 1e3, 1e4])
+    assert parse_axis_values({"logspace": [0, 2, 3]}, "x") == pytest.approx([1, 10, 100])
+    assert parse_axis_values("[lqr, noc]", "x") == ["lqr", "noc"]
+    assert parse_axis_values("1,2", "x") == [1, 2]
+    assert parse_axis_values({"linspace": [0.5, 1.5, 3], "scale": True}, "x", base_value=0.57) == pytest.approx(
+        [0.285, 0.57, 0.855])
+    with pytest.raises(SweepError, match="linspace needs"):
+        parse_axis_values({"linspace": [0, 1]}, "axes.a")
+
+
+def test_full_grid_and_zip(tmp_path):
+    p = write_sweep(tmp_path, {"plant.initial.theta": [0.1, 0.2, 0.3], "plant.M": [0.5, 0.6],
+                               "controller.Q": [[1, 100, 1, 1], [10, 100, 1, 1]]},
+                    zip=[["plant.M", "controller.Q"]])
+    sw = load_sweep(p)
+    assert sw.shape == (3, 2)
+    g = resolve(sw)
+    assert g.n == 6
+    # C order: the last dimension varies fastest; zipped axes move together
+    assert [v["plant.initial.theta"] for v in g.values] == [0.1, 0.1, 0.2, 0.2, 0.3, 0.3]
+    assert [(v["plant.M"], v["controller.Q"][0]) for v in g.values[:2]] == [(0.5, 1), (0.6, 10)]
+    assert g.configs[3].plant.M == 0.6 and g.configs[3].plant.initial.theta == 0.2
+    assert len(set(g.keys)) == 6
+
+
+def test_cli_axes_and_scale(tmp_path):
+    base = tmp_path / "base.yaml"
+    base.write_text(yaml.safe_dump(BASE))
+    sw = load_sweep(base, axes_cli=["plant.initial.theta=linspace(0,0.2,3)"], set_cli=["plant.M=0.6"])
+    assert [c.plant.initial.theta for c in resolve(sw).configs] == pytest.approx([0, 0.1, 0.2])
+    assert all(c.plant.M == 0.6 for c in resolve(sw).configs)
+    p = write_sweep(tmp_path, {"plant.m": {"linspace": [0.5, 1.5, 3], "scale": True}},
+                    study={"kind": "robustness"}, name="rob")
+    vals = [c.plant.m for c in resolve(load_sweep(p)).configs]
+    assert vals == pytest.approx([0.115, 0.23, 0.345])  # base pole mass 0.230 kg scaled by 0.5, 1, 1.5
+
+
+def test_invalid_point_names_point_and_field(tmp_path):
+    p = write_sweep(tmp_path, {"plant.M": [0.5, -1.0]})
+    with pytest.raises(ConfigError) as ei:
+        resolve(load_sweep(p))
+    msg = str(ei.value)
+    assert "point 1" in msg and "plant.M" in msg and "\n" not in msg
+
+
+def test_bad_sweep_definitions(tmp_path):
+    with pytest.raises(SweepError, match="zip"):
+        load_sweep(write_sweep(tmp_path, {"plant.M": [0.5, 0.6], "plant.m": [0.2]}, zip=[["plant.M", "plant.m"]]))
+    with pytest.raises(SweepError, match="study.axis"):
+        load_sweep(write_sweep(tmp_path, {"plant.M": [0.5]}, study={"kind": "convergence", "axis": "plant.l"}))
+    with pytest.raises(SweepError, match="unknown sweep key"):
+        load_sweep(write_sweep(tmp_path, {"plant.M": [0.5]}, axis={}))
+
+
+def test_point_key_is_hash_of_resolved_config(tmp_path):
+    g1 = resolve(load_sweep(write_sweep(tmp_path, {"plant.M": [0.5, 0.6]}, name="a")))
+    g2 = resolve(load_sweep(write_sweep(tmp_path, {"plant.M": [0.6, 0.7]}, name="b")))
+    assert g1.keys[1] == g2.keys[0]  # same physics, different sweep name and position: same key
+    assert g1.keys[0] != g1.keys[1]
+    assert g1.key != g2.key
+    # explicit defaults do not change the key (it hashes the resolved config)
+    c = g1.configs[0]
+    from fricctl.config import validate
+
+    assert point_key(validate({**BASE, "plant": {**BASE["plant"], "M": 0.5, "g": 9.81}})) == point_key(c)
+
+
+# ------------------------------------------------------------------------- execution, layout
+
+
+def test_sweep_file_layout_and_failure_isolation(tmp_path):
+    axes = {"plant.initial.theta": [0.05, 0.1, 0.15, 0.2],
+            "controller": [{"kind": "lqr", "design": {"model": "viscous"}}, {"kind": "none"}]}
+    sw = load_sweep(write_sweep(tmp_path, axes))
+    out = tmp_path / "out.h5"
+    o = run_sweep(sw, out, SweepOptions(progress=False, inject_error=(2,)))
+    assert o.complete and o.n_run == 8
+    df = load_table(out)
+    assert len(df) == 8
+    st = dict(zip(df["index"], df["status"]))
+    assert st[2] == "error" and "injected failure" in df.loc[df["index"] == 2, "message"].item()
+    # the uncontrolled pole falls (a recorded outcome, not an error); the others are fine
+    assert all(st[i] == "diverged" for i in (1, 3, 5, 7))
+    assert all(st[i] == "success" for i in (0, 4, 6))
+    assert df.loc[df["index"] == 0, "stabilized"].item() is np.True_ or bool(df.loc[0, "stabilized"])
+    with h5py.File(out, "r") as f:
+        assert f.attrs["kind"] == "sweep" and "layout_version" in f.attrs
+        assert list(f["axes/plant.initial.theta"][()]) == [0.05, 0.1, 0.15, 0.2]
+        assert f["table/ise_position"].shape == (8,)
+        assert "config" in f and "sweep_config" in f
+        assert bool(f.attrs["complete"])
+    # fail-fast stops early and leaves the rest pending
+    out2 = tmp_path / "ff.h5"
+    o2 = run_sweep(sw, out2, SweepOptions(progress=False, inject_error=(0,), fail_fast=True, chunk=1,
+                                          engine="scipy"))
+    assert not o2.complete and o2.n_run < 8 and o2.counts.get("pending", 0) > 0
+
+
+def test_changed_grid_keeps_matching_points_and_code_change_is_refused(tmp_path, monkeypatch):
+    out = tmp_path / "g.h5"
+    sw1 = load_sweep(write_sweep(tmp_path, {"plant.initial.theta": [0.05, 0.1]}))
+    run_sweep(sw1, out, SweepOptions(progress=False))
+    msgs = []
+    sw2 = load_sweep(write_sweep(tmp_path, {"plant.initial.theta": [0.05, 0.1, 0.2]}))
+    o = run_sweep(sw2, out, SweepOptions(progress=False), echo=msgs.append)
+    assert o.n_kept == 2 and o.n_run == 1
+    assert any("grid changed" in m for m in msgs)
+    import fricctl.sweep as S
+
+    monkeypatch.setattr(S, "code_fingerprint", lambda: "different")
+    with pytest.raises(SweepError, match="different code"):
+        run_sweep(sw2, out, SweepOptions(progress=False))
+    o = run_sweep(sw2, out, SweepOptions(progress=False, force=True))
+    assert o.n_kept == 0 and o.n_run == 3
+
+
+def _cli(args, **kw):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen([sys.executable, "-m", "fricctl", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env, **kw)
+
+
+def test_resume_after_sigkill_loses_and_recomputes_nothing(tmp_path):
+    # 10 single-run (scipy) points of ~0.1-0.5 s each, one per chunk
+    axes = {"plant.initial.theta": {"linspace": [0.02, 0.2, 10]}}
+    base = {**BASE, "plant": {**BASE["plant"], "friction": {"model": "lugre"}},
+            "simulation": {"t_final": 4.0, "dt_save": 0.01}}
+    p = write_sweep(tmp_path, axes, base=base, name="kill")
+    out = tmp_path / "kill.h5"
+    args = ["sweep", str(p), "-o", str(out), "--engine", "scipy", "--chunk", "1"]
+    proc = _cli(args)
+    jdir = Path(str(out) + ".journal")
+    t0 = time.time()
+    while time.time() - t0 < 120:
+        if len(list(jdir.glob("chunk-*.npz"))) >= 3 or proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    n_before = len(list(jdir.glob("chunk-*.npz")))
+    assert n_before >= 3, "the sweep ended before it could be killed"
+    assert not out.exists()  # nothing half-written under the final name
+    if n_before >= 10:
+        pytest.skip("sweep finished before SIGKILL")
+    r = subprocess.run([sys.executable, "-m", "fricctl", *args], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f"resuming: {n_before} of 10 points kept" in r.stderr
+    assert f"({n_before} kept, {10 - n_before} run)" in r.stdout
+    df = load_table(out)
+    assert len(df) == 10 and set(df["status"]) == {"success"}
+    assert df["key"].nunique() == 10
+    assert not jdir.exists()  # journal removed after the complete write
+    # rerun of a complete sweep: nothing recomputed; and the values equal a fresh run
+    r2 = subprocess.run([sys.executable, "-m", "fricctl", *args], capture_output=True, text=True, timeout=300)
+    assert "(10 kept, 0 run)" in r2.stdout
+    fresh = tmp_path / "fresh.h5"
+    run_sweep(load_sweep(p), fresh, SweepOptions(progress=False, engine="scipy"))
+    np.testing.assert_allclose(load_table(fresh)["ise_position"], df["ise_position"], rtol=1e-12)
+
+
+def test_cli_errors_are_one_line_exit_2(tmp_path):
+    base = tmp_path / "base.yaml"
+    base.write_text(yaml.safe_dump(BASE))
+    r = subprocess.run([sys.executable, "-m", "fricctl", "sweep", str(base), "--axis", "plant.M=linspace(0,1)",
+                        "-o", str(tmp_path / "x.h5")], capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "plant.M" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "fricctl", "sweep", str(base), "--axis", "plant.M=[0.5,-2]",
+                        "-o", str(tmp_path / "x.h5")], capture_output=True, text=True)
+    assert r.returncode == 2 and "point 1" in r.stderr and "plant.M" in r.stderr
+
+
+def test_dask_local_cluster_matches_process_pool(tmp_path):
+    pytest.importorskip("distributed")
+    axes = {"plant.initial.theta": [0.05, 0.1, 0.2], "controller.Q": [[10, 100, 1, 1], [1, 50, 1, 1]],
+            "plant.friction.model": ["viscous", "coulomb"]}
+    sw = load_sweep(write_sweep(tmp_path, axes, name="dk"))
+    a, b = tmp_path / "pool.h5", tmp_path / "dask.h5"
+    run_sweep(sw, a, SweepOptions(progress=False, workers=2, chunk=2))
+    run_sweep(sw, b, SweepOptions(progress=False, dask="local-threads:2", chunk=2))
+    ta, tb = load_table(a), load_table(b)
+    assert list(ta["key"]) == list(tb["key"]) and list(ta["status"]) == list(tb["status"])
+    for c in ("ise_position", "ise_angle", "cost", "lc_amplitude"):
+        np.testing.assert_allclose(ta[c].astype(float), tb[c].astype(float), rtol=1e-12, equal_nan=True)
+
+
+def test_convergence_study_records_deviation_and_slope(tmp_path):
+    # ε → 0 of the augmented LuGre design: the trajectory converges to the smallest-ε run
+    base = {"plant": {"kind": "cartpole", "friction": {"model": "lugre"}, "initial": {"theta": 0.2}},
+            "controller": {"kind": "lqr", "design": {"model": "augmented", "smoothing": {"abs": "sqrt"},
+                                                      "z_source": "oracle"}},
+            "simulation": {"t_final": 3.0, "dt_save": 0.01}}
+    sw = load_sweep(write_sweep(tmp_path, {"controller.design.smoothing.eps": {"logspace": [-8, -4, 5]}},
+                                base=base, name="eps", study={"kind": "convergence",
+                                                              "axis": "controller.design.smoothing.eps",
+                                                              "reference": "min"}))
+    out = tmp_path / "eps.h5"
+    o = run_sweep(sw, out, SweepOptions(progress=False))
+    g = next(iter(o.study["groups"].values()))
+    dev = np.array(g["dev_p"])
+    assert dev[0] == 0.0 and np.all(dev[1:] > 0)
+    assert np.all(np.diff(dev[1:]) > 0)  # larger ε, larger deviation from the ε → 0 limit
+    assert g["slope_successive"] > 0.2
+    df = load_table(out)
+    assert "dev_p" in df and "eps" in df
+    with h5py.File(out, "r") as f:
+        assert f.attrs["sweep_kind"] == "convergence" and f["trajectories/state"].shape[0] == 5
