@@ -559,11 +559,14 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
     T = cfg.simulation.t_final
     T_id = comp.id_t_final or T
 
+    win = tuple(comp.id_window) if comp.id_window else (0.5 * T_id, T_id)
+    if not (win[0] < win[1] <= T_id + 1e-9):
+        raise DesignError(f"compensator.id_window: [{win[0]:g}, {win[1]:g}] must satisfy t0 < t1 ≤ the identification "
+                          f"run length {T_id:g} s")
     # ---- 1. identification run: same loop, no compensation (observer only, θ empty)
     id_loop, id_sim, id_U = _simulate(cfg, ctrl, mon, T_id, disturbance)
     r_id, d_id, _, _, _ = _signals(id_loop, id_sim, mon, disturbance)
     y_id = r_id if comp.source == "observer" else d_id
-    win = tuple(comp.id_window) if comp.id_window else (0.5 * T_id, T_id)
     ident = None
     id_status = "ok"
     if comp.frequencies_hz:

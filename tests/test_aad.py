@@ -398,3 +398,13 @@ def test_no_oscillation_means_no_compensation():
     assert "no compensation" in a["attrs"]["identification"]
     assert np.all(U[:, 2] == 0.0)
     assert sim.success
+
+
+def test_config_mistakes_are_one_line_design_errors():
+    cfg = frictionless_cfg(id_window=[15.0, 25.0])  # beyond the 20 s identification run
+    ctrl, info = build_controller(cfg)
+    with pytest.raises(DesignError, match="id_window"):
+        run_with_aad(cfg, ctrl, info, disturbance=d_ext)
+    cfg = frictionless_cfg(gamma=[1.0, 2.0, 3.0], frequencies_hz=F_HZ.tolist())  # 2 frequencies need 4
+    with pytest.raises(DesignError, match="gamma"):
+        run_with_aad(cfg, ctrl, info, disturbance=d_ext)
