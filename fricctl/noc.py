@@ -610,16 +610,35 @@ _AUTO_SPLU_MAX = 800  # monomials per degree below which sparse LU is used by "a
 
 
 def _solve_degree(basis: _Basis, Acl: np.ndarray, d: int, rhs: np.ndarray, solver,
-                  schur: "_SchurSolver | None" = None) -> np.ndarray:
+                  schur: "_SchurSolver | None" = None, info: dict | None = None) -> np.ndarray:
+    """Solve :math:`\mathcal L_d(w) = rhs`; the residual is checked on the sparse operator
+    and up to two steps of iterative refinement are taken if it is above 1e-12 (relative)."""
     if solver == "auto":
         solver = "splu" if rhs.size <= _AUTO_SPLU_MAX else "schur"
+    L = _lyapunov_operator(basis, Acl, d)
     if solver == "splu":
-        return spla.splu(_lyapunov_operator(basis, Acl, d)).solve(rhs)
-    if solver == "schur":
-        return (schur or _SchurSolver(basis, Acl)).solve(d, rhs)
-    if solver == "dense":
-        return np.linalg.solve(_lyapunov_operator(basis, Acl, d).toarray(), rhs)
-    raise ValueError(f"unknown solver {solver!r} (use 'auto', 'splu', 'schur' or 'dense')")
+        solve = spla.splu(L).solve
+    elif solver == "schur":
+        S = schur or _SchurSolver(basis, Acl)
+        solve = lambda r: S.solve(d, r)  # noqa: E731
+    elif solver == "dense":
+        solve = functools.partial(np.linalg.solve, L.toarray())
+    else:
+        raise ValueError(f"unknown solver {solver!r} (use 'auto', 'splu', 'schur' or 'dense')")
+    w = solve(rhs)
+    scale = max(np.abs(rhs).max(), 1e-300)
+    res = np.abs(L @ w - rhs).max() / scale
+    for _ in range(2):
+        if res <= 1e-12:
+            break
+        w2 = w - solve(L @ w - rhs)
+        res2 = np.abs(L @ w2 - rhs).max() / scale
+        if res2 >= res:
+            break
+        w, res = w2, res2
+    if info is not None:
+        info[d] = (solver, float(res))
+    return w
 
 
 # ---------------------------------------------------------------------------------------------
@@ -686,6 +705,9 @@ class NOCPolicy:
         ``total`` seconds (``float(design_time)`` is the total).
     closed_loop_eigenvalues : ndarray
         Eigenvalues of A + BK.
+    solve_info : dict[int, tuple[str, float]]
+        Per degree of V (3..N+1): the solver used and the relative residual
+        :math:`\max|\mathcal L_d(w) - r| / \max|r|` of its linear solve.
     """
 
     order: int
@@ -699,6 +721,7 @@ class NOCPolicy:
     V_terms: dict
     design_time: DesignTiming
     closed_loop_eigenvalues: np.ndarray
+    solve_info: dict = field(default_factory=dict, repr=False)
     states: tuple = field(default=(), repr=False)
     inputs: tuple = field(default=(), repr=False)
     f: tuple = field(default=(), repr=False)
@@ -996,6 +1019,7 @@ def design(
         xQx[sl2.start + r] = Q[nz[0], nz[0]] if len(nz) == 1 else 2 * Q[nz[0], nz[1]]
 
     schur = None
+    solve_info: dict = {}
     for k in range(2, N + 1):
         # u-powers of the current truncation u^[k-1]
         upow = {(0,) * m: xb.const(1.0)}
@@ -1028,7 +1052,7 @@ def design(
             solver == "schur" or slk.stop - slk.start > _AUTO_SPLU_MAX
         ):
             schur = _SchurSolver(xb, Acl)
-        V[slk] = _solve_degree(xb, Acl, k + 1, -H[slk], solver, schur)
+        V[slk] = _solve_degree(xb, Acl, k + 1, -H[slk], solver, schur, solve_info)
 
         # u^(k) = -1/2 R^-1 [ f_u(x, u^[k-1])^T V_x^T ]_k
         gradV = [xb.diff(V, i) for i in range(n)]
@@ -1061,5 +1085,6 @@ def design(
         u_terms=u_terms, V_terms=V_terms,
         design_time=DesignTiming(t_exp, t_total - t_exp, t_total),
         closed_loop_eigenvalues=eig,
+        solve_info=solve_info,
         states=states, inputs=inputs, f=f,
     )

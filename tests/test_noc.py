@@ -333,6 +333,10 @@ def test_solvers_agree_on_a_design():
     ref = design(f, xs, us, Q, 1.0, 5, solver="dense")
     for solver in ("splu", "schur", "auto"):
         a = design(f, xs, us, Q, 1.0, 5, solver=solver)
+        assert set(a.solve_info) == {3, 4, 5, 6}
+        assert all(r < 1e-10 for _, r in a.solve_info.values())
+        if solver != "auto":
+            assert {s for s, _ in a.solve_info.values()} == {solver}
         for d in a.V_terms:
             scale = np.abs(ref.V_terms[d].coeffs).max()
             np.testing.assert_allclose(a.V_terms[d].coeffs, ref.V_terms[d].coeffs, rtol=1e-8,
