@@ -611,7 +611,7 @@ _AUTO_SPLU_MAX = 800  # monomials per degree below which sparse LU is used by "a
 
 def _solve_degree(basis: _Basis, Acl: np.ndarray, d: int, rhs: np.ndarray, solver,
                   schur: "_SchurSolver | None" = None, info: dict | None = None) -> np.ndarray:
-    """Solve :math:`\mathcal L_d(w) = rhs`; the residual is checked on the sparse operator
+    r"""Solve :math:`\mathcal L_d(w) = rhs`; the residual is checked on the sparse operator
     and up to two steps of iterative refinement are taken if it is above 1e-12 (relative)."""
     if solver == "auto":
         solver = "splu" if rhs.size <= _AUTO_SPLU_MAX else "schur"
