@@ -132,16 +132,53 @@ def atomic_h5(path: str | Path):
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_stale_temps(path)
     tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    with _deferred_interrupts() as hits:
+        try:
+            with h5py.File(tmp, "w") as f:
+                yield f
+                f.flush()
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
+            if hits:  # Ctrl-C during the write: finish it cleanly, then drop it
+                raise KeyboardInterrupt
+            os.replace(tmp, path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+
+
+@contextmanager
+def _deferred_interrupts():
+    """Hold SIGINT (and a Python SIGTERM handler) while HDF5 is being written.
+
+    A KeyboardInterrupt raised inside h5py's object clean-up is printed as "Exception ignored"
+    and lost, so the signal is recorded instead and acted on once the file is closed. A second
+    signal interrupts at once.
+    """
+    import signal
+    import threading
+
+    hits: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield hits
+        return
+
+    def handler(signum, frame):
+        hits.append(signum)
+        if len(hits) > 1:
+            raise KeyboardInterrupt
+
+    saved = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        prev = signal.getsignal(sig)
+        if callable(prev):  # leave SIG_IGN / SIG_DFL alone
+            saved[sig] = prev
+            signal.signal(sig, handler)
     try:
-        with h5py.File(tmp, "w") as f:
-            yield f
-            f.flush()
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        yield hits
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        for sig, prev in saved.items():
+            signal.signal(sig, prev)
 
 
 def _write_group_tree(g, tree: dict) -> None:
