@@ -188,51 +188,83 @@ def claim_c(runs, sweeps) -> Claim:
     return Claim("c", st, f"not evaluated (missing before/after lc_amplitude metrics in {cands[0].name})", "–", crit)
 
 
+def _is_numeric(col) -> bool:
+    import pandas as pd
+
+    return bool(pd.api.types.is_numeric_dtype(col) or pd.api.types.is_bool_dtype(col))
+
+
+def _sign_of(v) -> str | None:
+    s = str(v).lower()
+    return "sigmoid" if "sigmoid" in s else "dirac" if "dirac" in s else None
+
+
 def _doa_from_sweep(sw):
-    """{sign smoothing label: (stabilised fraction, largest stabilised |θ0| at ω0≈0, n)} or None."""
+    """{controller: {sign: (stabilised fraction, largest stabilised |θ0| at ω0≈0, n)}} or None.
+
+    The sign smoothing is read from any column whose values name ``sigmoid``/``dirac`` (e.g. the
+    axis ``controller.design.smoothing.sign`` or a ``label`` column); points are compared within the
+    same controller kind.
+    """
     df = sw.table
-    cols = {c.lower(): c for c in df.columns}
-    th = next((cols[c] for c in ("theta0", "theta_0", "initial_theta") if c in cols), None)
-    om = next((cols[c] for c in ("omega0", "omega_0", "initial_omega") if c in cols), None)
+    cols = {str(c).lower(): c for c in df.columns}
+    th = next((cols[c] for c in ("theta0", "theta_0", "initial_theta", "plant.initial.theta") if c in cols), None)
+    om = next((cols[c] for c in ("omega0", "omega_0", "initial_omega", "plant.initial.omega") if c in cols), None)
     st = next((cols[c] for c in ("stabilized", "stable") if c in cols), None)
-    lab = next((cols[c] for c in ("sign", "smoothing", "smoothing_sign", "series", "label", "design", "variant",
-                                   "controller") if c in cols), None)
-    if th is None or st is None or lab is None:
+    if th is None or st is None:
         return None
-    out = {}
-    for key, sub in df.groupby(lab):
-        k = str(key).lower()
-        name = "sigmoid" if "sigmoid" in k else "dirac" if "dirac" in k else None
+    if "status" in cols:
+        df = df[~df[cols["status"]].astype(str).isin(["pending"])]
+    sign_col = None
+    for c in df.columns:
+        if not _is_numeric(df[c]) and {_sign_of(v) for v in df[c].unique()} >= {"sigmoid", "dirac"}:
+            sign_col = c
+            break
+    if sign_col is None:
+        return None
+    ctrl = cols.get("controller")
+    out: dict = {}
+    keys = [ctrl, sign_col] if ctrl is not None and ctrl != sign_col else [sign_col]
+    for gk, sub in df.groupby(keys):
+        gk = gk if isinstance(gk, tuple) else (gk,)
+        ck, sk = (gk[0], gk[-1]) if len(gk) == 2 else ("all", gk[0])
+        name = _sign_of(sk)
         if name is None:
             continue
         ok = sub[st].astype(bool)
-        frac = float(ok.mean()) if len(sub) else 0.0
-        zero = sub if om is None else sub[sub[om].astype(float).abs() <= 1e-9]
+        zero = sub if om is None else sub[sub[om].astype(float).abs() <= sub[om].astype(float).abs().min() + 1e-12]
         zs = zero[zero[st].astype(bool)]
         big = float(zs[th].astype(float).abs().max()) if len(zs) else 0.0
-        out[name] = (frac, big, len(sub))
-    return out if {"sigmoid", "dirac"} <= set(out) else None
+        key = str(ck)
+        out.setdefault(key, {})[name] = (float(ok.mean()) if len(sub) else 0.0, big, len(sub))
+    out = {k: v for k, v in out.items() if {"sigmoid", "dirac"} <= set(v)}
+    return out or None
 
 
 def claim_d(runs, sweeps) -> Claim:
     st = "Sigmoid smoothing gives a larger domain of attraction than Dirac (Fig. 6)"
-    crit = ("DOA sweep: stabilised fraction of the (θ0, ω0) grid, sigmoid > Dirac; fig6 runs decide only if "
-            "exactly one is stabilised")
+    crit = ("DOA sweep: stabilised fraction of the (θ0, ω0) grid, sigmoid > Dirac (per controller); fig6 runs "
+            "decide only if exactly one is stabilised")
     for sw in sweeps:
         if "doa" not in sw.sweep_kind.lower() and "attraction" not in sw.sweep_kind.lower():
             continue
         d = _doa_from_sweep(sw)
         if d:
-            (fs, bs, ns), (fd, bd, nd) = d["sigmoid"], d["dirac"]
-            ev = (f"{sw.name}: stabilised fraction sigmoid {_f(fs)} ({ns} pts) vs Dirac {_f(fd)} ({nd} pts); "
-                  f"largest stabilised |θ0| at ω0=0: {_f(bs)} vs {_f(bd)} rad")
-            v = "supported" if fs > fd else "not supported"
-            return Claim("d", st, v, ev, crit)
+            parts, wins = [], []
+            for ck, v in sorted(d.items()):
+                (fs, bs, ns), (fd, bd, nd) = v["sigmoid"], v["dirac"]
+                wins.append(fs > fd)
+                parts.append(f"{ck}: stabilised fraction sigmoid {_f(fs)} vs Dirac {_f(fd)} ({ns}/{nd} pts), "
+                             f"largest stabilised |θ0| at ω0≈0: {_f(bs)} vs {_f(bd)} rad")
+            v = "supported" if all(wins) else "not supported" if not any(wins) else \
+                f"partly supported ({sum(wins)} of {len(wins)} controllers)"
+            return Claim("d", st, v, f"{sw.name}: " + "; ".join(parts), crit)
     sig = _pick(runs, "fig6", design_model="augmented", sign_smoothing="sigmoid")
     dir_ = _pick(runs, "fig6", design_model="augmented", sign_smoothing="dirac")
     if not sig or not dir_:
         miss = [n for n, rs in (("sigmoid", sig), ("Dirac", dir_)) if not rs]
-        return Claim("d", st, f"not evaluated (missing DOA sweep and fig6 {' and '.join(miss)} runs)", "–", crit)
+        return Claim("d", st, f"not evaluated (missing a sigmoid-vs-Dirac DOA sweep and fig6 {' and '.join(miss)} "
+                              "runs)", "–", crit)
     pairs = []
     decisive = []
     for s in sig:
@@ -247,7 +279,8 @@ def claim_d(runs, sweeps) -> Claim:
     if decisive:
         v = "supported" if all(decisive) else "not supported" if not any(decisive) else "partly supported"
         return Claim("d", st, v, ev + " (single initial state, not a full DOA)", crit)
-    return Claim("d", st, "not evaluated (missing DOA sweep; fig6 runs do not separate the two)", ev, crit)
+    return Claim("d", st, "not evaluated (missing a sigmoid-vs-Dirac DOA sweep; the fig6 runs from one initial "
+                          "state do not separate the two)", ev, crit)
 
 
 def claim_e(runs, sweeps) -> Claim:

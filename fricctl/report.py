@@ -776,10 +776,15 @@ def _numeric_cols(df):
 
 
 def _pick_col(df, candidates):
-    low = {c.lower(): c for c in df.columns}
+    """First candidate that is a column: exact names first, then case-insensitive."""
+    cols = [str(c) for c in df.columns]
     for c in candidates:
-        if c.lower() in low:
-            return low[c.lower()]
+        if c in cols:
+            return c
+    for c in candidates:
+        hits = [x for x in cols if x.lower() == c.lower()]
+        if len(hits) == 1:
+            return hits[0]
     return None
 
 
@@ -793,7 +798,7 @@ def plot_sweep(sw: SweepData, fig_dir: Path) -> list:
     """Figures for one sweep, dispatched on its kind (convergence, robustness, doa)."""
     kind = sw.sweep_kind.lower()
     df = sw.table
-    if df is None or len(df) == 0:
+    if df is None or len(df) == 0 or len(_valid_rows(df)) == 0:
         return []
     if "doa" in kind or "domain" in kind or "attraction" in kind:
         return [f for f in [plot_doa(sw, fig_dir)] if f]
@@ -924,37 +929,64 @@ def plot_robustness(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     return _save(fig, fig_dir, f"{_safe(sw.name)}_robustness", cap)
 
 
+def _valid_rows(df):
+    """Drop points that have not run (status pending/error) from a sweep table."""
+    st = _pick_col(df, ["status"])
+    if st is None:
+        return df
+    bad = df[st].astype(str).isin(["pending", "error", "design_error", "failed"])
+    return df[~bad]
+
+
 def plot_doa(sw: SweepData, fig_dir: Path) -> FigureOut | None:
-    """Domain-of-attraction maps over (θ0, ω0), one panel per controller/series."""
-    df = sw.table
-    cx = _pick_col(df, ["theta0", "theta_0", "initial_theta", "theta"])
-    cy = _pick_col(df, ["omega0", "omega_0", "initial_omega", "omega"])
+    """Domain-of-attraction maps over (θ0, ω0), one panel per controller/series.
+
+    A full rectangular grid is drawn as cells (green stabilised, red not); scattered points as
+    markers.
+    """
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    df = _valid_rows(sw.table)
+    cx = _pick_col(df, ["theta0", "theta_0", "initial_theta", "plant.initial.theta", "theta"])
+    cy = _pick_col(df, ["omega0", "omega_0", "initial_omega", "plant.initial.omega", "omega"])
     st = _pick_col(df, ["stabilized", "stable", "converged"])
-    if cx is None or st is None:
+    if cx is None or st is None or len(df) == 0:
         return None
     series = _label_cols(df)
     groups = list(df.groupby(series)) if series else [("", df)]
     ncol = min(len(groups), 2 if len(groups) == 4 else 3)
     nrow = int(math.ceil(len(groups) / ncol))
-    fig, ax = _new_figure(nrow, ncol, size=(4.3 * ncol + 0.6, 3.6 * nrow + 0.5), sharex=True, sharey=True)
+    fig, ax = _new_figure(nrow, ncol, size=(4.3 * ncol + 0.6, 3.6 * nrow + 0.9), sharex=True, sharey=True)
+    cmap = ListedColormap(["#d62728", "#2ca02c"])
     for j, (key, sub) in enumerate(groups):
         a = ax[j // ncol, j % ncol]
         ok = sub[st].astype(bool).values
-        ys = sub[cy].astype(float).values if cy is not None else np.zeros(len(sub))
         xs = sub[cx].astype(float).values
-        a.scatter(xs[ok], ys[ok], s=28, marker="s", color="C2", label="stabilised")
-        a.scatter(xs[~ok], ys[~ok], s=28, marker="x", color="C3", label="not stabilised")
+        ys = sub[cy].astype(float).values if cy is not None else np.zeros(len(sub))
+        ux, uy = np.unique(xs), np.unique(ys)
+        if cy is not None and ux.size * uy.size == len(sub) and ux.size > 1 and uy.size > 1:
+            grid = np.full((uy.size, ux.size), np.nan)
+            grid[np.searchsorted(uy, ys), np.searchsorted(ux, xs)] = ok.astype(float)
+            a.pcolormesh(ux, uy, grid, shading="nearest", cmap=cmap, vmin=0, vmax=1)
+        else:
+            a.scatter(xs[ok], ys[ok], s=24, marker="s", color="#2ca02c")
+            a.scatter(xs[~ok], ys[~ok], s=24, marker="x", color="#d62728")
         a.set_xlabel("initial pole angle θ0 [rad]")
         a.set_ylabel("initial angular velocity ω0 [rad/s]")
         lab = key if isinstance(key, str) else ", ".join(map(str, key if isinstance(key, tuple) else [key]))
         frac = float(ok.mean()) if ok.size else 0.0
-        a.set_title(f"{lab or sw.name}: {frac:.0%} stabilised", fontsize=9)
+        a.set_title(f"{lab or sw.name}: {frac:.0%} of {ok.size} stabilised", fontsize=9)
         a.grid(True, alpha=0.3)
-        if j == 0:
-            a.legend(fontsize=7, loc="upper right", framealpha=0.9)
     for j in range(len(groups), nrow * ncol):
         ax[j // ncol, j % ncol].set_visible(False)
-    cap = f"Domain of attraction ({sw.name}): stabilised (green squares) vs not (red crosses) initial states (θ0, ω0)."
+    fig.legend(handles=[Patch(color="#2ca02c", label="stabilised"), Patch(color="#d62728", label="not stabilised")],
+               loc="outside lower center", ncols=2, fontsize=8)
+    ctrl = _pick_col(df, ["controller"])
+    extra = f", controller {df[ctrl].iloc[0]}" if ctrl is not None and df[ctrl].nunique() == 1 else ""
+    fig.suptitle(f"domain of attraction: {sw.name}{extra}", fontsize=10)
+    cap = (f"Domain of attraction ({sw.name}{extra}): initial states (θ0, ω0) from which the loop is "
+           "stabilised (green) or not (red); panel titles give the stabilised fraction of the grid.")
     return _save(fig, fig_dir, f"{_safe(sw.name)}_doa", cap)
 
 

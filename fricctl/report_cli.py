@@ -20,12 +20,17 @@ import traceback
 from pathlib import Path
 from typing import List, Optional
 
+import numpy as np
 import typer
 
 from .cli import UserError, app
 
 QUICK_T_FINAL = 20.0
 QUICK_DT_SAVE = 0.01
+#: --quick: numeric sweep axes are cut to this many values (endpoints kept)
+QUICK_AXIS_POINTS = 9
+#: rough sweep cost per point and simulated second (batched integrator), for the up-front estimate
+_SWEEP_RATE = 0.002
 
 #: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model,
 #: plus a design cost for NOC (measured on the 2-core reference box; the printed ETA is refined as runs finish)
@@ -147,13 +152,23 @@ def reproduce(
             failures.append((str(path), f"invalid config: {exc}"))
     est = {stem: _estimate(cfg) for _, stem, cfg in loaded}
     sweep_mod, sweep_note = _sweep_module()
-    sweep_est = 0.0
-    if sweep_mod is not None and sweep_items:
-        sweep_est = (60.0 if quick else 600.0) * len(sweep_items)
+    sweep_defs, sweep_est = [], 0.0
+    if sweep_mod is not None:
+        for path, stem in sweep_items:
+            try:
+                sd = _load_sweep_def(sweep_mod, path, quick)
+                npts = _sweep_points(sd)
+                T = float((sd.base.get("simulation") or {}).get("t_final", 20.0)) if isinstance(sd.base, dict) else 20.0
+                sweep_defs.append((path, stem, sd, npts))
+                sweep_est += 5.0 + _SWEEP_RATE * npts * T
+            except KeyboardInterrupt:
+                raise
+            except Exception as exc:  # noqa: BLE001 - an invalid sweep is recorded, not fatal
+                failures.append((str(path), f"invalid sweep: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"))
     total = sum(est.values()) + sweep_est + _REPORT
     mode = "quick" if quick else "full"
     typer.echo(f"reproduce ({mode}): {len(loaded)} run config(s) from {root}"
-               + (f", {len(sweep_items)} sweep config(s)" if sweep_items and sweep_mod else "")
+               + (f", {len(sweep_defs)} sweep(s) with {sum(d[3] for d in sweep_defs)} points" if sweep_defs else "")
                + f"; expected time ≈ {_fmt_s(total)} (rough; refined as runs finish); output {out}")
     if quick and overrides_quick:
         typer.echo(f"  --quick: horizons capped at {QUICK_T_FINAL:g} s, dt_save ≥ {QUICK_DT_SAVE:g} s")
@@ -185,8 +200,20 @@ def reproduce(
         typer.echo(f"{msg} [{wall:.1f} s; elapsed {_fmt_s(time.perf_counter() - t_start)}, "
                    f"ETA {_fmt_s(remaining)}]")
 
+    for j, (path, stem, sd, npts) in enumerate(sweep_defs, 1):
+        t0 = time.perf_counter()
+        typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: {npts} points ...")
+        try:
+            line = _run_sweep(sweep_mod, sd, sweeps_dir / f"{stem}.h5", lambda s: typer.echo(s, err=True))
+            typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: {line} [{time.perf_counter() - t0:.1f} s]")
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a failing sweep is recorded, not fatal
+            line = str(exc).splitlines()[0] if str(exc) else ""
+            failures.append((str(path), f"{type(exc).__name__}: {line} (at {_where(exc)})"))
+            typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: FAILED ({type(exc).__name__}: {line})")
     notes = [f"Produced by `fricctl reproduce{' --quick' if quick else ''}` from {root}: {len(loaded)} run "
-             f"config(s), {len(failures)} failure(s)."]
+             f"config(s), {len(sweep_defs)} sweep(s), {len(failures)} failure(s)."]
     if quick:
         notes.append(f"Quick mode: horizons capped at {QUICK_T_FINAL:g} s and dt_save ≥ {QUICK_DT_SAVE:g} s "
                      "(limit-cycle metrics use the last quarter of the horizon, so they are less precise"
@@ -194,26 +221,13 @@ def reproduce(
     notes.append("Plant parameters are those of a Quanser IP02 teaching rig (DESIGN.md §2), an assumption: "
                  "the seed's own cart-pole numbers are not available, so numbers are not expected to match the "
                  "seed's figures; the claims are checked qualitatively with the criteria stated.")
-    if sweep_items:
-        if sweep_mod is None:
-            notes.append(f"Sweeps under {root / 'sweeps'} skipped: {sweep_note}.")
-        else:
-            for j, (path, stem) in enumerate(sweep_items, 1):
-                t0 = time.perf_counter()
-                typer.echo(f"[sweep {j}/{len(sweep_items)}] {stem} ...", nl=False)
-                try:
-                    _run_sweep(sweep_mod, path, sweeps_dir / f"{stem}.h5", quick)
-                    typer.echo(f" done [{time.perf_counter() - t0:.1f} s]")
-                except KeyboardInterrupt:
-                    raise
-                except Exception as exc:  # noqa: BLE001
-                    line = str(exc).splitlines()[0] if str(exc) else ""
-                    failures.append((str(path), f"{type(exc).__name__}: {line}"))
-                    typer.echo(f" FAILED ({type(exc).__name__}: {line})")
-    elif sweep_mod is None:
-        notes.append(f"No sweeps run: {sweep_note}.")
-    else:
-        notes.append(f"No sweep configs found under {root / 'sweeps'}.")
+    if sweep_items and sweep_mod is None:
+        notes.append(f"Sweeps under {root / 'sweeps'} skipped: {sweep_note}.")
+    elif not sweep_items:
+        notes.append(f"No sweep configs found under {root / 'sweeps'}." if sweep_mod is not None
+                     else f"No sweeps run: {sweep_note}.")
+    if quick and sweep_defs:
+        notes.append(f"Quick mode: numeric sweep axes cut to at most {QUICK_AXIS_POINTS} values (endpoints kept).")
     inputs = [d for d in (runs_dir, sweeps_dir) if d.is_dir()]
     typer.echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
     build_report(inputs, out, title="fricctl reproduce: the seed's experiments" + (" (quick)" if quick else ""),
@@ -259,33 +273,38 @@ def _sweep_module():
     return mod, ""
 
 
-def _run_sweep(mod, path: Path, out: Path, quick: bool) -> None:
-    """Run one sweep config through fricctl.sweep (API discovered at call time)."""
-    for name in ("run_sweep_file", "run_sweep_config", "run_sweep"):
-        fn = getattr(mod, name, None)
-        if fn is not None:
-            break
-    else:
-        raise RuntimeError("fricctl.sweep has no run_sweep function")
-    import inspect
+def _coarsen(values: list, n: int) -> list:
+    """At most ``n`` values of a numeric axis, endpoints kept (non-numeric axes untouched)."""
+    if len(values) <= n or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return values
+    idx = sorted({int(round(i)) for i in np.linspace(0, len(values) - 1, n)})
+    return [values[i] for i in idx]
 
-    sig = inspect.signature(fn)
-    kw = {}
-    if "quick" in sig.parameters:
-        kw["quick"] = quick
-    first = next(iter(sig.parameters))
-    if first in ("cfg", "config", "sweep_config", "spec"):
-        loader = getattr(mod, "load_sweep_config", None) or getattr(mod, "load_sweep", None)
-        if loader is None:
-            raise RuntimeError("fricctl.sweep has no loader for sweep configs")
-        arg = loader(path)
-        arg = arg[0] if isinstance(arg, tuple) else arg
-    else:
-        arg = path
-    res = fn(arg, **kw) if "out" not in sig.parameters and "output" not in sig.parameters else (
-        fn(arg, **{("out" if "out" in sig.parameters else "output"): out}, **kw))
-    writer = getattr(mod, "write_sweep", None)
-    if not out.exists() and writer is not None and res is not None:
-        writer(out, res)
+
+def _load_sweep_def(mod, path: Path, quick: bool):
+    sd = mod.load_sweep(path)
+    if quick:
+        for ax in sd.axes:
+            ax.values = _coarsen(list(ax.values), QUICK_AXIS_POINTS)
+    return sd
+
+
+def _sweep_points(sd) -> int:
+    n = 1
+    try:
+        for d in sd.dims:
+            n *= len(d[0])
+    except (AttributeError, TypeError, IndexError):
+        for ax in sd.axes:
+            n *= len(ax.values)
+    return n
+
+
+def _run_sweep(mod, sd, out: Path, echo) -> str:
+    """Run one sweep definition through :func:`fricctl.sweep.run_sweep`; returns a one-line summary."""
+    opts = mod.SweepOptions(progress=True)
+    outcome = mod.run_sweep(sd, out, opts, echo=echo)
     if not out.exists():
         raise RuntimeError(f"sweep wrote no file at {out}")
+    counts = ", ".join(f"{k} {v}" for k, v in sorted(getattr(outcome, "counts", {}).items()))
+    return f"{getattr(outcome, 'n_points', '?')} points ({counts})"
