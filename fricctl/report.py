@@ -788,10 +788,30 @@ def _pick_col(df, candidates):
     return None
 
 
-def _label_cols(df):
-    """Columns describing which series a row belongs to (controller, smoothing, …)."""
-    cands = ["controller", "controller_kind", "smoothing", "sign", "series", "label", "design", "variant"]
-    return [c for c in (_pick_col(df, [x]) for x in cands) if c is not None and df[c].nunique() > 1]
+def _label_cols(df, attrs: dict | None = None, exclude=()):
+    """Columns describing which series a row belongs to (non-numeric sweep axes, controller, …)."""
+    out = []
+    names = list(_decode((attrs or {}).get("axis_names", [])) or [])
+    for n in names:
+        c = _pick_col(df, [str(n)])
+        if c is not None and c not in exclude and not _is_num(df[c]) and df[c].nunique() > 1:
+            out.append(c)
+    if out:
+        return out
+    cands = ["controller", "controller_kind", "smoothing", "sign", "series", "label", "design", "variant", "model"]
+    return [c for c in (_pick_col(df, [x]) for x in cands)
+            if c is not None and c not in exclude and df[c].nunique() > 1]
+
+
+def _is_num(col) -> bool:
+    import pandas as pd
+
+    return bool(pd.api.types.is_numeric_dtype(col) or pd.api.types.is_bool_dtype(col))
+
+
+def _series_label(key, cols) -> str:
+    key = key if isinstance(key, tuple) else (key,)
+    return ", ".join(f"{c.split('.')[-1]}={k}" for c, k in zip(cols, key))
 
 
 def plot_sweep(sw: SweepData, fig_dir: Path) -> list:
@@ -829,55 +849,102 @@ def _metric_cols(df, exclude):
 
 
 def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
-    """Metric vs swept parameter on a log axis, with the unsmoothed limit as a line."""
-    df = sw.table
+    """Metrics vs the swept smoothing parameter (log axes), with the limit they converge to.
+
+    Top: ``lc_amplitude`` and ``ise_position`` per series; the dashed line is the unsmoothed limit
+    when the sweep stores one (attrs ``limit_<metric>``, or a row with the parameter at ±inf/0),
+    else the study's reference point (sharpest design, ``reference_value``). Points that did not
+    finish stabilised are drawn as red crosses at the bottom, not as values. Bottom (when the sweep
+    has it): ``dev_p`` = max_t |p(t) − p_ref(t)| against the reference trajectory.
+    """
+    df = _valid_rows(sw.table)
     pc = _param_col(sw)
-    if pc is None:
+    if pc is None or len(df) == 0:
         return None
-    lim_rows = None
     vals = df[pc].astype(float)
     is_limit = ~np.isfinite(vals) | (vals <= 0)
-    for c in ("is_limit", "is_reference", "reference", "unsmoothed"):
-        cc = _pick_col(df, [c])
-        if cc is not None:
-            is_limit = is_limit | df[cc].astype(bool)
-    lim_rows = df[is_limit]
-    pts = df[~is_limit].sort_values(pc)
-    metrics = _metric_cols(df, {pc})[:2]
+    lim_rows, pts = df[is_limit], df[~is_limit].sort_values(pc)
+    metrics = [m for m in ("lc_amplitude", "ise_position") if m in pts.columns] or _metric_cols(pts, {pc})[:1]
+    has_dev = "dev_p" in pts.columns and np.isfinite(pts["dev_p"].astype(float)).any()
     if not metrics or pts.empty:
         return None
-    fig, ax = _new_figure(len(metrics), 1, size=(7.5, 3.2 * len(metrics) + 0.4), sharex=True)
-    series = _label_cols(pts)
+    try:
+        study = json.loads(sw.attrs.get("study", "{}")) if isinstance(sw.attrs.get("study"), str) else {}
+    except (TypeError, ValueError):
+        study = {}
+    ref_val = None
+    for g in (study.get("groups") or {}).values():
+        ref_val = g.get("reference_value", ref_val)
+    st = _pick_col(pts, ["stabilized"])
+    series = _label_cols(pts, sw.attrs, exclude={pc})
+    groups = list(pts.groupby(series)) if series else [("", pts)]
+    npan = len(metrics) + (1 if has_dev else 0)
+    fig, ax = _new_figure(npan, 1, size=(7.8, 2.9 * npan + 0.6), sharex=True)
     for i, m in enumerate(metrics):
         a = ax[i, 0]
-        groups = pts.groupby(series) if series else [("", pts)]
-        for key, sub in groups:
-            lab = key if isinstance(key, str) else ", ".join(map(str, key if isinstance(key, tuple) else [key]))
-            a.plot(sub[pc].astype(float), sub[m].astype(float), "o-", ms=4, lw=1.2, label=lab or m)
-        limit = None
-        for k in (f"limit_{m}", f"unsmoothed_{m}", f"{m}_limit", f"reference_{m}"):
-            if k in sw.attrs:
-                try:
-                    limit = float(sw.attrs[k])
-                except (TypeError, ValueError):
-                    pass
-        if limit is None and not lim_rows.empty and m in lim_rows:
-            limit = float(lim_rows[m].astype(float).iloc[0])
-        if limit is not None and math.isfinite(limit):
-            a.axhline(limit, color="k", ls="--", lw=1.0, label="unsmoothed limit")
+        for j, (key, sub) in enumerate(groups):
+            lab = _series_label(key, series) if series else m
+            ok = sub[st].astype(bool).values if st is not None else np.ones(len(sub), bool)
+            x, y = sub[pc].astype(float).values, sub[m].astype(float).values
+            good = ok & np.isfinite(y)
+            a.plot(x[good], y[good], "o-", ms=4, lw=1.2, color=f"C{j}", label=lab)
+            lim = None
+            for k in (f"limit_{m}", f"unsmoothed_{m}", f"{m}_limit"):
+                if k in sw.attrs:
+                    lim, how = _num_or_none(sw.attrs[k]), "unsmoothed limit"
+            if lim is None and not lim_rows.empty and m in lim_rows:
+                lim, how = float(lim_rows[m].astype(float).iloc[0]), "unsmoothed limit"
+            if lim is None and ref_val is not None:
+                r = sub[np.isclose(sub[pc].astype(float), float(ref_val))]
+                if len(r):
+                    lim, how = float(r[m].astype(float).iloc[0]), f"reference {pc.split('.')[-1]}={ref_val:.3g}"
+            if lim is not None and math.isfinite(lim):
+                a.axhline(lim, color=f"C{j}", ls="--", lw=0.9, alpha=0.8, label=f"dashed: {how}" if j == 0 else None)
+            if (~ok).any():
+                a.scatter(x[~ok], np.full((~ok).sum(), 0.04), marker="x", color="C3", s=40, zorder=5,
+                          transform=a.get_xaxis_transform(), label="not stabilised" if j == 0 else None)
+        yv = pts[m].astype(float)
+        if (yv > 0).all() and yv.max() / max(yv.min(), 1e-300) > 50:
+            a.set_yscale("log")
         a.set_xscale("log")
+        xall = pts[pc].astype(float).values
+        a.set_xlim(xall.min() / 1.6, xall.max() * 1.6)
         a.set_ylabel(_metric_label(m))
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7, loc="best")
-    ax[-1, 0].set_xlabel(f"swept parameter {pc} (log scale)")
-    ax[0, 0].set_title(f"sweep {sw.name}: convergence to the unsmoothed limit")
+    if has_dev:
+        a = ax[-1, 0]
+        for j, (key, sub) in enumerate(groups):
+            x, y = sub[pc].astype(float).values, sub["dev_p"].astype(float).values
+            good = np.isfinite(y) & (y > 0)
+            a.loglog(x[good], y[good], "s-", ms=4, lw=1.1, color=f"C{j}",
+                     label=_series_label(key, series) if series else "dev_p")
+        a.set_ylabel("max_t |p − p_ref(t)| [m]")
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=7, loc="best")
+        a.set_title("deviation of p(t) from the reference trajectory", fontsize=9)
+    short = pc.split(".")[-1]
+    ax[-1, 0].set_xlabel(f"{pc} (log scale)")
+    ax[0, 0].set_title(f"sweep {sw.name}: convergence in {short}")
     direction = ""
-    if pc.lower() == "a":
+    if short == "a" and "dirac" in sw.name.lower():
+        direction = " (Dirac/erf: sharper as a → 0)"
+    elif short == "a":
         direction = " (sigmoid: sharper as a → ∞; Dirac: sharper as a → 0)"
-    elif "eps" in pc.lower():
+    elif "eps" in short.lower():
         direction = " (|v| ≈ sqrt(v²+ε) is exact as ε → 0)"
-    cap = f"Sweep {sw.name}: {', '.join(metrics)} vs {pc}{direction}; dashed line: unsmoothed limit where stored."
+    cap = (f"Sweep {sw.name}: {', '.join(metrics)} vs {pc}{direction}; dashed: the unsmoothed limit where stored, "
+           "else the reference (sharpest) point; red crosses: not stabilised"
+           + ("; bottom: deviation from the reference trajectory." if has_dev else "."))
     return _save(fig, fig_dir, f"{_safe(sw.name)}_convergence", cap)
+
+
+def _num_or_none(v):
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
 
 
 def _metric_label(m: str) -> str:
@@ -899,7 +966,7 @@ def plot_robustness(sw: SweepData, fig_dir: Path) -> FigureOut | None:
         cx, cy = nc[0], nc[1]
     metrics = [m for m in ("lc_amplitude", "ise_position", "cost") if m in df.columns] or _metric_cols(df, {cx, cy})
     stab = _pick_col(df, ["stabilized", "stable"])
-    series = _label_cols(df)
+    series = _label_cols(df, sw.attrs, exclude={cx, cy})
     groups = list(df.groupby(series)) if series else [("", df)]
     m = metrics[0]
     fig, ax = _new_figure(1, len(groups), size=(4.6 * len(groups) + 0.8, 4.2))
@@ -953,7 +1020,7 @@ def plot_doa(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     st = _pick_col(df, ["stabilized", "stable", "converged"])
     if cx is None or st is None or len(df) == 0:
         return None
-    series = _label_cols(df)
+    series = _label_cols(df, sw.attrs, exclude={cx, cy})
     groups = list(df.groupby(series)) if series else [("", df)]
     ncol = min(len(groups), 2 if len(groups) == 4 else 3)
     nrow = int(math.ceil(len(groups) / ncol))
