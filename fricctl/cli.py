@@ -17,6 +17,11 @@ from typing import List, Optional
 
 import typer
 
+# The matrices here are small (n ≤ a few thousand monomials); multithreaded BLAS costs 20–35 ms
+# per LAPACK call on a busy 2-core machine instead of 0.5 ms. One thread unless the user says so.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
