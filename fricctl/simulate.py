@@ -102,19 +102,49 @@ class _Abort(Exception):
 
 
 class _Guard:
-    """Wraps a vector field: counts calls, checks the wall clock and finiteness."""
+    """Wraps a vector field: counts calls, checks the wall clock and finiteness.
+
+    It does not abort the solver from inside (that would throw away the whole phase's
+    trajectory): a timeout arms the terminal event :meth:`event`, which ends the integration at
+    the next accepted step, and a non-finite derivative is handed back to the solver, which
+    rejects the step (a transient overflow in a trial step is survived) or gives up. Only if
+    the solver keeps calling regardless is the run aborted outright.
+    """
+
+    HARD_LIMIT = 5000  # calls after a timeout, or non-finite calls, before an outright abort
 
     def __init__(self, fun, t_wall0: float, budget: float):
         self.fun, self.t0, self.budget, self.calls = fun, t_wall0, budget, 0
+        self.stop: tuple[str, str] | None = None
+        self.t_stop = np.inf
+        self.n_after = 0
+        self.n_nonfinite = 0
+        self.nonfinite: str | None = None
 
     def __call__(self, t, x):
         self.calls += 1
-        if self.calls % 200 == 0 and _time.perf_counter() - self.t0 > self.budget:
-            raise _Abort("timeout", f"wall-clock budget of {self.budget:g} s exhausted at t = {t:.6g} s")
+        if self.stop is None:
+            if self.calls % 200 == 0 and _time.perf_counter() - self.t0 > self.budget:
+                self.stop = ("timeout", f"wall-clock budget of {self.budget:g} s exhausted at t = {t:.6g} s")
+                self.t_stop = t
+        else:
+            self.n_after += 1
+            if self.n_after > self.HARD_LIMIT:
+                raise _Abort(*self.stop)
         dx = self.fun(t, x)
         if not np.all(np.isfinite(dx)):
-            raise _Abort("nonfinite", f"non-finite state derivative at t = {t:.6g} s")
+            self.n_nonfinite += 1
+            if self.nonfinite is None:
+                self.nonfinite = f"non-finite state derivative at t = {t:.6g} s"
+            if self.n_nonfinite > self.HARD_LIMIT:
+                raise _Abort("nonfinite", self.nonfinite)
         return dx
+
+    def event(self, t, x):
+        """Terminal event: positive until the budget is exhausted, then crosses zero at t_stop."""
+        return 1.0 if self.stop is None else float(self.t_stop - t)
+
+    event.terminal = True
 
 
 def _bound_events(bounds: dict[int, float]):
@@ -173,6 +203,7 @@ def simulate(
     t = 0.0
     filled = np.zeros(t_save.size, dtype=bool)
     guards: list[_Guard] = []
+    halt: list[tuple[str, str]] = []  # (status, message) when a guard ended the last phase
 
     def _solve(fun, t_start, x_start, events):
         g = _Guard(fun, t0_wall, options.max_wall_time)
@@ -180,14 +211,25 @@ def simulate(
         kw = {}
         if options.max_step is not None:
             kw["max_step"] = options.max_step
+        # the guard's event goes first: _which_bound counts the bound events from the end
         sol = solve_ivp(
             g, (t_start, t_final), x_start, method=options.method, rtol=options.rtol, atol=options.atol,
-            dense_output=True, events=events or None, **kw,
+            dense_output=True, events=[g.event, *(events or [])], **kw,
         )
         stats["nfev"] += sol.nfev
         stats["njev"] += sol.njev
         stats["nlu"] += sol.nlu
         stats["n_steps"] += max(len(sol.t) - 1, 0)
+        halt.clear()
+        bad = ~np.all(np.isfinite(sol.y), axis=0)
+        if bad.any():  # a solver that stepped on through NaN (LSODA does): keep what was finite
+            k = max(int(np.argmax(bad)), 1)
+            sol.t, sol.y = sol.t[:k], sol.y[:, :k]
+            halt.append(("nonfinite", g.nonfinite or f"non-finite state at t = {sol.t[-1]:.6g} s"))
+        elif g.stop is not None and sol.status == 1 and sol.t_events[0].size:
+            halt.append(g.stop)
+        elif sol.status == -1 and g.nonfinite is not None:
+            halt.append(("nonfinite", f"{g.nonfinite} ({sol.message})"))
         return sol
 
     def _fill(sol, t_a, t_b, force_of, stuck):
@@ -215,7 +257,10 @@ def simulate(
             sol = _solve(fun, 0.0, x, bound_evs)
             _fill(sol, 0.0, sol.t[-1], friction.force, False)
             t = sol.t[-1]
-            if sol.status == -1:
+            x = sol.y[:, -1].copy()
+            if halt:
+                status, message = halt[0]
+            elif sol.status == -1:
                 status, message = "failed", sol.message
             elif sol.status == 1:
                 status, message = "diverged", _which_bound(sol)
@@ -278,6 +323,9 @@ def simulate(
                     _fill(sol, t, sol.t[-1], Ff, False)
                 t = float(sol.t[-1])
                 x = sol.y[:, -1].copy()
+                if halt:
+                    status, message = halt[0]
+                    break
                 if sol.status == -1:
                     status, message = "failed", sol.message
                     break
@@ -307,6 +355,9 @@ def simulate(
         status, message = ab.status, ab.message
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         status, message = "failed", f"{type(exc).__name__}: {exc}"
+        seen = [g.nonfinite for g in guards if g.nonfinite]
+        if seen:  # e.g. BDF's LU factorisation refusing a NaN Jacobian
+            status, message = "nonfinite", f"{seen[-1]} ({message})"
 
     if status in ("timeout", "nonfinite", "failed"):
         stats["nfev"] = max(stats["nfev"], sum(g.calls for g in guards))
