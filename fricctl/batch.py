@@ -394,13 +394,27 @@ def run_batch(cfgs: list[Config], step: float | None = None, compact: float = 0.
     R = loop.rows
     mode = loop.resolve(X, R) if loop.set_valued else None
 
-    def save(j, X, R, mode):
+    def save(j, X, R, mode, act):
         out_x[act, j] = X.T
         out_u[act, j] = loop.control(X, R)
         if mode is not None:
             out_st[act, j] = mode == 0
 
-    save(0, X, R, mode)
+    err_state = np.errstate(all="ignore")  # diverging rows overflow before they are stopped
+    err_state.__enter__()
+    try:
+        act, X = _numpy_loop(loop, X, act, R, mode, save, n_save, sub, dts, h, compact, status, message, t_end,
+                             x_end, nsw)
+    finally:
+        err_state.__exit__(None, None, None)
+    x_end[act] = X.T
+    return BatchResult(t=t_save, x=out_x, u=out_u, stuck=out_st, status=status, message=message, t_end=t_end,
+                       x_end=x_end, n_switches=nsw, names=loop.names, step=h,
+                       wall_time=time.perf_counter() - t0, loop=loop, engine="numpy")
+
+
+def _numpy_loop(loop, X, act, R, mode, save, n_save, sub, dts, h, compact, status, message, t_end, x_end, nsw):
+    save(0, X, R, mode, act)
     running = np.ones(act.size, bool)
     for j in range(1, n_save):
         for k in range(sub):
@@ -410,9 +424,9 @@ def run_batch(cfgs: list[Config], step: float | None = None, compact: float = 0.
                 nsw[act] += sw
             else:
                 X = loop.rk4(X, h, R)
-            bad = ~np.all(np.isfinite(X), axis=0)
-            div_th = np.abs(X[1]) >= R.theta_bound
-            div_p = np.abs(X[0]) >= R.pos_bound
+            bad = ~np.all(np.isfinite(X), axis=0) & running
+            div_th = (np.abs(X[1]) >= R.theta_bound) & running
+            div_p = (np.abs(X[0]) >= R.pos_bound) & running
             if bad.any() or div_th.any() or div_p.any():
                 ended = bad | div_th | div_p
                 for i in np.flatnonzero(ended):
@@ -440,11 +454,8 @@ def run_batch(cfgs: list[Config], step: float | None = None, compact: float = 0.
             act, X, R = act[keep], X[:, keep], R.take(keep)
             mode = None if mode is None else mode[keep]
             running = np.ones(act.size, bool)
-        save(j, X, R, mode)
-    x_end[act] = X.T
-    return BatchResult(t=t_save, x=out_x, u=out_u, stuck=out_st, status=status, message=message, t_end=t_end,
-                       x_end=x_end, n_switches=nsw, names=loop.names, step=h,
-                       wall_time=time.perf_counter() - t0, loop=loop, engine="numpy")
+        save(j, X, R, mode, act)
+    return act, X
 
 
 def _hard_step(loop: BatchLoop, X, mode, h, R: _Rows):

@@ -89,7 +89,7 @@ import yaml
 
 from .config import ConfigError, read_yaml, resolved_yaml, set_dotted, validate
 
-SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip", "study", "batch"}
+SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip", "link", "study", "batch"}
 FAILED_STATUSES = {"error", "design_error", "failed", "nonfinite", "timeout", "event_budget"}
 TRAJ_COLS = 4
 
@@ -120,6 +120,7 @@ class SweepDef:
     batch: dict = field(default_factory=dict)
     source: str = "<sweep>"
     description: str = ""
+    link: dict = field(default_factory=dict)  # target field -> axis whose value it copies
 
     @property
     def dims(self) -> list[list[Axis]]:
@@ -145,8 +146,8 @@ class SweepDef:
 
     def to_mapping(self) -> dict:
         return {"name": self.name, "description": self.description, "base_config": self.base,
-                "axes": {a.name: a.values for a in self.axes}, "zip": self.zip_groups, "study": self.study,
-                "batch": self.batch}
+                "axes": {a.name: a.values for a in self.axes}, "zip": self.zip_groups, "link": self.link,
+                "study": self.study, "batch": self.batch}
 
 
 _FN = re.compile(r"^\s*(linspace|logspace|range)\s*\((.*)\)\s*$")
@@ -253,11 +254,13 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         if not isinstance(axes_spec, dict):
             raise SweepError(f"{src}: axes must be a mapping of dotted.field: values")
         zips = data.get("zip") or []
+        link = data.get("link") or {}
         study = data.get("study") or {}
         batch = data.get("batch") or {}
         desc = str(data.get("description", ""))
     else:
         base, base_src, name, axes_spec, zips, study, batch, desc = data, src, Path(path).stem, {}, [], {}, {}, ""
+        link = {}
         if "name" in base:
             name = str(base["name"])
     for expr in set_cli or []:
@@ -306,13 +309,25 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         raise SweepError(f"{src}: study.axis: a convergence study names its axis")
     if kind == "doa" and not study.get("theta"):
         raise SweepError(f"{src}: study.theta: a doa study names its θ0 axis")
+    if not isinstance(link, dict) or not all(isinstance(v, str) for v in link.values()):
+        raise SweepError(f"{src}: link must map dotted.field: axis name")
+    for tgt, axn in link.items():
+        if axn not in names:
+            raise SweepError(f"{src}: link.{tgt}: {axn} is not an axis")
+    ref = study.get("reference", "max") if study else "max"
+    if isinstance(ref, dict):
+        for k in ref:
+            if k not in names:
+                raise SweepError(f"{src}: study.reference: {k} is not an axis")
+    elif ref not in ("max", "min"):
+        raise SweepError(f"{src}: study.reference: expected max, min or a mapping axis: value")
     if not isinstance(batch, dict):
         raise SweepError(f"{src}: batch must be a mapping")
     unknown = set(batch) - {"chunk", "rtol", "atol", "engine", "step"}
     if unknown:
         raise SweepError(f"{src}: batch.{sorted(unknown)[0]}: unknown key (chunk, rtol, atol, engine, step)")
     return SweepDef(name=name, base=base, axes=axes, zip_groups=zips, study=dict(study), batch=dict(batch),
-                    source=src, description=desc)
+                    source=src, description=desc, link={str(k): v for k, v in link.items()})
 
 
 # =========================================================================== resolution
@@ -359,6 +374,8 @@ def resolve(sweep: SweepDef) -> Grid:
             for ax in d:
                 vals[ax.name] = ax.values[j]
                 data = set_dotted(data, ax.name, ax.values[j])
+        for tgt, axn in sweep.link.items():
+            data = set_dotted(data, tgt, vals[axn])
         label = ", ".join(f"{k}={v}" for k, v in vals.items())
         cfg = validate(data, f"{sweep.source}: point {i} ({label})")
         values.append(vals)
@@ -906,38 +923,61 @@ def postprocess(grid: Grid, results: dict) -> dict:
 
 
 def _convergence(grid: Grid, rows, st) -> dict:
+    """Deviation of each point's p(t), θ(t) from a reference run, per group of the other axes.
+
+    ``reference: max | min``: the run at the largest / smallest value of the axis (the sharpest
+    approximation; the most extreme *successful* run if that one failed). ``reference: {axis:
+    value}``: the run at the same axis value with that other axis at ``value`` — e.g. the exact
+    plant (``plant.friction.smooth_plant.sign: exact``) against the smoothed one. dev_p =
+    max_t |p(t) − p_ref(t)| on the stored trajectory grid; NaN when either run did not succeed.
+    The rate is the least-squares slope of log dev against log(axis value) over the non-reference
+    points; ``slope_successive`` uses max_t |p_{k+1} − p_k| between neighbouring axis values
+    instead (no reference needed).
+    """
     ax = st["axis"]
     ref_mode = st.get("reference", "max")
     dev_p = np.full(grid.n, np.nan)
     dev_th = np.full(grid.n, np.nan)
+    ok = [r["status"] == "success" and r.get("traj") is not None for r in rows]
+
+    def dev(i, j):
+        a, b = rows[i]["traj"][0], rows[j]["traj"][0]
+        return float(np.nanmax(np.abs(a[:, 0] - b[:, 0]))), float(np.nanmax(np.abs(a[:, 1] - b[:, 1])))
+
     groups_out = {}
-    for key, idx in _group_rows(grid, {ax}).items():
+    excl = {ax} | (set(ref_mode) if isinstance(ref_mode, dict) else set())
+    for key, idx in _group_rows(grid, excl).items():
+        if isinstance(ref_mode, dict):
+            cand = [i for i in idx if all(grid.values[i][k] == v for k, v in ref_mode.items())]
+            test = [i for i in idx if i not in cand]
+            by_val = {grid.values[i][ax]: i for i in cand}
+            for i in test:
+                j = by_val.get(grid.values[i][ax])
+                if j is not None and ok[i] and ok[j]:
+                    dev_p[i], dev_th[i] = dev(i, j)
+            idx = test
+            ref_value = None
         vals = np.array([float(grid.values[i][ax]) for i in idx])
         order = np.argsort(vals)
         idx = [idx[o] for o in order]
         vals = vals[order]
-        ref = idx[-1] if ref_mode == "max" else idx[0]
-        Xr = rows[ref]["traj"][0] if rows[ref].get("traj") is not None else None
-        for i in idx:
-            Xi = rows[i]["traj"][0] if rows[i].get("traj") is not None else None
-            if Xr is None or Xi is None:
-                continue
-            dev_p[i] = float(np.nanmax(np.abs(Xi[:, 0] - Xr[:, 0])))
-            dev_th[i] = float(np.nanmax(np.abs(Xi[:, 1] - Xr[:, 1])))
-        # successive differences: d_k = max|p_{k+1} − p_k|, independent of the reference choice
-        succ = []
-        for i, j in zip(idx[:-1], idx[1:]):
-            a, b = rows[i].get("traj"), rows[j].get("traj")
-            succ.append(float(np.nanmax(np.abs(a[0][:, 0] - b[0][:, 0]))) if a is not None and b is not None else np.nan)
-        succ = np.array(succ)
+        if not isinstance(ref_mode, dict):
+            good = [i for i in idx if ok[i]]
+            ref = (good[-1] if ref_mode == "max" else good[0]) if good else None
+            ref_value = float(grid.values[ref][ax]) if ref is not None else None
+            for i in idx:
+                if ref is not None and ok[i]:
+                    dev_p[i], dev_th[i] = dev(i, ref)
+        succ = np.array([dev(i, j)[0] if ok[i] and ok[j] and not isinstance(ref_mode, dict) else np.nan
+                         for i, j in zip(idx[:-1], idx[1:])])
         mid = np.sqrt(vals[:-1] * vals[1:]) if np.all(vals > 0) else (vals[:-1] + vals[1:]) / 2
-        slope_succ = _loglog_slope(mid, succ)
-        others = [k for k, i in enumerate(idx) if i != ref]
-        slope_ref = _loglog_slope(vals[others], dev_p[np.array(idx)[others]])
+        fit = [k for k, i in enumerate(idx) if isinstance(ref_mode, dict) or float(grid.values[i][ax]) != ref_value]
         groups_out[_label(key)] = {
-            "axis": ax, "values": vals.tolist(), "reference_value": float(vals[-1] if ref_mode == "max" else vals[0]),
+            "axis": ax, "values": vals.tolist(), "reference": ref_mode if isinstance(ref_mode, dict) else ref_mode,
+            "reference_value": ref_value,
             "dev_p": [float(dev_p[i]) for i in idx], "dev_theta": [float(dev_th[i]) for i in idx],
-            "successive_dev_p": succ.tolist(), "slope_successive": slope_succ, "slope_vs_reference": slope_ref,
+            "successive_dev_p": succ.tolist(), "slope_successive": _loglog_slope(mid, succ),
+            "slope_vs_reference": _loglog_slope(vals[fit], dev_p[np.array(idx, int)[fit]] if idx else []),
             "status": [rows[i]["status"] for i in idx],
         }
     return {"kind": "convergence", "axis": ax, "reference": ref_mode, "groups": groups_out,
@@ -1016,7 +1056,7 @@ def write_sweep(out: Path, grid: Grid, results: dict, fingerprint: str, study: d
         })
         if kind == "convergence":
             f.attrs["parameter"] = sw.study["axis"]
-            f.attrs["reference"] = sw.study.get("reference", "max")
+            f.attrs["reference"] = json.dumps(sw.study.get("reference", "max"))
         f.create_dataset("config", data=base_text, dtype=h5py.string_dtype())
         f.create_dataset("sweep_config", data=sweep_text, dtype=h5py.string_dtype())
         ga = f.create_group("axes")
@@ -1142,7 +1182,10 @@ def summary_lines(outcome: SweepOutcome) -> list[str]:
     st = outcome.study or {}
     if st.get("kind") == "convergence":
         for g, d in st["groups"].items():
-            lines.append(f"convergence [{g}] along {d['axis']} (reference {d['reference_value']:g}):")
+            rv = d["reference_value"]
+            rdesc = (", ".join(f"{k}={v}" for k, v in d["reference"].items()) if isinstance(d["reference"], dict)
+                     else f"{d['axis']} = {rv:g}" if rv is not None else "none succeeded")
+            lines.append(f"convergence [{g}] along {d['axis']} (reference: {rdesc}):")
             for v, dp, dt, s in zip(d["values"], d["dev_p"], d["dev_theta"], d["status"]):
                 lines.append(f"  {v:>12.4g}  max|p − p_ref| {dp:10.3e}  max|θ − θ_ref| {dt:10.3e}  {s}")
             lines.append(f"  log-log slope of successive differences max|p_k+1 − p_k|: {d['slope_successive']:.3f}; "
