@@ -12,8 +12,9 @@ All integrals use the trapezoidal rule on the stored time grid. "Tail" is the la
   de-meaned tail, refined by parabolic interpolation of the log-magnitude peak); 0 when the
   tail amplitude is below ``1e-6`` m (no oscillation to speak of)
 * ``stabilized``: the run reached t_final with |θ| < bound throughout, and in the tail
-  |θ| ≤ ball_theta and |p − p_ref| ≤ ball_p (a small ball or a bounded limit cycle), with an
-  amplitude not growing between the two halves of the tail.
+  |θ| ≤ ball_theta and |p − p_ref| ≤ ball_p (a small ball or a bounded limit cycle), with the
+  peak-to-peak of θ not growing between the two halves of the tail (growth = more than 1.5× and
+  above ball_theta).
 * ``converged``: stabilized and, in the tail, |θ| ≤ 0.01 rad and |p − p_ref| ≤ 0.01 m (the
   state ends in a small ball rather than a limit cycle or an offset).
 """
@@ -93,7 +94,9 @@ def compute_metrics(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, b
         h = idx.size // 2
         a1 = np.ptp(th[idx[:h]]) if h > 1 else 0.0
         a2 = np.ptp(th[idx[h:]]) if idx.size - h > 1 else 0.0
-        growing = a2 > 1.5 * a1 + 1e-3
+        # slow divergence that has not reached the bound yet; irregular stick-slip hunting well
+        # inside the ball is not growth
+        growing = a2 > 1.5 * a1 + 1e-3 and a2 > ball_theta
         out["stabilized"] = bool(
             reached_end and np.max(np.abs(tht)) <= ball_theta and np.max(np.abs(pt - p_ref)) <= ball_p and not growing
         )

@@ -8,4 +8,6 @@ plant:
 controller:
   kind: lqr
   design: {model: viscous}
-simulation: {t_final: 20.0}
+# 60 s so the tail (last third, 20 s) holds several periods of the ~0.15 Hz LuGre limit cycle
+simulation: {t_final: 60.0}
+metrics: {tail_fraction: 0.3333}

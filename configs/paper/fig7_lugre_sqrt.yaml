@@ -13,4 +13,6 @@ controller:
     model: augmented
     smoothing: {abs: sqrt, eps: 1.0e-4}
     z_source: observer
-simulation: {t_final: 20.0}
+# 60 s so the tail (last third, 20 s) holds several periods of the ~0.15 Hz LuGre limit cycle
+simulation: {t_final: 60.0}
+metrics: {tail_fraction: 0.3333}
