@@ -102,7 +102,8 @@ def _interrupt_cycle(rng, cfg, out, sig, complete_run, during_write=False):
         assert proc.returncode in (130, -signal.SIGINT), (proc.returncode, se)
         lines = se.strip().splitlines()
         assert len(lines) == 1 and "interrupted" in lines[0] and "nothing" in lines[0], se
-        assert not _temps(out), "Ctrl-C/SIGTERM left a temp file"
+        mine = [t for t in _temps(out) if t.name.endswith(f".tmp-{proc.pid}")]
+        assert not mine, "Ctrl-C/SIGTERM left its temp file"  # (a SIGKILLed predecessor's may remain)
     _final_is_absent_or_complete(out, complete_run)
     return "interrupted"
 
@@ -244,6 +245,14 @@ def test_soak_random_signals(run_cfg, tmp_path, cli, complete_run):
 # ------------------------------------------------------------------------------ sweeps
 
 
+SWEEP_BASE = """\
+name: sw
+plant: {friction: {model: lugre}}
+simulation: {t_final: 1, dt_save: 0.01}
+"""
+SWEEP_ARGS = ["--axis", "plant.initial.theta=linspace(-0.3,0.3,60)", "--engine", "scipy", "--chunk", "1", "-q"]
+
+
 def _sweep_cli_available() -> bool:
     from fricctl.cli import _register_optional, app
 
@@ -251,8 +260,93 @@ def _sweep_cli_available() -> bool:
     return any((c.name or c.callback.__name__) == "sweep" for c in app.registered_commands)
 
 
-def test_sweep_interrupt_and_resume(tmp_path):
+def _check_sweep_file(out: Path, n: int):
+    """A sweep file under its final name is whole: every column has one row per grid point."""
+    from fricctl.store import open_result
+
+    with open_result(out, expect="sweep") as f:
+        cols = list(f["table"])
+        assert {"index", "key", "status"} <= set(cols)
+        for c in cols:
+            assert f["table"][c].shape[0] == n, (c, f["table"][c].shape)
+        status = [s.decode() if isinstance(s, bytes) else str(s) for s in f["table/status"][()]]
+        complete = bool(f.attrs["complete"])
+    assert complete == ("pending" not in status)
+    return status
+
+
+def _table(out: Path):
+    from fricctl.sweep import load_table
+
+    t = load_table(out).sort_values("index").reset_index(drop=True)
+    return t.drop(columns=[c for c in ("wall_time", "engine") if c in t.columns])
+
+
+@pytest.fixture
+def sweep_env(tmp_path):
     pytest.importorskip("fricctl.sweep")
     if not _sweep_cli_available():
         pytest.skip("fricctl sweep command not registered yet")
-    pytest.skip("fricctl.sweep exists but its resume protocol is not wired into these tests yet")
+    base = tmp_path / "swbase.yaml"
+    base.write_text(SWEEP_BASE)
+    return base
+
+
+def _assert_same_table(ref, got):
+    import numpy as np
+
+    assert len(got) == len(ref) and got["key"].is_unique and got["index"].is_unique
+    assert list(got["key"]) == list(ref["key"]), "points differ or are out of order"
+    assert list(got.columns) == list(ref.columns)
+    for c in ref.columns:
+        a, b = ref[c].to_numpy(), got[c].to_numpy()
+        if a.dtype.kind in "fc":
+            assert np.array_equal(a, b, equal_nan=True), c
+        else:
+            assert list(a) == list(b), c
+
+
+def _sweep_kill_resume(base, out, cycles, rng, cli):
+    """Interrupt the sweep ``cycles`` times (SIGINT or SIGKILL at random points), then finish it."""
+    n_points = 60
+    for i in range(cycles):
+        sig = signal.SIGINT if i % 2 == 0 else signal.SIGKILL
+        proc = _start(["sweep", base, "-o", out, *SWEEP_ARGS], base.parent)
+        time.sleep(rng.uniform(2.8, 4.0))  # after the imports, while points are running
+        if proc.poll() is None:
+            proc.send_signal(sig)
+        _, se = proc.communicate(timeout=120)
+        CYCLES["sweep_" + ("sigint" if sig == signal.SIGINT else "sigkill")] = CYCLES.get(
+            "sweep_" + ("sigint" if sig == signal.SIGINT else "sigkill"), 0) + 1
+        assert "Traceback" not in se, se
+        if sig == signal.SIGINT and proc.returncode == 130:
+            assert "points are kept" in se and "resume with: " in se, se
+        if out.exists():
+            _check_sweep_file(out, n_points)
+    res = cli("sweep", base, "-o", out, *SWEEP_ARGS)
+    assert res.rc == 0, res.err
+    status = _check_sweep_file(out, n_points)
+    assert "pending" not in status
+    assert not (out.parent / (out.name + ".journal")).exists(), "journal left after a complete sweep"
+    CYCLES["resumed_ok"] += 1
+
+
+def test_sweep_interrupt_and_resume(sweep_env, tmp_path, cli):
+    """SIGINT then SIGKILL mid-sweep; the resumed sweep has every point once and the same table."""
+    ref_out = tmp_path / "ref.h5"
+    assert cli("sweep", sweep_env, "-o", ref_out, *SWEEP_ARGS).rc == 0
+    out = tmp_path / "sw.h5"
+    _sweep_kill_resume(sweep_env, out, 2, random.Random(11), cli)
+    _assert_same_table(_table(ref_out), _table(out))
+
+
+@pytest.mark.slow
+def test_soak_sweep_interrupts(sweep_env, tmp_path, cli):
+    ref_out = tmp_path / "ref.h5"
+    assert cli("sweep", sweep_env, "-o", ref_out, *SWEEP_ARGS).rc == 0
+    ref = _table(ref_out)
+    rng = random.Random(99)
+    for k in range(int(os.environ.get("FRICCTL_SOAK_SWEEPS", "4"))):
+        out = tmp_path / f"sw{k}.h5"
+        _sweep_kill_resume(sweep_env, out, 4, rng, cli)
+        _assert_same_table(ref, _table(out))

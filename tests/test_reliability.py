@@ -1,0 +1,322 @@
+"""Reliability (issue 7, parts 3–5): numerical faults, unreadable results, resource bounds.
+
+* A controller that cannot hold the pole, a solver that gives up, a step size that collapses, a NaN
+  in the middle of a run, a stick/slip chatter: each ends as a *recorded outcome* — a complete
+  run file whose /metrics attrs say ``stabilized = False`` and whose /solver attrs say why — within
+  the configured budgets (simulation.max_wall_time, max_events), never a hang or a traceback.
+* Result files that are missing, truncated, foreign or of another layout version are refused
+  with a ResultFileError naming the file, and ``fricctl report`` says so in one line, exit 2.
+* Absurd output sizes are refused up front with the estimated size unless max_samples is raised.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from fricctl.simulate import SetValuedFriction, SmoothFriction, SolverOptions, simulate
+from fricctl.store import ResultFileError, open_result
+
+
+def _cfg(tmp_path, text="name: r\n"):
+    p = tmp_path / "c.yaml"
+    p.write_text(text)
+    return p
+
+
+def _run(cli, complete_run, tmp_path, *sets, text="name: r\n", budget=None):
+    """Run in-process; return (wall seconds, {"metrics", "solver"}) of the written file."""
+    cfg = _cfg(tmp_path, text)
+    out = tmp_path / "r.h5"
+    args = [a for s in sets for a in ("--set", s)]
+    t0 = time.perf_counter()
+    res = cli("run", cfg, "-o", out, "-q", *args)
+    wall = time.perf_counter() - t0
+    assert res.rc == 0, res.err
+    assert "Traceback" not in res.err
+    info = complete_run(out)
+    if budget is not None:
+        assert wall < budget, f"run took {wall:.1f} s, budget {budget} s"
+    return wall, info
+
+
+# ------------------------------------------------------------------------------ numerical faults, via the CLI
+
+
+@pytest.mark.parametrize(
+    "sets, status, why",
+    [
+        # actuator far too weak to hold the pole
+        (["controller.u_max=0.05", "simulation.t_final=3"], "diverged", "theta"),
+        # absurd state weight: gains so high the loop goes unstable at once
+        (["controller.Q=[1e12, 1e12, 1, 1]", "simulation.t_final=3"], "diverged", "bound"),
+        # pole starting far beyond what the linear design can catch
+        (["plant.initial.theta=1.2", "simulation.t_final=3"], "diverged", "theta"),
+    ],
+)
+def test_destabilising_controller_is_a_recorded_outcome(sets, status, why, cli, complete_run, tmp_path):
+    _, info = _run(cli, complete_run, tmp_path, *sets, budget=30)
+    assert info["solver"]["status"] == status
+    assert why in info["solver"]["message"]
+    assert info["metrics"]["stabilized"] is False or info["metrics"]["stabilized"] == np.False_
+    assert info["metrics"]["status"] == status
+
+
+def test_grossly_wrong_design_model_is_recorded(cli, complete_run, tmp_path):
+    """LQR designed for a cart 100× heavier: the run completes and says it did not stabilise."""
+    _, info = _run(cli, complete_run, tmp_path, "controller.design.nominal.M=50", "simulation.t_final=5", budget=30)
+    assert not info["metrics"]["stabilized"]
+    assert info["solver"]["status"] in ("success", "diverged")
+
+
+@pytest.mark.parametrize(
+    "sets",
+    [
+        # tiny R: enormous gains, a stiff loop for an explicit solver
+        ["controller.R=1e-12", "simulation.t_final=5"],
+        # tolerances beyond double precision: the step size collapses
+        ["simulation.method=RK23", "simulation.rtol=1e-14", "simulation.atol=1e-300", "simulation.t_final=5"],
+        # very stiff bristles integrated with an explicit method
+        ["plant.friction.model=lugre", "plant.friction.sigma0=1e9", "simulation.method=RK45", "simulation.t_final=2"],
+        # a step size limit that would take hours
+        ["simulation.max_step=1e-9", "simulation.t_final=2"],
+    ],
+)
+def test_collapsing_step_size_ends_within_the_wall_time_budget(sets, cli, complete_run, tmp_path):
+    wall, info = _run(cli, complete_run, tmp_path, *sets, "simulation.max_wall_time=1.5", budget=20)
+    assert info["solver"]["status"] in ("timeout", "failed"), info["solver"]
+    assert info["solver"]["message"]
+    assert not info["metrics"]["stabilized"]
+
+
+def test_stick_slip_event_budget_is_recorded(cli, complete_run, tmp_path):
+    import fricctl
+
+    src = (fricctl.__path__[0] + "/../configs/benchmarks/stick_slip_exponential.yaml")
+    text = open(src).read()
+    _, info = _run(cli, complete_run, tmp_path, "simulation.max_events=3", text=text, budget=30)
+    assert info["solver"]["status"] == "event_budget"
+    assert "3 stick/slip switches" in info["solver"]["message"]
+
+
+def test_design_without_stabilising_solution_is_one_line(cli, tmp_path):
+    cfg = _cfg(tmp_path)
+    out = tmp_path / "r.h5"
+    res = cli("run", cfg, "-o", out, "--set", "plant.g=1e307", "--set", "plant.M=1e300")
+    assert res.rc == 2
+    assert res.err.startswith("fricctl: error: ") and res.err.strip().count("\n") == 0
+    assert "controller" in res.err and str(cfg) in res.err
+    assert not out.exists()
+
+
+# ------------------------------------------------------------------------------ numerical faults, simulator level
+
+
+def _smooth(rhs):
+    return SmoothFriction(lambda t, x: 0.0), (lambda t, x, F: rhs(t, x))
+
+
+def test_nan_mid_run_is_nonfinite_with_the_trajectory_so_far():
+    fr, rhs = _smooth(lambda t, x: np.array([x[1], -x[0] if t < 0.5 else np.nan]))
+    t0 = time.perf_counter()
+    r = simulate(rhs, [1.0, 0.0], 2.0, fr, vel_index=1, pos_index=0, t_save=np.linspace(0, 2, 201),
+                 options=SolverOptions(method="RK45", rtol=1e-6, atol=1e-9))
+    assert time.perf_counter() - t0 < 10
+    assert r.status == "nonfinite"
+    assert "non-finite" in r.message and "t = 0.5" in r.message
+    assert r.t.size >= 2 and np.all(np.isfinite(r.x[:-1]))
+
+
+@pytest.mark.parametrize("method", ["RK45", "DOP853", "LSODA", "Radau"])
+def test_finite_time_blow_up_fails_cleanly(method):
+    """x' = x², x(0) = 1 blows up at t = 1: the solver gives up or the state turns non-finite."""
+    fr, rhs = _smooth(lambda t, x: np.array([x[0] ** 2, 0.0]))
+    t0 = time.perf_counter()
+    r = simulate(rhs, [1.0, 0.0], 2.0, fr, vel_index=1, pos_index=0, t_save=np.linspace(0, 2, 201),
+                 options=SolverOptions(method=method, rtol=1e-8, atol=1e-10, max_wall_time=10))
+    assert time.perf_counter() - t0 < 20
+    assert r.status in ("failed", "nonfinite", "timeout"), (r.status, r.message)
+    assert r.message
+    assert r.t_end <= 1.0 + 1e-6
+
+
+def test_exception_in_vector_field_is_recorded():
+    def rhs(t, x, F):
+        if t > 0.3:
+            raise ZeroDivisionError("division by zero in the model")
+        return np.array([x[1], -x[0]])
+
+    r = simulate(rhs, [1.0, 0.0], 1.0, SmoothFriction(lambda t, x: 0.0), vel_index=1, pos_index=0,
+                 options=SolverOptions(method="RK45"))
+    assert r.status == "failed" and "ZeroDivisionError" in r.message
+
+
+def test_wall_time_budget_holds_across_many_short_stick_slip_phases():
+    """Regression: the clock was checked only every 200 calls *within* a phase, so a run of many
+    short stick/slip phases never timed out (this case ran > 100 s with a 0.5 s budget)."""
+
+    def rhs(t, x, F):
+        return np.array([x[1], 2.0 * np.sin(50 * t) - F])
+
+    fr = SetValuedFriction(level=lambda v: 1.0, F_v=0.0, breakaway=1.0)
+    t0 = time.perf_counter()
+    r = simulate(rhs, [0.0, 0.0], 1000.0, fr, vel_index=1, pos_index=0, t_save=np.linspace(0, 1000, 1001),
+                 options=SolverOptions(method="RK45", rtol=1e-3, atol=1e-6, max_events=10**9, max_wall_time=0.5))
+    wall = time.perf_counter() - t0
+    assert r.status == "timeout", (r.status, r.message, wall)
+    assert wall < 5.0
+    assert r.n_switches > 10
+
+
+def test_event_budget_stops_zeno_chatter():
+    def rhs(t, x, F):
+        return np.array([x[1], 2.0 * np.sin(50 * t) - F])
+
+    fr = SetValuedFriction(level=lambda v: 1.0, F_v=0.0, breakaway=1.0)
+    r = simulate(rhs, [0.0, 0.0], 1000.0, fr, vel_index=1, pos_index=0,
+                 options=SolverOptions(method="RK45", rtol=1e-3, atol=1e-6, max_events=25, max_wall_time=30))
+    assert r.status == "event_budget" and r.n_switches == 26
+    assert "25 stick/slip switches" in r.message
+
+
+# ------------------------------------------------------------------------------ reading results
+
+
+@pytest.fixture(scope="module")
+def good_run(tmp_path_factory):
+    from fricctl.cli import main
+
+    d = tmp_path_factory.mktemp("good")
+    (d / "g.yaml").write_text("name: good\nsimulation: {t_final: 0.3}\n")
+    import contextlib
+    import io
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["run", str(d / "g.yaml"), "-o", str(d / "good.h5"), "-q"]) == 0
+    return d / "good.h5"
+
+
+def _make(kind, good, d):
+    p = d / f"{kind}.h5"
+    if kind == "missing":
+        return p
+    if kind == "directory":
+        p.mkdir()
+    elif kind == "empty":
+        p.write_bytes(b"")
+    elif kind.startswith("truncated"):
+        frac = {"truncated_half": 0.5, "truncated_tail": 0.98, "truncated_head": 0.01}[kind]
+        data = good.read_bytes()
+        p.write_bytes(data[: int(len(data) * frac)])
+    elif kind == "text":
+        p.write_text("time,p\n0,0\n")
+    elif kind == "png":
+        p.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(100))
+    elif kind == "foreign_h5":
+        with h5py.File(p, "w") as f:
+            f["data"] = np.arange(3)
+            f.attrs["layout_version"] = "1.0"  # but no fricctl_version: someone else's file
+    elif kind.startswith("layout_"):
+        shutil.copy(good, p)
+        with h5py.File(p, "a") as f:
+            f.attrs["layout_version"] = {"layout_2": "2.0", "layout_0": "0.3", "layout_garbage": "x.y"}[kind]
+    elif kind == "garbled_superblock":
+        data = bytearray(good.read_bytes())
+        data[8:64] = bytes(56)
+        p.write_bytes(bytes(data))
+    return p
+
+
+BAD_RESULTS = {
+    "missing": "file not found",
+    "directory": "is a directory",
+    "empty": "not a readable HDF5",
+    "truncated_half": "truncated",
+    "truncated_tail": "truncated",
+    "truncated_head": "not a readable HDF5",
+    "text": "not a readable HDF5",
+    "png": "not a readable HDF5",
+    "foreign_h5": "not a fricctl result",
+    "layout_2": "layout version 2.0 is incompatible",
+    "layout_0": "layout version 0.3 is incompatible",
+    "layout_garbage": "incompatible",
+    "garbled_superblock": "not a readable HDF5",
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_RESULTS))
+def test_open_result_refuses_bad_files(kind, good_run, tmp_path):
+    p = _make(kind, good_run, tmp_path)
+    with pytest.raises(ResultFileError) as ei:
+        open_result(p).close()
+    msg = str(ei.value)
+    assert str(p) in msg and BAD_RESULTS[kind] in msg, msg
+    assert "\n" not in msg
+
+
+def test_open_result_checks_the_expected_kind(good_run):
+    with open_result(good_run, expect="run") as f:
+        assert f.attrs["kind"] == "run"
+    with pytest.raises(ResultFileError, match="expected 'sweep'"):
+        open_result(good_run, expect="sweep")
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_RESULTS))
+def test_report_on_bad_files_is_one_line(kind, good_run, tmp_path, cli):
+    from fricctl.cli import _register_optional, app
+
+    _register_optional()
+    if "report" not in {c.name or c.callback.__name__ for c in app.registered_commands}:
+        pytest.skip("fricctl report not available")
+    p = _make(kind, good_run, tmp_path)
+    res = cli("report", p, "-o", tmp_path / "rep")
+    assert res.rc == 2, (res.out, res.err)
+    lines = res.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("fricctl: error: "), res.err
+    assert str(p) in lines[0] or p.name in lines[0]
+
+
+def test_report_on_good_file_still_works(good_run, tmp_path, cli):
+    from fricctl.cli import _register_optional, app
+
+    _register_optional()
+    if "report" not in {c.name or c.callback.__name__ for c in app.registered_commands}:
+        pytest.skip("fricctl report not available")
+    res = cli("report", good_run, "-o", tmp_path / "rep")
+    assert res.rc == 0, res.err
+
+
+# ------------------------------------------------------------------------------ resource bounds
+
+
+def test_absurd_output_is_refused_up_front_with_the_size(cli, tmp_path):
+    cfg = _cfg(tmp_path, "name: big\nsimulation: {t_final: 1.0e6, dt_save: 1.0e-3}\n")
+    out = tmp_path / "big.h5"
+    t0 = time.perf_counter()
+    res = cli("run", cfg, "-o", out)
+    assert time.perf_counter() - t0 < 5
+    assert res.rc == 2
+    msg = res.err.strip()
+    assert msg.count("\n") == 0
+    assert "simulation" in msg and "max_samples" in msg and "1e+09 samples" in msg and "GB" in msg, msg
+    assert not out.exists()
+
+
+def test_raising_max_samples_allows_it_explicitly(cli, tmp_path):
+    cfg = _cfg(tmp_path, "name: big\nsimulation: {t_final: 1.0e6, dt_save: 1.0e-3}\n")
+    assert cli("validate", cfg, "--set", "simulation.max_samples=2000000000").rc == 0
+
+
+def test_max_samples_has_a_ceiling(cli, tmp_path):
+    cfg = _cfg(tmp_path)
+    res = cli("validate", cfg, "--set", "simulation.max_samples=10000000000000000")
+    assert res.rc == 2 and "simulation.max_samples" in res.err
+
+
+def test_sweep_grid_size_is_bounded(cli, tmp_path):
+    pytest.importorskip("fricctl.sweep")
+    pytest.skip("fricctl.sweep exists; grid-size bound not wired into these tests yet")
