@@ -874,7 +874,8 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
         study = {}
     ref_val = None
     for g in (study.get("groups") or {}).values():
-        ref_val = g.get("reference_value", ref_val)
+        if isinstance(g, dict) and _num_or_none(g.get("reference_value")) is not None:
+            ref_val = _num_or_none(g.get("reference_value"))
     st = _pick_col(pts, ["stabilized"])
     series = _label_cols(pts, sw.attrs, exclude={pc})
     groups = list(pts.groupby(series)) if series else [("", pts)]

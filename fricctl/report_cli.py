@@ -27,10 +27,13 @@ from .cli import UserError, app
 
 QUICK_T_FINAL = 20.0
 QUICK_DT_SAVE = 0.01
-#: --quick: numeric sweep axes are cut to this many values (endpoints kept)
-QUICK_AXIS_POINTS = 9
-#: rough sweep cost per point and simulated second (batched integrator), for the up-front estimate
-_SWEEP_RATE = 0.002
+#: --quick: numeric sweep axes are cut to this many values (endpoints kept); DOA grids keep more
+QUICK_AXIS_POINTS = 5
+QUICK_DOA_POINTS = 15
+#: rough sweep cost per point and simulated second (batched integrator), for the up-front estimate:
+#: smooth friction (RK4/numba) vs hard friction (stick/slip time stepping)
+_SWEEP_RATE_SMOOTH = 0.002
+_SWEEP_RATE_HARD = 0.06
 
 #: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model,
 #: plus a design cost for NOC (measured on the 2-core reference box; the printed ETA is refined as runs finish)
@@ -158,9 +161,8 @@ def reproduce(
             try:
                 sd = _load_sweep_def(sweep_mod, path, quick)
                 npts = _sweep_points(sd)
-                T = float((sd.base.get("simulation") or {}).get("t_final", 20.0)) if isinstance(sd.base, dict) else 20.0
                 sweep_defs.append((path, stem, sd, npts))
-                sweep_est += 5.0 + _SWEEP_RATE * npts * T
+                sweep_est += _sweep_estimate(sd, npts)
             except KeyboardInterrupt:
                 raise
             except Exception as exc:  # noqa: BLE001 - an invalid sweep is recorded, not fatal
@@ -227,7 +229,8 @@ def reproduce(
         notes.append(f"No sweep configs found under {root / 'sweeps'}." if sweep_mod is not None
                      else f"No sweeps run: {sweep_note}.")
     if quick and sweep_defs:
-        notes.append(f"Quick mode: numeric sweep axes cut to at most {QUICK_AXIS_POINTS} values (endpoints kept).")
+        notes.append(f"Quick mode: numeric sweep axes cut to at most {QUICK_AXIS_POINTS} values "
+                     f"({QUICK_DOA_POINTS} for domain-of-attraction grids), endpoints kept.")
     inputs = [d for d in (runs_dir, sweeps_dir) if d.is_dir()]
     typer.echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
     build_report(inputs, out, title="fricctl reproduce: the seed's experiments" + (" (quick)" if quick else ""),
@@ -284,8 +287,9 @@ def _coarsen(values: list, n: int) -> list:
 def _load_sweep_def(mod, path: Path, quick: bool):
     sd = mod.load_sweep(path)
     if quick:
+        n = QUICK_DOA_POINTS if (getattr(sd, "study", None) or {}).get("kind") == "doa" else QUICK_AXIS_POINTS
         for ax in sd.axes:
-            ax.values = _coarsen(list(ax.values), QUICK_AXIS_POINTS)
+            ax.values = _coarsen(list(ax.values), n)
     return sd
 
 
@@ -298,6 +302,18 @@ def _sweep_points(sd) -> int:
         for ax in sd.axes:
             n *= len(ax.values)
     return n
+
+
+def _sweep_estimate(sd, npts: int) -> float:
+    """Rough wall time (s) of a sweep from its size, horizon and friction model(s)."""
+    base = sd.base if isinstance(getattr(sd, "base", None), dict) else {}
+    T = float((base.get("simulation") or {}).get("t_final", 20.0) or 20.0)
+    models = {str(((base.get("plant") or {}).get("friction") or {}).get("model", "none"))}
+    for ax in getattr(sd, "axes", []):
+        if ax.name == "plant.friction.model":
+            models |= {str(v) for v in ax.values}
+    hard = bool(models & {"coulomb", "davinci", "exponential", "stribeck"})
+    return 5.0 + (_SWEEP_RATE_HARD if hard else _SWEEP_RATE_SMOOTH) * npts * T
 
 
 def _run_sweep(mod, sd, out: Path, echo) -> str:

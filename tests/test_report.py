@@ -388,17 +388,17 @@ def test_reproduce_runs_sweeps_coarsened_in_quick_mode(tmp_path, capsys):
     sweeps.mkdir()
     (sweeps / "doa_tiny.yaml").write_text(yaml.safe_dump({
         "name": "doa_tiny", "base": "../paper/fig2_lqr_coulomb.yaml",
-        "axes": {"plant.initial.theta": {"linspace": [-0.6, 0.6, 15]}, "plant.initial.omega": [0.0, 2.0]},
+        "axes": {"plant.initial.theta": {"linspace": [-0.6, 0.6, 40]}, "plant.initial.omega": [0.0, 2.0]},
         "study": {"kind": "doa", "theta": "plant.initial.theta", "omega": "plant.initial.omega"}}))
     out = tmp_path / "out"
     assert main(["reproduce", "--configs", str(tmp_path / "configs"), "-o", str(out), "--quick"]) == 0
     assert "[sweep 1/1] doa_tiny" in capsys.readouterr().out
-    # --quick cuts the 15-value axis to QUICK_AXIS_POINTS values, endpoints kept
-    from fricctl.report_cli import QUICK_AXIS_POINTS
+    # --quick cuts the 40-value θ0 axis of a DOA grid to QUICK_DOA_POINTS values, endpoints kept
+    from fricctl.report_cli import QUICK_DOA_POINTS
     from fricctl.sweep import load_table
 
     df = load_table(out / "sweeps" / "doa_tiny.h5")
-    assert len(df) == 2 * QUICK_AXIS_POINTS and df["theta0"].min() == -0.6 and df["theta0"].max() == 0.6
+    assert len(df) == 2 * QUICK_DOA_POINTS and df["theta0"].min() == -0.6 and df["theta0"].max() == 0.6
     assert (out / "figures" / "doa_tiny_doa.png").exists() and "doa_tiny" in (out / "report.md").read_text()
     assert (out / "runs" / "fig2_lqr_coulomb.h5").exists()
     rep = rp.build_report([out / "sweeps"], tmp_path / "rep2")
