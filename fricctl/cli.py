@@ -12,6 +12,7 @@ import os
 import signal
 import sys
 import threading
+import warnings
 from pathlib import Path
 from typing import List, Optional
 
@@ -161,11 +162,31 @@ def _register_optional():
 
 def main(argv: list[str] | None = None) -> int:
     installed, prev_term = _sigterm_as_interrupt()
+    rc = 1
     try:
-        return _main(argv)
+        # numpy/scipy warnings would print source lines on stderr: record them (the filters in
+        # force still decide which are shown) and print them as one line each afterwards
+        with warnings.catch_warnings(record=True) as caught:
+            rc = _main(argv)
+        return rc
     finally:
         if installed:
             signal.signal(signal.SIGTERM, prev_term if prev_term is not None else signal.SIG_DFL)
+        if rc != 2:  # an error exit stays one line
+            _echo_warnings(caught if "caught" in locals() else [])
+
+
+def _echo_warnings(caught) -> None:
+    """Each distinct warning once, as one line (numerical warnings of a diverging run are expected)."""
+    seen = []
+    for w in caught:
+        line = f"{w.category.__name__}: {str(w.message).splitlines()[0] if str(w.message) else ''}"
+        if line not in seen:
+            seen.append(line)
+    for line in seen[:5]:
+        typer.echo(f"fricctl: warning: {line}", err=True)
+    if len(seen) > 5:
+        typer.echo(f"fricctl: warning: ({len(seen) - 5} more kinds of warning)", err=True)
 
 
 def _sigterm_as_interrupt():
