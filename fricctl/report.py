@@ -811,7 +811,7 @@ def _is_num(col) -> bool:
 
 def _series_label(key, cols) -> str:
     key = key if isinstance(key, tuple) else (key,)
-    return ", ".join(f"{c.split('.')[-1]}={k}" for c, k in zip(cols, key))
+    return ", ".join(f"{'.'.join(c.split('.')[-2:])}={k}" for c, k in zip(cols, key))
 
 
 def plot_sweep(sw: SweepData, fig_dir: Path) -> list:

@@ -8,8 +8,11 @@
 written as ``fig1_noc_vs_lqr_lqr.h5`` → ``fig1``). A config that fails (invalid, design error, an
 exception in the run) is recorded in the report and does not stop the others.
 
-``--quick`` caps run horizons at ``QUICK_T_FINAL`` s, stores samples every ``QUICK_DT_SAVE`` s and asks
-sweeps for coarse grids; it finishes in a few minutes on one core.
+``--quick`` coarsens the sweep grids (``QUICK_AXIS_POINTS`` values per numeric axis,
+``QUICK_DOA_POINTS`` for domain-of-attraction grids) and caps single-run horizons at
+``QUICK_T_FINAL`` s with samples at least every ``QUICK_DT_SAVE`` s (the paper configs are within
+both, so their runs and hence the run-based claims are identical to the full run); it finishes in
+a few minutes.
 """
 
 from __future__ import annotations
@@ -25,8 +28,10 @@ import typer
 
 from .cli import UserError, app
 
-QUICK_T_FINAL = 20.0
-QUICK_DT_SAVE = 0.01
+#: --quick: single runs longer than this are shortened (the paper runs are 20–60 s and cost seconds, so
+#: they run unchanged and give the same claims as the full run; only sweep grids are coarsened)
+QUICK_T_FINAL = 60.0
+QUICK_DT_SAVE = 0.002
 #: --quick: numeric sweep axes are cut to this many values (endpoints kept); DOA grids keep more
 QUICK_AXIS_POINTS = 5
 QUICK_DOA_POINTS = 15
@@ -172,8 +177,9 @@ def reproduce(
     typer.echo(f"reproduce ({mode}): {len(loaded)} run config(s) from {root}"
                + (f", {len(sweep_defs)} sweep(s) with {sum(d[3] for d in sweep_defs)} points" if sweep_defs else "")
                + f"; expected time ≈ {_fmt_s(total)} (rough; refined as runs finish); output {out}")
-    if quick and overrides_quick:
-        typer.echo(f"  --quick: horizons capped at {QUICK_T_FINAL:g} s, dt_save ≥ {QUICK_DT_SAVE:g} s")
+    if quick:
+        typer.echo("  --quick: coarse sweep grids" + (f"; shortened runs: {'; '.join(overrides_quick)}"
+                                                      if overrides_quick else "; runs unchanged"))
 
     t_start = time.perf_counter()
     done_est = done_wall = 0.0
@@ -217,9 +223,12 @@ def reproduce(
     notes = [f"Produced by `fricctl reproduce{' --quick' if quick else ''}` from {root}: {len(loaded)} run "
              f"config(s), {len(sweep_defs)} sweep(s), {len(failures)} failure(s)."]
     if quick:
-        notes.append(f"Quick mode: horizons capped at {QUICK_T_FINAL:g} s and dt_save ≥ {QUICK_DT_SAVE:g} s "
-                     "(limit-cycle metrics use the last quarter of the horizon, so they are less precise"
-                     " than in the full run); sweeps on coarse grids.")
+        msg = "Quick mode: sweeps on coarse grids"
+        if overrides_quick:
+            msg += (f"; run horizons capped at {QUICK_T_FINAL:g} s and dt_save ≥ {QUICK_DT_SAVE:g} s for "
+                    f"{'; '.join(overrides_quick)} (limit-cycle metrics use the last quarter of the horizon, so "
+                    "they are less precise than in the full run)")
+        notes.append(msg + ".")
     notes.append("Plant parameters are those of a Quanser IP02 teaching rig (DESIGN.md §2), an assumption: "
                  "the seed's own cart-pole numbers are not available, so numbers are not expected to match the "
                  "seed's figures; the claims are checked qualitatively with the criteria stated.")
