@@ -317,6 +317,62 @@ def test_max_samples_has_a_ceiling(cli, tmp_path):
     assert res.rc == 2 and "simulation.max_samples" in res.err
 
 
-def test_sweep_grid_size_is_bounded(cli, tmp_path):
+
+
+# ------------------------------------------------------------------------------ stderr stays readable
+
+
+def test_error_exit_is_one_line_even_when_numpy_warns(tmp_path):
+    """As a user sees it (a real process): the overflow warnings of a hopeless design do not
+    precede the error line with warning text and source lines."""
+    import os
+    import subprocess
+    import sys
+
+    cfg = _cfg(tmp_path)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
+    r = subprocess.run([sys.executable, "-m", "fricctl", "run", str(cfg), "-o", str(tmp_path / "r.h5"),
+                        "--set", "plant.g=1e307", "--set", "plant.M=1e300"],
+                       capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("fricctl: error: "), r.stderr
+
+
+def test_warnings_of_a_successful_run_are_one_line_each(cli, tmp_path):
+    cfg = _cfg(tmp_path)
+    res = cli("run", cfg, "-o", tmp_path / "r.h5", "-q", "--set", "simulation.method=RK23",
+              "--set", "simulation.rtol=1e-14", "--set", "simulation.t_final=0.05")
+    assert res.rc == 0
+    warn = [ln for ln in res.err.splitlines() if ln.strip()]
+    assert warn and all(ln.startswith("fricctl: warning: ") for ln in warn), res.err
+    assert any("rtol" in ln for ln in warn)
+
+
+@pytest.mark.xfail(strict=True, reason="fricctl/sweep.py resolves and validates every grid point before "
+                   "checking the size: a 1e8-point grid runs for hours instead of being refused (reported)")
+def test_absurd_sweep_grid_is_refused_up_front(cli, tmp_path):
+    import signal
+
     pytest.importorskip("fricctl.sweep")
-    pytest.skip("fricctl.sweep exists; grid-size bound not wired into these tests yet")
+    cfg = _cfg(tmp_path, "name: g\nsimulation: {t_final: 0.1}\n")
+
+    class Hung(Exception):
+        pass
+
+    def alarm(signum, frame):
+        raise Hung
+
+    prev = signal.signal(signal.SIGALRM, alarm)
+    signal.alarm(4)
+    try:
+        res = cli("sweep", cfg, "-o", tmp_path / "g.h5", "-q",
+                  "--axis", "plant.initial.theta=linspace(-0.5,0.5,10000)",
+                  "--axis", "plant.initial.omega=linspace(-1,1,10000)")
+    except Hung:
+        pytest.fail("a 1e8-point sweep grid was not refused within 4 s")
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, prev)
+    assert res.rc == 2 and "1e+08" in res.err.replace("100000000", "1e+08")
+    assert not (tmp_path / "g.h5").exists()
