@@ -51,9 +51,10 @@ def _temps(out: Path) -> list[Path]:
 
 
 def _wait_for_temp(proc: subprocess.Popen, out: Path, timeout: float = 60.0) -> bool:
+    """Wait until *this* process starts writing (a SIGKILLed predecessor's temp may be there)."""
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
-        if _temps(out):
+        if any(t.name.endswith(f".tmp-{proc.pid}") for t in _temps(out)):
             return True
         if proc.poll() is not None:
             return False
@@ -311,8 +312,15 @@ def _sweep_kill_resume(base, out, cycles, rng, cli):
     n_points = 60
     for i in range(cycles):
         sig = signal.SIGINT if i % 2 == 0 else signal.SIGKILL
+        journal = out.parent / (out.name + ".journal")
+        n0 = len(list(journal.glob("chunk-*"))) if journal.exists() else 0
         proc = _start(["sweep", base, "-o", out, *SWEEP_ARGS], base.parent)
-        time.sleep(rng.uniform(2.8, 4.0))  # after the imports, while points are running
+        t0 = time.monotonic()  # wait until this process has finished a point, then strike at random
+        while proc.poll() is None and time.monotonic() - t0 < 60:
+            if journal.exists() and len(list(journal.glob("chunk-*"))) > n0:
+                break
+            time.sleep(0.01)
+        time.sleep(rng.uniform(0.0, 1.5))
         if proc.poll() is None:
             proc.send_signal(sig)
         _, se = proc.communicate(timeout=120)
