@@ -534,7 +534,7 @@ class FigureOut:
     png: Path
     svg: Path
     caption: str
-    png_bytes: bytes = b""
+    png_bytes: bytes = field(default=b"", repr=False)
 
 
 def _new_figure(nrows=1, ncols=1, size=(8.0, 4.0), **kw):
@@ -956,10 +956,10 @@ def _metric_label(m: str) -> str:
 
 
 def plot_robustness(sw: SweepData, fig_dir: Path) -> FigureOut | None:
-    """Heat map of a metric over the (M scale, m scale) grid."""
-    df = sw.table
-    cx = _pick_col(df, ["M_scale", "cart_mass_scale", "scale_M", "M"])
-    cy = _pick_col(df, ["m_scale", "pole_mass_scale", "scale_m", "m"])
+    """Heat map of a metric over the (M scale, m scale) grid, one panel per controller/compensator."""
+    df = _valid_rows(sw.table)
+    cx = _pick_col(df, ["cart_mass_scale", "M_scale", "scale_M"])
+    cy = _pick_col(df, ["pole_mass_scale", "m_scale", "scale_m"])
     if cx is None or cy is None or cx == cy:
         nc = _numeric_cols(df)
         if len(nc) < 3:
@@ -970,30 +970,43 @@ def plot_robustness(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     series = _label_cols(df, sw.attrs, exclude={cx, cy})
     groups = list(df.groupby(series)) if series else [("", df)]
     m = metrics[0]
-    fig, ax = _new_figure(1, len(groups), size=(4.6 * len(groups) + 0.8, 4.2))
+    ok_all = df[stab].astype(bool) if stab is not None else np.ones(len(df), bool)
+    vals = df[m].astype(float)[ok_all]
+    vmin, vmax = (float(vals.min()), float(vals.max())) if len(vals) else (0.0, 1.0)
+    ncol = min(len(groups), 2 if len(groups) == 4 else 3)
+    nrow = int(math.ceil(len(groups) / ncol))
+    fig, ax = _new_figure(nrow, ncol, size=(4.6 * ncol + 0.8, 3.9 * nrow + 0.3), sharex=True, sharey=True)
+    im = None
     for j, (key, sub) in enumerate(groups):
-        a = ax[0, j]
-        piv = sub.pivot_table(index=cy, columns=cx, values=m, aggfunc="mean")
+        a = ax[j // ncol, j % ncol]
+        sub = sub.copy()
+        if stab is not None:
+            sub.loc[~sub[stab].astype(bool), m] = np.nan  # unstabilised cells: no value, red cross
+        piv = sub.pivot_table(index=cy, columns=cx, values=m, aggfunc="mean", dropna=False)
         xs, ys = piv.columns.values.astype(float), piv.index.values.astype(float)
-        im = a.pcolormesh(xs, ys, piv.values.astype(float), shading="nearest", cmap="viridis")
-        fig.colorbar(im, ax=a, label=_metric_label(m))
+        im = a.pcolormesh(xs, ys, piv.values.astype(float), shading="nearest", cmap="viridis", vmin=vmin, vmax=vmax)
         if piv.size <= 144:
             for iy, yv in enumerate(ys):
                 for ix, xv in enumerate(xs):
                     val = piv.values[iy, ix]
                     if np.isfinite(val):
-                        a.text(xv, yv, f"{val:.2g}", ha="center", va="center", fontsize=7, color="w")
+                        light = (val - vmin) / (vmax - vmin) > 0.6 if vmax > vmin else False
+                        a.text(xv, yv, f"{val:.2g}", ha="center", va="center", fontsize=7, color="k" if light else "w")
         if stab is not None:
             bad = sub[~sub[stab].astype(bool)]
             if len(bad):
-                a.plot(bad[cx].astype(float), bad[cy].astype(float), "rx", ms=7, label="not stabilised")
+                a.plot(bad[cx].astype(float), bad[cy].astype(float), "rx", ms=8, mew=2, label="not stabilised")
                 a.legend(fontsize=7, loc="upper right")
-        a.set_xlabel(f"cart mass scale {cx} (truth / design) [–]")
-        a.set_ylabel(f"pole mass scale {cy} (truth / design) [–]")
-        lab = key if isinstance(key, str) else ", ".join(map(str, key if isinstance(key, tuple) else [key]))
-        a.set_title(f"{sw.name}{': ' + lab if lab else ''}")
+        a.set_xlabel("cart mass M: truth / design [–]")
+        a.set_ylabel("pole mass m: truth / design [–]")
+        a.set_title(_series_label(key, series) if series else sw.name, fontsize=9)
+    for j in range(len(groups), nrow * ncol):
+        ax[j // ncol, j % ncol].set_visible(False)
+    if im is not None:
+        fig.colorbar(im, ax=ax.ravel().tolist(), label=_metric_label(m))
+    fig.suptitle(f"robustness: {sw.name}", fontsize=10)
     cap = (f"Robustness sweep {sw.name}: {m} over the (M, m) scale grid of the true plant relative to the "
-           "design model; red crosses: not stabilised.")
+           "design model (common colour scale); red crosses: not stabilised.")
     return _save(fig, fig_dir, f"{_safe(sw.name)}_robustness", cap)
 
 
