@@ -50,7 +50,7 @@ _REPORT = 20.0  # tables + figures
 @app.command()
 def report(
     results: List[Path] = typer.Argument(..., help="run/sweep result files (.h5) or folders of them"),
-    output: Path = typer.Option(Path("report"), "-o", "--output", help="output folder"),
+    output: Path = typer.Option(Path("results/report"), "-o", "--output", help="output folder (default results/report)"),
     title: str = typer.Option("fricctl report", "--title", help="report title"),
 ):
     """Summary table, figures, report.md and self-contained report.html from result files."""
