@@ -562,6 +562,20 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "fig"
 
 
+#: time series are drawn with at most this many samples (every k-th sample; the files keep all)
+PLOT_MAX_SAMPLES = 6000
+
+
+def _th(t, y, n: int = PLOT_MAX_SAMPLES):
+    """Every k-th sample of (t, y) so that at most about ``n`` are drawn; the last sample is kept."""
+    t, y = np.asarray(t), np.asarray(y)
+    if t.size <= n:
+        return t, y
+    k = int(math.ceil(t.size / n))
+    idx = np.r_[np.arange(0, t.size, k), t.size - 1] if (t.size - 1) % k else np.arange(0, t.size, k)
+    return t[idx], y[idx]
+
+
 def _cum_trapz(y, t):
     if t.size < 2:
         return np.zeros_like(t)
@@ -577,9 +591,9 @@ def plot_timeseries(group: str, runs, fig_dir: Path) -> FigureOut | None:
     has_theta = any(r.state("theta") is not None for r in runs)
     fig, ax = _new_figure(2 if has_theta else 1, 1, size=(8.5, 6.0 if has_theta else 3.5), sharex=True)
     for r in runs:
-        ax[0, 0].plot(r.t, r.state("p"), lw=1.2, label=r.label())
+        ax[0, 0].plot(*_th(r.t, r.state("p")), lw=1.2, label=r.label())
         if has_theta and r.state("theta") is not None:
-            ax[1, 0].plot(r.t, r.state("theta"), lw=1.2, label=r.label())
+            ax[1, 0].plot(*_th(r.t, r.state("theta")), lw=1.2, label=r.label())
     ax[0, 0].set_ylabel("cart position p [m]")
     ax[0, 0].set_title(f"{group}: cart position" + (" and pole angle" if has_theta else ""))
     if has_theta:
@@ -604,7 +618,7 @@ def plot_error_energy(group: str, runs, fig_dir: Path) -> FigureOut | None:
     a = ax[0, 0]
     for r in runs:
         e = r.p_ref - r.state("p")
-        a.plot(r.t, _cum_trapz(e**2, r.t), lw=1.3, label=r.label())
+        a.plot(*_th(r.t, _cum_trapz(e**2, r.t)), lw=1.3, label=r.label())
     a.set_xlabel("time t [s]")
     a.set_ylabel("∫₀ᵗ (p_ref − p)² dt [m² s]")
     a.set_title(f"{group}: energy of the error signal")
@@ -701,18 +715,18 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
     for i, kind in enumerate(panels):
         a = ax[i, 0]
         if kind == "position":
-            a.plot(id_t, id_p, lw=1.0, color="0.5", label="without AAD (identification run)")
-            a.plot(run.t, run.state("p"), lw=1.1, color="C0", label="with AAD")
+            a.plot(*_th(id_t, id_p), lw=1.0, color="0.5", label="without AAD (identification run)")
+            a.plot(*_th(run.t, run.state("p")), lw=1.1, color="C0", label="with AAD")
             a.set_xlabel("time t [s]")
             a.set_ylabel("cart position p [m]")
             a.set_title(f"{run.name}: cart position without and with AAD (seed Fig. 5)")
         elif kind == "disturbance":
             if d_true is not None:
-                a.plot(tt, d_true, lw=1.0, color="k", label="true disturbance d = F − F_design (simulator)")
+                a.plot(*_th(tt, d_true), lw=1.0, color="k", label="true disturbance d = F − F_design (simulator)")
             if d_obs is not None:
-                a.plot(tt, d_obs, lw=0.9, color="C2", alpha=0.8, label="observer output r (low-passed d)")
+                a.plot(*_th(tt, d_obs), lw=0.9, color="C2", alpha=0.8, label="observer output r (low-passed d)")
             if d_hat is not None:
-                a.plot(tt, d_hat, lw=1.1, ls="--", color="C3", label="AAD estimate d̂ = θᵀψ")
+                a.plot(*_th(tt, d_hat), lw=1.1, ls="--", color="C3", label="AAD estimate d̂ = θᵀψ")
             a.set_xlabel("time t [s]")
             a.set_ylabel("disturbance force [N]")
             a.set_title("true and estimated disturbance (seed Fig. 4)")
@@ -731,23 +745,23 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
             a.set_title("offline identification: spectrum and picked frequencies")
         elif kind == "theta":
             for j in range(theta.shape[1]):
-                a.plot(tt, theta[:, j], lw=1.0, label=f"α_{j // 2 + 1},{1 + j % 2}")
+                a.plot(*_th(tt, theta[:, j]), lw=1.0, label=f"α_{j // 2 + 1},{1 + j % 2}")
             if bias is not None:
-                a.plot(tt, bias, lw=1.0, color="k", ls="--", label="bias (constant regressor)")
+                a.plot(*_th(tt, bias), lw=1.0, color="k", ls="--", label="bias (constant regressor)")
             a.set_xlabel("time t [s]")
             a.set_ylabel("adapted parameter [N]")
             a.set_title("adapted parameters θ(t) = [α_11, α_12, α_21, …]")
         elif kind == "amplitude":
             for j in range(amps.shape[1]):
                 fl = f" ({picked[j]:.3g} Hz)" if picked is not None and j < picked.size else ""
-                a.plot(tt, amps[:, j], lw=1.1, color=f"C{j}", label=f"A_{j + 1}{fl}")
+                a.plot(*_th(tt, amps[:, j]), lw=1.1, color=f"C{j}", label=f"A_{j + 1}{fl}")
             a.set_xlabel("time t [s]")
             a.set_ylabel("amplitude A_j [N]")
             a.set_title("amplitude estimates A_j = √(α_j1² + α_j2²)")
         elif kind == "phase":
             for j in range(phases.shape[1]):
                 fl = f" ({picked[j]:.3g} Hz)" if picked is not None and j < picked.size else ""
-                a.plot(tt, phases[:, j], ".", ms=1.2, color=f"C{j}", label=f"φ_{j + 1}{fl}")
+                a.plot(*_th(tt, phases[:, j]), ".", ms=1.2, color=f"C{j}", label=f"φ_{j + 1}{fl}")
             a.set_xlabel("time t [s]")
             a.set_ylabel("phase φ_j [rad]")
             a.set_ylim(-np.pi * 1.05, np.pi * 1.05)
