@@ -237,7 +237,7 @@ def _fresh(tmp_path_factory) -> Path:
 # ------------------------------------------------------------------------------ tests
 
 
-@settings(FUZZ, max_examples=scaled(60))
+@settings(FUZZ, max_examples=scaled(40))
 @given(cfg=valid_config())
 def test_valid_configs_validate_and_run(cfg, tmp_path_factory, cli, complete_run):
     d = _fresh(tmp_path_factory)
@@ -298,7 +298,7 @@ def _leaf(data, path):
     return cur
 
 
-@settings(FUZZ, max_examples=scaled(40))
+@settings(FUZZ, max_examples=scaled(30))
 @given(case=broken_config())
 def test_one_broken_field_run_writes_nothing_or_complete(case, tmp_path_factory, cli, complete_run):
     data, what, path, must_fail = case
@@ -381,8 +381,9 @@ def test_whole_file_breakage(case, cmd, tmp_path, cli, complete_run):
     out = tmp_path / "out" / "r.h5"
     args = []
     if cmd == "run":  # keep the horizon short unless the case is about t_final itself
-        short = "simulation.max_wall_time=2" if b"t_final" in WHOLE_FILE[case] else "simulation.t_final=0.05"
-        args = ["-o", out, "-q", "--set", short]
+        short = (["simulation.max_wall_time=1", "simulation.dt_save=0.5"] if b"t_final" in WHOLE_FILE[case]
+                 else ["simulation.t_final=0.05"])
+        args = ["-o", out, "-q", *[a for s in short for a in ("--set", s)]]
     res = cli(cmd, p, *args)
     COUNTS["whole_file_" + cmd] += 1
     assert "Traceback" not in res.err

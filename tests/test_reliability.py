@@ -137,7 +137,7 @@ def test_finite_time_blow_up_fails_cleanly(method):
     fr, rhs = _smooth(lambda t, x: np.array([x[0] ** 2, 0.0]))
     t0 = time.perf_counter()
     r = simulate(rhs, [1.0, 0.0], 2.0, fr, vel_index=1, pos_index=0, t_save=np.linspace(0, 2, 201),
-                 options=SolverOptions(method=method, rtol=1e-8, atol=1e-10, max_wall_time=10))
+                 options=SolverOptions(method=method, rtol=1e-8, atol=1e-10, max_wall_time=2))
     assert time.perf_counter() - t0 < 20
     assert r.status in ("failed", "nonfinite", "timeout"), (r.status, r.message)
     assert r.message
@@ -364,13 +364,13 @@ def test_absurd_sweep_grid_is_refused_up_front(cli, tmp_path):
         raise Hung
 
     prev = signal.signal(signal.SIGALRM, alarm)
-    signal.alarm(4)
+    signal.alarm(2)
     try:
         res = cli("sweep", cfg, "-o", tmp_path / "g.h5", "-q",
                   "--axis", "plant.initial.theta=linspace(-0.5,0.5,10000)",
                   "--axis", "plant.initial.omega=linspace(-1,1,10000)")
     except Hung:
-        pytest.fail("a 1e8-point sweep grid was not refused within 4 s")
+        pytest.fail("a 1e8-point sweep grid was not refused within 2 s")
     finally:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, prev)
