@@ -120,7 +120,7 @@ def main():
     rtols = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
     results = [
         equal_accuracy("lugre", 6, nb, rtols, "LSODA", "auto"),
-        equal_accuracy("coulomb", 6, nb // 4, rtols, "DOP853", "numpy", step=5e-4),
+        equal_accuracy("coulomb", 6, nb, rtols, "DOP853", "auto"),
     ]
     print("\n== per-trajectory time at equal accuracy (20 s runs) ==")
     print(f"{'plant':<9} {'batch engine':<13} {'rows':>5} {'batch ms/traj':>14} {'batch max|dp|':>14} "

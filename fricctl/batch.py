@@ -41,6 +41,18 @@ affine in the friction force F, with :math:`c = -\partial \ddot p / \partial F =
   (1−τ)h in the new mode. So smooth phases are fourth order and each switch costs an
   O(h²) timing error (one event per row per step; a second one waits for the next step).
 
+Compiled engine (numba)
+-----------------------
+With numba installed (the default engine ``auto``) each row is integrated on its own, rows in
+parallel threads, by an adaptive Dormand–Prince 5(4) pair (RMS error per step ≤ 1 with the scale
+atol + rtol·|x|, steps ending on the save grid and at most ``dt_save`` long). For hard friction the
+same stick/slip modes are used, with each event (s·v = 0 in slip, |F_st| = F_break in stick) located
+to ~1e-10 of the step by the Illinois method on the DP5 step length, and the mode re-resolved by the
+rule above — the event-driven scheme of ``fricctl.simulate``, compiled. The compiled vector fields
+are generated from fricctl.plant / fricctl.friction over sympy (no equation is re-typed here) and
+cached on disk (``~/.cache/fricctl/kernels``, ``$FRICCTL_CACHE``); the first use of a structure
+compiles for 10–40 s, later processes load it in about a second.
+
 Divergence (|θ| or |p| beyond the configured bounds) and non-finite values stop the row with a
 status, exactly like the single-run path (``fricctl.simulate``), which this integrator is tested
 against (``tests/test_batch.py``: max |p| and |θ| deviation on the save grid, per friction model).
@@ -346,11 +358,11 @@ def run_batch(cfgs: list[Config], step: float | None = None, compact: float = 0.
         numpy engine: when the fraction of rows still running drops below this, finished rows
         are dropped from the arrays the integrator works on.
     engine : {"auto", "numpy", "numba"}
-        ``numpy``: the fixed-step RK4 above, all rows at once (the only engine for set-valued
-        friction). ``numba``: smooth friction only; each row integrated by an adaptive
-        Dormand–Prince 5(4) pair (error per step ≤ atol + rtol·|x| in the RMS norm, steps ending
-        on the save grid, at most ``dt_save`` long), rows in parallel threads. ``auto``: numba
-        when installed and the friction is smooth, else numpy.
+        ``numpy``: the fixed-step RK4 above (with the stick/slip time stepping for hard friction),
+        all rows at once. ``numba``: each row integrated by an adaptive Dormand–Prince 5(4) pair
+        (error per step ≤ atol + rtol·|x| in the RMS norm, steps ending on the save grid, at most
+        ``dt_save`` long; hard friction with located stick/slip events), rows in parallel
+        threads. ``auto``: numba when installed, else numpy.
     rtol, atol : float
         Tolerances of the numba engine.
 
@@ -381,7 +393,15 @@ def run_batch(cfgs: list[Config], step: float | None = None, compact: float = 0.
 
     if engine not in ("auto", "numpy", "numba"):
         raise ValueError(f"engine must be auto, numpy or numba, not {engine!r}")
-    use_numba = not loop.set_valued and engine != "numpy" and (engine == "numba" or numba_available())
+    use_numba = engine != "numpy" and (engine == "numba" or numba_available())
+    if use_numba and loop.set_valued:
+        hmax = dts if s.max_step is None else min(dts, s.max_step)
+        out_x, out_u, out_st, status, message, t_end, x_end, nst, nsw = _run_batch_numba_hard(
+            loop, dts, n_save, T, rtol, atol, hmax)
+        return BatchResult(t=t_save, x=out_x, u=out_u, stuck=out_st, status=status, message=message, t_end=t_end,
+                           x_end=x_end, n_switches=nsw, names=loop.names,
+                           step=float(np.mean(t_end / np.maximum(nst, 1))),
+                           wall_time=time.perf_counter() - t0, loop=loop, engine="numba")
     if use_numba:
         hmax = dts if s.max_step is None else min(dts, s.max_step)
         out_x, out_u, status, message, t_end, x_end, nst = _run_batch_numba(loop, dts, n_save, T, rtol, atol, hmax)
@@ -746,6 +766,282 @@ def integrate(X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
 """
 
 
+def _generated_hard_source(model: str) -> str:
+    """Python source of ``accel(th, om, u, F, P, out)`` and ``level(v, P)`` (hard friction), generated
+    from fricctl.plant.cartpole_accel and fricctl.friction.stribeck_level over sympy."""
+    import sympy as sp
+    from sympy.printing.pycode import pycode
+
+    S = {n: sp.Symbol(f"P_{n}", real=True) for n in _PARAM_NAMES}
+    th, om, u, F, v = sp.symbols("x_th x_om u_in F_in x_v", real=True)
+    cp = CartPoleParams(M=S["M"], m=S["m"], l=S["l"], J=S["J"], g=S["g"], b_p=S["b_p"])
+    fp = fr.FrictionParams(model=model, F_c=S["F_c"], F_s=S["F_s"], v_s=S["v_s"], F_v=S["F_v"],
+                           sigma0=S["sigma0"], sigma1=S["sigma1"])
+    pdd, thdd = cartpole_accel(th, om, u, F, cp, fr.SYMPY)
+    L = sp.sympify(fr.stribeck_level(v, fp, fr.SYMPY))
+    unpack = [f"    P_{n} = P[{i}]" for i, n in enumerate(_PARAM_NAMES)]
+    repl, red = sp.cse([pdd, thdd], symbols=sp.numbered_symbols("c_"))
+    lines = ["@numba.njit(cache=True)", "def accel(x_th, x_om, u_in, F_in, P, out):"] + unpack
+    lines += [f"    {a} = {pycode(e)}" for a, e in repl]
+    lines += [f"    out[0] = {pycode(red[0])}", f"    out[1] = {pycode(red[1])}", "",
+              "@numba.njit(cache=True)", "def level(x_v, P):"] + unpack + [f"    return {pycode(L)}", ""]
+    return "\n".join(lines) + "\n"
+
+
+_HARD_TEMPLATE = """
+import math
+import numba
+import numpy as np
+
+{gen}
+
+@numba.njit(cache=True)
+def control(x, P, ctrl, K, nd, exps, coef, umax):
+    if ctrl == 0:
+        return 0.0
+    u = 0.0
+    if ctrl == 1:
+        u = K[0] * (x[0] - P[14])
+        for i in range(1, nd):
+            u += K[i] * x[i]
+    else:
+        for k in range(coef.shape[0]):
+            term = coef[k]
+            for i in range(nd):
+                e = exps[k, i]
+                if e > 0:
+                    xi = x[0] - P[14] if i == 0 else x[i]
+                    term *= xi ** e
+            u += term
+    if u > umax:
+        u = umax
+    elif u < -umax:
+        u = -umax
+    return u
+
+
+@numba.njit(cache=True)
+def stick_force(x, P, ctrl, K, nd, exps, coef, umax, acc):
+    # x[2] must be 0; F_st = a0 / (a0 - a1), a0 = p''(F=0), a1 = p''(F=1)
+    u = control(x, P, ctrl, K, nd, exps, coef, umax)
+    accel(x[1], x[3], u, 0.0, P, acc)
+    a0 = acc[0]
+    accel(x[1], x[3], u, 1.0, P, acc)
+    return a0 / (a0 - acc[0]), u
+
+
+@numba.njit(cache=True)
+def rhs(x, mode, P, ctrl, K, nd, exps, coef, umax, acc, out):
+    if mode == 0:
+        v0 = x[2]
+        x[2] = 0.0
+        Fst, u = stick_force(x, P, ctrl, K, nd, exps, coef, umax, acc)
+        accel(x[1], x[3], u, Fst, P, acc)
+        x[2] = v0
+        out[0] = 0.0
+        out[1] = x[3]
+        out[2] = 0.0
+        out[3] = acc[1]
+    else:
+        u = control(x, P, ctrl, K, nd, exps, coef, umax)
+        F = mode * level(x[2], P) + P[9] * x[2]
+        accel(x[1], x[3], u, F, P, acc)
+        out[0] = x[2]
+        out[1] = x[3]
+        out[2] = acc[0]
+        out[3] = acc[1]
+
+
+@numba.njit(cache=True)
+def dp5(x, K1, hh, mode, P, ctrl, K, nd, exps, coef, umax, acc, W, xn, K7, rtol, atol):
+    # one Dormand-Prince 5(4) step from x (K1 = f(x)); returns the RMS error norm; xn, K7 = f(xn)
+    n = x.shape[0]
+    K2 = W[0]; K3 = W[1]; K4 = W[2]; K5 = W[3]; K6 = W[4]; xt = W[5]
+    for i in range(n):
+        xt[i] = x[i] + hh * (0.2 * K1[i])
+    rhs(xt, mode, P, ctrl, K, nd, exps, coef, umax, acc, K2)
+    for i in range(n):
+        xt[i] = x[i] + hh * (3.0 / 40.0 * K1[i] + 9.0 / 40.0 * K2[i])
+    rhs(xt, mode, P, ctrl, K, nd, exps, coef, umax, acc, K3)
+    for i in range(n):
+        xt[i] = x[i] + hh * (44.0 / 45.0 * K1[i] - 56.0 / 15.0 * K2[i] + 32.0 / 9.0 * K3[i])
+    rhs(xt, mode, P, ctrl, K, nd, exps, coef, umax, acc, K4)
+    for i in range(n):
+        xt[i] = x[i] + hh * (19372.0 / 6561.0 * K1[i] - 25360.0 / 2187.0 * K2[i] + 64448.0 / 6561.0 * K3[i]
+                             - 212.0 / 729.0 * K4[i])
+    rhs(xt, mode, P, ctrl, K, nd, exps, coef, umax, acc, K5)
+    for i in range(n):
+        xt[i] = x[i] + hh * (9017.0 / 3168.0 * K1[i] - 355.0 / 33.0 * K2[i] + 46732.0 / 5247.0 * K3[i]
+                             + 49.0 / 176.0 * K4[i] - 5103.0 / 18656.0 * K5[i])
+    rhs(xt, mode, P, ctrl, K, nd, exps, coef, umax, acc, K6)
+    for i in range(n):
+        xn[i] = x[i] + hh * (35.0 / 384.0 * K1[i] + 500.0 / 1113.0 * K3[i] + 125.0 / 192.0 * K4[i]
+                             - 2187.0 / 6784.0 * K5[i] + 11.0 / 84.0 * K6[i])
+    rhs(xn, mode, P, ctrl, K, nd, exps, coef, umax, acc, K7)
+    err = 0.0
+    for i in range(n):
+        e = hh * (71.0 / 57600.0 * K1[i] - 71.0 / 16695.0 * K3[i] + 71.0 / 1920.0 * K4[i]
+                  - 17253.0 / 339200.0 * K5[i] + 22.0 / 525.0 * K6[i] - 1.0 / 40.0 * K7[i])
+        sc = atol + rtol * max(abs(x[i]), abs(xn[i]))
+        err += (e / sc) ** 2
+    return math.sqrt(err / n)
+
+
+@numba.njit(cache=True)
+def event_fn(x, mode, P, ctrl, K, nd, exps, coef, umax, acc):
+    # slip: s v (a zero crossing ends the slip); stick: |F_st| - F_break (positive: break away)
+    if mode != 0:
+        return mode * x[2]
+    v0 = x[2]
+    x[2] = 0.0
+    Fst, u = stick_force(x, P, ctrl, K, nd, exps, coef, umax, acc)
+    x[2] = v0
+    return abs(Fst) - level(0.0, P)
+
+
+@numba.njit(cache=True)
+def resolve(x, P, ctrl, K, nd, exps, coef, umax, acc):
+    # set-valued friction at v = 0: stick iff |F_st| <= F_break, else slip towards sign(F_st)
+    if x[2] > 0.0:
+        return 1
+    if x[2] < 0.0:
+        return -1
+    Fst, u = stick_force(x, P, ctrl, K, nd, exps, coef, umax, acc)
+    if abs(Fst) <= level(0.0, P):
+        return 0
+    return 1 if Fst > 0 else -1
+
+
+@numba.njit(cache=True)
+def integrate_row(b, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps, max_events, ctrl, nd,
+                  exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
+    n = X0.shape[1]
+    x = X0[b].copy()
+    K1 = np.empty(n); K7 = np.empty(n); xn = np.empty(n); xe = np.empty(n); Ke = np.empty(n)
+    W = np.empty((6, n))
+    acc = np.empty(2)
+    Pb = P[b]; Kb = K[b]; ub = umax[b]
+    mode = resolve(x, Pb, ctrl, Kb, nd, exps, coef, ub, acc)
+    for i in range(n):
+        out_x[b, 0, i] = x[i]
+    out_u[b, 0] = control(x, Pb, ctrl, Kb, nd, exps, coef, ub)
+    out_st[b, 0] = mode == 0
+    rhs(x, mode, Pb, ctrl, Kb, nd, exps, coef, ub, acc, K1)
+    st = 0
+    t = 0.0
+    h = min(hmax, 1e-3)
+    steps = 0
+    sw = 0
+    j = 1
+    while j < n_save:
+        t_next = j * dts
+        last = False
+        hh = h
+        if t + hh >= t_next - 1e-12 * dts:
+            hh = t_next - t
+            last = True
+        err = dp5(x, K1, hh, mode, Pb, ctrl, Kb, nd, exps, coef, ub, acc, W, xn, K7, rtol, atol)
+        steps += 1
+        if steps > max_steps:
+            st = 4
+            break
+        if not np.isfinite(err):
+            if hh < 1e-10:
+                st = 3
+                break
+            h = 0.25 * hh
+            continue
+        if err > 1.0:
+            h = hh * max(0.2, 0.9 * err ** -0.2)
+            if h < 1e-12:
+                st = 5
+                break
+            continue
+        g0 = event_fn(x, mode, Pb, ctrl, Kb, nd, exps, coef, ub, acc)
+        g1 = event_fn(xn, mode, Pb, ctrl, Kb, nd, exps, coef, ub, acc)
+        crossed = (mode != 0 and g1 <= 0.0) or (mode == 0 and g1 > 0.0)
+        if crossed:
+            # locate the event by the secant (Illinois) method on the step length
+            lo, hi, glo, ghi = 0.0, hh, g0, g1
+            tau = hh
+            for it in range(40):
+                tau = hi - ghi * (hi - lo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
+                if tau <= lo or tau >= hi:
+                    tau = 0.5 * (lo + hi)
+                dp5(x, K1, tau, mode, Pb, ctrl, Kb, nd, exps, coef, ub, acc, W, xe, Ke, rtol, atol)
+                ge = event_fn(xe, mode, Pb, ctrl, Kb, nd, exps, coef, ub, acc)
+                same = (mode != 0 and ge > 0.0) or (mode == 0 and ge <= 0.0)
+                if same:
+                    lo, glo = tau, ge
+                    ghi *= 0.5
+                else:
+                    hi, ghi = tau, ge
+                    glo *= 0.5
+                if hi - lo <= 1e-12 + 1e-10 * hh:
+                    break
+            dp5(x, K1, hi, mode, Pb, ctrl, Kb, nd, exps, coef, ub, acc, W, xe, Ke, rtol, atol)
+            t = t + hi
+            for i in range(n):
+                x[i] = xe[i]
+            if mode != 0:
+                x[2] = 0.0  # the slip ended at v = 0
+            else:
+                x[2] = 0.0
+            new = resolve(x, Pb, ctrl, Kb, nd, exps, coef, ub, acc)
+            if mode == 0 and new == 0:  # numerically at the threshold: break away towards sign(F_st)
+                Fst, u = stick_force(x, Pb, ctrl, Kb, nd, exps, coef, ub, acc)
+                new = 1 if Fst > 0 else -1
+            if new != mode:
+                sw += 1
+            mode = new
+            rhs(x, mode, Pb, ctrl, Kb, nd, exps, coef, ub, acc, K1)
+            if sw > max_events:
+                st = 6
+                break
+            if abs(t - t_next) <= 1e-12 * dts:
+                t = t_next
+                for i in range(n):
+                    out_x[b, j, i] = x[i]
+                out_u[b, j] = control(x, Pb, ctrl, Kb, nd, exps, coef, ub)
+                out_st[b, j] = mode == 0
+                j += 1
+            continue
+        t = t_next if last else t + hh
+        for i in range(n):
+            x[i] = xn[i]
+            K1[i] = K7[i]
+        fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
+        if not last or hh >= h:
+            h = min(hmax, hh * fac)
+        if abs(x[1]) >= thb[b]:
+            st = 1
+            break
+        if abs(x[0]) >= pb[b]:
+            st = 2
+            break
+        if last:
+            for i in range(n):
+                out_x[b, j, i] = x[i]
+            out_u[b, j] = control(x, Pb, ctrl, Kb, nd, exps, coef, ub)
+            out_st[b, j] = mode == 0
+            j += 1
+    status[b] = st
+    t_end[b] = t
+    n_steps[b] = steps
+    n_sw[b] = sw
+    for i in range(n):
+        x_end[b, i] = x[i]
+
+
+@numba.njit(parallel=True, cache=True)
+def integrate(X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps, max_events, ctrl, nd, exps, coef,
+              out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
+    for b in numba.prange(X0.shape[0]):
+        integrate_row(b, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps, max_events, ctrl, nd,
+                      exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw)
+"""
+
+
 def _kernel_dir():
     import os
     from pathlib import Path
@@ -755,17 +1051,20 @@ def _kernel_dir():
     return d
 
 
-def _kernel(model: str, smoothing: fr.Smoothing, observer: bool):
+def _kernel(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool = False):
     """Compiled integrator for one structure. The generated module is written to
     ``~/.cache/fricctl/kernels/<hash>.py`` (``$FRICCTL_CACHE``) so numba's on-disk cache
     compiles it once per machine, not once per process."""
-    key = (model, smoothing, observer)
+    key = (model, smoothing, observer, hard)
     if key in _KERNELS:
         return _KERNELS[key]
     import importlib
     import os
 
-    src = _KERNEL_TEMPLATE.format(deriv="@numba.njit(cache=True)\n" + _generated_deriv_source(model, smoothing, observer))
+    if hard:
+        src = _HARD_TEMPLATE.format(gen=_generated_hard_source(model))
+    else:
+        src = _KERNEL_TEMPLATE.format(deriv="@numba.njit(cache=True)\n" + _generated_deriv_source(model, smoothing, observer))
     digest = hashlib.sha256(src.encode()).hexdigest()[:16]
     path = _kernel_dir() / f"k_{digest}.py"
     if not path.exists():
@@ -831,3 +1130,59 @@ def _run_batch_numba(loop: BatchLoop, dts: float, n_save: int, T: float, rtol: f
         else:
             st_names.append("failed"); msgs.append(f"step size underflow at t = {t_end[b]:.4g} s")  # noqa: E702
     return out_x, out_u, st_names, msgs, t_end, x_end, n_steps
+
+
+def _run_batch_numba_hard(loop: BatchLoop, dts: float, n_save: int, T: float, rtol: float, atol: float, hmax: float,
+                          max_steps: int = 2_000_000):
+    """Hard friction, compiled: per row DP5 between events, events located by the Illinois method."""
+    R = loop.rows
+    B, n = loop.B, loop.n
+    cols = [R.cp.M, R.cp.m, R.cp.l, R.cp.J, R.cp.g, R.cp.b_p, R.fp.F_c, R.fp.F_s, R.fp.v_s, R.fp.F_v,
+            R.fp.sigma0, R.fp.sigma1, np.zeros(B), np.zeros(B), R.p_ref, R.k_obs]
+    P = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(c, float), (B,)) for c in cols], axis=1))
+    X0 = np.ascontiguousarray(loop.initial_state().T)
+    nd = loop.n_design
+    if loop.ctrl_kind == "none":
+        ctrl, K = 0, np.zeros((B, 1))
+    elif loop.policy is not None:
+        ctrl, K = 2, np.zeros((B, nd))
+    else:
+        ctrl, K = 1, np.ascontiguousarray(R.K.T)
+    if ctrl == 2:
+        exps, coef = loop.policy._u_table
+        exps = np.ascontiguousarray(exps, dtype=np.int64)
+        coef = np.ascontiguousarray(np.asarray(coef, float)[:, 0])
+    else:
+        exps, coef = np.zeros((1, max(nd, 1)), np.int64), np.zeros(1)
+    kern = _kernel(loop.model, loop.smoothing, False, hard=True)
+    out_x = np.full((B, n_save, n), np.nan)
+    out_u = np.full((B, n_save), np.nan)
+    out_st = np.zeros((B, n_save), np.bool_)
+    status = np.zeros(B, np.int64)
+    t_end = np.zeros(B)
+    x_end = np.zeros((B, n))
+    n_steps = np.zeros(B, np.int64)
+    n_sw = np.zeros(B, np.int64)
+    max_events = int(min(c.simulation.max_events for c in loop.cfgs))
+    kern(X0, P, K, R.u_max.astype(float), R.theta_bound.astype(float), R.pos_bound.astype(float), float(rtol),
+         float(atol), float(hmax), float(dts), int(n_save), int(max_steps), max_events, int(ctrl), int(max(nd, 1)),
+         exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw)
+    st_names, msgs = [], []
+    for b in range(B):
+        s = int(status[b])
+        if s == 0:
+            st_names.append("success"); msgs.append("reached t_final")  # noqa: E702
+            t_end[b] = T
+        elif s == 1:
+            st_names.append("diverged"); msgs.append(f"|theta| reached the bound {R.theta_bound[b]:g} at t = {t_end[b]:.4g} s")  # noqa: E702
+        elif s == 2:
+            st_names.append("diverged"); msgs.append(f"|p| reached the bound {R.pos_bound[b]:g} at t = {t_end[b]:.4g} s")  # noqa: E702
+        elif s == 3:
+            st_names.append("nonfinite"); msgs.append(f"non-finite state at t = {t_end[b]:.6g} s")  # noqa: E702
+        elif s == 6:
+            st_names.append("event_budget"); msgs.append(f"more than {max_events} stick/slip switches by t = {t_end[b]:.4g} s")  # noqa: E702
+        elif s == 4:
+            st_names.append("failed"); msgs.append(f"step budget of {max_steps} exhausted at t = {t_end[b]:.4g} s")  # noqa: E702
+        else:
+            st_names.append("failed"); msgs.append(f"step size underflow at t = {t_end[b]:.4g} s")  # noqa: E702
+    return out_x, out_u, out_st, st_names, msgs, t_end, x_end, n_steps, n_sw

@@ -1,8 +1,8 @@
 """Batched integrator (fricctl.batch) against the single-run scipy path (fricctl.experiments).
 
-Stated tolerance: on the save grid of a 4 s run from θ0 = 0.2325 rad, max |Δp| ≤ 1e-4 m and
-max |Δθ| ≤ 1e-4 rad for every friction model (smooth models: numba DP5 at rtol 1e-9 and the
-numpy RK4 at h = 1 ms; hard friction: numpy RK4 + stick/slip time stepping at h = 0.5 ms; its error is O(h²), from the linear event location), the
+Stated tolerance: on the save grid of a 4 s run (2 s for the numpy stick/slip stepper) from θ0 = 0.1 and 0.2325 rad, for every friction model,
+max |Δp| and max |Δθ| ≤ 1e-6 (m, rad) for the numba engine (DP5 at rtol 1e-9; hard friction with
+located stick/slip events) and ≤ 1e-4 for the numpy engine (smooth models: RK4 at h = 1 ms; hard friction: numpy RK4 + stick/slip time stepping at h = 0.5 ms; its error is O(h²), from the linear event location), the
 same number of stick/slip switches, and metrics that agree (stabilized flag; ISE and limit-cycle
 amplitude within 5e-3 relative + 1e-6 absolute).
 """
@@ -64,14 +64,17 @@ def _compare(ref, run, tol=1e-4):
 @pytest.mark.parametrize("case", list(CASES))
 def test_batch_agrees_with_scipy_path(case):
     model, design, extra = CASES[case]
-    cfgs = [_cfg(model, design, extra, th) for th in (0.1, 0.2325)]
-    refs = [run_experiment(c) for c in cfgs]
-    hard = cfgs[0].plant.friction.to_params().is_set_valued
-    engines = ["numpy"] if hard or not numba_available() else ["numba", "numpy"]
+    hard = _cfg(model, design, extra).plant.friction.to_params().is_set_valued
+    engines = ["numba", "numpy"] if numba_available() else ["numpy"]
     for eng in engines:
+        # the numpy stick/slip stepper is slow per step: a shorter horizon keeps the test quick
+        T = 2.0 if (hard and eng == "numpy") else 4.0
+        ex = {**extra, "simulation.t_final": T}
+        cfgs = [_cfg(model, design, ex, th) for th in (0.1, 0.2325)]
+        refs = [run_experiment(c) for c in cfgs]
         runs, _ = run_batch_metrics(cfgs, step=5e-4 if hard else 1e-3, engine=eng, rtol=1e-9, atol=1e-11)
         for ref, run in zip(refs, runs):
-            _compare(ref, run)
+            _compare(ref, run, tol=1e-6 if eng == "numba" else 1e-4)
             if hard:
                 assert run.sim.n_switches == ref.sim.n_switches
 
@@ -98,10 +101,11 @@ def test_hard_friction_stick_holds_below_breakaway():
         "controller": {"kind": "none"}, "simulation": {"t_final": 1.0},
     })
     # upright pole at rest, no input: the holding force is 0 < F_c: stuck throughout, p ≡ 0 exactly
-    r = run_batch([cfg], engine="numpy")
-    assert r.status == ["success"]
-    assert np.all(r.stuck[0])
-    assert np.all(r.x[0, :, 0] == 0.0) and np.all(r.x[0, :, 2] == 0.0)
+    for eng in ("numpy", "numba") if numba_available() else ("numpy",):
+        r = run_batch([cfg], engine=eng)
+        assert r.status == ["success"]
+        assert np.all(r.stuck[0])
+        assert np.all(r.x[0, :, 0] == 0.0) and np.all(r.x[0, :, 2] == 0.0)
 
 
 def test_divergence_is_a_status_not_an_error():
