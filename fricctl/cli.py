@@ -35,6 +35,10 @@ class UserError(Exception):
     """Raised for any error that should be shown as one line with exit code 2."""
 
 
+class Interrupted(Exception):
+    """Ctrl-C/SIGTERM, with a command-specific line saying what was kept (exit 130)."""
+
+
 def fail(msg: str, code: int = 2):
     typer.echo(f"fricctl: error: {msg}", err=True)
     raise typer.Exit(code)
@@ -111,16 +115,20 @@ def run(
         raise UserError(f"{out}: cannot create the output folder ({exc.strerror or exc})") from None
     if not os.access(out.parent, os.W_OK):
         raise UserError(f"{out.parent}: output folder is not writable")
+    if out.exists() and out.resolve() == Path(config).resolve():
+        raise UserError(f"{out}: the output path is the config file itself")
     try:
         res = run_experiment(cfg)
+        write_run(out, res)
     except DesignError as exc:
         raise UserError(f"{config}: {exc}") from None
     except MemoryError:
         raise UserError(f"{config}: not enough memory for this run (simulation.t_final/dt_save too large?)") from None
-    try:
-        write_run(out, res)
     except OSError as exc:
         raise UserError(f"{out}: cannot write the result ({exc.strerror or exc}); nothing was written under this name") from None
+    except KeyboardInterrupt:
+        kept = "the previous result there is unchanged" if out.exists() else "nothing was written"
+        raise Interrupted(f"interrupted; {out}: {kept} (a run is not resumable: rerun the same command)") from None
     if quiet:
         typer.echo(str(out))
     else:
@@ -227,8 +235,11 @@ def _main(argv: list[str] | None) -> int:
     except typer.Abort:
         typer.echo("fricctl: aborted", err=True)
         return 130
+    except Interrupted as exc:
+        typer.echo(f"fricctl: {exc}", err=True)
+        return 130
     except KeyboardInterrupt:
-        typer.echo("fricctl: interrupted; nothing partial was written under a final name", err=True)
+        typer.echo("fricctl: interrupted", err=True)
         return 130
     except Exception as exc:  # click usage errors and the like
         if not _is_click_exception(exc):
