@@ -451,6 +451,7 @@ def _commands():
         (["run", "{ok}", "--set", "simulation.t_final=-1"], "simulation.t_final"),
         (["run", "{ok}", "-o", "{dir}"], "is a directory"),
         (["run", "{ok}", "-o", "{file}/x.h5"], "not a folder"),
+        (["run", "{ok}", "-o", "{ok}"], "is the config file itself"),
         (["validate"], "Missing argument"),
         (["validate", "{missing}"], "file not found"),
         (["validate", "{ok}", "--set", "plant.friction.model=rubber"], "plant.friction.model"),

@@ -102,7 +102,8 @@ def _interrupt_cycle(rng, cfg, out, sig, complete_run, during_write=False):
     else:
         assert proc.returncode in (130, -signal.SIGINT), (proc.returncode, se)
         lines = se.strip().splitlines()
-        assert len(lines) == 1 and "interrupted" in lines[0] and "nothing" in lines[0], se
+        assert len(lines) == 1 and "interrupted" in lines[0], se
+        assert "nothing was written" in lines[0] or "previous result there is unchanged" in lines[0], se
         mine = [t for t in _temps(out) if t.name.endswith(f".tmp-{proc.pid}")]
         assert not mine, "Ctrl-C/SIGTERM left its temp file"  # (a SIGKILLed predecessor's may remain)
     _final_is_absent_or_complete(out, complete_run)
@@ -181,6 +182,7 @@ def test_keyboard_interrupt_inside_write(at_call, tmp_path, monkeypatch, cli, co
     monkeypatch.undo()
     assert res.rc == 130
     assert res.err.strip().count("\n") == 0 and "interrupted" in res.err
+    assert "previous result there is unchanged" in res.err and "rerun" in res.err
     assert out.read_bytes() == before
     assert not _temps(out)
     complete_run(out)
