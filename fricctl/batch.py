@@ -1081,6 +1081,23 @@ def _kernel(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool = Fa
     return mod.integrate
 
 
+def _policy_table(policy, nd: int):
+    """Monomial table (exponents (M, n) int, coefficients (M,)) of a NOC policy from its public
+    ``u_terms``; checked against ``policy(x)`` at random states (NotBatchable if they differ)."""
+    terms = list(policy.u_terms.values())
+    exps = np.ascontiguousarray(np.vstack([np.asarray(t.exponents, np.int64) for t in terms]))
+    coef = np.ascontiguousarray(np.concatenate([np.asarray(t.coeffs, float).reshape(len(t.exponents), -1)[:, 0]
+                                                for t in terms]))
+    if exps.shape[1] != nd:
+        raise NotBatchable(f"NOC policy has {exps.shape[1]} states, expected {nd}")
+    x = np.random.default_rng(1).uniform(-0.3, 0.3, (8, nd))
+    mine = (np.prod(x[:, None, :] ** exps[None], axis=2) @ coef)
+    ref = np.asarray(policy(x), float).reshape(8, -1)[:, 0]
+    if not np.allclose(mine, ref, rtol=1e-9, atol=1e-12):
+        raise NotBatchable("NOC policy table does not reproduce policy(x)")
+    return exps, coef
+
+
 def _run_batch_numba(loop: BatchLoop, dts: float, n_save: int, T: float, rtol: float, atol: float, hmax: float,
                      max_steps: int = 2_000_000):
     R = loop.rows
@@ -1098,9 +1115,7 @@ def _run_batch_numba(loop: BatchLoop, dts: float, n_save: int, T: float, rtol: f
     else:
         ctrl, K = 1, np.ascontiguousarray(R.K.T)
     if ctrl == 2:
-        exps, coef = loop.policy._u_table
-        exps = np.ascontiguousarray(exps, dtype=np.int64)
-        coef = np.ascontiguousarray(np.asarray(coef, float)[:, 0])
+        exps, coef = _policy_table(loop.policy, nd)
     else:
         exps, coef = np.zeros((1, max(nd, 1)), np.int64), np.zeros(1)
     kern = _kernel(loop.model, loop.smoothing, loop.observer)
@@ -1149,9 +1164,7 @@ def _run_batch_numba_hard(loop: BatchLoop, dts: float, n_save: int, T: float, rt
     else:
         ctrl, K = 1, np.ascontiguousarray(R.K.T)
     if ctrl == 2:
-        exps, coef = loop.policy._u_table
-        exps = np.ascontiguousarray(exps, dtype=np.int64)
-        coef = np.ascontiguousarray(np.asarray(coef, float)[:, 0])
+        exps, coef = _policy_table(loop.policy, nd)
     else:
         exps, coef = np.zeros((1, max(nd, 1)), np.int64), np.zeros(1)
     kern = _kernel(loop.model, loop.smoothing, False, hard=True)

@@ -137,3 +137,13 @@ def test_batch_key_groups_structure():
     aad = validate(set_dotted(BASE, "compensator", {"kind": "aad"}))
     with pytest.raises(NotBatchable):
         batch_key(aad)
+
+
+@pytest.mark.parametrize("model", ["lugre", "coulomb"])
+def test_noc_policy_in_batch(model):
+    """A vectorised NOC policy (order 3) drives the batch exactly like the single-run path."""
+    cfgs = [_cfg(model, extra={"controller.kind": "noc", "controller.order": 3}, theta=th) for th in (0.1, 0.3)]
+    refs = [run_experiment(c) for c in cfgs]
+    runs, res = run_batch_metrics(cfgs, rtol=1e-9, atol=1e-11)
+    for ref, run in zip(refs, runs):
+        _compare(ref, run, tol=1e-6 if res.engine == "numba" else 1e-4)

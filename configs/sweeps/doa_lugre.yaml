@@ -1,13 +1,15 @@
 name: doa_lugre
 description: >
-  Domain of attraction over (theta0, omega0), LuGre plant, 20 s each; LQR on the viscous design
-  vs LQR on the augmented LuGre design (|v| ~ sqrt(v^2 + eps), z from the observer).
+  Domain of attraction over (theta0, omega0), LuGre plant, 20 s each, 101 x 101 grid (contains
+  theta0 = 0 and omega0 = 0); LQR vs NOC (order 3), both designed on the viscous model. Reports the
+  stabilised set and, per controller, the largest stabilised |theta0| at omega0 = 0.
 base: ../lqr_lugre.yaml
 set:
   simulation.t_final: 20
   simulation.dt_save: 0.01
 axes:
-  plant.initial.theta: {linspace: [-1.2, 1.2, 100]}
-  plant.initial.omega: {linspace: [-4.0, 4.0, 100]}
+  controller.kind: [lqr, noc]
+  plant.initial.theta: {linspace: [-1.2, 1.2, 101]}
+  plant.initial.omega: {linspace: [-4.0, 4.0, 101]}
 study: {kind: doa, theta: plant.initial.theta, omega: plant.initial.omega}
 batch: {chunk: 1000}
