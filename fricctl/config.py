@@ -487,11 +487,18 @@ def parse_set(expr: str) -> tuple[str, Any]:
     return key.strip(), value
 
 
+MAX_CONFIG_BYTES = 16 * 2**20
+
+
 def read_yaml(path: str | Path) -> tuple[dict, str]:
     """Read a YAML mapping; raise ConfigError with a one-line message on any problem."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
+    try:  # bounded read: `fricctl validate /dev/zero` (or a runaway generated file) must not eat the memory
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_CONFIG_BYTES + 1)
+        if len(raw) > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{path}: too large for a config file (over {MAX_CONFIG_BYTES // 2**20} MiB)")
+        text = raw.decode("utf-8").replace("\r\n", "\n")
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
     except IsADirectoryError:
