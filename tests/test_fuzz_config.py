@@ -454,6 +454,8 @@ def _commands():
         (["run", "{ok}", "-o", "{ok}"], "is the config file itself"),
         (["validate"], "Missing argument"),
         (["validate", "{missing}"], "file not found"),
+        (["validate", "/dev/zero"], "too large for a config file"),
+        (["run", "/dev/zero"], "too large for a config file"),
         (["validate", "{ok}", "--set", "plant.friction.model=rubber"], "plant.friction.model"),
         (["schema", "extra"], "unexpected extra argument"),
         (["nosuchcommand"], "No such command"),
@@ -512,5 +514,6 @@ def test_command_arguments_one_line(argv, expect, tmp_path, cli):
     lines = [ln for ln in res.err.strip().splitlines() if ln.strip()]
     assert len(lines) == 1, res.err
     assert sub(expect) in lines[0], lines[0]
+    assert lines[0].startswith("fricctl: error: "), lines[0]
     created = set(os.listdir(tmp_path)) - before
     assert not [c for c in created if c.endswith(".h5") or ".tmp-" in c], created
