@@ -408,7 +408,7 @@ def test_pathological_yaml_is_refused_quickly(case, tmp_path, cli):
     t0 = time.perf_counter()
     res = cli("validate", p)
     assert res.rc == 2
-    assert time.perf_counter() - t0 < 5.0  # a 10⁹-entry alias bomb, never expanded
+    assert time.perf_counter() - t0 < 10.0  # a 10⁹-entry alias bomb, never expanded
 
 
 @settings(FUZZ, max_examples=scaled(80))

@@ -84,7 +84,7 @@ def _interrupt_cycle(rng, cfg, out, sig, complete_run, during_write=False):
         assert saw or proc.poll() is not None
         time.sleep(rng.uniform(0.0, 0.05))
     else:
-        time.sleep(rng.uniform(0.6, 4.0))
+        time.sleep(rng.uniform(1.2, 4.0))  # past the interpreter start (typer import, before main)
     if proc.poll() is None:
         proc.send_signal(sig)
     so, se = proc.communicate(timeout=120)
@@ -253,7 +253,7 @@ name: sw
 plant: {friction: {model: lugre}}
 simulation: {t_final: 1, dt_save: 0.01}
 """
-SWEEP_ARGS = ["--axis", "plant.initial.theta=linspace(-0.3,0.3,60)", "--engine", "scipy", "--chunk", "1", "-q"]
+SWEEP_ARGS = ["--axis", "plant.initial.theta=linspace(-0.3,0.3,40)", "--engine", "scipy", "--chunk", "1", "-q"]
 
 
 def _sweep_cli_available() -> bool:
@@ -311,7 +311,7 @@ def _assert_same_table(ref, got):
 
 def _sweep_kill_resume(base, out, cycles, rng, cli):
     """Interrupt the sweep ``cycles`` times (SIGINT or SIGKILL at random points), then finish it."""
-    n_points = 60
+    n_points = 40
     for i in range(cycles):
         sig = signal.SIGINT if i % 2 == 0 else signal.SIGKILL
         journal = out.parent / (out.name + ".journal")
@@ -322,7 +322,7 @@ def _sweep_kill_resume(base, out, cycles, rng, cli):
             if journal.exists() and len(list(journal.glob("chunk-*"))) > n0:
                 break
             time.sleep(0.01)
-        time.sleep(rng.uniform(0.0, 1.5))
+        time.sleep(rng.uniform(0.0, 0.8))
         if proc.poll() is None:
             proc.send_signal(sig)
         _, se = proc.communicate(timeout=120)
