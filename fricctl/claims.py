@@ -250,14 +250,23 @@ def claim_d(runs, sweeps) -> Claim:
             continue
         d = _doa_from_sweep(sw)
         if d:
-            parts, wins = [], []
+            parts, wins, ties = [], [], 0
             for ck, v in sorted(d.items()):
                 (fs, bs, ns), (fd, bd, nd) = v["sigmoid"], v["dirac"]
+                if fs == fd:
+                    ties += 1
+                    parts.append(f"{ck}: equal stabilised fractions {_f(fs)} ({ns}/{nd} pts)")
+                    continue
                 wins.append(fs > fd)
                 parts.append(f"{ck}: stabilised fraction sigmoid {_f(fs)} vs Dirac {_f(fd)} ({ns}/{nd} pts), "
                              f"largest stabilised |θ0| at ω0≈0: {_f(bs)} vs {_f(bd)} rad")
-            v = "supported" if all(wins) else "not supported" if not any(wins) else \
-                f"partly supported ({sum(wins)} of {len(wins)} controllers)"
+            if not wins:
+                v = "inconclusive (the grid does not separate sigmoid and Dirac: equal stabilised fractions)"
+            else:
+                v = "supported" if all(wins) else "not supported" if not any(wins) else \
+                    f"partly supported ({sum(wins)} of {len(wins)} controllers)"
+                if ties:
+                    v += f"; {ties} controller(s) tied"
             return Claim("d", st, v, f"{sw.name}: " + "; ".join(parts), crit)
     sig = _pick(runs, "fig6", design_model="augmented", sign_smoothing="sigmoid")
     dir_ = _pick(runs, "fig6", design_model="augmented", sign_smoothing="dirac")

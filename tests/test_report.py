@@ -301,6 +301,8 @@ def test_sweep_figures_and_doa_claim(tmp_path):
     assert d.verdict == "supported" and "0.388 vs 0.163" in d.evidence  # largest stabilised |θ0| for sigmoid at ω0 = 0
     doa["sign"] = doa["sign"].map({"sigmoid": "dirac", "dirac": "sigmoid"})
     assert evaluate_claims([], sweeps)[3].verdict == "not supported"
+    doa["stabilized"] = True  # a grid inside both domains cannot decide
+    assert evaluate_claims([], sweeps)[3].verdict.startswith("inconclusive")
 
 
 # --------------------------------------------------------------------------------------------
