@@ -4,15 +4,19 @@ Run: ``python benchmarks/bench_batch.py`` (``--quick`` for a smaller grid).
 
 1. **Per-trajectory time at equal accuracy.** LuGre plant, LQR on the viscous design, 20 s runs
    from a spread of (θ0, ω0). A reference per trajectory comes from the scipy path at
-   DOP853 rtol 1e-11. The batch (numba DP5, default tolerances) integrates a batch of rows; its
+   DOP853 rtol 1e-11. The batch (numba DP5) integrates a batch of rows; its
    error is max |Δp| on the save grid against the references. The scipy loop
    (``fricctl.experiments.simulate_loop`` — event-driven solve_ivp, one trajectory at a time) is
    then run over a ladder of rtol, and the loosest rtol whose error is ≤ the batch's error gives the
-   scipy time at equal accuracy. The same is done for the hard Coulomb model (numpy RK4 +
-   stick/slip time stepping against the event-driven stick/slip state machine).
-2. **Domain-of-attraction grid.** 100 × 100 (θ0, ω0), LuGre plant, 20 s each, dt_save = 0.01 s:
-   integration plus metrics (``fricctl.metrics.compute_metrics`` per trajectory), in chunks,
-   wall-clock time on this machine (numba threads use every core).
+   scipy time at equal accuracy. The same is done for the hard Coulomb model (compiled DP5 with
+   located stick/slip events against the event-driven stick/slip state machine of the scipy path).
+2. **Domain-of-attraction grid.** 100 × 100 (θ0, ω0), LuGre plant, 20 s each, dt_save = 0.01 s,
+   through the sweep machinery with 2 worker processes (what ``fricctl sweep --workers 2`` does:
+   resolve and validate the grid, batched integration, ``compute_metrics`` per trajectory, HDF5),
+   wall-clock time on this machine.
+
+The batch is run at two tolerances (rtol 1e-7, the default, and 1e-5); each is matched with the
+loosest scipy rtol that is at least as accurate.
 
 Timings are wall-clock and include whatever else runs on the machine: the ratios are measured in
 the same run, so they are comparable; absolute times are not.
@@ -64,7 +68,7 @@ def err(xs, refs):
     return e
 
 
-def equal_accuracy(model, n_sample, n_batch, rtols, method, engine, step=None):
+def equal_accuracy(model, n_sample, n_batch, rtols, method, engine, step=None, batch_rtol=1e-7):
     rng = np.random.default_rng(0)
     th = rng.uniform(-0.35, 0.35, n_batch)
     om = rng.uniform(-1.0, 1.0, n_batch)
@@ -74,7 +78,7 @@ def equal_accuracy(model, n_sample, n_batch, rtols, method, engine, step=None):
     refs, _ = scipy_loop(ref_cfgs)
     cfgs = cfgs_for(model, th, om)
     t0 = time.perf_counter()
-    res = run_batch(cfgs, step=step, engine=engine)
+    res = run_batch(cfgs, step=step, engine=engine, rtol=batch_rtol, atol=batch_rtol * 1e-2)
     t_batch = (time.perf_counter() - t0) / n_batch
     e_batch = err([res.x[b, :, 0] for b in range(n_sample)], refs)
     rows = []
@@ -87,26 +91,32 @@ def equal_accuracy(model, n_sample, n_batch, rtols, method, engine, step=None):
             chosen = (rt, e, t_s)
     if chosen is None:  # scipy never reached the batch's accuracy on the ladder: take the tightest
         chosen = rows[-1]
-    return dict(model=model, engine=res.engine, n_batch=n_batch, t_batch=t_batch, e_batch=e_batch,
+    return dict(model=model, engine=f"{res.engine} rtol {batch_rtol:.0e}", n_batch=n_batch, t_batch=t_batch, e_batch=e_batch,
                 ladder=rows, chosen=chosen, ratio=chosen[2] / t_batch)
 
 
-def doa_grid(n, chunk):
-    th = np.linspace(-0.8, 0.8, n)
-    om = np.linspace(-3.0, 3.0, n)
-    TH, OM = np.meshgrid(th, om, indexing="ij")
-    t0 = time.perf_counter()
-    cfgs = cfgs_for("lugre", TH.ravel(), OM.ravel())
-    t_cfg = time.perf_counter() - t0
-    stab = np.zeros(TH.size, bool)
-    t_int = 0.0
-    for s in range(0, len(cfgs), chunk):
-        runs, res = run_batch_metrics(cfgs[s:s + chunk])
-        t_int += res.wall_time
-        stab[s:s + chunk] = [r.metrics["stabilized"] for r in runs]
-    total = time.perf_counter() - t0
-    return dict(n=n, total=total, t_cfg=t_cfg, t_int=t_int, stabilized=int(stab.sum()),
-                max_theta=float(np.max(np.abs(TH.ravel()[stab & (OM.ravel() == om[np.argmin(np.abs(om))])]), initial=0)))
+def doa_grid(n, workers):
+    """The production path: ``fricctl sweep`` machinery (resolve, chunks, workers, metrics, HDF5)."""
+    import tempfile
+    from pathlib import Path
+
+    from fricctl.sweep import SweepOptions, load_sweep, run_sweep
+
+    with tempfile.TemporaryDirectory() as td:
+        spec = Path(td) / "doa.yaml"
+        spec.write_text(
+            "name: bench_doa\n"
+            "base_config: {plant: {kind: cartpole, friction: {model: lugre}}, controller: {kind: lqr, design: {model: viscous}},"
+            " simulation: {t_final: 20, dt_save: 0.01}}\n"
+            f"axes: {{plant.initial.theta: {{linspace: [-1.0, 1.0, {n}]}}, plant.initial.omega: {{linspace: [-4.0, 4.0, {n}]}}}}\n"
+            "study: {kind: doa, theta: plant.initial.theta, omega: plant.initial.omega}\n"
+            "batch: {chunk: 1000}\n")
+        t0 = time.perf_counter()
+        o = run_sweep(load_sweep(spec), Path(td) / "doa.h5", SweepOptions(workers=workers, progress=False))
+        total = time.perf_counter() - t0
+    g = next(iter(o.study["groups"].values()))
+    return dict(n=n, total=total, workers=workers, stabilized=g["n_stabilized"], max_theta=g["max_stabilized_abs_theta0"],
+                counts=o.counts)
 
 
 def main():
@@ -118,23 +128,21 @@ def main():
     # warm up (numba compile / cache load) outside the timings
     run_batch(cfgs_for("lugre", [0.1], [0.0]))
     rtols = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
-    results = [
-        equal_accuracy("lugre", 6, nb, rtols, "LSODA", "auto"),
-        equal_accuracy("coulomb", 6, nb, rtols, "DOP853", "auto"),
-    ]
+    results = [equal_accuracy(m, 6, nb, rtols, meth, "auto", batch_rtol=brt)
+               for m, meth in (("lugre", "LSODA"), ("coulomb", "DOP853")) for brt in (1e-7, 1e-5)]
     print("\n== per-trajectory time at equal accuracy (20 s runs) ==")
-    print(f"{'plant':<9} {'batch engine':<13} {'rows':>5} {'batch ms/traj':>14} {'batch max|dp|':>14} "
+    print(f"{'plant':<9} {'batch engine':<18} {'rows':>5} {'batch ms/traj':>14} {'batch max|dp|':>14} "
           f"{'scipy rtol':>10} {'scipy max|dp|':>14} {'scipy ms/traj':>14} {'ratio':>8}")
     for r in results:
         rt, e, ts = r["chosen"]
-        print(f"{r['model']:<9} {r['engine']:<13} {r['n_batch']:>5} {r['t_batch'] * 1e3:>14.3f} {r['e_batch']:>14.2e} "
+        print(f"{r['model']:<9} {r['engine']:<18} {r['n_batch']:>5} {r['t_batch'] * 1e3:>14.3f} {r['e_batch']:>14.2e} "
               f"{rt:>10.0e} {e:>14.2e} {ts * 1e3:>14.1f} {ts / r['t_batch']:>7.1f}x")
     for r in results:
         print(f"  scipy ladder ({r['model']}): " + ", ".join(f"rtol {rt:.0e}: err {e:.1e}, {t * 1e3:.0f} ms" for rt, e, t in r["ladder"]))
-    g = doa_grid(ngrid, 2500)
-    print(f"\n== domain of attraction {ngrid}x{ngrid}, LuGre, 20 s each ==")
-    print(f"total {g['total']:.1f} s (configs {g['t_cfg']:.1f} s, integration {g['t_int']:.1f} s, "
-          f"metrics {g['total'] - g['t_cfg'] - g['t_int']:.1f} s); stabilised {g['stabilized']}/{ngrid * ngrid}; "
+    g = doa_grid(ngrid, 2)
+    print(f"\n== domain of attraction {ngrid}x{ngrid} (theta0 in [-1, 1] rad, omega0 in [-4, 4] rad/s), LuGre, 20 s each ==")
+    print(f"run_sweep with {g['workers']} worker processes (resolve + integrate + metrics + HDF5): {g['total']:.1f} s; "
+          f"stabilised {g['stabilized']}/{ngrid * ngrid}, largest stabilised |theta0| at omega0 ~ 0: {g['max_theta']:.3f} rad; "
           f"target < 60 s: {'met' if g['total'] < 60 else 'NOT met'}")
 
 

@@ -45,10 +45,12 @@ Compiled engine (numba)
 -----------------------
 With numba installed (the default engine ``auto``) each row is integrated on its own, rows in
 parallel threads, by an adaptive Dormand–Prince 5(4) pair (RMS error per step ≤ 1 with the scale
-atol + rtol·|x|, steps ending on the save grid and at most ``dt_save`` long). For hard friction the
+atol + rtol·|x|). For hard friction the
 same stick/slip modes are used, with each event (s·v = 0 in slip, |F_st| = F_break in stick) located
 to ~1e-10 of the step by the Illinois method on the DP5 step length, and the mode re-resolved by the
-rule above — the event-driven scheme of ``fricctl.simulate``, compiled. The compiled vector fields
+rule above — the event-driven scheme of ``fricctl.simulate``, compiled. Steps are at most
+``simulation.max_step`` (default :data:`MAX_STEP`) long; the save grid is filled from the
+Dormand–Prince continuous extension (4th order), as scipy's dense output does. The compiled vector fields
 are generated from fricctl.plant / fricctl.friction over sympy (no equation is re-typed here) and
 cached on disk (``~/.cache/fricctl/kernels``, ``$FRICCTL_CACHE``); the first use of a structure
 compiles for 10–40 s, later processes load it in about a second.
@@ -72,6 +74,9 @@ from . import friction as fr
 from .config import CartPolePlant, Config
 from .plant import CartPoleParams, cartpole_accel
 from .simulate import SimResult
+
+#: Largest step of the adaptive (numba) engine unless simulation.max_step is set (s).
+MAX_STEP = 0.1
 
 #: Default RK4 step (s) per plant friction model.
 DEFAULT_STEP = {"none": 2e-3, "viscous": 2e-3, "coulomb": 1e-3, "exponential": 1e-3, "lugre": 1e-3}
@@ -360,8 +365,8 @@ def run_batch(cfgs: list[Config], step: float | None = None, compact: float = 0.
     engine : {"auto", "numpy", "numba"}
         ``numpy``: the fixed-step RK4 above (with the stick/slip time stepping for hard friction),
         all rows at once. ``numba``: each row integrated by an adaptive Dormand–Prince 5(4) pair
-        (error per step ≤ atol + rtol·|x| in the RMS norm, steps ending on the save grid, at most
-        ``dt_save`` long; hard friction with located stick/slip events), rows in parallel
+        (error per step ≤ atol + rtol·|x| in the RMS norm, save grid from the continuous extension;
+        hard friction with located stick/slip events), rows in parallel
         threads. ``auto``: numba when installed, else numpy.
     rtol, atol : float
         Tolerances of the numba engine.
@@ -395,7 +400,7 @@ def run_batch(cfgs: list[Config], step: float | None = None, compact: float = 0.
         raise ValueError(f"engine must be auto, numpy or numba, not {engine!r}")
     use_numba = engine != "numpy" and (engine == "numba" or numba_available())
     if use_numba and loop.set_valued:
-        hmax = dts if s.max_step is None else min(dts, s.max_step)
+        hmax = MAX_STEP if s.max_step is None else s.max_step
         out_x, out_u, out_st, status, message, t_end, x_end, nst, nsw = _run_batch_numba_hard(
             loop, dts, n_save, T, rtol, atol, hmax)
         return BatchResult(t=t_save, x=out_x, u=out_u, stuck=out_st, status=status, message=message, t_end=t_end,
@@ -403,7 +408,7 @@ def run_batch(cfgs: list[Config], step: float | None = None, compact: float = 0.
                            step=float(np.mean(t_end / np.maximum(nst, 1))),
                            wall_time=time.perf_counter() - t0, loop=loop, engine="numba")
     if use_numba:
-        hmax = dts if s.max_step is None else min(dts, s.max_step)
+        hmax = MAX_STEP if s.max_step is None else s.max_step
         out_x, out_u, status, message, t_end, x_end, nst = _run_batch_numba(loop, dts, n_save, T, rtol, atol, hmax)
         return BatchResult(t=t_save, x=out_x, u=out_u, stuck=out_st, status=status, message=message, t_end=t_end,
                            x_end=x_end, n_switches=nsw, names=loop.names, step=float(np.mean(t_end / np.maximum(nst, 1))),
@@ -618,6 +623,40 @@ import numpy as np
 {deriv}
 
 @numba.njit(cache=True)
+def dense(x, hh, th, K1, K2, K3, K4, K5, K6, K7, out):
+    # Dormand-Prince continuous extension (the P matrix of scipy's RK45): x(t + th hh)
+    t1 = th
+    t2 = th * th
+    t3 = t2 * th
+    t4 = t3 * th
+    b1 = t1 - 2.8535800653862835 * t2 + 3.0717434641059005 * t3 - 1.1270175653862835 * t4
+    b3 = 4.023133379230305 * t2 - 6.249321565289 * t3 + 2.675424484351598 * t4
+    b4 = -3.7324019615885042 * t2 + 10.068970589843675 * t3 - 5.685526961588504 * t4
+    b5 = 2.5548038301849423 * t2 - 6.399112377351017 * t3 + 3.5219323679207912 * t4
+    b6 = -1.3744241142186024 * t2 + 3.272657752246729 * t3 - 1.7672812570757455 * t4
+    b7 = 1.3824689317781436 * t2 - 3.764937863556287 * t3 + 2.382468931778144 * t4
+    for i in range(x.shape[0]):
+        out[i] = x[i] + hh * (b1 * K1[i] + b3 * K3[i] + b4 * K4[i] + b5 * K5[i] + b6 * K6[i] + b7 * K7[i])
+
+
+@numba.njit(cache=True)
+def first_crossing(x, hh, K1, K2, K3, K4, K5, K6, K7, thb, pb, tmp):
+    # fraction th in (0, 1] of the step where |theta| = thb or |p| = pb first (bisection on the
+    # continuous extension); 2.0 when neither bound is reached at the end of the step
+    dense(x, hh, 1.0, K1, K2, K3, K4, K5, K6, K7, tmp)
+    if abs(tmp[1]) < thb and abs(tmp[0]) < pb:
+        return 2.0
+    lo, hi = 0.0, 1.0
+    for it in range(50):
+        mid = 0.5 * (lo + hi)
+        dense(x, hh, mid, K1, K2, K3, K4, K5, K6, K7, tmp)
+        if abs(tmp[1]) >= thb or abs(tmp[0]) >= pb:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+@numba.njit(cache=True)
 def xd_of(x, i, p_ref, nd, observer):
     if i == 0:
         return x[0] - p_ref
@@ -675,11 +714,11 @@ def integrate_row(b, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max
     steps = 0
     j = 1
     while j < n_save:
-        t_next = j * dts
+        t_fin = (n_save - 1) * dts
         last = False
         hh = h
-        if t + hh >= t_next - 1e-12 * dts:
-            hh = t_next - t
+        if t + hh >= t_fin - 1e-12 * dts:
+            hh = t_fin - t
             last = True
         for i in range(n):
             xt[i] = x[i] + hh * (0.2 * K1[i])
@@ -731,25 +770,28 @@ def integrate_row(b, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max
                 st = 5
                 break
             continue
-        # accept
-        t = t_next if last else t + hh
+        # accept; save points inside the step come from the continuous extension
+        t_new = t_fin if last else t + hh
+        fc = first_crossing(x, hh, K1, K2, K3, K4, K5, K6, K7, thb[b], pb[b], xt)
+        if fc <= 1.0:  # a divergence bound is crossed inside the step: stop there
+            t_new = t + fc * hh
+            dense(x, hh, fc, K1, K2, K3, K4, K5, K6, K7, xn)
+            st = 1 if abs(xn[1]) >= thb[b] else 2
+        while j < n_save and j * dts <= t_new + 1e-12 * dts:
+            dense(x, hh, (j * dts - t) / hh, K1, K2, K3, K4, K5, K6, K7, xt)
+            for i in range(n):
+                out_x[b, j, i] = xt[i]
+            out_u[b, j] = control(xt, Pb, ctrl, Kb, nd, observer, exps, coef, ub)
+            j += 1
+        t = t_new
         for i in range(n):
             x[i] = xn[i]
             K1[i] = K7[i]
+        if st != 0:
+            break
         fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
         if not last or hh >= h:
             h = min(hmax, hh * fac)
-        if abs(x[1]) >= thb[b]:
-            st = 1
-            break
-        if abs(x[0]) >= pb[b]:
-            st = 2
-            break
-        if last:
-            for i in range(n):
-                out_x[b, j, i] = x[i]
-            out_u[b, j] = control(x, Pb, ctrl, Kb, nd, observer, exps, coef, ub)
-            j += 1
     status[b] = st
     t_end[b] = t
     n_steps[b] = steps
@@ -794,6 +836,40 @@ import numba
 import numpy as np
 
 {gen}
+
+@numba.njit(cache=True)
+def dense(x, hh, th, K1, K2, K3, K4, K5, K6, K7, out):
+    # Dormand-Prince continuous extension (the P matrix of scipy's RK45): x(t + th hh)
+    t1 = th
+    t2 = th * th
+    t3 = t2 * th
+    t4 = t3 * th
+    b1 = t1 - 2.8535800653862835 * t2 + 3.0717434641059005 * t3 - 1.1270175653862835 * t4
+    b3 = 4.023133379230305 * t2 - 6.249321565289 * t3 + 2.675424484351598 * t4
+    b4 = -3.7324019615885042 * t2 + 10.068970589843675 * t3 - 5.685526961588504 * t4
+    b5 = 2.5548038301849423 * t2 - 6.399112377351017 * t3 + 3.5219323679207912 * t4
+    b6 = -1.3744241142186024 * t2 + 3.272657752246729 * t3 - 1.7672812570757455 * t4
+    b7 = 1.3824689317781436 * t2 - 3.764937863556287 * t3 + 2.382468931778144 * t4
+    for i in range(x.shape[0]):
+        out[i] = x[i] + hh * (b1 * K1[i] + b3 * K3[i] + b4 * K4[i] + b5 * K5[i] + b6 * K6[i] + b7 * K7[i])
+
+
+@numba.njit(cache=True)
+def first_crossing(x, hh, K1, K2, K3, K4, K5, K6, K7, thb, pb, tmp):
+    # fraction th in (0, 1] of the step where |theta| = thb or |p| = pb first (bisection on the
+    # continuous extension); 2.0 when neither bound is reached at the end of the step
+    dense(x, hh, 1.0, K1, K2, K3, K4, K5, K6, K7, tmp)
+    if abs(tmp[1]) < thb and abs(tmp[0]) < pb:
+        return 2.0
+    lo, hi = 0.0, 1.0
+    for it in range(50):
+        mid = 0.5 * (lo + hi)
+        dense(x, hh, mid, K1, K2, K3, K4, K5, K6, K7, tmp)
+        if abs(tmp[1]) >= thb or abs(tmp[0]) >= pb:
+            hi = mid
+        else:
+            lo = mid
+    return hi
 
 @numba.njit(cache=True)
 def control(x, P, ctrl, K, nd, exps, coef, umax):
@@ -934,11 +1010,11 @@ def integrate_row(b, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max
     sw = 0
     j = 1
     while j < n_save:
-        t_next = j * dts
+        t_fin = (n_save - 1) * dts
         last = False
         hh = h
-        if t + hh >= t_next - 1e-12 * dts:
-            hh = t_next - t
+        if t + hh >= t_fin - 1e-12 * dts:
+            hh = t_fin - t
             last = True
         err = dp5(x, K1, hh, mode, Pb, ctrl, Kb, nd, exps, coef, ub, acc, W, xn, K7, rtol, atol)
         steps += 1
@@ -980,6 +1056,13 @@ def integrate_row(b, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max
                 if hi - lo <= 1e-12 + 1e-10 * hh:
                     break
             dp5(x, K1, hi, mode, Pb, ctrl, Kb, nd, exps, coef, ub, acc, W, xe, Ke, rtol, atol)
+            while j < n_save and j * dts <= t + hi + 1e-12 * dts:
+                dense(x, hi, (j * dts - t) / hi, K1, W[0], W[1], W[2], W[3], W[4], Ke, W[5])
+                for i in range(n):
+                    out_x[b, j, i] = W[5, i]
+                out_u[b, j] = control(W[5], Pb, ctrl, Kb, nd, exps, coef, ub)
+                out_st[b, j] = mode == 0
+                j += 1
             t = t + hi
             for i in range(n):
                 x[i] = xe[i]
@@ -998,33 +1081,29 @@ def integrate_row(b, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max
             if sw > max_events:
                 st = 6
                 break
-            if abs(t - t_next) <= 1e-12 * dts:
-                t = t_next
-                for i in range(n):
-                    out_x[b, j, i] = x[i]
-                out_u[b, j] = control(x, Pb, ctrl, Kb, nd, exps, coef, ub)
-                out_st[b, j] = mode == 0
-                j += 1
             continue
-        t = t_next if last else t + hh
+        t_new = t_fin if last else t + hh
+        fc = first_crossing(x, hh, K1, W[0], W[1], W[2], W[3], W[4], K7, thb[b], pb[b], W[5])
+        if fc <= 1.0:  # a divergence bound is crossed inside the step: stop there
+            t_new = t + fc * hh
+            dense(x, hh, fc, K1, W[0], W[1], W[2], W[3], W[4], K7, xn)
+            st = 1 if abs(xn[1]) >= thb[b] else 2
+        while j < n_save and j * dts <= t_new + 1e-12 * dts:
+            dense(x, hh, (j * dts - t) / hh, K1, W[0], W[1], W[2], W[3], W[4], K7, W[5])
+            for i in range(n):
+                out_x[b, j, i] = W[5, i]
+            out_u[b, j] = control(W[5], Pb, ctrl, Kb, nd, exps, coef, ub)
+            out_st[b, j] = mode == 0
+            j += 1
+        t = t_new
         for i in range(n):
             x[i] = xn[i]
             K1[i] = K7[i]
+        if st != 0:
+            break
         fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
         if not last or hh >= h:
             h = min(hmax, hh * fac)
-        if abs(x[1]) >= thb[b]:
-            st = 1
-            break
-        if abs(x[0]) >= pb[b]:
-            st = 2
-            break
-        if last:
-            for i in range(n):
-                out_x[b, j, i] = x[i]
-            out_u[b, j] = control(x, Pb, ctrl, Kb, nd, exps, coef, ub)
-            out_st[b, j] = mode == 0
-            j += 1
     status[b] = st
     t_end[b] = t
     n_steps[b] = steps

@@ -61,8 +61,9 @@ Result layout (HDF5, ``layout_version`` 1.x, root attr ``kind = "sweep"``)
     /table/<column>   one 1-D dataset per column, one row per point (C order over the grid):
                       index, key, status, message, engine, wall_time, each axis value under its dotted
                       name, the metrics of fricctl.metrics (ise_position, stabilized, ...), and study
-                      columns (dev_p, dev_theta for convergence; cart_mass_scale, pole_mass_scale for
-                      robustness). Pending points: status "pending", metrics NaN.
+                      columns (dev_p, dev_theta, is_reference for convergence; cart_mass_scale,
+                      pole_mass_scale = truth / nominal for robustness). Pending points: status
+                      "pending", metrics NaN.
     /trajectories     optional (--save-trajectories): time (n_t,), state (N, n_t, 4) [p, θ, v, ω],
                       u (N, n_t), downsampled to about --traj-samples samples
 
@@ -788,7 +789,6 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
     interrupted = False
     prog = Progress(grid.n, grid.n - len(todo), enabled=options.progress)
     n_run = 0
-    stop = False
     try:
         if todo:
             tasks = _tasks(grid, todo, chunk, wopts)
@@ -803,7 +803,6 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
                 if options.fail_fast and nf:
                     bad = next(r for r in res["rows"] if r["status"] in FAILED_STATUSES)
                     echo(f"\n--fail-fast: stopping after a point failed ({bad['status']}: {bad['message']})")
-                    stop = True
                     break
     except KeyboardInterrupt:
         interrupted = True
@@ -823,7 +822,6 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
                            time.perf_counter() - t_start, msgs)
     if interrupted:
         raise SweepInterrupted(outcome)
-    _ = stop
     return outcome
 
 
@@ -919,7 +917,25 @@ def postprocess(grid: Grid, results: dict) -> dict:
         return _convergence(grid, rows, st)
     if kind == "doa":
         return _doa(grid, rows, st)
+    if kind == "robustness":
+        return _robustness(grid, rows, st)
     return {}
+
+
+def _robustness(grid: Grid, rows, st) -> dict:
+    """Per variant (the axes other than the mass axes): stabilised count, limit-cycle amplitude."""
+    excl = {st.get("M", "plant.M"), st.get("m", "plant.m")}
+    out = {}
+    for key, idx in _group_rows(grid, excl).items():
+        ok = np.array([bool(rows[i]["metrics"].get("stabilized", False)) for i in idx])
+        lc = np.array([float(rows[i]["metrics"].get("lc_amplitude", np.nan)) for i in idx])
+        ise = np.array([float(rows[i]["metrics"].get("ise_position", np.nan)) for i in idx])
+        fin = np.isfinite(lc)
+        out[_label(key)] = {"n_points": len(idx), "n_stabilized": int(ok.sum()),
+                            "lc_amplitude_median": float(np.median(lc[fin])) if fin.any() else float("nan"),
+                            "lc_amplitude_max": float(np.max(lc[fin])) if fin.any() else float("nan"),
+                            "ise_position_median": float(np.nanmedian(ise)) if np.isfinite(ise).any() else float("nan")}
+    return {"kind": "robustness", "groups": out}
 
 
 def _convergence(grid: Grid, rows, st) -> dict:
@@ -939,6 +955,7 @@ def _convergence(grid: Grid, rows, st) -> dict:
     dev_p = np.full(grid.n, np.nan)
     dev_th = np.full(grid.n, np.nan)
     ok = [r["status"] == "success" and r.get("traj") is not None for r in rows]
+    is_ref = np.zeros(grid.n, bool)
 
     def dev(i, j):
         a, b = rows[i]["traj"][0], rows[j]["traj"][0]
@@ -949,6 +966,7 @@ def _convergence(grid: Grid, rows, st) -> dict:
     for key, idx in _group_rows(grid, excl).items():
         if isinstance(ref_mode, dict):
             cand = [i for i in idx if all(grid.values[i][k] == v for k, v in ref_mode.items())]
+            is_ref[cand] = True
             test = [i for i in idx if i not in cand]
             by_val = {grid.values[i][ax]: i for i in cand}
             for i in test:
@@ -965,6 +983,8 @@ def _convergence(grid: Grid, rows, st) -> dict:
             good = [i for i in idx if ok[i]]
             ref = (good[-1] if ref_mode == "max" else good[0]) if good else None
             ref_value = float(grid.values[ref][ax]) if ref is not None else None
+            if ref is not None:
+                is_ref[ref] = True
             for i in idx:
                 if ref is not None and ok[i]:
                     dev_p[i], dev_th[i] = dev(i, ref)
@@ -981,7 +1001,7 @@ def _convergence(grid: Grid, rows, st) -> dict:
             "status": [rows[i]["status"] for i in idx],
         }
     return {"kind": "convergence", "axis": ax, "reference": ref_mode, "groups": groups_out,
-            "columns": {"dev_p": dev_p, "dev_theta": dev_th}}
+            "columns": {"dev_p": dev_p, "dev_theta": dev_th, "is_reference": is_ref}}
 
 
 def _loglog_slope(x, y) -> float:
@@ -1083,7 +1103,8 @@ def write_sweep(out: Path, grid: Grid, results: dict, fingerprint: str, study: d
             else:
                 t.create_dataset(c, data=np.array([np.nan if v is None else float(v) for v in vals], float))
         for c, arr in study.get("columns", {}).items():
-            t.create_dataset(c, data=np.asarray(arr, float))
+            arr = np.asarray(arr)
+            t.create_dataset(c, data=arr if arr.dtype == bool else arr.astype(float))
         if kind == "robustness":
             base_full = _base_with_defaults(sw.base, sw.source)
             for col, field_key, default in (("cart_mass_scale", "M", "plant.M"), ("pole_mass_scale", "m", "plant.m")):
@@ -1190,6 +1211,12 @@ def summary_lines(outcome: SweepOutcome) -> list[str]:
                 lines.append(f"  {v:>12.4g}  max|p − p_ref| {dp:10.3e}  max|θ − θ_ref| {dt:10.3e}  {s}")
             lines.append(f"  log-log slope of successive differences max|p_k+1 − p_k|: {d['slope_successive']:.3f}; "
                          f"of the deviation from the reference: {d['slope_vs_reference']:.3f}")
+    elif st.get("kind") == "robustness":
+        lines.append("robustness (true-plant masses varied, design nominal):")
+        for g, d in st["groups"].items():
+            lines.append(f"  [{g}] stabilised {d['n_stabilized']}/{d['n_points']}; limit cycle |p| median "
+                         f"{d['lc_amplitude_median']:.4g} m, max {d['lc_amplitude_max']:.4g} m; "
+                         f"∫p² dt median {d['ise_position_median']:.4g}")
     elif st.get("kind") == "doa":
         lines.append(f"domain of attraction over {st['theta']}" + (f" × {st['omega']}" if st.get("omega") else "") + ":")
         for g, d in st["groups"].items():

@@ -250,5 +250,6 @@ def test_convergence_study_records_deviation_and_slope(tmp_path):
     assert g["slope_successive"] > 0.2
     df = load_table(out)
     assert "dev_p" in df and "eps" in df
+    assert df["is_reference"].sum() == 1 and bool(df.loc[df["eps"].idxmin(), "is_reference"])
     with h5py.File(out, "r") as f:
         assert f.attrs["sweep_kind"] == "convergence" and f["trajectories/state"].shape[0] == 5
