@@ -38,7 +38,9 @@ QUICK_DOA_POINTS = 15
 #: rough sweep cost per point and simulated second (batched integrator), for the up-front estimate:
 #: smooth friction (RK4/numba) vs hard friction (stick/slip time stepping)
 _SWEEP_RATE_SMOOTH = 0.002
-_SWEEP_RATE_HARD = 0.06
+_SWEEP_RATE_HARD = 0.12
+_SWEEP_RATE_NOC = 0.035
+_SWEEP_RATE_AAD = 0.2
 
 #: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model,
 #: plus a design cost for NOC (measured on the 2-core reference box; the printed ETA is refined as runs finish)
@@ -195,7 +197,8 @@ def reproduce(
             msg = (f" {res.sim.status}, stabilized={m.get('stabilized')}, ise_p={m.get('ise_position', float('nan')):.4g},"
                    f" lc={m.get('lc_amplitude', float('nan')):.3g} m")
         except KeyboardInterrupt:
-            raise
+            typer.echo("")
+            raise _interrupted(f"during run {stem}", runs_dir, out) from None
         except Exception as exc:  # noqa: BLE001 - a failing config is recorded, not fatal
             line = str(exc).splitlines()[0] if str(exc) else ""
             failures.append((str(path), f"{type(exc).__name__}: {line} (at {_where(exc)})"))
@@ -215,8 +218,10 @@ def reproduce(
             line = _run_sweep(sweep_mod, sd, sweeps_dir / f"{stem}.h5", lambda s: typer.echo(s, err=True))
             typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: {line} [{time.perf_counter() - t0:.1f} s]")
         except KeyboardInterrupt:
-            raise
+            raise _interrupted(f"during sweep {stem}", runs_dir, out) from None
         except Exception as exc:  # noqa: BLE001 - a failing sweep is recorded, not fatal
+            if type(exc).__name__ == "SweepInterrupted":
+                raise _interrupted(f"during sweep {stem}", runs_dir, out) from None
             line = str(exc).splitlines()[0] if str(exc) else ""
             failures.append((str(path), f"{type(exc).__name__}: {line} (at {_where(exc)})"))
             typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: FAILED ({type(exc).__name__}: {line})")
@@ -246,6 +251,17 @@ def reproduce(
                  notes=notes, failures=failures, strict=False, echo=typer.echo)
     if failures:
         typer.echo(f"{len(failures)} config(s) failed; see 'Configs that failed' in {out / 'report.md'}")
+
+
+def _interrupted(where: str, runs_dir: Path, out: Path) -> Exception:
+    """The exception that ends an interrupted reproduce (one line, exit 130, via cli.main)."""
+    msg = (f"reproduce interrupted {where}; finished runs are kept in {runs_dir}, no report was written "
+           f"(`fricctl report {runs_dir} -o {out}` writes one from them)")
+    try:
+        from .cli import Interrupted
+    except ImportError:  # pragma: no cover - older cli
+        return KeyboardInterrupt(msg)
+    return Interrupted(msg)
 
 
 def _where(exc: BaseException) -> str:
@@ -313,8 +329,21 @@ def _sweep_points(sd) -> int:
     return n
 
 
+def _axis_fraction(sd, field: str, value: str, base_value) -> float:
+    """Fraction of grid points whose ``field`` equals ``value`` (1/0 from the base if not an axis)."""
+    for ax in getattr(sd, "axes", []):
+        if ax.name == field and ax.values:
+            return sum(str(v) == value for v in ax.values) / len(ax.values)
+    return 1.0 if str(base_value) == value else 0.0
+
+
 def _sweep_estimate(sd, npts: int) -> float:
-    """Rough wall time (s) of a sweep from its size, horizon and friction model(s)."""
+    """Rough wall time (s) of a sweep from its size, horizon, friction model(s), controller and compensator.
+
+    Rates (s per point and simulated second, measured on the shared 2-core box): batched LQR with
+    smooth friction 0.002, batched NOC 0.035, hard friction (stick/slip stepping) 0.12, AAD points
+    (run one by one) 0.2.
+    """
     base = sd.base if isinstance(getattr(sd, "base", None), dict) else {}
     T = float((base.get("simulation") or {}).get("t_final", 20.0) or 20.0)
     models = {str(((base.get("plant") or {}).get("friction") or {}).get("model", "none"))}
@@ -322,7 +351,11 @@ def _sweep_estimate(sd, npts: int) -> float:
         if ax.name == "plant.friction.model":
             models |= {str(v) for v in ax.values}
     hard = bool(models & {"coulomb", "davinci", "exponential", "stribeck"})
-    return 5.0 + (_SWEEP_RATE_HARD if hard else _SWEEP_RATE_SMOOTH) * npts * T
+    f_noc = _axis_fraction(sd, "controller.kind", "noc", (base.get("controller") or {}).get("kind", "lqr"))
+    f_aad = _axis_fraction(sd, "compensator.kind", "aad", (base.get("compensator") or {}).get("kind", "none"))
+    rate = _SWEEP_RATE_HARD if hard else (1 - f_noc) * _SWEEP_RATE_SMOOTH + f_noc * _SWEEP_RATE_NOC
+    rate += f_aad * _SWEEP_RATE_AAD
+    return 5.0 + rate * npts * T
 
 
 def _run_sweep(mod, sd, out: Path, echo) -> str:

@@ -439,3 +439,21 @@ def test_claim_b_counts_a_stuck_offset_as_failure_and_names_failed_configs():
     assert evaluate_claims(runs, [])[1].verdict == "supported"
     v = evaluate_claims(runs[:1], [], failed=["configs/paper/fig3_noc_coulomb.yaml"])[1].verdict
     assert v.startswith("not evaluated (missing") and "fig3_noc_coulomb.yaml" in v
+
+
+def test_reproduce_interrupted_exits_130_with_one_line(tmp_path, capsys, monkeypatch):
+    import fricctl.experiments as ex
+
+    paper = tmp_path / "configs" / "paper"
+    paper.mkdir(parents=True)
+    (paper / "fig2_lqr_coulomb.yaml").write_text(yaml.safe_dump(_config("fig2_lqr_coulomb", "coulomb", t_final=1.0)))
+
+    def boom(cfg):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ex, "run_experiment", boom)
+    out = tmp_path / "out"
+    assert main(["reproduce", "--configs", str(tmp_path / "configs"), "-o", str(out)]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "reproduce interrupted during run fig2_lqr_coulomb" in err[0]
+    assert not (out / "report.md").exists()
