@@ -128,9 +128,19 @@ def results(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def report(results, tmp_path_factory):
+    """The full report (tables, figures, md, html) from a subset that has every kind of figure."""
     d, _ = results
     out = tmp_path_factory.mktemp("report")
-    return rp.build_report([d], out)
+    return rp.build_report([d / f"{n}.h5" for n in REPORT_SUBSET], out)
+
+
+REPORT_SUBSET = ("fig1_lqr", "fig1_noc", "fig2_lqr_lugre", "fig7_lugre_sqrt", "lugre_aad")
+
+
+@pytest.fixture(scope="module")
+def collection(results):
+    """All run files, loaded (no figures): the claims are checked on these."""
+    return rp.collect([results[0]])
 
 
 # --------------------------------------------------------------------------------------------
@@ -147,7 +157,7 @@ def test_summary_table_has_every_column_and_run(report, results):
         assert key in header
     # compensator metrics become extra columns
     assert "before_lc_amplitude" in header and "after_lc_amplitude" in header
-    assert {r["run"] for r in rows} == {p.stem for p in d.glob("*.h5")}
+    assert {r["run"] for r in rows} == set(REPORT_SUBSET)
     md = report.files["summary_md"].read_text()
     for _, h in rp.DESCRIPTION_COLUMNS:
         assert h in md
@@ -172,9 +182,8 @@ def test_csv_numbers_are_the_stored_metrics(report, results):
 
 def test_every_figure_written_and_embedded(report):
     names = {f.name for f in report.figures}
-    expected = {f"{g}_{kind}" for g in ("fig1", "fig2", "fig3", "fig6", "fig7") for kind in ("timeseries", "error_energy")}
-    expected |= {"runs_timeseries", "runs_error_energy", "lugre_aad_aad"}
-    assert expected <= names
+    expected = {f"{g}_{kind}" for g in ("fig1", "fig2", "fig7", "runs") for kind in ("timeseries", "error_energy")}
+    assert names == expected | {"lugre_aad_aad"}
     md = report.files["md"].read_text()
     html = report.files["html"].read_text()
     for f in report.figures:
@@ -208,8 +217,8 @@ def test_error_energy_ends_at_ise_position(results):
     assert e[-1] == pytest.approx(real.metrics["ise_position"], rel=1e-9)
 
 
-def test_claims_verdicts_and_numbers(report):
-    c = {x.key: x for x in report.claims}
+def test_claims_verdicts_and_numbers(report, collection):
+    c = {x.key: x for x in evaluate_claims(collection.runs, [])}
     assert c["a"].verdict == "supported" and "0.5" in c["a"].evidence and "0.66" in c["a"].evidence
     # (b): coulomb and exponential decided by the 2x amplitude rule; lugre uses the real fig2 run
     assert "coulomb" in c["b"].evidence and "exponential" in c["b"].evidence and "lugre" in c["b"].evidence
@@ -220,8 +229,8 @@ def test_claims_verdicts_and_numbers(report):
     assert md.index("Claims of the seed") < md.index("Summary of runs")
 
 
-def test_claims_that_fail_or_lack_inputs(report):
-    runs = report.collection.runs
+def test_claims_that_fail_or_lack_inputs(collection):
+    runs = collection.runs
     by = {r.name: r for r in runs}
     # flip claim (a): NOC worse than LQR
     noc = by["fig1_noc"]
@@ -403,9 +412,9 @@ def test_reproduce_runs_sweeps_coarsened_in_quick_mode(tmp_path, capsys):
     assert len(df) == 2 * QUICK_DOA_POINTS and df["theta0"].min() == -0.6 and df["theta0"].max() == 0.6
     assert (out / "figures" / "doa_tiny_doa.png").exists() and "doa_tiny" in (out / "report.md").read_text()
     assert (out / "runs" / "fig2_lqr_coulomb.h5").exists()
-    rep = rp.build_report([out / "sweeps"], tmp_path / "rep2")
-    assert [s.sweep_kind for s in rep.collection.sweeps] == ["doa"]
-    assert "doa_tiny" in rep.files["html"].read_text()
+    col = rp.collect([out / "sweeps"])
+    assert [s.sweep_kind for s in col.sweeps] == ["doa"] and len(col.sweeps[0].table) == 2 * QUICK_DOA_POINTS
+    assert "doa_tiny_doa.png" in (out / "report.md").read_text()
 
 
 def test_discover_configs_groups_by_figure(tmp_path):
