@@ -13,7 +13,9 @@ Run: ``python benchmarks/bench_batch.py`` (``--quick`` for a smaller grid).
 2. **Domain-of-attraction grid.** 100 × 100 (θ0, ω0), LuGre plant, 20 s each, dt_save = 0.01 s,
    through the sweep machinery with 2 worker processes (what ``fricctl sweep --workers 2`` does:
    resolve and validate the grid, batched integration, ``compute_metrics`` per trajectory, HDF5),
-   wall-clock time on this machine.
+   wall-clock time on this machine. The grid runs at batch rtol 1e-5 (a stabilised / not
+   stabilised map does not need 1e-7); the benchmark checks on a 30 × 30 sub-grid that the
+   classification is identical to rtol 1e-7 and prints the number of disagreements.
 
 The batch is run at two tolerances (rtol 1e-7, the default, and 1e-5); each is matched with the
 loosest scipy rtol that is at least as accurate.
@@ -110,13 +112,24 @@ def doa_grid(n, workers):
             " simulation: {t_final: 20, dt_save: 0.01}}\n"
             f"axes: {{plant.initial.theta: {{linspace: [-1.0, 1.0, {n}]}}, plant.initial.omega: {{linspace: [-4.0, 4.0, {n}]}}}}\n"
             "study: {kind: doa, theta: plant.initial.theta, omega: plant.initial.omega}\n"
-            "batch: {chunk: 1000}\n")
+            "batch: {chunk: 1000, rtol: 1.0e-5, atol: 1.0e-7}\n")
         t0 = time.perf_counter()
         o = run_sweep(load_sweep(spec), Path(td) / "doa.h5", SweepOptions(workers=workers, progress=False))
         total = time.perf_counter() - t0
     g = next(iter(o.study["groups"].values()))
     return dict(n=n, total=total, workers=workers, stabilized=g["n_stabilized"], max_theta=g["max_stabilized_abs_theta0"],
                 counts=o.counts)
+
+
+def doa_tolerance_check(n=30):
+    """Stabilised flags at rtol 1e-5 vs 1e-7 on an n × n grid: number of points that disagree."""
+    TH, OM = np.meshgrid(np.linspace(-1.0, 1.0, n), np.linspace(-4.0, 4.0, n), indexing="ij")
+    cfgs = cfgs_for("lugre", TH.ravel(), OM.ravel())
+    flags = []
+    for rt in (1e-7, 1e-5):
+        runs, _ = run_batch_metrics(cfgs, rtol=rt, atol=rt * 1e-2)
+        flags.append(np.array([r.metrics["stabilized"] for r in runs]))
+    return int((flags[0] != flags[1]).sum()), n * n
 
 
 def main():
@@ -139,11 +152,13 @@ def main():
               f"{rt:>10.0e} {e:>14.2e} {ts * 1e3:>14.1f} {ts / r['t_batch']:>7.1f}x")
     for r in results:
         print(f"  scipy ladder ({r['model']}): " + ", ".join(f"rtol {rt:.0e}: err {e:.1e}, {t * 1e3:.0f} ms" for rt, e, t in r["ladder"]))
+    nd, nt = doa_tolerance_check()
     g = doa_grid(ngrid, 2)
     print(f"\n== domain of attraction {ngrid}x{ngrid} (theta0 in [-1, 1] rad, omega0 in [-4, 4] rad/s), LuGre, 20 s each ==")
     print(f"run_sweep with {g['workers']} worker processes (resolve + integrate + metrics + HDF5): {g['total']:.1f} s; "
           f"stabilised {g['stabilized']}/{ngrid * ngrid}, largest stabilised |theta0| at omega0 ~ 0: {g['max_theta']:.3f} rad; "
           f"target < 60 s: {'met' if g['total'] < 60 else 'NOT met'}")
+    print(f"batch rtol 1e-5 vs 1e-7 on a 30x30 sub-grid: {nd} of {nt} stabilised flags differ")
 
 
 if __name__ == "__main__":

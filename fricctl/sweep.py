@@ -430,13 +430,14 @@ def _traj(t, x, u, t_grid):
 def run_chunk(task: dict) -> dict:
     """Worker: run the points of one chunk; return plain arrays/dicts (never raises for a point).
 
-    ``task``: {"indices", "configs" (JSON mappings), "batch" (bool), "options" {...}}.
+    ``task``: {"indices", "keys", "configs" (validated Config objects, or JSON mappings), "batch" (bool),
+    "options" {...}}.
     """
     from .config import validate as _validate
 
     t0 = time.perf_counter()
     opts = task["options"]
-    cfgs = [_validate(c, f"point {i}") for i, c in zip(task["indices"], task["configs"])]
+    cfgs = [_validate(c, f"point {i}") if isinstance(c, dict) else c for i, c in zip(task["indices"], task["configs"])]
     want_traj = opts.get("traj_samples", 0) > 0
     rows: list = [None] * len(cfgs)
 
@@ -692,10 +693,10 @@ def _tasks(grid: Grid, todo: list[int], chunk: int, opts: dict) -> list[dict]:
         for s in range(0, len(idx), chunk):
             part = idx[s:s + chunk]
             tasks.append({"indices": part, "keys": [grid.keys[i] for i in part], "batch": True,
-                          "configs": [grid.configs[i].model_dump(mode="json") for i in part], "options": opts})
+                          "configs": [grid.configs[i] for i in part], "options": opts})
     for i in singles:
         tasks.append({"indices": [i], "keys": [grid.keys[i]], "batch": False,
-                      "configs": [grid.configs[i].model_dump(mode="json")], "options": opts})
+                      "configs": [grid.configs[i]], "options": opts})
     return tasks
 
 
