@@ -862,6 +862,9 @@ def _metric_cols(df, exclude):
     return pref or nc[:1]
 
 
+_MK, _LS = ("o", "s", "^", "v"), ("-", "--", ":", "-.")  # series stay visible where they coincide
+
+
 def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     """Metrics vs the swept smoothing parameter (log axes), with the limit they converge to.
 
@@ -902,7 +905,8 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
             ok = sub[st].astype(bool).values if st is not None else np.ones(len(sub), bool)
             x, y = sub[pc].astype(float).values, sub[m].astype(float).values
             good = ok & np.isfinite(y)
-            a.plot(x[good], y[good], "o-", ms=4, lw=1.2, color=f"C{j}", label=lab)
+            a.plot(x[good], y[good], marker=_MK[j % 4], ls=_LS[j % 4], ms=5 - j % 4, lw=1.2, color=f"C{j}",
+                   label=lab)
             lim = None
             for k in (f"limit_{m}", f"unsmoothed_{m}", f"{m}_limit"):
                 if k in sw.attrs:
@@ -932,7 +936,7 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
         for j, (key, sub) in enumerate(groups):
             x, y = sub[pc].astype(float).values, sub["dev_p"].astype(float).values
             good = np.isfinite(y) & (y > 0)
-            a.loglog(x[good], y[good], "s-", ms=4, lw=1.1, color=f"C{j}",
+            a.loglog(x[good], y[good], marker=_MK[j % 4], ls=_LS[j % 4], ms=5 - j % 4, lw=1.1, color=f"C{j}",
                      label=_series_label(key, series) if series else "dev_p")
         a.set_ylabel("max_t |p − p_ref(t)| [m]")
         a.grid(True, which="both", alpha=0.3)
