@@ -27,6 +27,7 @@ the same run, so they are comparable; absolute times are not.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -159,6 +160,9 @@ def main():
           f"stabilised {g['stabilized']}/{ngrid * ngrid}, largest stabilised |theta0| at omega0 ~ 0: {g['max_theta']:.3f} rad; "
           f"target < 60 s: {'met' if g['total'] < 60 else 'NOT met'}")
     print(f"batch rtol 1e-5 vs 1e-7 on a 30x30 sub-grid: {nd} of {nt} stabilised flags differ")
+    la = os.getloadavg()
+    print(f"machine: {os.cpu_count()} cores, load average {la[0]:.1f} / {la[1]:.1f} / {la[2]:.1f} at the end "
+          "(other jobs on the machine slow every timing above; the ratios are measured in the same run)")
 
 
 if __name__ == "__main__":
