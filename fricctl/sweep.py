@@ -999,6 +999,7 @@ def _convergence(grid: Grid, rows, st) -> dict:
             "dev_p": [float(dev_p[i]) for i in idx], "dev_theta": [float(dev_th[i]) for i in idx],
             "successive_dev_p": succ.tolist(), "slope_successive": _loglog_slope(mid, succ),
             "slope_vs_reference": _loglog_slope(vals[fit], dev_p[np.array(idx, int)[fit]] if idx else []),
+            "slope_theta_vs_reference": _loglog_slope(vals[fit], dev_th[np.array(idx, int)[fit]] if idx else []),
             "status": [rows[i]["status"] for i in idx],
         }
     return {"kind": "convergence", "axis": ax, "reference": ref_mode, "groups": groups_out,
@@ -1210,8 +1211,9 @@ def summary_lines(outcome: SweepOutcome) -> list[str]:
             lines.append(f"convergence [{g}] along {d['axis']} (reference: {rdesc}):")
             for v, dp, dt, s in zip(d["values"], d["dev_p"], d["dev_theta"], d["status"]):
                 lines.append(f"  {v:>12.4g}  max|p − p_ref| {dp:10.3e}  max|θ − θ_ref| {dt:10.3e}  {s}")
-            lines.append(f"  log-log slope of successive differences max|p_k+1 − p_k|: {d['slope_successive']:.3f}; "
-                         f"of the deviation from the reference: {d['slope_vs_reference']:.3f}")
+            lines.append(f"  log-log slope d log(dev) / d log({d['axis'].split('.')[-1]}): max|p − p_ref| "
+                         f"{d['slope_vs_reference']:.3f}, max|θ − θ_ref| {d['slope_theta_vs_reference']:.3f}; "
+                         f"successive differences max|p_k+1 − p_k|: {d['slope_successive']:.3f}")
     elif st.get("kind") == "robustness":
         lines.append("robustness (true-plant masses varied, design nominal):")
         for g, d in st["groups"].items():
