@@ -828,6 +828,14 @@ def _series_label(key, cols) -> str:
     return ", ".join(f"{'.'.join(c.split('.')[-2:])}={k}" for c, k in zip(cols, key))
 
 
+def sweep_incomplete(sw: SweepData) -> str:
+    """'' for a complete sweep, else e.g. ``incomplete: 11201 of 20402 points`` (attrs complete/n_done)."""
+    c = sw.attrs.get("complete")
+    if c is None or bool(c):
+        return ""
+    return f"incomplete: {sw.attrs.get('n_done', '?')} of {sw.attrs.get('n_points', '?')} points"
+
+
 def plot_sweep(sw: SweepData, fig_dir: Path) -> list:
     """Figures for one sweep, dispatched on its kind (convergence, robustness, doa)."""
     kind = sw.sweep_kind.lower()
@@ -835,10 +843,16 @@ def plot_sweep(sw: SweepData, fig_dir: Path) -> list:
     if df is None or len(df) == 0 or len(_valid_rows(df)) == 0:
         return []
     if "doa" in kind or "domain" in kind or "attraction" in kind:
-        return [f for f in [plot_doa(sw, fig_dir)] if f]
-    if "robust" in kind or "grid" in kind or "mass" in kind:
-        return [f for f in [plot_robustness(sw, fig_dir)] if f]
-    return [f for f in [plot_convergence(sw, fig_dir)] if f]
+        out = [f for f in [plot_doa(sw, fig_dir)] if f]
+    elif "robust" in kind or "grid" in kind or "mass" in kind:
+        out = [f for f in [plot_robustness(sw, fig_dir)] if f]
+    else:
+        out = [f for f in [plot_convergence(sw, fig_dir)] if f]
+    inc = sweep_incomplete(sw)
+    for f in out:
+        if inc:
+            f.caption = f"[{inc.upper()}: points not yet run are left out] " + f.caption
+    return out
 
 
 def _param_col(sw: SweepData):
@@ -1238,8 +1252,9 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
         b.append(("p", "No run files were given."))
     if col.sweeps:
         b.append(("h2", "Sweeps"))
-        b.append(("table", ["sweep", "kind", "points", "file"],
-                  [[s.name, s.sweep_kind, str(len(s.table)), str(s.path)] for s in col.sweeps]))
+        b.append(("table", ["sweep", "kind", "points", "complete", "file"],
+                  [[s.name, s.sweep_kind, str(len(s.table)), sweep_incomplete(s) or "yes", str(s.path)]
+                   for s in col.sweeps]))
     b.append(("h2", "Figures"))
     if not figures:
         b.append(("p", "No figures (no time series in the inputs)."))
