@@ -308,12 +308,32 @@ def claim_e(runs, sweeps) -> Claim:
     ratio = ab / aa if aa > 0 else math.inf
     ev = (f"lc_amplitude {B.name} {_f(ab)} m vs {A.name} {_f(aa)} m: ratio {_f(ratio)}× "
           f"(θ0 {_f(B.theta0)} vs {_f(A.theta0)} rad; stabilised {_stab(B)} / {_stab(A)})")
+    sb, sa = _num(B.metrics.get("steady_state_error")), _num(A.metrics.get("steady_state_error"))
+    if sb is not None and sa is not None:
+        ev += f"; for information, steady-state error {_f(sb)} vs {_f(sa)} m"
     if not _stab(A):
         return Claim("e", st, "not supported", ev + "; augmented run not stabilised", crit)
     return Claim("e", st, "supported" if ratio >= 5 else "not supported", ev, crit)
 
 
 CLAIMS = (claim_a, claim_b, claim_c, claim_d, claim_e)
+
+
+def comparison_runs(runs) -> list:
+    """[(key, title, [runs])] that claims (b) and (e) compare across figure groups (for overlay plots)."""
+    out = []
+    for fm in STATIC_MODELS:
+        lq = _pick(runs, "fig2", controller_kind="lqr", friction_model=fm, design_model=_not_aug, compensator=_no_comp)
+        nc = _pick(runs, "fig3", controller_kind="noc", friction_model=fm, design_model=_not_aug, compensator=_no_comp)
+        if lq and nc:
+            out.append((f"b_{fm}", f"claim (b), {fm}: LQR (fig2) vs NOC (fig3)", [lq[0], nc[0]]))
+    aug = _pick(runs, "fig7", friction_model="lugre", design_model="augmented")
+    base = _pick(runs, "fig2", friction_model="lugre", controller_kind="lqr", design_model=_not_aug,
+                 compensator=_no_comp)
+    if aug and base:
+        out.append(("e", "claim (e): LuGre, viscous-design LQR (fig2) vs sqrt(v²+ε) augmented design (fig7)",
+                    [base[0], aug[0]]))
+    return out
 
 
 #: figure groups each claim reads (to name failed configs when inputs are missing)

@@ -583,7 +583,8 @@ def _cum_trapz(y, t):
     return np.concatenate([[0.0], np.cumsum(inc)])
 
 
-def plot_timeseries(group: str, runs, fig_dir: Path) -> FigureOut | None:
+def plot_timeseries(group: str, runs, fig_dir: Path, title: str | None = None,
+                    caption: str | None = None) -> FigureOut | None:
     """Cart position and pole angle vs time, overlaying ``runs``."""
     runs = [r for r in runs if r.t.size and r.state("p") is not None]
     if not runs:
@@ -595,7 +596,7 @@ def plot_timeseries(group: str, runs, fig_dir: Path) -> FigureOut | None:
         if has_theta and r.state("theta") is not None:
             ax[1, 0].plot(*_th(r.t, r.state("theta")), lw=1.2, label=r.label())
     ax[0, 0].set_ylabel("cart position p [m]")
-    ax[0, 0].set_title(f"{group}: cart position" + (" and pole angle" if has_theta else ""))
+    ax[0, 0].set_title(title or (f"{group}: cart position" + (" and pole angle" if has_theta else "")))
     if has_theta:
         ax[1, 0].set_ylabel("pole angle θ [rad]")
     ax[-1, 0].set_xlabel("time t [s]")
@@ -604,8 +605,8 @@ def plot_timeseries(group: str, runs, fig_dir: Path) -> FigureOut | None:
         a.axhline(0.0, color="k", lw=0.5)
     ax[0, 0].legend(fontsize=7, loc="best")
     names = ", ".join(r.name for r in runs)
-    cap = (f"Group {group}: cart position p(t) and pole angle θ(t) of {names}. "
-           "Initial angle θ0 per run in the summary table.")
+    cap = caption or (f"Group {group}: cart position p(t) and pole angle θ(t) of {names}. "
+                      "Initial angle θ0 per run in the summary table.")
     return _save(fig, fig_dir, f"{_safe(group)}_timeseries", cap)
 
 
@@ -776,6 +777,19 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
     cap = (f"Run {run.name}: adaptive anti-disturbance compensator" + (f" (source: {src})" if src else "")
            + " — " + "; ".join(desc[p] for p in panels) + ".")
     return _save(fig, fig_dir, f"{_safe(run.name)}_aad", cap)
+
+
+def claim_figures(runs, fig_dir: Path) -> list:
+    """Side-by-side runs that a claim compares across figure groups (claims (b) and (e))."""
+    from .claims import comparison_runs
+
+    out = []
+    for key, title, rs in comparison_runs(runs):
+        cap = f"Claim ({key[0]}): {title} — the runs the verdict compares ({', '.join(r.name for r in rs)})."
+        f = plot_timeseries(f"claim_{key}", rs, fig_dir, title=title, caption=cap)
+        if f:
+            out.append(f)
+    return out
 
 
 # -- sweeps -----------------------------------------------------------------------------------
@@ -1191,6 +1205,7 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
             f = fn(g, rs, fig_dir)
             if f:
                 figures.append(f)
+    figures.extend(claim_figures(runs, fig_dir))
     for r in runs:
         f = plot_aad(r, fig_dir)
         if f:

@@ -183,7 +183,8 @@ def test_csv_numbers_are_the_stored_metrics(report, results):
 def test_every_figure_written_and_embedded(report):
     names = {f.name for f in report.figures}
     expected = {f"{g}_{kind}" for g in ("fig1", "fig2", "fig7", "runs") for kind in ("timeseries", "error_energy")}
-    assert names == expected | {"lugre_aad_aad"}
+    # claim (e) compares fig7 with the fig2 LuGre LQR run: they are overlaid in their own figure
+    assert names == expected | {"lugre_aad_aad", "claim_e_timeseries"}
     md = report.files["md"].read_text()
     html = report.files["html"].read_text()
     for f in report.figures:
