@@ -86,6 +86,7 @@ def _no_comp(c) -> bool:
 
 
 def claim_a(runs, sweeps) -> Claim:
+    """(a) NOC beats LQR in error energy (fig1)."""
     st = "NOC beats LQR in error energy (Fig. 1: frictionless, θ0 = 0.5232)"
     crit = "ise_position(NOC) < ise_position(LQR)"
     lqr = _pick(runs, "fig1", controller_kind="lqr")
@@ -115,6 +116,7 @@ def residual(r):
 
 
 def claim_b(runs, sweeps) -> Claim:
+    """(b) NOC copes with static friction where LQR does not (fig2 vs fig3)."""
     st = "NOC copes with static friction where LQR does not (Figs. 2–3)"
     crit = ("per static model: NOC stabilised and (LQR not stabilised or residual(LQR) ≥ 2 × residual(NOC)), "
             "residual = lc_amplitude + |steady_state_error| of p")
@@ -167,6 +169,7 @@ def _before_after(metrics):
 
 
 def claim_c(runs, sweeps) -> Claim:
+    """(c) AAD removes the LuGre limit cycle (before/after metrics of the AAD run)."""
     st = "AAD removes the LuGre limit cycle (Figs. 4–5)"
     crit = "after_lc_amplitude ≤ 0.1 × before_lc_amplitude (p, over the tail)"
     cands = _pick(runs, None, compensator=lambda c: c.startswith("aad"), friction_model="lugre")
@@ -242,6 +245,7 @@ def _doa_from_sweep(sw):
 
 
 def claim_d(runs, sweeps) -> Claim:
+    """(d) Sigmoid smoothing gives a larger domain of attraction than Dirac."""
     st = "Sigmoid smoothing gives a larger domain of attraction than Dirac (Fig. 6)"
     crit = ("DOA sweep: stabilised fraction of the (θ0, ω0) grid, sigmoid > Dirac (per controller); fig6 runs "
             "decide only if exactly one is stabilised")
@@ -293,6 +297,7 @@ def claim_d(runs, sweeps) -> Claim:
 
 
 def claim_e(runs, sweeps) -> Claim:
+    """(e) The sqrt(v²+ε) augmented design cuts the oscillation amplitude about tenfold."""
     st = "The sqrt(v²+ε) augmented LuGre design cuts the oscillation amplitude about tenfold (Fig. 7 vs Fig. 2)"
     crit = "lc_amplitude(fig2 LuGre LQR) / lc_amplitude(fig7) ≥ 5"
     aug = _pick(runs, "fig7", friction_model="lugre", design_model="augmented")

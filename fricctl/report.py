@@ -121,14 +121,17 @@ class RunData:
 
     @property
     def friction_model(self) -> str:
+        """Friction model of the plant (truth)."""
         return str(self.cfg("plant", "friction", "model", default="?"))
 
     @property
     def controller_kind(self) -> str:
+        """``lqr``, ``noc``, ``open_loop`` or ``none``."""
         return str(self.controller.get("kind", self.cfg("controller", "kind", default="?")))
 
     @property
     def order(self):
+        """Controller order (1 for LQR, the power-series order for NOC)."""
         o = self.controller.get("order", self.cfg("controller", "order"))
         if o is None:
             return 1 if self.controller_kind == "lqr" else ""
@@ -136,10 +139,12 @@ class RunData:
 
     @property
     def design_model(self) -> str:
+        """Design model kind: ``nominal``, ``viscous`` or ``augmented``."""
         return str(self.controller.get("design_model", self.cfg("controller", "design", "model", default="")))
 
     @property
     def smoothing(self) -> str:
+        """Smoothing label of the design model, e.g. ``sigmoid(a=100)`` or ``exact``."""
         s = self.controller.get("smoothing")
         if s is not None:
             return str(s)
@@ -167,6 +172,7 @@ class RunData:
 
     @property
     def compensator(self) -> str:
+        """``none`` or ``aad (<source>)``."""
         kind = str(self.cfg("compensator", "kind", default="none"))
         if kind == "aad":
             src = self.cfg("compensator", "source", default=None)
@@ -175,6 +181,7 @@ class RunData:
 
     @property
     def theta0(self):
+        """Initial pole angle (rad)."""
         th = self.cfg("plant", "initial", "theta")
         if th is None and self.x.size and "theta" in self.state_names:
             th = float(self.x[0, self.state_names.index("theta")])
@@ -182,14 +189,17 @@ class RunData:
 
     @property
     def p_ref(self) -> float:
+        """Position reference of the metrics (m)."""
         return float(self.cfg("metrics", "p_ref", default=0.0) or 0.0)
 
     def state(self, name: str) -> np.ndarray | None:
+        """Time series of one state (``p``, ``theta``, ``v``, ``omega``, ``z``) or None."""
         if name in self.state_names and self.x.ndim == 2:
             return self.x[:, self.state_names.index(name)]
         return None
 
     def label(self) -> str:
+        """Legend label: run name with controller, friction, design and compensator."""
         ctrl = self.controller_kind.upper()
         if self.controller_kind == "noc":
             ctrl += f"{self.order}"
@@ -201,6 +211,7 @@ class RunData:
         return f"{self.name} ({', '.join(bits)})"
 
     def row(self) -> dict:
+        """One summary-table row (raw values) keyed by :data:`SUMMARY_COLUMNS` (+ extra metrics)."""
         out = {
             "run": self.name, "group": self.group, "friction": self.friction_model,
             "controller": self.controller_kind, "order": self.order, "design_model": self.design_model,
@@ -472,6 +483,7 @@ def summary_rows(runs) -> tuple[list, list, list]:
 
 
 def write_csv(path: Path, keys: list, runs) -> None:
+    """Summary table as CSV (raw values, full precision) with the file of each run."""
     with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(keys + ["file"])
@@ -489,6 +501,7 @@ def _csv_cell(v):
 
 
 def md_table(headers, rows) -> str:
+    """A GitHub-flavoured Markdown table."""
     def esc(s):
         return str(s).replace("|", "\\|").replace("\n", " ")
 
@@ -498,6 +511,7 @@ def md_table(headers, rows) -> str:
 
 
 def html_table(headers, rows) -> str:
+    """An HTML table (cells escaped)."""
     out = ["<table>", "<thead><tr>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in headers) + "</tr></thead>",
            "<tbody>"]
     for row in rows:
