@@ -33,7 +33,7 @@ from .cli import UserError, app
 QUICK_T_FINAL = 60.0
 QUICK_DT_SAVE = 0.002
 #: --quick: numeric sweep axes are cut to this many values (endpoints kept); DOA grids keep more
-QUICK_AXIS_POINTS = 5
+QUICK_AXIS_POINTS = 3
 QUICK_DOA_POINTS = 15
 #: rough sweep cost per point and simulated second (batched integrator), for the up-front estimate:
 #: smooth friction (RK4/numba) vs hard friction (stick/slip time stepping)
