@@ -79,6 +79,15 @@ METRIC_COLUMNS = [
     ("lc_frequency_hz", "limit-cycle freq [Hz]", "{:.3g}"),
 ]
 
+#: Short metric headers for the terminal table.
+TERMINAL_HEADERS = {
+    "status": "status", "stabilized": "stab", "converged": "conv", "ise_position": "ISE_p[m²s]",
+    "ise_angle": "ISE_θ[rad²s]", "cost": "J", "control_energy": "∫u²[N²s]", "steady_state_error": "sse[m]",
+    "lc_amplitude": "lc_p[m]", "lc_amplitude_theta": "lc_θ[rad]", "lc_frequency_hz": "f_lc[Hz]",
+    "before_lc_amplitude": "lc_p before", "after_lc_amplitude": "lc_p after", "lc_amplitude_reduction": "lc ratio",
+    "before_ise_position": "ISE_p before", "after_ise_position": "ISE_p after",
+}
+
 #: Every column key of the summary table, in order.
 SUMMARY_COLUMNS = [k for k, _ in DESCRIPTION_COLUMNS] + [k for k, _, _ in METRIC_COLUMNS]
 
@@ -1239,9 +1248,12 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
         echo(text_table(["claim", "verdict", "deciding numbers"], [[c.key, c.verdict, c.evidence] for c in claims],
                         max_width=110))
         echo("")
-        short = [0, 2, 3, 4, 5, 6, 7] + [len(DESCRIPTION_COLUMNS) + i for i in (1, 3, 8, 10)]
-        echo("Summary")
-        echo(text_table([headers[i] for i in short], [[r[i] for i in short] for r in rows]))
+        nd = len(DESCRIPTION_COLUMNS)
+        echo("Summary: runs")
+        echo(text_table(headers[:nd], [r[:nd] for r in rows]))
+        echo("")
+        echo("Summary: metrics (DESIGN.md §7; units and full headers in summary.md)")
+        echo(text_table(["run"] + [TERMINAL_HEADERS.get(k, k) for k in keys[nd:]], [[r[0]] + r[nd:] for r in rows]))
         for p, why in col.skipped:
             echo(f"skipped {p}: {why}")
         echo(f"written {out_dir / 'report.md'}, {out_dir / 'report.html'}, {len(figures)} figures in {fig_dir}")
