@@ -715,7 +715,13 @@ def _existing_rows(out: Path, grid_keys: set) -> tuple[dict, dict]:
             keys = [k.decode() if isinstance(k, bytes) else str(k) for k in t["key"][()]]
             status = [s.decode() if isinstance(s, bytes) else str(s) for s in t["status"][()]]
             metric_cols = json.loads(attrs.get("metric_columns", "[]"))
-            cols = {c: t[c][()] for c in metric_cols if c in t}
+            cols = {}
+            for c in metric_cols:
+                if c in t:
+                    arr = t[c][()]
+                    if arr.dtype.kind in ("O", "S"):
+                        arr = np.array([x.decode() if isinstance(x, bytes) else str(x) for x in arr], dtype=object)
+                    cols[c] = arr
             msg = [m.decode() if isinstance(m, bytes) else str(m) for m in t["message"][()]]
             eng = [m.decode() if isinstance(m, bytes) else str(m) for m in t["engine"][()]]
             wall = t["wall_time"][()]
@@ -731,7 +737,7 @@ def _existing_rows(out: Path, grid_keys: set) -> tuple[dict, dict]:
         for c, arr in cols.items():
             v = arr[i]
             v = v.item() if isinstance(v, np.generic) else v
-            if isinstance(v, float) and math.isnan(v):
+            if (isinstance(v, float) and math.isnan(v)) or v == "":
                 continue
             met[c] = v
         traj = (trajX[i], trajU[i]) if trajX is not None else None
@@ -906,7 +912,9 @@ def _group_rows(grid: Grid, exclude: set) -> dict:
 
 
 def _label(key) -> str:
-    return ", ".join(f"{k.split('.')[-1]}={v}" for k, v in key) or "all"
+    short = [k.split(".")[-1] for k, _ in key]
+    names = [s if short.count(s) == 1 else ".".join(k.split(".")[-2:]) for s, (k, _) in zip(short, key)]
+    return ", ".join(f"{n}={v}" for n, (_, v) in zip(names, key)) or "all"
 
 
 def postprocess(grid: Grid, results: dict) -> dict:

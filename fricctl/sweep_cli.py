@@ -68,7 +68,8 @@ def sweep(
         cmd = " ".join(shlex.quote(a) for a in ["fricctl", *sys.argv[1:]]) if sys.argv and "fricctl" in sys.argv[0] else "the same fricctl sweep command"
         typer.echo(f"\nfricctl: interrupted: {done} of {o.n_points} points are kept (journal {out}.journal/, "
                    f"partial results in {out}); resume with: {cmd}", err=True)
-        raise typer.Exit(130)
+        # not typer.Exit(130): cli.main() would add its generic "nothing partial was written" line
+        raise SystemExit(130)
     if quiet:
         typer.echo(str(out))
         return

@@ -253,3 +253,18 @@ def test_convergence_study_records_deviation_and_slope(tmp_path):
     assert df["is_reference"].sum() == 1 and bool(df.loc[df["eps"].idxmin(), "is_reference"])
     with h5py.File(out, "r") as f:
         assert f.attrs["sweep_kind"] == "convergence" and f["trajectories/state"].shape[0] == 5
+
+
+def test_result_file_round_trip_keeps_string_and_bool_metrics(tmp_path):
+    """Points kept from an existing file come back with their metrics (str, bool, float)."""
+    from fricctl.sweep import _existing_rows, write_sweep as write_file
+
+    g = resolve(load_sweep(write_sweep(tmp_path, {"plant.M": [0.5, 0.6]})))
+    rows = {g.keys[0]: {"metrics": {"stabilized": True, "ise_position": 0.25, "note": "x"}, "status": "success",
+                        "message": "ok", "engine": "scipy", "wall_time": 1.0, "traj": None}}
+    out = tmp_path / "rt.h5"
+    write_file(out, g, rows, "fp", {}, save_trajectories=False, complete=False)
+    back, attrs = _existing_rows(out, set(g.keys))
+    assert list(back) == [g.keys[0]]  # the pending point is not "kept"
+    assert back[g.keys[0]]["metrics"] == {"stabilized": True, "ise_position": 0.25, "note": "x"}
+    assert attrs["code_fingerprint"] == "fp" and not attrs["complete"]
