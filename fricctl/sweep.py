@@ -14,8 +14,10 @@ Sweep definition (YAML, ``configs/sweeps/*.yaml``)
       # {logspace: [0, 4, 9]} = 10**linspace(0, 4, 9);  {linspace: [0.5, 1.5, 5], scale: true}
       # multiplies the base value of the field (robustness grids: plant.M over ±50 %)
     zip: [[controller.kind, compensator.kind]]   # axes that vary together (equal lengths)
+    link: {plant.friction.smooth_plant.a: controller.design.smoothing.a}   # field := axis value
     study: {kind: doa, theta: plant.initial.theta, omega: plant.initial.omega}
-    # or {kind: convergence, axis: controller.design.smoothing.a, reference: max}  (max|min)
+    # or {kind: convergence, axis: controller.design.smoothing.a, reference: max}  (max | min, or
+    #    a mapping {other.axis: value} selecting the reference runs, e.g. the exact plant)
     # or {kind: robustness, M: plant.M, m: plant.m}
     batch: {chunk: 500, rtol: 1.0e-7, atol: 1.0e-9, engine: auto}
 
