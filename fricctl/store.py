@@ -252,16 +252,23 @@ def open_result(path: str | Path, expect: str | None = None) -> h5py.File:
         f = h5py.File(path, "r")
     except OSError as exc:
         raise ResultFileError(f"{path}: not a readable HDF5 file (truncated or foreign: {str(exc).splitlines()[0]})") from None
-    lv = f.attrs.get("layout_version")
-    if lv is None or "fricctl_version" not in f.attrs:
+    try:  # a damaged file can open and still fail on its attributes (bad heap, bad encoding)
+        lv = f.attrs.get("layout_version")
+        has_version = "fricctl_version" in f.attrs
+        kind = f.attrs.get("kind", "run")
+        lv = lv.decode() if isinstance(lv, bytes) else lv
+        kind = kind.decode() if isinstance(kind, bytes) else str(kind)
+    except (OSError, KeyError, ValueError, RuntimeError, TypeError) as exc:
+        f.close()
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ResultFileError(f"{path}: damaged HDF5 file (cannot read its attributes: {msg})") from None
+    if lv is None or not has_version:
         f.close()
         raise ResultFileError(f"{path}: not a fricctl result (no layout_version attribute)")
-    lv = lv.decode() if isinstance(lv, bytes) else str(lv)
+    lv = str(lv)
     if lv.split(".")[0] != LAYOUT_VERSION.split(".")[0]:
         f.close()
         raise ResultFileError(f"{path}: layout version {lv} is incompatible with this fricctl (reads {LAYOUT_VERSION})")
-    kind = f.attrs.get("kind", "run")
-    kind = kind.decode() if isinstance(kind, bytes) else str(kind)
     if expect is not None and kind != expect:
         f.close()
         raise ResultFileError(f"{path}: is a {kind!r} result, expected {expect!r}")
