@@ -376,3 +376,85 @@ def test_absurd_sweep_grid_is_refused_up_front(cli, tmp_path):
         signal.signal(signal.SIGALRM, prev)
     assert res.rc == 2 and "1e+08" in res.err.replace("100000000", "1e+08")
     assert not (tmp_path / "g.h5").exists()
+
+
+# ------------------------------------------------------------------------------ corrupted result files (fuzzed)
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_SCALE = float(__import__("os").environ.get("FRICCTL_FUZZ_SCALE", "1"))
+_CORRUPT = settings(deadline=None, database=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+
+
+#: byte damage as a small description (offset fraction, length, seed) so a failure prints short
+damage = st.tuples(
+    st.lists(st.tuples(st.floats(0, 1, allow_nan=False), st.integers(1, 256), st.integers(0, 2**32 - 1)),
+             min_size=1, max_size=6),
+    st.one_of(st.none(), st.floats(0, 1, allow_nan=False)),
+)
+
+
+def corrupt(raw: bytes, spec) -> bytes:
+    import random
+
+    edits, cut = spec
+    b = bytearray(raw)
+    for frac, n, seed in edits:
+        off = min(int(frac * len(b)), len(b) - 1)
+        b[off:off + n] = random.Random(seed).randbytes(min(n, len(b) - off))
+    if cut is not None:
+        b = b[: int(cut * len(b))]
+    return bytes(b)
+
+
+COUNTS_CORRUPT = {"opened": 0, "refused": 0}
+
+
+@settings(_CORRUPT, max_examples=max(1, int(60 * _SCALE)))
+@given(spec=damage)
+def test_open_result_on_corrupted_bytes_raises_only_result_file_error(spec, good_run, tmp_path_factory):
+    """Random byte damage: open_result either opens the file or raises ResultFileError (never a
+    bare h5py/KeyError/UnicodeDecodeError from reading the root attributes)."""
+    p = tmp_path_factory.mktemp("cor") / "c.h5"
+    p.write_bytes(corrupt(good_run.read_bytes(), spec))
+    try:
+        f = open_result(p)
+    except ResultFileError as exc:
+        assert str(p) in str(exc) and "\n" not in str(exc)
+        COUNTS_CORRUPT["refused"] += 1
+        return
+    f.close()
+    COUNTS_CORRUPT["opened"] += 1
+
+
+@pytest.mark.xfail(strict=False, reason="fricctl/report.py: a run whose /timeseries/state cannot be read "
+                   "(damaged gzip chunk) ends in IndexError in RunData.state (reported)")
+def test_report_on_a_damaged_dataset_is_one_line(good_run, tmp_path, cli):
+    p = tmp_path / "c.h5"
+    p.write_bytes(corrupt(good_run.read_bytes(), ([(1.0, 1, 0)], None)))  # last byte: inside state's chunk
+    res = cli("report", p, "-o", tmp_path / "rep")
+    assert res.rc in (0, 2), (res.rc, res.err[-500:])
+    if res.rc == 2:
+        assert res.err.strip().count("\n") == 0
+
+
+@pytest.mark.slow
+@settings(_CORRUPT, max_examples=max(1, int(20 * _SCALE)))
+@given(spec=damage)
+def test_report_on_corrupted_bytes_is_rc_0_or_one_line(spec, good_run, tmp_path_factory, cli):
+    from fricctl.cli import _register_optional, app
+
+    _register_optional()
+    if "report" not in {c.name or c.callback.__name__ for c in app.registered_commands}:
+        pytest.skip("fricctl report not available")
+    d = tmp_path_factory.mktemp("corr")
+    p = d / "c.h5"
+    p.write_bytes(corrupt(good_run.read_bytes(), spec))
+    res = cli("report", p, "-o", d / "rep")
+    assert res.rc in (0, 2), (res.rc, res.err[-2000:])
+    assert "Traceback" not in res.err
+    if res.rc == 2:
+        lines = res.err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("fricctl: error: "), res.err
