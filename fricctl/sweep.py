@@ -796,6 +796,7 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
         echo(m)
     results: dict = dict(kept)
     interrupted = False
+    broken = None
     prog = Progress(grid.n, grid.n - len(todo), enabled=options.progress)
     n_run = 0
     try:
@@ -815,6 +816,10 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
                     break
     except KeyboardInterrupt:
         interrupted = True
+    except SweepError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a broken pool / lost cluster: keep what is done, then report
+        broken = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
     finally:
         prog.close()
     complete = all(k in results for k in grid.keys)
@@ -831,6 +836,10 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
                            time.perf_counter() - t_start, msgs)
     if interrupted:
         raise SweepInterrupted(outcome)
+    if broken:
+        done = grid.n - counts.get("pending", 0)
+        raise SweepError(f"{out}: execution failed ({broken}); {done} of {grid.n} points are kept in the journal "
+                         "and the result file; run the same command again to resume")
     return outcome
 
 

@@ -268,3 +268,24 @@ def test_result_file_round_trip_keeps_string_and_bool_metrics(tmp_path):
     assert list(back) == [g.keys[0]]  # the pending point is not "kept"
     assert back[g.keys[0]]["metrics"] == {"stabilized": True, "ise_position": 0.25, "note": "x"}
     assert attrs["code_fingerprint"] == "fp" and not attrs["complete"]
+
+
+def test_broken_executor_keeps_done_points_and_reports(tmp_path, monkeypatch):
+    """A worker pool that dies mid-sweep: finished chunks kept, one-line SweepError, resume finishes."""
+    import fricctl.sweep as S
+
+    sw = load_sweep(write_sweep(tmp_path, {"plant.initial.theta": [0.05, 0.1, 0.15, 0.2]}))
+    real = S._execute
+
+    def dying(tasks, options):
+        gen = real(tasks, options)
+        yield next(gen)
+        raise RuntimeError("worker lost")
+
+    monkeypatch.setattr(S, "_execute", dying)
+    out = tmp_path / "b.h5"
+    with pytest.raises(SweepError, match="worker lost.*1 of 4 points are kept"):
+        run_sweep(sw, out, SweepOptions(progress=False, chunk=1))
+    monkeypatch.setattr(S, "_execute", real)
+    o = run_sweep(sw, out, SweepOptions(progress=False, chunk=1))
+    assert o.complete and o.n_kept == 1 and o.n_run == 3
