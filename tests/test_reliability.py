@@ -458,3 +458,16 @@ def test_report_on_corrupted_bytes_is_rc_0_or_one_line(spec, good_run, tmp_path_
     if res.rc == 2:
         lines = res.err.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("fricctl: error: "), res.err
+
+
+def test_diverged_run_ends_on_the_state_that_crossed_the_bound(cli, tmp_path):
+    """Regression: a smooth-friction run that diverged stored the *initial* state as its last sample."""
+    cfg = _cfg(tmp_path)
+    out = tmp_path / "r.h5"
+    assert cli("run", cfg, "-o", out, "-q", "--set", "controller.u_max=0.05", "--set", "simulation.t_final=3").rc == 0
+    with h5py.File(out) as f:
+        th = f["timeseries/state"][:, 1]
+        t = f["timeseries/time"][()]
+        t_end = f["solver"].attrs["t_end"]
+    assert abs(abs(th[-1]) - 1.5) < 1e-6  # simulation.theta_bound
+    assert t[-1] == pytest.approx(t_end) and np.all(np.diff(t) > 0)
