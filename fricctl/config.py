@@ -560,6 +560,8 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> tuple[C
             data = set_dotted(data, key, value)
         except ConfigError as exc:  # name the file too: the override may clash with it
             raise ConfigError(f"{path}: {exc}") from None
+        except RecursionError:
+            raise ConfigError(f"{path}: --set {expr.split('=', 1)[0].strip()}: value nested too deeply") from None
         text = None  # line numbers refer to the file, not the overridden mapping
     if "name" not in data:
         data = {**data, "name": Path(path).stem}
