@@ -447,6 +447,7 @@ def _commands():
         (["run", "{ok}", "--set", "a..b=1"], "empty key"),
         (["run", "{ok}", "--set", "simulation=3", "--set", "simulation.t_final=1"], "not a mapping"),
         (["run", "{ok}", "--set", "plant.M=abc"], "plant.M"),
+        (["validate", "{ok}", "--set", "controller.Q={deep}"], "nested too deeply"),
         (["run", "{ok}", "--set", "plant.M=.nan"], "plant.M"),
         (["run", "{ok}", "--set", "simulation.t_final=-1"], "simulation.t_final"),
         (["run", "{ok}", "-o", "{dir}"], "is a directory"),
@@ -500,7 +501,7 @@ def test_command_arguments_one_line(argv, expect, tmp_path, cli):
         assert cli("run", ok, "-o", ok_h5, "-q").rc == 0
     subs = {"{missing}": str(tmp_path / "missing.yaml"), "{dir}": str(tmp_path / "dir"), "{ok}": str(ok),
             "{file}": str(tmp_path / "file"), "{empty_dir}": str(tmp_path / "empty_dir"),
-            "{cfgdir}": str(tmp_path / "cfgdir"), "{ok_h5}": str(ok_h5)}
+            "{cfgdir}": str(tmp_path / "cfgdir"), "{ok_h5}": str(ok_h5), "{deep}": "[" * 3000 + "]" * 3000}
 
     def sub(s):
         for k, v in subs.items():
