@@ -276,11 +276,17 @@ def open_result(path: str | Path, expect: str | None = None) -> h5py.File:
 
 
 def read_attrs(g) -> dict:
+    """Attributes of a group as plain Python values (ResultFileError if they cannot be read)."""
     out = {}
-    for k, v in g.attrs.items():
-        if isinstance(v, bytes):
-            v = v.decode()
-        elif isinstance(v, np.generic):
-            v = v.item()
-        out[k] = v
+    try:
+        for k, v in g.attrs.items():
+            if isinstance(v, bytes):
+                v = v.decode()
+            elif isinstance(v, np.generic):
+                v = v.item()
+            out[k] = v
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
+        where = getattr(getattr(g, "file", None), "filename", "?")
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ResultFileError(f"{where}: damaged HDF5 file (cannot read the attributes of {g.name}: {msg})") from None
     return out
