@@ -484,3 +484,25 @@ def test_nan_in_the_friction_model_is_a_recorded_outcome(method, cli, complete_r
     assert info["solver"]["status"] == "nonfinite", info["solver"]
     assert "non-finite" in info["solver"]["message"]
     assert not info["metrics"]["stabilized"]
+
+
+def test_read_attrs_on_damaged_attributes_is_a_result_file_error(good_run, tmp_path, cli):
+    """Byte damage inside an attribute heap (found by the fuzz above): a one-line error, not a
+    RuntimeError from h5py's attribute iteration."""
+    from fricctl.store import read_attrs
+
+    p = tmp_path / "c.h5"
+    p.write_bytes(corrupt(good_run.read_bytes(), ([(0.8125, 1, 0)], None)))
+    try:
+        f = open_result(p)
+    except ResultFileError:
+        return  # refused at the door: fine too
+    with f:
+        for name in ("metrics", "solver", "controller", "timeseries"):
+            if name in f:
+                try:
+                    read_attrs(f[name])
+                except ResultFileError as exc:
+                    assert str(p) in str(exc) and "\n" not in str(exc)
+    res = cli("report", p, "-o", tmp_path / "rep")
+    assert res.rc in (0, 2) and "Traceback" not in res.err
