@@ -83,6 +83,18 @@ def equal_accuracy(model, n_sample, n_batch, rtols, method, engine, step=None, b
     t0 = time.perf_counter()
     res = run_batch(cfgs, step=step, engine=engine, rtol=batch_rtol, atol=batch_rtol * 1e-2)
     t_batch = (time.perf_counter() - t0) / n_batch
+    t_batch1 = float("nan")
+    if res.engine == "numba":  # the same batch on one thread: time per trajectory per core
+        import numba
+
+        nthr = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            t0 = time.perf_counter()
+            run_batch(cfgs, step=step, engine=engine, rtol=batch_rtol, atol=batch_rtol * 1e-2)
+            t_batch1 = (time.perf_counter() - t0) / n_batch
+        finally:
+            numba.set_num_threads(nthr)
     e_batch = err([res.x[b, :, 0] for b in range(n_sample)], refs)
     rows = []
     chosen = None
@@ -94,7 +106,8 @@ def equal_accuracy(model, n_sample, n_batch, rtols, method, engine, step=None, b
             chosen = (rt, e, t_s)
     if chosen is None:  # scipy never reached the batch's accuracy on the ladder: take the tightest
         chosen = rows[-1]
-    return dict(model=model, engine=f"{res.engine} rtol {batch_rtol:.0e}", n_batch=n_batch, t_batch=t_batch, e_batch=e_batch,
+    return dict(model=model, engine=f"{res.engine} rtol {batch_rtol:.0e}", n_batch=n_batch, t_batch=t_batch,
+                t_batch1=t_batch1, e_batch=e_batch,
                 ladder=rows, chosen=chosen, ratio=chosen[2] / t_batch)
 
 
@@ -145,12 +158,15 @@ def main():
     results = [equal_accuracy(m, 6, nb, rtols, meth, "auto", batch_rtol=brt)
                for m, meth in (("lugre", "LSODA"), ("coulomb", "DOP853")) for brt in (1e-7, 1e-5)]
     print("\n== per-trajectory time at equal accuracy (20 s runs) ==")
-    print(f"{'plant':<9} {'batch engine':<18} {'rows':>5} {'batch ms/traj':>14} {'batch max|dp|':>14} "
-          f"{'scipy rtol':>10} {'scipy max|dp|':>14} {'scipy ms/traj':>14} {'ratio':>8}")
+    print(f"{'plant':<9} {'batch engine':<18} {'rows':>5} {'batch ms/traj':>14} {'(1 thread)':>11} {'batch max|dp|':>14} "
+          f"{'scipy rtol':>10} {'scipy max|dp|':>14} {'scipy ms/traj':>14} {'ratio':>8} {'(1 thread)':>11}")
     for r in results:
         rt, e, ts = r["chosen"]
-        print(f"{r['model']:<9} {r['engine']:<18} {r['n_batch']:>5} {r['t_batch'] * 1e3:>14.3f} {r['e_batch']:>14.2e} "
-              f"{rt:>10.0e} {e:>14.2e} {ts * 1e3:>14.1f} {ts / r['t_batch']:>7.1f}x")
+        print(f"{r['model']:<9} {r['engine']:<18} {r['n_batch']:>5} {r['t_batch'] * 1e3:>14.3f} {r['t_batch1'] * 1e3:>11.3f} "
+              f"{r['e_batch']:>14.2e} {rt:>10.0e} {e:>14.2e} {ts * 1e3:>14.1f} {ts / r['t_batch']:>7.1f}x "
+              f"{ts / r['t_batch1']:>10.1f}x")
+    print("  batch ms/traj: wall time of the whole batch / rows (numba threads on every core); (1 thread): the same "
+          "batch on one thread; scipy: one trajectory at a time on one core")
     for r in results:
         print(f"  scipy ladder ({r['model']}): " + ", ".join(f"rtol {rt:.0e}: err {e:.1e}, {t * 1e3:.0f} ms" for rt, e, t in r["ladder"]))
     nd, nt = doa_tolerance_check()
