@@ -30,3 +30,30 @@ def invoke(*argv) -> CliResult:
 def cli():
     """``cli(*argv) -> CliResult`` (stateless, so safe inside hypothesis tests too)."""
     return invoke
+
+
+RUN_DATASETS = ("config", "timeseries/time", "timeseries/state", "timeseries/u", "timeseries/u_controller",
+                "timeseries/u_compensator", "timeseries/friction", "timeseries/stuck")
+
+
+def check_complete_run(path) -> dict:
+    """Open a run file as a user's reader would and check the whole layout; return /metrics and /solver attrs."""
+    from fricctl.store import open_result, read_attrs
+
+    with open_result(path, expect="run") as f:
+        for name in RUN_DATASETS:
+            assert name in f, f"{path}: missing {name}"
+        n = f["timeseries/time"].shape[0]
+        for name in RUN_DATASETS[2:]:
+            assert f[name].shape[0] == n, f"{path}: {name} has {f[name].shape[0]} rows, time has {n}"
+        for grp in ("controller", "metrics", "solver"):
+            assert grp in f, f"{path}: missing /{grp}"
+        met, sol = read_attrs(f["metrics"]), read_attrs(f["solver"])
+    assert "stabilized" in met and "status" in sol and "message" in sol
+    return {"metrics": met, "solver": sol}
+
+
+@pytest.fixture
+def complete_run():
+    """``complete_run(path) -> {"metrics": ..., "solver": ...}`` or an AssertionError."""
+    return check_complete_run
