@@ -93,6 +93,8 @@ import yaml
 from .config import ConfigError, read_yaml, resolved_yaml, set_dotted, validate
 
 SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip", "link", "study", "batch"}
+#: Largest grid accepted unless batch.max_points / --max-points says otherwise.
+MAX_POINTS = 200_000
 FAILED_STATUSES = {"error", "design_error", "failed", "nonfinite", "timeout", "event_budget"}
 TRAJ_COLS = 4
 
@@ -196,6 +198,10 @@ def parse_axis_values(spec: Any, where: str, base_value=None) -> list:
             a, b, n = args
             if kind != "range" and (n != int(n) or n < 1):
                 raise SweepError(f"{where}: {kind} needs a positive integer count, got {n}")
+            if kind != "range" and n > 10**7:
+                raise SweepError(f"{where}: {kind} asks for {n:.3g} values (at most 1e+07 per axis)")
+            if kind == "range" and (n == 0 or not math.isfinite((b - a) / n) or (b - a) / n > 10**7):
+                raise SweepError(f"{where}: range needs a non-zero step giving at most 1e+07 values")
             if kind == "linspace":
                 vals = np.linspace(a, b, int(n)).tolist()
             elif kind == "logspace":
@@ -225,8 +231,12 @@ def _base_with_defaults(data: dict, source: str) -> dict:
 
 
 def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = None, zip_cli: list[str] | None = None,
-               set_cli: list[str] | None = None, study_cli: dict | None = None) -> SweepDef:
-    """Read a sweep YAML (or an experiment YAML plus ``--axis`` options) into a :class:`SweepDef`."""
+               set_cli: list[str] | None = None, study_cli: dict | None = None, max_points: int | None = None) -> SweepDef:
+    """Read a sweep YAML (or an experiment YAML plus ``--axis`` options) into a :class:`SweepDef`.
+
+    A grid of more than ``max_points`` points (default ``batch.max_points`` or :data:`MAX_POINTS`)
+    is refused before any point is resolved.
+    """
     from .config import parse_set
 
     data, _ = read_yaml(path)
@@ -326,11 +336,19 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         raise SweepError(f"{src}: study.reference: expected max, min or a mapping axis: value")
     if not isinstance(batch, dict):
         raise SweepError(f"{src}: batch must be a mapping")
-    unknown = set(batch) - {"chunk", "rtol", "atol", "engine", "step"}
+    unknown = set(batch) - {"chunk", "rtol", "atol", "engine", "step", "max_points"}
     if unknown:
-        raise SweepError(f"{src}: batch.{sorted(unknown)[0]}: unknown key (chunk, rtol, atol, engine, step)")
-    return SweepDef(name=name, base=base, axes=axes, zip_groups=zips, study=dict(study), batch=dict(batch),
-                    source=src, description=desc, link={str(k): v for k, v in link.items()})
+        raise SweepError(f"{src}: batch.{sorted(unknown)[0]}: unknown key (chunk, rtol, atol, engine, step, max_points)")
+    sw = SweepDef(name=name, base=base, axes=axes, zip_groups=zips, study=dict(study), batch=dict(batch),
+                  source=src, description=desc, link={str(k): v for k, v in link.items()})
+    limit = max_points if max_points is not None else batch.get("max_points", MAX_POINTS)
+    if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
+        raise SweepError(f"{src}: batch.max_points must be a positive integer")
+    n = math.prod(sw.shape) if sw.shape else 1
+    if n > limit:
+        raise SweepError(f"{src}: the grid has {n:.3g} points ({' x '.join(map(str, sw.shape))}), more than "
+                         f"max_points = {limit}; use fewer values or raise batch.max_points / --max-points")
+    return sw
 
 
 # =========================================================================== resolution

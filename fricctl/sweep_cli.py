@@ -32,6 +32,7 @@ def sweep(
     step: Optional[float] = typer.Option(None, "--step", help="RK4 step of the numpy batched integrator (s)"),
     convergence: Optional[str] = typer.Option(None, "--convergence", help="study: AXIS[:max|min] — deviation from the extreme point's trajectory"),
     doa: Optional[str] = typer.Option(None, "--doa", help="study: THETA_AXIS[,OMEGA_AXIS] — domain of attraction"),
+    max_points: Optional[int] = typer.Option(None, "--max-points", help="refuse grids larger than this (default 200000)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar; print only the output path"),
 ):
     """Run a parameter sweep / robustness grid / domain-of-attraction map (resumable)."""
@@ -54,7 +55,9 @@ def sweep(
     if doa:
         parts = [p.strip() for p in doa.split(",")]
         study = {"kind": "doa", "theta": parts[0], "omega": parts[1] if len(parts) > 1 else None}
-    sw = load_sweep(config, axes_cli=axis, zip_cli=zip_, set_cli=set_, study_cli=study)
+    if max_points is not None and max_points < 1:
+        raise UserError("--max-points must be at least 1")
+    sw = load_sweep(config, axes_cli=axis, zip_cli=zip_, set_cli=set_, study_cli=study, max_points=max_points)
     out = output or Path("results") / f"{sw.name}.h5"
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,
                         save_trajectories=save_trajectories, traj_samples=traj_samples, engine=engine, rtol=rtol,

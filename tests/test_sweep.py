@@ -289,3 +289,15 @@ def test_broken_executor_keeps_done_points_and_reports(tmp_path, monkeypatch):
     monkeypatch.setattr(S, "_execute", real)
     o = run_sweep(sw, out, SweepOptions(progress=False, chunk=1))
     assert o.complete and o.n_kept == 1 and o.n_run == 3
+
+
+def test_absurd_grid_is_refused_before_resolution(tmp_path):
+    p = write_sweep(tmp_path, {"plant.initial.theta": {"linspace": [-0.5, 0.5, 10000]},
+                               "plant.initial.omega": {"linspace": [-1, 1, 10000]}})
+    t0 = time.perf_counter()
+    with pytest.raises(SweepError, match=r"1e\+08 points .*max_points = 200000"):
+        load_sweep(p)
+    assert time.perf_counter() - t0 < 2.0
+    assert load_sweep(p, max_points=10**8).shape == (10000, 10000)  # allowed when asked for (not resolved here)
+    with pytest.raises(SweepError, match="at most 1e\\+07 per axis"):
+        parse_axis_values("linspace(0, 1, 1e9)", "x")
