@@ -349,8 +349,6 @@ def test_warnings_of_a_successful_run_are_one_line_each(cli, tmp_path):
     assert any("rtol" in ln for ln in warn)
 
 
-@pytest.mark.xfail(strict=True, reason="fricctl/sweep.py resolves and validates every grid point before "
-                   "checking the size: a 1e8-point grid runs for hours instead of being refused (reported)")
 def test_absurd_sweep_grid_is_refused_up_front(cli, tmp_path):
     import signal
 
