@@ -406,10 +406,12 @@ def resolve(sweep: SweepDef) -> Grid:
 
 
 def code_fingerprint() -> str:
-    """Hash of the sources that determine a point's result (changes when the physics does)."""
+    """Hash of the sources that turn a resolved config into a result (plant, friction, simulators,
+    controllers, compensator, metrics). config.py is left out on purpose: its defaults are part of
+    each point's resolved config, hence of the point key, and its messages do not change results."""
     here = Path(__file__).resolve().parent
     files = ["batch.py", "plant.py", "friction.py", "simulate.py", "closedloop.py", "experiments.py", "metrics.py",
-             "config.py", "noc.py", "compensate.py"] + [f"design/{p.name}" for p in sorted((here / "design").glob("*.py"))]
+             "noc.py", "compensate.py"] + [f"design/{p.name}" for p in sorted((here / "design").glob("*.py"))]
     h = hashlib.sha256()
     for f in files:
         p = here / f
