@@ -373,7 +373,18 @@ def test_absurd_sweep_grid_is_refused_up_front(cli, tmp_path):
         signal.alarm(0)
         signal.signal(signal.SIGALRM, prev)
     assert res.rc == 2 and "1e+08" in res.err.replace("100000000", "1e+08")
+    assert res.err.strip().count("\n") == 0 and "max_points" in res.err, res.err
     assert not (tmp_path / "g.h5").exists()
+
+
+def test_sweep_grid_bound_is_the_users_to_raise(cli, tmp_path):
+    pytest.importorskip("fricctl.sweep")
+    cfg = _cfg(tmp_path, "name: g\nsimulation: {t_final: 0.05, dt_save: 0.01}\n")
+    axis = ["--axis", "plant.initial.theta=[0.1, 0.2, 0.3]"]
+    res = cli("sweep", cfg, "-o", tmp_path / "g.h5", "-q", "--max-points", "2", *axis)
+    assert res.rc == 2 and "max_points" in res.err, res.err
+    assert not (tmp_path / "g.h5").exists()
+    assert cli("sweep", cfg, "-o", tmp_path / "g.h5", "-q", "--max-points", "3", *axis).rc == 0
 
 
 # ------------------------------------------------------------------------------ corrupted result files (fuzzed)
