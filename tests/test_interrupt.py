@@ -234,6 +234,7 @@ def test_soak_random_signals(run_cfg, tmp_path, cli, complete_run):
     """Many cycles of random signals at random points, including mid-write; then a clean rerun."""
     rng = random.Random(2026)
     out = tmp_path / "soak" / "r.h5"
+    run_cfg.write_text(RUN_CONFIG.replace("t_final: 8", "t_final: 25"))  # long enough that most signals land mid-run
     outcomes = {"finished": 0, "interrupted": 0}
     for i in range(N_SOAK):
         sig = rng.choice([signal.SIGINT, signal.SIGTERM, signal.SIGKILL, signal.SIGKILL])
