@@ -319,6 +319,9 @@ def load_run(f, path: Path) -> RunData:
         raise ResultFileError(f"{path}: run file has no /timeseries/time (truncated or foreign layout)")
     t = np.asarray(_ds(f, "timeseries/time", np.zeros(0)), dtype=float)
     x = np.asarray(_ds(f, "timeseries/state", np.zeros((0, 0))), dtype=float)
+    if x.ndim != 2 or x.shape[0] != t.shape[0] or (t.size and x.shape[1] < 2):
+        raise ResultFileError(f"{path}: /timeseries/state is unreadable or does not match /timeseries/time "
+                              "(damaged or truncated file)")
     names = _decode(f["timeseries/state"].attrs.get("names", [])) if "timeseries/state" in f else []
     names = list(names) if names is not None else []
     if not names and x.ndim == 2:

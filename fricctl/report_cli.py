@@ -37,9 +37,10 @@ QUICK_AXIS_POINTS = 3
 QUICK_DOA_POINTS = 15
 #: rough sweep cost per point and simulated second (batched integrator), for the up-front estimate:
 #: smooth friction (RK4/numba) vs hard friction (stick/slip time stepping)
-_SWEEP_RATE_SMOOTH = 0.002
-_SWEEP_RATE_HARD = 0.01
-_SWEEP_RATE_NOC = 0.035
+# (calibrated on a full `fricctl reproduce`: doa_lugre 20402 points × 20 s in 61 s, numba engine)
+_SWEEP_RATE_SMOOTH = 0.00015
+_SWEEP_RATE_HARD = 0.0001
+_SWEEP_RATE_NOC = 0.0002
 _SWEEP_RATE_AAD = 0.2
 
 #: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model,
@@ -341,7 +342,7 @@ def _sweep_estimate(sd, npts: int) -> float:
     """Rough wall time (s) of a sweep from its size, horizon, friction model(s), controller and compensator.
 
     Rates (s per point and simulated second, measured on the shared 2-core box): batched LQR with
-    smooth friction 0.002, batched NOC 0.035, hard friction (stick/slip stepping) 0.01, AAD points
+    smooth friction 1.5e-4, batched NOC 2e-4, hard friction (stick/slip) 1e-4, AAD points
     (run one by one) 0.2.
     """
     base = sd.base if isinstance(getattr(sd, "base", None), dict) else {}

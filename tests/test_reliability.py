@@ -438,8 +438,6 @@ def test_open_result_on_corrupted_bytes_raises_only_result_file_error(spec, good
     COUNTS_CORRUPT["opened"] += 1
 
 
-@pytest.mark.xfail(strict=False, reason="fricctl/report.py: a run whose /timeseries/state cannot be read "
-                   "(damaged gzip chunk) ends in IndexError in RunData.state (reported)")
 def test_report_on_a_damaged_dataset_is_one_line(good_run, tmp_path, cli):
     p = tmp_path / "c.h5"
     p.write_bytes(corrupt(good_run.read_bytes(), ([(1.0, 1, 0)], None)))  # last byte: inside state's chunk
