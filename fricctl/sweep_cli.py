@@ -38,6 +38,8 @@ def sweep(
     """Run a parameter sweep / robustness grid / domain-of-attraction map (resumable)."""
     from .sweep import SweepInterrupted, SweepOptions, load_sweep, run_sweep, summary_lines
 
+    if workers < 0:
+        raise UserError(f"--workers {workers}: must be ≥ 0 (0 or 1 runs in this process)")
     if workers and dask:
         raise UserError("--workers and --dask exclude each other")
     if engine is not None and engine not in ("auto", "numpy", "numba", "scipy"):
