@@ -79,7 +79,8 @@ def print_summary(res, out: Path) -> None:
                f"compensator {cfg.compensator.kind}")
     s = res.sim
     typer.echo(f"solver {s.options.get('method')} rtol={s.options.get('rtol'):g} atol={s.options.get('atol'):g}: "
-               f"{s.status} ({s.message}); nfev={s.nfev}, stick/slip switches={s.n_switches}, wall {res.wall_time:.2f} s")
+               f"{s.status} ({s.message}); nfev={s.nfev}, stick/slip switches={s.n_switches}; "
+               f"wall: solver {s.wall_time:.2f} s, whole run {res.wall_time:.2f} s")
     w = max(len(lbl) for _, lbl, _ in SUMMARY_KEYS)
     for key, lbl, spec in SUMMARY_KEYS:
         if key in res.metrics:
@@ -140,7 +141,7 @@ def validate(
     config: Path = typer.Argument(..., help="YAML experiment config"),
     set_: List[str] = typer.Option([], "--set", help="override a field: dotted.key=value"),
 ):
-    """Check a config; print the resolved config on success."""
+    """Check a config (no simulation); print one line on success. `fricctl schema --markdown` lists every field."""
     from .config import load_config
 
     cfg, _ = load_config(config, set_)

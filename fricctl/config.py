@@ -383,6 +383,30 @@ class Config(_Model):
         return data
 
     @model_validator(mode="after")
+    def _checks_that_span_sections(self):
+        s = self.simulation
+        if s.dt_save > s.t_final / 2:
+            raise ValueError(f"simulation.dt_save ({s.dt_save:g} s) must be at most t_final/2 = {s.t_final / 2:g} s "
+                             "(at least 3 stored samples)")
+        if isinstance(self.plant, CartPolePlant) and abs(self.plant.initial.theta) >= s.theta_bound:
+            raise ValueError(f"plant.initial.theta ({self.plant.initial.theta:g}) is beyond simulation.theta_bound "
+                             f"({s.theta_bound:g} rad): the run would end as diverged at t = 0")
+        c = self.compensator
+        if c.kind == "aad":
+            T_id = c.id_t_final or s.t_final
+            if c.id_window is not None and not (c.id_window[0] < c.id_window[1] <= T_id + 1e-9):
+                raise ValueError(f"compensator.id_window: [{c.id_window[0]:g}, {c.id_window[1]:g}] must satisfy "
+                                 f"t0 < t1 ≤ the identification run length {T_id:g} s")
+            ng = len(c.gamma) if isinstance(c.gamma, list) else 1
+            if ng > 1 and c.harmonics > 0 and c.frequencies_hz is None:
+                nb = 0 if getattr(c, "bias", "none") == "none" else 1
+                n = 2 * c.harmonics + nb
+                if ng not in (n, n - nb):
+                    raise ValueError(f"compensator.gamma: expected a scalar or {n} values (2 per frequency"
+                                     f"{', +1 for the bias' if nb else ''}), got {ng}")
+        return self
+
+    @model_validator(mode="after")
     def _consistency(self):
         if isinstance(self.plant, BlockPlant) and self.controller.kind in ("lqr", "noc"):
             raise ValueError("controller: the block plant takes only 'open_loop' or 'none' controllers")
@@ -441,7 +465,8 @@ def format_validation_error(exc: ValidationError, source: str, text: str | None 
     if e["type"] == "extra_forbidden":
         msg = "unknown key (check the spelling; see `fricctl schema`)"
     if e["type"] == "union_tag_invalid":
-        msg = msg.replace("Input tag", "kind")
+        ctx = e.get("ctx") or {}
+        msg = f"kind {ctx.get('tag')!r} is not one of {ctx.get('expected_tags', '')}"
     where = source
     if text is not None:
         try:
@@ -452,7 +477,10 @@ def format_validation_error(exc: ValidationError, source: str, text: str | None 
                 where = f"{source}:{ln}"
         except yaml.YAMLError:
             pass
-    more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
+    others = [(_loc(x) or "(top level)") for x in errs[1:]]
+    more = f" (also invalid: {', '.join(others[:5])}{', …' if len(others) > 5 else ''})" if others else ""
+    if not _loc(e):  # a cross-section check: its message starts with the field it is about
+        return f"{where}: {msg}{more}"
     return f"{where}: {loc}: {msg}{more}"
 
 
@@ -609,7 +637,7 @@ def config_reference_markdown() -> str:
             d = f.default
             if isinstance(d, BaseModel):
                 d = "(see below)"
-            lines.append(f"| `{prefix}{name}` | {tname(f.annotation)} | `{d}` | {(f.description or '').replace('|', '/')} |")
+            lines.append(f"| `{prefix}{name}` | {tname(f.annotation)} | `{d}` | {(f.description or '').replace('|', chr(92) + '|')} |")
             ann = f.annotation
             for arg in (typing.get_args(ann) or (ann,)):
                 for a2 in (typing.get_args(arg) or (arg,)):

@@ -180,6 +180,11 @@ def metrics_for(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInfo
     )
     met["status"] = sim.status
     met["stuck_fraction"] = float(np.mean(sim.stuck)) if sim.stuck.size else 0.0
+    if cfg.plant.friction.model == "lugre" and sim.x.size:
+        # LuGre has no stick phase in the solver (the bristles carry the load): count the time the
+        # contact velocity is below 1e-4 m/s as stuck
+        vi = 2 if cfg.plant.kind == "cartpole" else 1
+        met["stuck_fraction"] = float(np.mean(np.abs(sim.x[:, vi]) < 1e-4))
     if info.policy is not None and hasattr(info.policy, "value") and sim.x.size:
         x0 = sim.x[0, : info.design_model.n].copy()
         x0[0] -= m.p_ref

@@ -103,7 +103,8 @@ def compute_metrics(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, b
         out["converged"] = bool(
             out["stabilized"] and np.max(np.abs(tht)) <= converged_tol and np.max(np.abs(pt - p_ref)) <= converged_tol
         )
-    else:
+    else:  # block: no pole to hold; "converged" = at rest at the reference over the tail
         out["stabilized"] = bool(reached_end)
-        out["converged"] = bool(reached_end)
+        out["converged"] = bool(reached_end and np.max(np.abs(pt - p_ref)) <= converged_tol
+                                and np.max(np.abs(X[tail, 1])) <= converged_tol)
     return out

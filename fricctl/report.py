@@ -84,7 +84,7 @@ TERMINAL_HEADERS = {
     "status": "status", "stabilized": "stab", "converged": "conv", "ise_position": "ISE_p[m²s]",
     "ise_angle": "ISE_θ[rad²s]", "cost": "J", "control_energy": "∫u²[N²s]", "steady_state_error": "sse[m]",
     "lc_amplitude": "lc_p[m]", "lc_amplitude_theta": "lc_θ[rad]", "lc_frequency_hz": "f_lc[Hz]",
-    "before_lc_amplitude": "lc_p before", "after_lc_amplitude": "lc_p after", "lc_amplitude_reduction": "lc ratio",
+    "before_lc_amplitude": "lc_p before", "after_lc_amplitude": "lc_p after", "lc_amplitude_reduction": "lc before/after",
     "before_ise_position": "ISE_p before", "after_ise_position": "ISE_p after",
 }
 
@@ -884,7 +884,7 @@ def plot_sweep(sw: SweepData, fig_dir: Path) -> list:
         return []
     if "doa" in kind or "domain" in kind or "attraction" in kind:
         out = [f for f in [plot_doa(sw, fig_dir)] if f]
-    elif "robust" in kind or "grid" in kind or "mass" in kind:
+    elif "robust" in kind or "mass" in kind:
         out = [f for f in [plot_robustness(sw, fig_dir)] if f]
     else:
         out = [f for f in [plot_convergence(sw, fig_dir)] if f]

@@ -401,10 +401,12 @@ def test_no_oscillation_means_no_compensation():
 
 
 def test_config_mistakes_are_one_line_design_errors():
-    cfg = frictionless_cfg(id_window=[15.0, 25.0])  # beyond the 20 s identification run
+    from fricctl.config import ConfigError
+
+    with pytest.raises(ConfigError, match="id_window"):  # beyond the 20 s run: refused by validation
+        frictionless_cfg(id_window=[15.0, 25.0])
+    cfg = frictionless_cfg(id_window=[5.0, 15.0])
     ctrl, info = build_controller(cfg)
-    with pytest.raises(DesignError, match="id_window"):
-        run_with_aad(cfg, ctrl, info, disturbance=d_ext)
     cfg = frictionless_cfg(gamma=[1.0, 2.0, 3.0], frequencies_hz=F_HZ.tolist())  # 2 frequencies need 4
     with pytest.raises(DesignError, match="gamma"):
         run_with_aad(cfg, ctrl, info, disturbance=d_ext)
