@@ -66,7 +66,7 @@ Result layout (HDF5, ``layout_version`` 1.x, root attr ``kind = "sweep"``)
                       columns (dev_p, dev_theta, is_reference for convergence; cart_mass_scale,
                       pole_mass_scale = truth / nominal for robustness). Pending points: status
                       "pending", metrics NaN.
-    /trajectories     optional (--save-trajectories): time (n_t,), state (N, n_t, 4) [p, θ, v, ω],
+    /trajectories     optional (--save-trajectories; convergence sweeps always keep them): time (n_t,), state (N, n_t, 4) [p, θ, v, ω],
                       u (N, n_t), downsampled to about --traj-samples samples
 
 Read it with plain h5py or with :func:`load_table` (→ pandas DataFrame; adds short alias columns
