@@ -161,3 +161,10 @@ def test_every_shipped_config_runs_short(cfg, tmp_path, capsys):
 def test_every_shipped_config_runs_full(cfg, tmp_path, capsys):
     code, so, se = run_cli(["run", cfg, "-o", tmp_path / "r.h5"], capsys)
     assert code == 0, se
+
+
+def test_duplicate_key_is_refused_with_line(tmp_path, capsys):
+    p = write(tmp_path, "controller: {kind: lqr}\nplant: {M: 1}\ncontroller: {kind: noc}\n")
+    code, _, se = run_cli(["validate", p], capsys)
+    assert code == 2 and f"{p}:3" in se and "duplicate key 'controller'" in se and "line 1" in se
+    assert se.count("\n") == 1
