@@ -615,13 +615,8 @@ def _generated_deriv_source(model: str, smoothing: fr.Smoothing, observer: bool)
     return "\n".join(lines) + "\n"
 
 
-_KERNEL_TEMPLATE = """
-import math
-import numba
-import numpy as np
-
-{deriv}
-
+#: Dormand–Prince continuous extension and bound-crossing search, shared by both kernel templates
+_DP5_DENSE = """
 @numba.njit(cache=True)
 def dense(x, hh, th, K1, K2, K3, K4, K5, K6, K7, out):
     # Dormand-Prince continuous extension (the P matrix of scipy's RK45): x(t + th hh)
@@ -655,7 +650,17 @@ def first_crossing(x, hh, K1, K2, K3, K4, K5, K6, K7, thb, pb, tmp):
         else:
             lo = mid
     return hi
+"""
 
+
+_KERNEL_TEMPLATE = """
+import math
+import numba
+import numpy as np
+
+{deriv}
+
+{dp5}
 @numba.njit(cache=True)
 def xd_of(x, i, p_ref, nd, observer):
     if i == 0:
@@ -837,40 +842,7 @@ import numpy as np
 
 {gen}
 
-@numba.njit(cache=True)
-def dense(x, hh, th, K1, K2, K3, K4, K5, K6, K7, out):
-    # Dormand-Prince continuous extension (the P matrix of scipy's RK45): x(t + th hh)
-    t1 = th
-    t2 = th * th
-    t3 = t2 * th
-    t4 = t3 * th
-    b1 = t1 - 2.8535800653862835 * t2 + 3.0717434641059005 * t3 - 1.1270175653862835 * t4
-    b3 = 4.023133379230305 * t2 - 6.249321565289 * t3 + 2.675424484351598 * t4
-    b4 = -3.7324019615885042 * t2 + 10.068970589843675 * t3 - 5.685526961588504 * t4
-    b5 = 2.5548038301849423 * t2 - 6.399112377351017 * t3 + 3.5219323679207912 * t4
-    b6 = -1.3744241142186024 * t2 + 3.272657752246729 * t3 - 1.7672812570757455 * t4
-    b7 = 1.3824689317781436 * t2 - 3.764937863556287 * t3 + 2.382468931778144 * t4
-    for i in range(x.shape[0]):
-        out[i] = x[i] + hh * (b1 * K1[i] + b3 * K3[i] + b4 * K4[i] + b5 * K5[i] + b6 * K6[i] + b7 * K7[i])
-
-
-@numba.njit(cache=True)
-def first_crossing(x, hh, K1, K2, K3, K4, K5, K6, K7, thb, pb, tmp):
-    # fraction th in (0, 1] of the step where |theta| = thb or |p| = pb first (bisection on the
-    # continuous extension); 2.0 when neither bound is reached at the end of the step
-    dense(x, hh, 1.0, K1, K2, K3, K4, K5, K6, K7, tmp)
-    if abs(tmp[1]) < thb and abs(tmp[0]) < pb:
-        return 2.0
-    lo, hi = 0.0, 1.0
-    for it in range(50):
-        mid = 0.5 * (lo + hi)
-        dense(x, hh, mid, K1, K2, K3, K4, K5, K6, K7, tmp)
-        if abs(tmp[1]) >= thb or abs(tmp[0]) >= pb:
-            hi = mid
-        else:
-            lo = mid
-    return hi
-
+{dp5}
 @numba.njit(cache=True)
 def control(x, P, ctrl, K, nd, exps, coef, umax):
     if ctrl == 0:
@@ -1141,9 +1113,10 @@ def _kernel(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool = Fa
     import os
 
     if hard:
-        src = _HARD_TEMPLATE.format(gen=_generated_hard_source(model))
+        src = _HARD_TEMPLATE.format(gen=_generated_hard_source(model), dp5=_DP5_DENSE)
     else:
-        src = _KERNEL_TEMPLATE.format(deriv="@numba.njit(cache=True)\n" + _generated_deriv_source(model, smoothing, observer))
+        src = _KERNEL_TEMPLATE.format(deriv="@numba.njit(cache=True)\n" + _generated_deriv_source(model, smoothing, observer),
+                                      dp5=_DP5_DENSE)
     digest = hashlib.sha256(src.encode()).hexdigest()[:16]
     path = _kernel_dir() / f"k_{digest}.py"
     if not path.exists():
