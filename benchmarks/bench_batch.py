@@ -1,4 +1,4 @@
-"""Benchmark: batched integrator (fricctl.batch) vs a plain per-trajectory scipy solve_ivp loop.
+"""Benchmark: batched integrator (fricctl.sim.batch) vs a plain per-trajectory scipy solve_ivp loop.
 
 Run: ``python benchmarks/bench_batch.py`` (``--quick`` for a smaller grid).
 
@@ -6,7 +6,7 @@ Run: ``python benchmarks/bench_batch.py`` (``--quick`` for a smaller grid).
    from a spread of (θ0, ω0). A reference per trajectory comes from the scipy path at
    DOP853 rtol 1e-11. The batch (numba DP5) integrates a batch of rows; its
    error is max |Δp| on the save grid against the references. The scipy loop
-   (``fricctl.experiments.simulate_loop`` — event-driven solve_ivp, one trajectory at a time) is
+   (``fricctl.experiment.run.simulate_loop`` — event-driven solve_ivp, one trajectory at a time) is
    then run over a ladder of rtol, and the loosest rtol whose error is ≤ the batch's error gives the
    scipy time at equal accuracy. The same is done for the hard Coulomb model (compiled DP5 with
    located stick/slip events against the event-driven stick/slip state machine of the scipy path).
@@ -32,9 +32,9 @@ import time
 
 import numpy as np
 
-from fricctl.batch import run_batch, run_batch_metrics
-from fricctl.config import set_dotted, validate
-from fricctl.experiments import build_controller, build_loop, simulate_loop
+from fricctl.sim.batch import run_batch, run_batch_metrics
+from fricctl.experiment.config import set_dotted, validate
+from fricctl.experiment.run import build_controller, build_loop, simulate_loop
 
 BASE = {
     "plant": {"kind": "cartpole", "friction": {"model": "lugre"}},

@@ -1,4 +1,4 @@
-"""Benchmark of the Al'brekht NOC design (fricctl.noc.design).
+"""Benchmark of the Al'brekht NOC design (fricctl.design.noc.design).
 
 Prints a table of design time (Taylor expansion, HJB recursion, total) per order and state
 dimension, the 5-state LuGre-augmented cart-pole at order 7 against the 2 s target, and a
@@ -28,7 +28,7 @@ import sympy as sp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from fricctl.noc import design  # noqa: E402
+from fricctl.design.noc import design  # noqa: E402
 
 # ---------------------------------------------------------------------------------------------
 # models
@@ -225,7 +225,7 @@ def main(argv=None):
         ("pendulum chain", 6, pendulum_chain(3)),
         ("pendulum chain", 8, pendulum_chain(4)),
     ]
-    print("\nDesign time of fricctl.noc.design (best of 3 runs, seconds)")
+    print("\nDesign time of fricctl.design.noc.design (best of 3 runs, seconds)")
     hdr = f"{'system':<16}{'n':>3}{'order':>6}{'monomials V':>12}{'expansion':>11}{'recursion':>11}{'total':>9}"
     print(hdr)
     print("-" * len(hdr))
@@ -245,7 +245,7 @@ def main(argv=None):
 
     print("\nNaive sympy implementation (symbolic series + linsolve), 4-state cart-pole")
     print(f"(each run in a subprocess, timeout {args.naive_timeout:.0f} s; |dV|, |du|: difference of")
-    print(" V and u from fricctl.noc at x0 = (0.1, 0.2, -0.1, 0.3), a correctness cross-check)")
+    print(" V and u from fricctl.design.noc at x0 = (0.1, 0.2, -0.1, 0.3), a correctness cross-check)")
     hdr = (f"{'order':>5}{'naive exp.':>12}{'naive total':>13}{'fast [s]':>10}{'speed-up':>11}"
            f"{'|dV| at x0':>12}{'|du| at x0':>12}")
     print(hdr)

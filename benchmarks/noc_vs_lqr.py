@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import time
 
-from fricctl.config import validate
-from fricctl.experiments import run_experiment
+from fricctl.experiment.config import validate
+from fricctl.experiment.run import run_experiment
 
 
 def run(theta0, kind, order=1, t_final=20.0):

@@ -1,6 +1,6 @@
 """fricctl — batch experiments on friction compensation for a cart-pole.
 
-Data flows one way: YAML → validated :class:`fricctl.config.Config` → plant (truth) + design
+Data flows one way: YAML → validated :class:`fricctl.experiment.config.Config` → plant (truth) + design
 model → controller (+ compensator) → simulator → trajectory → metrics → HDF5 store → report.
 """
 

@@ -38,7 +38,7 @@ RUN_DATASETS = ("config", "timeseries/time", "timeseries/state", "timeseries/u",
 
 def check_complete_run(path) -> dict:
     """Open a run file as a user's reader would and check the whole layout; return /metrics and /solver attrs."""
-    from fricctl.store import open_result, read_attrs
+    from fricctl.io.store import open_result, read_attrs
 
     with open_result(path, expect="run") as f:
         for name in RUN_DATASETS:

@@ -1,4 +1,4 @@
-"""Adaptive anti-disturbance compensator (fricctl.compensate, DESIGN.md §6, issue 4).
+"""Adaptive anti-disturbance compensator (fricctl.control.aad, DESIGN.md §6, issue 4).
 
 Physics/maths checked here:
 
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from fricctl.compensate import (
+from fricctl.control.aad import (
     AADBlock,
     DisturbedLoop,
     hann_spectrum,
@@ -30,9 +30,9 @@ from fricctl.compensate import (
     pick_peaks,
     run_with_aad,
 )
-from fricctl.config import load_config, validate
-from fricctl.experiments import DesignError, build_controller, build_loop, simulate_loop
-from fricctl.plant import CartPoleParams
+from fricctl.experiment.config import load_config, validate
+from fricctl.experiment.run import DesignError, build_controller, build_loop, simulate_loop
+from fricctl.physics.plant import CartPoleParams
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -172,7 +172,7 @@ def _observer_run(d, lam, T=3.0, theta0=0.1):
     cfg = validate({**cfg.model_dump(mode="json"), "plant": {**cfg.plant.model_dump(mode="json"),
                                                              "initial": {"theta": theta0, "v": 0.2, "omega": -0.3}}})
     ctrl, info = build_controller(cfg)
-    from fricctl.compensate import make_block
+    from fricctl.control.aad import make_block
 
     blk = make_block(cfg, info, [], [])
     loop = DisturbedLoop(build_loop(cfg, ctrl, blk), d)
@@ -401,7 +401,7 @@ def test_no_oscillation_means_no_compensation():
 
 
 def test_config_mistakes_are_one_line_design_errors():
-    from fricctl.config import ConfigError
+    from fricctl.experiment.config import ConfigError
 
     with pytest.raises(ConfigError, match="id_window"):  # beyond the 20 s run: refused by validation
         frictionless_cfg(id_window=[15.0, 25.0])

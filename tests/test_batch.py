@@ -1,4 +1,4 @@
-"""Batched integrator (fricctl.batch) against the single-run scipy path (fricctl.experiments).
+"""Batched integrator (fricctl.sim.batch) against the single-run scipy path (fricctl.experiment.run).
 
 Stated tolerance: on the save grid of a 4 s run (2 s for the numpy stick/slip stepper) from θ0 = 0.1 and 0.2325 rad, for every friction model,
 max |Δp| and max |Δθ| ≤ 1e-6 (m, rad) for the numba engine (DP5 at rtol 1e-9; hard friction with
@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fricctl.batch import BatchLoop, NotBatchable, batch_key, numba_available, run_batch, run_batch_metrics
-from fricctl.config import set_dotted, validate
-from fricctl.experiments import run_experiment
+from fricctl.sim.batch import BatchLoop, NotBatchable, batch_key, numba_available, run_batch, run_batch_metrics
+from fricctl.experiment.config import set_dotted, validate
+from fricctl.experiment.run import run_experiment
 
 BASE = {
     "plant": {"kind": "cartpole", "friction": {"model": "lugre"}, "initial": {"theta": 0.2325}},

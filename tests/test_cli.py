@@ -12,6 +12,21 @@ from fricctl.cli import main
 CONFIGS = sorted(p for p in Path("configs").rglob("*.yaml") if "sweeps" not in p.parts)
 
 
+def _golden_module():
+    """benchmarks/golden.py: the golden-number extractor and comparison (loaded by path)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "golden.py"
+    spec = importlib.util.spec_from_file_location("fricctl_golden", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+GOLDEN = _golden_module()
+GOLDEN_QUICK = GOLDEN.load(Path(__file__).resolve().parent / "golden" / "quick.json")
+
+
 def run_cli(args, capsys):
     code = main([str(a) for a in args])
     out = capsys.readouterr()
@@ -148,12 +163,18 @@ def test_diverging_run_is_written_with_status(tmp_path, capsys):
 
 @pytest.mark.parametrize("cfg", CONFIGS, ids=lambda p: str(p))
 def test_every_shipped_config_runs_short(cfg, tmp_path, capsys):
-    """Every config runs end to end (horizon cut to 3 s here; full length: -m slow)."""
+    """Every config runs end to end (horizon cut to 3 s here; full length: -m slow), and every number it
+    stores (metrics, controller arrays and NOC coefficients, solver counters, sampled time series) equals the
+    golden file recorded before the package was re-laid out, to 1e-9 relative (benchmarks/golden.py)."""
     out = tmp_path / "r.h5"
     code, so, se = run_cli(["run", cfg, "-o", out, "--set", "simulation.t_final=3"], capsys)
     assert code == 0, se
     with h5py.File(out) as f:
         assert f["solver"].attrs["status"] in ("success", "diverged")
+    key = "run/" + cfg.relative_to("configs").with_suffix("").as_posix()
+    assert key in GOLDEN_QUICK, f"{key}: a new config; record it with benchmarks/golden.py record"
+    diffs = GOLDEN.compare({key: GOLDEN_QUICK[key]}, {key: GOLDEN.extract(out)}, rtol=1e-9)
+    assert not diffs, "\n".join(diffs[:20])
 
 
 @pytest.mark.slow

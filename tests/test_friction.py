@@ -6,7 +6,7 @@ import sympy as sp
 from dataclasses import replace
 from scipy.integrate import solve_ivp
 
-from fricctl import friction as fr
+import fricctl.physics.friction as fr
 
 V = np.linspace(-0.5, 0.5, 41)
 V = V[V != 0]

@@ -266,7 +266,7 @@ def _sweep_cli_available() -> bool:
 
 def _check_sweep_file(out: Path, n: int):
     """A sweep file under its final name is whole: every column has one row per grid point."""
-    from fricctl.store import open_result
+    from fricctl.io.store import open_result
 
     with open_result(out, expect="sweep") as f:
         cols = list(f["table"])

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from fricctl import friction as fr
+import fricctl.physics.friction as fr
 from fricctl.design.lqr import lqr
 from fricctl.design.models import cartpole_design_model, example_lugre_augmented
-from fricctl.plant import CartPoleParams
+from fricctl.physics.plant import CartPoleParams
 
 
 def hamiltonian_care(A, B, Q, R):

@@ -1,4 +1,4 @@
-"""Tests of the Al'brekht power-series nonlinear optimal controller (fricctl.noc)."""
+"""Tests of the Al'brekht power-series nonlinear optimal controller (fricctl.design.noc)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import scipy.linalg as sla
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from fricctl import noc
-from fricctl.noc import design
+import fricctl.design.noc as noc
+from fricctl.design.noc import design
 
 x, u = sp.symbols("x u", real=True)
 x1, x2 = sp.symbols("x1 x2", real=True)

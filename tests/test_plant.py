@@ -5,9 +5,9 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from fricctl import friction as fr
+import fricctl.physics.friction as fr
 from fricctl.design.models import cartpole_design_model, example_lugre_augmented
-from fricctl.plant import CartPoleParams, cartpole_accel, cartpole_energy
+from fricctl.physics.plant import CartPoleParams, cartpole_accel, cartpole_energy
 
 
 def gym_accel(theta, theta_dot, force, M, m, half_length, g):

@@ -18,8 +18,8 @@ import h5py
 import numpy as np
 import pytest
 
-from fricctl.simulate import SetValuedFriction, SmoothFriction, SolverOptions, simulate
-from fricctl.store import ResultFileError, open_result
+from fricctl.sim.scipy_engine import SetValuedFriction, SmoothFriction, SolverOptions, simulate
+from fricctl.io.store import ResultFileError, open_result
 
 
 def _cfg(tmp_path, text="name: r\n"):
@@ -496,7 +496,7 @@ def test_nan_in_the_friction_model_is_a_recorded_outcome(method, cli, complete_r
 def test_read_attrs_on_damaged_attributes_is_a_result_file_error(good_run, tmp_path, cli):
     """Byte damage inside an attribute heap (found by the fuzz above): a one-line error, not a
     RuntimeError from h5py's attribute iteration."""
-    from fricctl.store import read_attrs
+    from fricctl.io.store import read_attrs
 
     p = tmp_path / "c.h5"
     p.write_bytes(corrupt(good_run.read_bytes(), ([(0.8125, 1, 0)], None)))

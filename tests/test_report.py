@@ -1,7 +1,7 @@
-"""Tests of ``fricctl report`` / ``fricctl reproduce`` (fricctl.report, fricctl.claims, fricctl.report_cli).
+"""Tests of ``fricctl report`` / ``fricctl reproduce`` (fricctl.report, fricctl.analysis.claims, fricctl.cli.report).
 
-Inputs are one short real run (written with ``fricctl.store.write_run``) and synthetic run files
-that follow the layout of ``fricctl.store`` (so NOC and AAD runs need not be simulated here).
+Inputs are one short real run (written with ``fricctl.io.store.write_run``) and synthetic run files
+that follow the layout of ``fricctl.io.store`` (so NOC and AAD runs need not be simulated here).
 """
 
 from __future__ import annotations
@@ -16,12 +16,12 @@ import pytest
 import yaml
 
 from fricctl import LAYOUT_VERSION, __version__
-from fricctl import report as rp
-from fricctl.claims import evaluate_claims
+import fricctl.report as rp
+from fricctl.analysis.claims import evaluate_claims
 from fricctl.cli import main
-from fricctl.config import validate
-from fricctl.experiments import run_experiment
-from fricctl.store import ResultFileError, write_run
+from fricctl.experiment.config import validate
+from fricctl.experiment.run import run_experiment
+from fricctl.io.store import ResultFileError, write_run
 
 # --------------------------------------------------------------------------------------------
 # helpers
@@ -44,7 +44,7 @@ def _config(name, friction="lugre", controller="lqr", design="viscous", smoothin
 
 def synthetic_run(path, name, *, metrics, friction="none", controller="lqr", design="viscous", smoothing=None,
                   compensator="none", theta0=0.2, amp=0.1, order=5, aad=None, smoothing_label="exact"):
-    """A run file in the layout of fricctl.store with a damped oscillation as trajectory."""
+    """A run file in the layout of fricctl.io.store with a damped oscillation as trajectory."""
     t = np.linspace(0.0, 4.0, 401)
     p = amp * np.exp(-t) * np.sin(3 * t) + 0.01
     th = theta0 * np.exp(-2 * t) * np.cos(4 * t)
@@ -406,7 +406,7 @@ def test_reproduce_runs_sweeps_coarsened_in_quick_mode(tmp_path, capsys):
     assert main(["reproduce", "--configs", str(tmp_path / "configs"), "-o", str(out), "--quick"]) == 0
     assert "[sweep 1/1] doa_tiny" in capsys.readouterr().out
     # --quick cuts the 40-value θ0 axis of a DOA grid to QUICK_DOA_POINTS values, endpoints kept
-    from fricctl.report_cli import QUICK_DOA_POINTS
+    from fricctl.cli.report import QUICK_DOA_POINTS
     from fricctl.sweep import load_table
 
     df = load_table(out / "sweeps" / "doa_tiny.h5")
@@ -419,7 +419,7 @@ def test_reproduce_runs_sweeps_coarsened_in_quick_mode(tmp_path, capsys):
 
 
 def test_discover_configs_groups_by_figure(tmp_path):
-    from fricctl.report_cli import discover_configs
+    from fricctl.cli.report import discover_configs
 
     (tmp_path / "paper" / "fig1_x").mkdir(parents=True)
     for p in ("paper/fig7_b.yaml", "paper/fig1_x/noc.yaml", "paper/fig3_a.yaml", "lugre_aad.yaml", "other.yaml"):
@@ -452,7 +452,7 @@ def test_claim_b_counts_a_stuck_offset_as_failure_and_names_failed_configs():
 
 
 def test_reproduce_interrupted_exits_130_with_one_line(tmp_path, capsys, monkeypatch):
-    import fricctl.experiments as ex
+    import fricctl.experiment.run as ex
 
     paper = tmp_path / "configs" / "paper"
     paper.mkdir(parents=True)

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from scipy.signal import find_peaks
 
-from fricctl import friction as fr
-from fricctl.closedloop import ClosedLoop, OpenLoop
-from fricctl.config import validate
-from fricctl.experiments import run_experiment
-from fricctl.plant import BlockParams
-from fricctl.simulate import SetValuedFriction, SolverOptions, simulate
+import fricctl.physics.friction as fr
+from fricctl.sim.loop import ClosedLoop, OpenLoop
+from fricctl.experiment.config import validate
+from fricctl.experiment.run import run_experiment
+from fricctl.physics.plant import BlockParams
+from fricctl.sim.scipy_engine import SetValuedFriction, SolverOptions, simulate
 
 
 def block_run(force, model="exponential", t_final=3.0, **fp):
@@ -75,7 +75,7 @@ def _peaks(res):
 
 @pytest.mark.parametrize("name", ["stick_slip", "stick_slip_exponential"])
 def test_stick_slip_benchmark_periodic_with_peak_near_Fs(name):
-    from fricctl.config import load_config
+    from fricctl.experiment.config import load_config
 
     cfg, _ = load_config(f"configs/benchmarks/{name}.yaml")
     res = run_experiment(cfg)
@@ -91,7 +91,7 @@ def test_stick_slip_benchmark_periodic_with_peak_near_Fs(name):
 
 
 def test_exponential_and_lugre_benchmarks_agree_on_period():
-    from fricctl.config import load_config
+    from fricctl.experiment.config import load_config
 
     p = []
     for name in ("stick_slip", "stick_slip_exponential"):

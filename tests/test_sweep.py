@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from fricctl.config import ConfigError
+from fricctl.experiment.config import ConfigError
 from fricctl.sweep import (
     SweepError,
     SweepOptions,
@@ -107,7 +107,7 @@ def test_point_key_is_hash_of_resolved_config(tmp_path):
     assert g1.key != g2.key
     # explicit defaults do not change the key (it hashes the resolved config)
     c = g1.configs[0]
-    from fricctl.config import validate
+    from fricctl.experiment.config import validate
 
     assert point_key(validate({**BASE, "plant": {**BASE["plant"], "M": 0.5, "g": 9.81}})) == point_key(c)
 

@@ -1,7 +1,7 @@
 """Design models: the symbolic vector field a controller is designed on.
 
-Built from the same definitions the simulator integrates (``fricctl.plant``,
-``fricctl.friction``) evaluated over sympy, so the design model and the truth cannot drift apart.
+Built from the same definitions the simulator integrates (``fricctl.physics.plant``,
+``fricctl.physics.friction``) evaluated over sympy, so the design model and the truth cannot drift apart.
 
 Kinds (DESIGN.md §1, §4):
 
@@ -20,8 +20,8 @@ from typing import Literal
 import numpy as np
 import sympy as sp
 
-from ..friction import SYMPY, FrictionParams, Smoothing, lugre_force, lugre_zdot, static_friction
-from ..plant import CartPoleParams, cartpole_accel
+from fricctl.physics.friction import SYMPY, FrictionParams, Smoothing, lugre_force, lugre_zdot, static_friction
+from fricctl.physics.plant import CartPoleParams, cartpole_accel
 
 DesignKind = Literal["nominal", "viscous", "augmented"]
 

@@ -35,7 +35,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from . import LAYOUT_VERSION, __version__
+from fricctl import LAYOUT_VERSION, __version__
 
 
 class ResultFileError(Exception):
@@ -194,8 +194,8 @@ def _write_group_tree(g, tree: dict) -> None:
 
 
 def write_run(path: str | Path, result) -> Path:
-    """Write a :class:`fricctl.experiments.RunResult` atomically."""
-    from .config import resolved_yaml
+    """Write a :class:`fricctl.experiment.run.RunResult` atomically."""
+    from fricctl.experiment.config import resolved_yaml
 
     cfg = result.config
     text = resolved_yaml(cfg)

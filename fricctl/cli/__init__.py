@@ -100,9 +100,9 @@ def run(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
 ):
     """Run one experiment and write an HDF5 result."""
-    from .config import load_config
-    from .experiments import DesignError, run_experiment
-    from .store import write_run
+    from fricctl.experiment.config import load_config
+    from fricctl.experiment.run import DesignError, run_experiment
+    from fricctl.io.store import write_run
 
     cfg, _ = load_config(config, set_)
     out = output or Path("results") / f"{cfg.name}.h5"
@@ -142,7 +142,7 @@ def validate(
     set_: List[str] = typer.Option([], "--set", help="override a field: dotted.key=value"),
 ):
     """Check a config (no simulation); print one line on success. `fricctl schema --markdown` lists every field."""
-    from .config import load_config
+    from fricctl.experiment.config import load_config
 
     cfg, _ = load_config(config, set_)
     typer.echo(f"{config}: ok ({cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {cfg.controller.kind})")
@@ -151,7 +151,7 @@ def validate(
 @app.command()
 def schema(markdown: bool = typer.Option(False, "--markdown", help="print the field reference as Markdown")):
     """Print the JSON Schema of experiment configs (or the Markdown field reference)."""
-    from .config import config_reference_markdown, json_schema
+    from fricctl.experiment.config import config_reference_markdown, json_schema
 
     if markdown:
         typer.echo(config_reference_markdown())
@@ -161,7 +161,7 @@ def schema(markdown: bool = typer.Option(False, "--markdown", help="print the fi
 
 def _register_optional():
     """Commands that live in their own modules (sweep, report, reproduce)."""
-    for mod in ("sweep_cli", "report_cli"):
+    for mod in ("cli.sweep", "cli.report"):
         try:
             __import__(f"fricctl.{mod}")
         except ModuleNotFoundError as exc:
@@ -214,8 +214,8 @@ def _sigterm_as_interrupt():
 
 def _main(argv: list[str] | None) -> int:
     try:  # the heavy imports (scipy, sympy) take seconds: Ctrl-C during them is an interrupt too
-        from .config import ConfigError
-        from .store import ResultFileError
+        from fricctl.experiment.config import ConfigError
+        from fricctl.io.store import ResultFileError
 
         _register_optional()
     except KeyboardInterrupt:

@@ -26,7 +26,7 @@ from typing import List, Optional
 import numpy as np
 import typer
 
-from .cli import UserError, app
+from fricctl.cli import UserError, app
 
 #: --quick: single runs longer than this are shortened (the paper runs are 20–60 s and cost seconds, so
 #: they run unchanged and give the same claims as the full run; only sweep grids are coarsened)
@@ -57,7 +57,7 @@ def report(
     title: str = typer.Option("fricctl report", "--title", help="report title"),
 ):
     """Summary table, figures, report.md and self-contained report.html from result files."""
-    from .report import build_report
+    from fricctl.report import build_report
 
     rep = build_report(results, output, title=title, echo=typer.echo)
     if not rep.collection.runs and not rep.collection.sweeps:
@@ -118,10 +118,10 @@ def reproduce(
     only: str = typer.Option(None, "--only", help="run only configs whose result name matches this regex"),
 ):
     """Run the configs that mirror the seed's experiments, then write the report."""
-    from .config import ConfigError, load_config
-    from .experiments import run_experiment
-    from .report import build_report
-    from .store import write_run
+    from fricctl.experiment.config import ConfigError, load_config
+    from fricctl.experiment.run import run_experiment
+    from fricctl.report import build_report
+    from fricctl.io.store import write_run
 
     root = configs or _default_configs()
     if not root.is_dir():
@@ -259,7 +259,7 @@ def _interrupted(where: str, runs_dir: Path, out: Path) -> Exception:
     msg = (f"reproduce interrupted {where}; finished runs are kept in {runs_dir}, no report was written "
            f"(`fricctl report {runs_dir} -o {out}` writes one from them)")
     try:
-        from .cli import Interrupted
+        from fricctl.cli import Interrupted
     except ImportError:  # pragma: no cover - older cli
         return KeyboardInterrupt(msg)
     return Interrupted(msg)

@@ -166,7 +166,7 @@ def static_friction(v, p: FrictionParams, ops=NUMPY, smoothing: Smoothing | None
     """Friction force of the memoryless models at velocity v.
 
     With the exact sign this is the value for v ≠ 0; at v = 0 the hard models are set-valued
-    and the simulator resolves stick/slip (``fricctl.simulate``).
+    and the simulator resolves stick/slip (``fricctl.sim.scipy_engine``).
     """
     s = p.smoothing if smoothing is None else smoothing
     if p.model == "none":

@@ -25,15 +25,15 @@ On the command line: ``fricctl sweep BASE.yaml --axis controller.design.smoothin
 (``linspace(a,b,n)``, ``logspace(a,b,n)``, ``[v1, v2]`` or ``v1,v2``; ``--zip a,b``).
 
 Before the first point runs, the whole grid is resolved: every point is the base with its axis
-values set (:func:`fricctl.config.set_dotted`), validated (:func:`fricctl.config.validate`; an error
+values set (:func:`fricctl.experiment.config.set_dotted`), validated (:func:`fricctl.experiment.config.validate`; an error
 names the point and the field) and frozen. A point's key is the SHA-256 of its resolved config
 (name and description excluded); the grid's key hashes the ordered point keys.
 
 Execution
 ---------
-Points sharing structure (:func:`fricctl.batch.batch_key`) are chunked and run by the batched
+Points sharing structure (:func:`fricctl.sim.batch.batch_key`) are chunked and run by the batched
 integrator; others (AAD compensator, …) run one by one through
-:func:`fricctl.experiments.run_experiment`. Chunks run in-process, in a local process pool
+:func:`fricctl.experiment.run.run_experiment`. Chunks run in-process, in a local process pool
 (``--workers N``) or on Dask (``--dask ADDRESS`` or ``--dask local:N``). Workers return arrays;
 only the parent writes files. A failing point is recorded with its status and error and the sweep
 goes on (``--fail-fast`` stops).
@@ -62,7 +62,7 @@ Result layout (HDF5, ``layout_version`` 1.x, root attr ``kind = "sweep"``)
     /axes/<dotted>    values of each axis (1-D); attrs dim (grid dimension)
     /table/<column>   one 1-D dataset per column, one row per point (C order over the grid):
                       index, key, status, message, engine, wall_time, each axis value under its dotted
-                      name, the metrics of fricctl.metrics (ise_position, stabilized, ...), and study
+                      name, the metrics of fricctl.analysis.metrics (ise_position, stabilized, ...), and study
                       columns (dev_p, dev_theta, is_reference for convergence; cart_mass_scale,
                       pole_mass_scale = truth / nominal for robustness). Pending points: status
                       "pending", metrics NaN.
@@ -90,7 +90,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .config import ConfigError, read_yaml, resolved_yaml, set_dotted, validate
+from fricctl.experiment.config import ConfigError, read_yaml, resolved_yaml, set_dotted, validate
 
 SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip", "link", "study", "batch"}
 #: Largest grid accepted unless batch.max_points / --max-points says otherwise.
@@ -237,7 +237,7 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
     A grid of more than ``max_points`` points (default ``batch.max_points`` or :data:`MAX_POINTS`)
     is refused before any point is resolved.
     """
-    from .config import parse_set
+    from fricctl.experiment.config import parse_set
 
     data, _ = read_yaml(path)
     src = str(path)
@@ -406,18 +406,17 @@ def resolve(sweep: SweepDef) -> Grid:
 
 
 def code_fingerprint() -> str:
-    """Hash of the sources that turn a resolved config into a result (plant, friction, simulators,
-    controllers, compensator, metrics). config.py is left out on purpose: its defaults are part of
-    each point's resolved config, hence of the point key, and its messages do not change results."""
-    here = Path(__file__).resolve().parent
-    files = ["batch.py", "plant.py", "friction.py", "simulate.py", "closedloop.py", "experiments.py", "metrics.py",
-             "noc.py", "compensate.py"] + [f"design/{p.name}" for p in sorted((here / "design").glob("*.py"))]
+    """Hash of the sources that turn a resolved config into a result (physics, design, control, sim,
+    metrics, the experiment protocol). The config models are left out on purpose: their defaults are part of
+    each point's resolved config, hence of the point key, and their messages do not change results."""
+    pkg = Path(__file__).resolve().parent.parent
+    files = sorted(p for d in ("physics", "design", "control", "sim", "experiment") for p in (pkg / d).rglob("*.py")
+                   if not p.name.startswith("config"))
+    files.append(pkg / "analysis" / "metrics.py")
     h = hashlib.sha256()
-    for f in files:
-        p = here / f
-        if p.exists():
-            h.update(f.encode())
-            h.update(p.read_bytes())
+    for p in files:
+        h.update(p.relative_to(pkg).as_posix().encode())
+        h.update(p.read_bytes())
     return h.hexdigest()[:16]
 
 
@@ -455,7 +454,7 @@ def run_chunk(task: dict) -> dict:
     ``task``: {"indices", "keys", "configs" (validated Config objects, or JSON mappings), "batch" (bool),
     "options" {...}}.
     """
-    from .config import validate as _validate
+    from fricctl.experiment.config import validate as _validate
 
     t0 = time.perf_counter()
     opts = task["options"]
@@ -472,7 +471,7 @@ def run_chunk(task: dict) -> dict:
     engine = opts.get("engine", "auto")
     if task["batch"] and engine != "scipy":
         try:
-            from .batch import run_batch_metrics
+            from fricctl.sim.batch import run_batch_metrics
 
             if set(opts.get("_inject_error") or ()) & set(task["indices"]):
                 raise RuntimeError("injected failure (test)")
@@ -493,7 +492,7 @@ def run_chunk(task: dict) -> dict:
         try:
             if opts.get("_inject_error") and task["indices"][k] in opts["_inject_error"]:
                 raise RuntimeError("injected failure (test)")
-            from .experiments import DesignError, run_experiment
+            from fricctl.experiment.run import DesignError, run_experiment
 
             try:
                 r = run_experiment(cfg)
@@ -699,7 +698,7 @@ class SweepOutcome:
 
 
 def _tasks(grid: Grid, todo: list[int], chunk: int, opts: dict) -> list[dict]:
-    from .batch import NotBatchable, batch_key
+    from fricctl.sim.batch import NotBatchable, batch_key
 
     groups: dict = {}
     singles = []
@@ -1082,10 +1081,10 @@ def _doa(grid: Grid, rows, st) -> dict:
 
 def write_sweep(out: Path, grid: Grid, results: dict, fingerprint: str, study: dict, *, save_trajectories: bool,
                 complete: bool) -> Path:
-    """Write the whole sweep file atomically (fricctl.store.atomic_h5)."""
+    """Write the whole sweep file atomically (fricctl.io.store.atomic_h5)."""
     import h5py
 
-    from .store import atomic_h5, provenance, write_attrs
+    from fricctl.io.store import atomic_h5, provenance, write_attrs
 
     sw = grid.sweep
     sweep_text = yaml.safe_dump(sw.to_mapping(), sort_keys=False, allow_unicode=True)
@@ -1195,7 +1194,7 @@ def load_table(path: str | Path):
     """
     import pandas as pd
 
-    from .store import open_result
+    from fricctl.io.store import open_result
 
     with open_result(path, expect="sweep") as f:
         t = f["table"]

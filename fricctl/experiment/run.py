@@ -12,13 +12,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import friction as fr
-from .closedloop import ClosedLoop, OpenLoop, StateFeedback
-from .config import BlockPlant, CartPolePlant, Config, resolved_yaml
-from .design.lqr import lqr
-from .design.models import DesignModel, cartpole_design_model
-from .metrics import compute_metrics
-from .simulate import SimResult, SolverOptions, simulate
+import fricctl.physics.friction as fr
+from fricctl.sim.loop import ClosedLoop, OpenLoop, StateFeedback
+from fricctl.experiment.config import BlockPlant, CartPolePlant, Config, resolved_yaml
+from fricctl.design.lqr import lqr
+from fricctl.design.models import DesignModel, cartpole_design_model
+from fricctl.analysis.metrics import compute_metrics
+from fricctl.sim.scipy_engine import SimResult, SolverOptions, simulate
 
 
 class DesignError(Exception):
@@ -92,7 +92,7 @@ def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
         attrs["design_time"] = time.perf_counter() - t0
         pol_obj = None
     else:
-        from .noc import design as noc_design
+        from fricctl.design.noc import design as noc_design
 
         try:
             pol_obj = noc_design(dm.f, dm.states, dm.inputs, Q, R, c.order)
@@ -205,7 +205,7 @@ def run_experiment(cfg: Config) -> RunResult:
     ctrl, info = build_controller(cfg)
     extra: dict = {}
     if cfg.compensator.kind == "aad":
-        from .compensate import run_with_aad
+        from fricctl.control.aad import run_with_aad
 
         loop, sim, U, extra = run_with_aad(cfg, ctrl, info)
     else:

@@ -9,7 +9,7 @@ from typing import List, Optional
 
 import typer
 
-from .cli import UserError, app
+from fricctl.cli import UserError, app
 
 
 @app.command()
@@ -36,7 +36,7 @@ def sweep(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar; print only the output path"),
 ):
     """Run a parameter sweep / robustness grid / domain-of-attraction map (resumable)."""
-    from .sweep import SweepInterrupted, SweepOptions, load_sweep, run_sweep, summary_lines
+    from fricctl.sweep import SweepInterrupted, SweepOptions, load_sweep, run_sweep, summary_lines
 
     if workers < 0:
         raise UserError(f"--workers {workers}: must be ≥ 0 (0 or 1 runs in this process)")

@@ -24,7 +24,7 @@ Figures
   (θ0, ω0), one panel per controller.
 
 Reading is defensive: a dataset that does not exist is skipped, never an error. A file that is
-not a readable fricctl result raises :class:`fricctl.store.ResultFileError` (one line, exit 2)
+not a readable fricctl result raises :class:`fricctl.io.store.ResultFileError` (one line, exit 2)
 when it was named explicitly; inside a folder it is listed as skipped in the report.
 """
 
@@ -44,8 +44,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import __version__
-from .store import ResultFileError, open_result, read_attrs
+from fricctl import __version__
+from fricctl.io.store import ResultFileError, open_result, read_attrs
 
 # --------------------------------------------------------------------------------------------
 # table columns
@@ -306,7 +306,7 @@ def _ds(f, path, default=None):
 
 
 def load_run(f, path: Path) -> RunData:
-    """Read a run file opened with :func:`fricctl.store.open_result`."""
+    """Read a run file opened with :func:`fricctl.io.store.open_result`."""
     attrs = read_attrs(f)
     name = str(attrs.get("name") or path.stem)
     text = _decode(_ds(f, "config", b""))
@@ -352,7 +352,7 @@ def load_sweep(f, path: Path) -> SweepData:
     attrs = {k: _decode(v) for k, v in read_attrs(f).items()}
     table = None
     try:
-        from .sweep import load_table  # written by another module; optional
+        from fricctl.sweep import load_table  # written by another module; optional
     except ImportError:
         load_table = None
     if load_table is not None:
@@ -807,7 +807,7 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
 
 def claim_figures(runs, fig_dir: Path) -> list:
     """Side-by-side runs that a claim compares across figure groups (claims (b) and (e))."""
-    from .claims import comparison_runs
+    from fricctl.analysis.claims import comparison_runs
 
     out = []
     for key, title, rs in comparison_runs(runs):
@@ -1204,7 +1204,7 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
     -------
     Report
     """
-    from .claims import evaluate_claims
+    from fricctl.analysis.claims import evaluate_claims
 
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():

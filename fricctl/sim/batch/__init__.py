@@ -2,7 +2,7 @@ r"""Vectorised fixed-step integrator: many cart-pole closed loops advanced at on
 
 Used by sweeps (``fricctl.sweep``) for grids of initial conditions and parameter sets. Every
 array carries the batch along its last axis; the physics is the *same* code the single-run
-path uses — :func:`fricctl.plant.cartpole_accel` and the functions of :mod:`fricctl.friction`
+path uses — :func:`fricctl.physics.plant.cartpole_accel` and the functions of :mod:`fricctl.physics.friction`
 evaluated elementwise on numpy arrays (parameter dataclasses whose fields are arrays of the batch
 size). Nothing is re-derived here.
 
@@ -48,15 +48,15 @@ parallel threads, by an adaptive Dormand–Prince 5(4) pair (RMS error per step 
 atol + rtol·|x|). For hard friction the
 same stick/slip modes are used, with each event (s·v = 0 in slip, |F_st| = F_break in stick) located
 to ~1e-10 of the step by the Illinois method on the DP5 step length, and the mode re-resolved by the
-rule above — the event-driven scheme of ``fricctl.simulate``, compiled. Steps are at most
+rule above — the event-driven scheme of ``fricctl.sim.scipy_engine``, compiled. Steps are at most
 ``simulation.max_step`` (default :data:`MAX_STEP`) long; the save grid is filled from the
 Dormand–Prince continuous extension (4th order), as scipy's dense output does. The compiled vector fields
-are generated from fricctl.plant / fricctl.friction over sympy (no equation is re-typed here) and
+are generated from fricctl.physics.plant / fricctl.physics.friction over sympy (no equation is re-typed here) and
 cached on disk (``~/.cache/fricctl/kernels``, ``$FRICCTL_CACHE``); the first use of a structure
 compiles for 10–40 s, later processes load it in about a second.
 
 Divergence (|θ| or |p| beyond the configured bounds) and non-finite values stop the row with a
-status, exactly like the single-run path (``fricctl.simulate``), which this integrator is tested
+status, exactly like the single-run path (``fricctl.sim.scipy_engine``), which this integrator is tested
 against (``tests/test_batch.py``: max |p| and |θ| deviation on the save grid, per friction model).
 """
 
@@ -70,10 +70,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import friction as fr
-from .config import CartPolePlant, Config
-from .plant import CartPoleParams, cartpole_accel
-from .simulate import SimResult
+import fricctl.physics.friction as fr
+from fricctl.experiment.config import CartPolePlant, Config
+from fricctl.physics.plant import CartPoleParams, cartpole_accel
+from fricctl.sim.scipy_engine import SimResult
 
 #: Largest step of the adaptive (numba) engine unless simulation.max_step is set (s).
 MAX_STEP = 0.1
@@ -134,7 +134,7 @@ _DESIGN_CACHE: dict = {}
 
 def design_for(cfg: Config):
     """``build_controller`` memoised on the design-relevant part of the config."""
-    from .experiments import build_controller
+    from fricctl.experiment.run import build_controller
 
     k = _design_key(cfg)
     if k not in _DESIGN_CACHE:
@@ -331,7 +331,7 @@ class BatchResult:
     engine: str = "numpy"
 
     def sim_result(self, b: int) -> SimResult:
-        """Row b as a :class:`fricctl.simulate.SimResult` (same conventions as the scipy path)."""
+        """Row b as a :class:`fricctl.sim.scipy_engine.SimResult` (same conventions as the scipy path)."""
         ok = np.isfinite(self.x[b, :, 0])
         tt, xx, ss, uu = self.t[ok], self.x[b, ok], self.stuck[b, ok], self.u[b, ok]
         st = self.status[b]
@@ -544,8 +544,8 @@ class BatchRun:
 def run_batch_metrics(cfgs: list[Config], step: float | None = None, engine: str = "auto", **kw
                       ) -> tuple[list[BatchRun], BatchResult]:
     """Integrate a batch (``run_batch(cfgs, step, engine=engine, **kw)``) and compute each row's
-    metrics with :func:`fricctl.experiments.metrics_for`."""
-    from .experiments import metrics_for
+    metrics with :func:`fricctl.experiment.run.metrics_for`."""
+    from fricctl.experiment.run import metrics_for
 
     res = run_batch(cfgs, step, engine=engine, **kw)
     out = []
@@ -553,7 +553,7 @@ def run_batch_metrics(cfgs: list[Config], step: float | None = None, engine: str
         sim, u = res.sim_result(b)
         info = res.loop.infos[b]
         if info is None:
-            from .experiments import ControllerInfo
+            from fricctl.experiment.run import ControllerInfo
 
             info = ControllerInfo("none")
         met = metrics_for(cfg, sim, np.nan_to_num(u), info)
@@ -564,7 +564,7 @@ def run_batch_metrics(cfgs: list[Config], step: float | None = None, engine: str
 # --------------------------------------------------------------------------- numba engine
 #
 # For smooth friction the per-row RK4 loop is compiled with numba. The compiled vector field is
-# *generated* from the same fricctl.plant / fricctl.friction functions evaluated over sympy
+# *generated* from the same fricctl.physics.plant / fricctl.physics.friction functions evaluated over sympy
 # symbols (parameters symbolic too), then printed as Python source and jitted — so the physics
 # still has a single definition. Hard (set-valued) friction uses the numpy engine above.
 
@@ -815,7 +815,7 @@ def integrate(X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
 
 def _generated_hard_source(model: str) -> str:
     """Python source of ``accel(th, om, u, F, P, out)`` and ``level(v, P)`` (hard friction), generated
-    from fricctl.plant.cartpole_accel and fricctl.friction.stribeck_level over sympy."""
+    from fricctl.physics.plant.cartpole_accel and fricctl.physics.friction.stribeck_level over sympy."""
     import sympy as sp
     from sympy.printing.pycode import pycode
 

@@ -5,7 +5,7 @@ The full simulated state is ``X = [plant | controller | compensator]``:
 * plant: cart-pole [p, θ, v, ω] (+ z for LuGre), or block [x, v] (+ z);
 * controller: the LuGre observer state ẑ when the design model feeds back z with
   ``z_source = observer`` (DESIGN.md §4: ẑ' = v − |v| ẑ / g(v) − k e, e = p − p_ref);
-* compensator: e.g. the AAD's parameters θ and observer filter (``fricctl.compensate``).
+* compensator: e.g. the AAD's parameters θ and observer filter (``fricctl.control.aad``).
 
 ``rhs(t, X, F)`` takes the friction force as an argument so the simulator can impose the stick
 force or the slip force of a set-valued model; for smooth models ``friction_force(t, X)`` gives F.
@@ -18,9 +18,9 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from . import friction as fr
-from .plant import BlockParams, CartPoleParams, block_accel, cartpole_accel
-from .simulate import SetValuedFriction, SmoothFriction
+import fricctl.physics.friction as fr
+from fricctl.physics.plant import BlockParams, CartPoleParams, block_accel, cartpole_accel
+from fricctl.sim.scipy_engine import SetValuedFriction, SmoothFriction
 
 
 class Compensator(Protocol):

@@ -1,6 +1,6 @@
 """Plants: the cart with pendulum (SIPC) and a 1-DOF block on a track.
 
-The equations are written once, over an ``ops`` namespace (``fricctl.friction.NUMPY`` or
+The equations are written once, over an ``ops`` namespace (``fricctl.physics.friction.NUMPY`` or
 ``SYMPY``), so the simulator and the symbolic design model share them.
 
 Cart-pole (DESIGN.md §2), state x = [p, θ, v, ω] (+ z for LuGre), input u (N), friction F (N)::
@@ -12,7 +12,7 @@ Cart-pole (DESIGN.md §2), state x = [p, θ, v, ω] (+ z for LuGre), input u (N)
     p̈ = ((J+ml²) a − m l cos θ · b) / D,   θ̈ = ((M+m) b − m l cos θ · a) / D
 
 Both accelerations are affine in F, and ∂p̈/∂F = −(J+ml²)/D < 0: the simulator uses that to
-compute the force that holds a stuck cart (``fricctl.simulate``).
+compute the force that holds a stuck cart (``fricctl.sim.scipy_engine``).
 
 Block (mass on a track, optional spring whose far end moves at ``spring_velocity``)::
 
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .friction import NUMPY
+from fricctl.physics.friction import NUMPY
 
 #: Default pole inertia: a uniform rod of length 0.6413 m about its centre, J = m L²/12.
 QUANSER_ROD_LENGTH = 0.6413

@@ -72,8 +72,8 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import least_squares
 
-from . import friction as fr
-from .plant import CartPoleParams
+import fricctl.physics.friction as fr
+from fricctl.physics.plant import CartPoleParams
 
 ORACLE_LABEL = "oracle (idealised: reads the simulator's friction force)"
 OBSERVER_LABEL = "observer"
@@ -277,7 +277,7 @@ def design_friction(info, plant_friction: fr.FrictionParams, smoothing: fr.Smoot
 
 @dataclass
 class AADBlock:
-    """AAD compensator block (``Compensator`` protocol of ``fricctl.closedloop``).
+    """AAD compensator block (``Compensator`` protocol of ``fricctl.sim.loop``).
 
     States ``xs = [α_11, α_12, …, α_N1, α_N2, P̂]``: the 2N adaptive parameters and the momentum
     observer's P̂ (always simulated; used for the adaptation only with ``source='observer'``).
@@ -431,7 +431,7 @@ class DisturbedLoop:
 
 def make_block(cfg, info, omegas, gamma, source=None, bias="none") -> AADBlock:
     """AADBlock for ``cfg`` (design parameters, F_design, P(0) from the initial state)."""
-    from .experiments import design_params
+    from fricctl.experiment.run import design_params
 
     comp = cfg.compensator
     fp = cfg.plant.friction.to_params()
@@ -445,7 +445,7 @@ def make_block(cfg, info, omegas, gamma, source=None, bias="none") -> AADBlock:
 
 
 def _simulate(cfg, ctrl, block, t_final, disturbance):
-    from .experiments import build_loop, simulate_loop
+    from fricctl.experiment.run import build_loop, simulate_loop
 
     loop = build_loop(cfg, ctrl, block)
     if disturbance is not None:
@@ -548,7 +548,7 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
         The compensated loop, its SimResult and control samples, and ``{"aad": {...}}`` with
         datasets, attrs, metrics (``before_*``/``after_*``) and the printed before/after table.
     """
-    from .experiments import DesignError, metrics_for
+    from fricctl.experiment.run import DesignError, metrics_for
 
     comp = cfg.compensator
     t_wall = time.perf_counter()

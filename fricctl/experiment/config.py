@@ -17,8 +17,8 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from . import friction as fr
-from .plant import QUANSER_ROD_LENGTH, BlockParams, CartPoleParams
+import fricctl.physics.friction as fr
+from fricctl.physics.plant import QUANSER_ROD_LENGTH, BlockParams, CartPoleParams
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -638,7 +638,7 @@ def config_reference_markdown() -> str:
     def tname(ann) -> str:
         s = str(ann).replace("typing.", "")
         s = s.replace("<class '", "").replace("'>", "")
-        s = s.replace("fricctl.config.", "")
+        s = s.replace("fricctl.experiment.config.", "")
         if "Annotated[" in s:  # drop pydantic constraint metadata: keep the base type
             base = s.split("Annotated[", 1)[1].split(",", 1)[0]
             s = f"{base} or None" if s.startswith("Optional") else base
