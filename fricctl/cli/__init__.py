@@ -7,6 +7,7 @@ solver failure) are not errors: they are written to the result with their status
 
 from __future__ import annotations
 
+from fricctl.errors import UserError, Interrupted  # noqa: F401  (re-exported)
 import json
 import os
 import signal
@@ -29,14 +30,6 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     help="Batch experiments on friction compensation for a stabilised inverted pendulum on a cart.",
 )
-
-
-class UserError(Exception):
-    """Raised for any error that should be shown as one line with exit code 2."""
-
-
-class Interrupted(Exception):
-    """Ctrl-C/SIGTERM, with a command-specific line saying what was kept (exit 130)."""
 
 
 def fail(msg: str, code: int = 2):

@@ -8,6 +8,7 @@ runs. See docs/config.md for the reference.
 
 from __future__ import annotations
 
+from fricctl.errors import ConfigError  # noqa: F401  (re-exported)
 import copy
 import math
 from pathlib import Path
@@ -23,10 +24,6 @@ from fricctl.physics.plant import QUANSER_ROD_LENGTH, BlockParams, CartPoleParam
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
-
-
-class ConfigError(Exception):
-    """A config that cannot be used; ``str(err)`` is one line naming file, field and problem."""
 
 
 class _Model(BaseModel):

@@ -7,6 +7,7 @@ raises for a numerical outcome: divergence, solver failure or a timeout is recor
 
 from __future__ import annotations
 
+from fricctl.errors import DesignError  # noqa: F401  (re-exported)
 import time
 from dataclasses import dataclass, field, replace
 
@@ -19,10 +20,6 @@ from fricctl.design.lqr import lqr
 from fricctl.design.models import DesignModel, cartpole_design_model
 from fricctl.analysis.metrics import compute_metrics
 from fricctl.sim.scipy_engine import SimResult, SolverOptions, simulate
-
-
-class DesignError(Exception):
-    """The controller cannot be designed (e.g. no stabilising Riccati solution)."""
 
 
 @dataclass

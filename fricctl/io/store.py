@@ -23,6 +23,7 @@ half-written file under the final name.
 
 from __future__ import annotations
 
+from fricctl.errors import ResultFileError  # noqa: F401  (re-exported)
 import datetime as _dt
 import glob
 import hashlib
@@ -36,10 +37,6 @@ import h5py
 import numpy as np
 
 from fricctl import LAYOUT_VERSION, __version__
-
-
-class ResultFileError(Exception):
-    """A result file that is missing, truncated, foreign or of an incompatible layout."""
 
 
 def package_versions() -> dict:

@@ -75,6 +75,7 @@ such as ``theta0``/``omega0``, ``a``/``eps`` and ``controller``/``label`` for re
 
 from __future__ import annotations
 
+from fricctl.errors import SweepError, Interrupted  # noqa: F401  (re-exported)
 import hashlib
 import json
 import math
@@ -97,10 +98,6 @@ SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip"
 MAX_POINTS = 200_000
 FAILED_STATUSES = {"error", "design_error", "failed", "nonfinite", "timeout", "event_budget"}
 TRAJ_COLS = 4
-
-
-class SweepError(ConfigError):
-    """A sweep definition that cannot be used (one line, exit 2)."""
 
 
 # =========================================================================== definition
@@ -862,7 +859,9 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
     return outcome
 
 
-class SweepInterrupted(Exception):
+class SweepInterrupted(Interrupted):
+    """A sweep stopped by Ctrl-C/SIGTERM; ``outcome`` says what was finished (and kept)."""
+
     def __init__(self, outcome: SweepOutcome):
         super().__init__("interrupted")
         self.outcome = outcome

@@ -62,6 +62,7 @@ against (``tests/test_batch.py``: max |p| and |θ| deviation on the save grid, p
 
 from __future__ import annotations
 
+from fricctl.errors import NotBatchable  # noqa: F401  (re-exported)
 import hashlib
 import json
 import math
@@ -80,10 +81,6 @@ MAX_STEP = 0.1
 
 #: Default RK4 step (s) per plant friction model.
 DEFAULT_STEP = {"none": 2e-3, "viscous": 2e-3, "coulomb": 1e-3, "exponential": 1e-3, "lugre": 1e-3}
-
-
-class NotBatchable(Exception):
-    """This config needs the single-run path (compensator, open loop, block plant, ...)."""
 
 
 # --------------------------------------------------------------------------- grouping
