@@ -40,7 +40,7 @@ FV, FC, FS, VS, S0, S1 = 3.0, 0.431, 0.844, 0.105, 121.0, 70.0
 
 
 def _cartpole_own(lugre: bool, eps: float = 1e-4):
-    """Cart-pole of DESIGN.md §2 (frictionless), or with the smoothed LuGre state z (§3-4)."""
+    """Cart-pole of docs/physics.md § Plant (frictionless), or with the smoothed LuGre state z (§3-4)."""
     p, th, v, om, z, u = sp.symbols("p theta v omega z u", real=True)
     states = [p, th, v, om]
     extra = []
@@ -69,8 +69,8 @@ def cartpole(lugre: bool):
         else:
             dm = models.cartpole_design_model()
         return list(dm.f), list(dm.states), list(dm.inputs), "fricctl.design.models"
-    except Exception:  # noqa: BLE001 - fall back to the equations of DESIGN.md
-        return (*_cartpole_own(lugre), "benchmark's own (DESIGN.md §2-4)")
+    except Exception:  # noqa: BLE001 - fall back to the equations of docs/physics.md
+        return (*_cartpole_own(lugre), "benchmark's own (docs/physics.md § Plant-4)")
 
 
 def pendulum():

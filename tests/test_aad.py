@@ -1,4 +1,4 @@
-"""Adaptive anti-disturbance compensator (fricctl.control.aad, DESIGN.md §6, issue 4).
+"""Adaptive anti-disturbance compensator (fricctl.control.aad, docs/physics.md § AAD compensator, issue 4).
 
 Physics/maths checked here:
 

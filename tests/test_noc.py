@@ -38,7 +38,7 @@ def _series_coeffs(expr, syms, degree):
 
 
 def _cartpole(M=0.57, m=0.23, l=0.3302, J=None, g=9.81, Fv=0.0):
-    """4-state cart-pole of DESIGN.md §2 (state p, θ, v, ω), friction F = Fv v."""
+    """4-state cart-pole of docs/physics.md § Plant (state p, θ, v, ω), friction F = Fv v."""
     J = m * 0.6413**2 / 12 if J is None else J
     p, th, v, om, uu = sp.symbols("p theta v omega u", real=True)
     D = (M + m) * (J + m * l**2) - (m * l * sp.cos(th)) ** 2
@@ -50,7 +50,7 @@ def _cartpole(M=0.57, m=0.23, l=0.3302, J=None, g=9.81, Fv=0.0):
 
 
 def _lugre_cartpole(eps=1e-4):
-    """5-state cart-pole with the smoothed LuGre bristle state z (DESIGN.md §3-4, Table 1)."""
+    """5-state cart-pole with the smoothed LuGre bristle state z (docs/physics.md § Friction-4, Table 1)."""
     f, xs, us = _cartpole()
     p, th, v, om = xs
     z = sp.Symbol("z", real=True)

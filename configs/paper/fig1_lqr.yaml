@@ -1,4 +1,4 @@
-# Mirrors the seed's Fig. 1 (NOC vs LQR, frictionless, θ0 = 0.5232 rad). Plant defaults: Quanser IP02 + long pendulum (DESIGN.md §2, an assumption).
+# Mirrors the seed's Fig. 1 (NOC vs LQR, frictionless, θ0 = 0.5232 rad). Plant defaults: Quanser IP02 + long pendulum (docs/physics.md § Plant, an assumption).
 name: fig1_lqr
 description: lqr on the frictionless cart-pole from theta0 = 0.5232 rad
 plant:

@@ -1,4 +1,4 @@
-# Mirrors the seed's Fig. 2 (LQR with friction, θ0 = 0.2325 rad). Plant defaults: Quanser IP02 + long pendulum (DESIGN.md §2, an assumption).
+# Mirrors the seed's Fig. 2 (LQR with friction, θ0 = 0.2325 rad). Plant defaults: Quanser IP02 + long pendulum (docs/physics.md § Plant, an assumption).
 name: fig2_lqr_none
 description: LQR designed on the viscous model (only the known linear friction), none plant, theta0 = 0.2325 rad
 plant:

@@ -1,4 +1,4 @@
-# Mirrors the seed's Fig. 3 (NOC with friction, θ0 = 0.4235 rad). Plant defaults: Quanser IP02 + long pendulum (DESIGN.md §2, an assumption).
+# Mirrors the seed's Fig. 3 (NOC with friction, θ0 = 0.4235 rad). Plant defaults: Quanser IP02 + long pendulum (docs/physics.md § Plant, an assumption).
 name: fig3_noc_exponential
 description: NOC (order 5) designed on the viscous model, exponential plant, theta0 = 0.4235 rad
 plant:

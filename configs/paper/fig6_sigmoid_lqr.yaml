@@ -1,4 +1,4 @@
-# Mirrors the seed's Fig. 6a (augmented design, sigmoid sign, θ0 = 0.08 rad). Plant defaults: Quanser IP02 + long pendulum (DESIGN.md §2, an assumption).
+# Mirrors the seed's Fig. 6a (augmented design, sigmoid sign, θ0 = 0.08 rad). Plant defaults: Quanser IP02 + long pendulum (docs/physics.md § Plant, an assumption).
 # The static friction model of the figure is taken as Coulomb + viscous (Da Vinci); the plant
 # keeps the hard sign (event-driven stick/slip), only the design model is smoothed.
 name: fig6_sigmoid_lqr

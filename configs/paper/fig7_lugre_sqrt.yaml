@@ -1,4 +1,4 @@
-# Mirrors the seed's Fig. 7 (augmented LuGre design with |v| ~ sqrt(v²+ε), θ0 = 0.27 rad). Plant defaults: Quanser IP02 + long pendulum (DESIGN.md §2, an assumption).
+# Mirrors the seed's Fig. 7 (augmented LuGre design with |v| ~ sqrt(v²+ε), θ0 = 0.27 rad). Plant defaults: Quanser IP02 + long pendulum (docs/physics.md § Plant, an assumption).
 # z (bristle deflection) is a fifth design state. It cannot be measured: by default the controller
 # feeds back the LuGre observer's estimate (z_source: observer); z_source: oracle reads the simulator.
 name: fig7_lugre_sqrt

@@ -1,4 +1,4 @@
-"""Metrics shared by run, sweep and report (DESIGN.md §7).
+"""Metrics shared by run, sweep and report (docs/physics.md § Metrics).
 
 All integrals use the trapezoidal rule on the stored time grid. "Tail" is the last
 ``tail_fraction`` of the horizon.

@@ -235,7 +235,7 @@ def reproduce(
                     f"{'; '.join(overrides_quick)} (limit-cycle metrics use the last quarter of the horizon, so "
                     "they are less precise than in the full run)")
         notes.append(msg + ".")
-    notes.append("Plant parameters are those of a Quanser IP02 teaching rig (DESIGN.md §2), an assumption: "
+    notes.append("Plant parameters are those of a Quanser IP02 teaching rig (docs/physics.md § Plant), an assumption: "
                  "the seed's own cart-pole numbers are not available, so numbers are not expected to match the "
                  "seed's figures; the claims are checked qualitatively with the criteria stated.")
     if sweep_items and sweep_mod is None:

@@ -1,4 +1,4 @@
-"""Adaptive anti-disturbance (AAD) friction compensator (DESIGN.md §6, seed eqs. 13–18).
+"""Adaptive anti-disturbance (AAD) friction compensator (docs/physics.md § AAD compensator, seed eqs. 13–18).
 
 The friction the controller's design model does not contain is treated as a residual
 disturbance force ``d`` acting on the cart like friction (it enters the cart equation as −d)::

@@ -13,7 +13,7 @@ def lqr(A, B, Q, R):
 
         AᵀP + PA − P B R⁻¹ Bᵀ P + Q = 0,
 
-    and the optimal feedback is **u = K x with K = −R⁻¹ BᵀP** (DESIGN.md §5 sign convention;
+    and the optimal feedback is **u = K x with K = −R⁻¹ BᵀP** (docs/physics.md § Controllers sign convention;
     python-control's ``lqr`` returns the negative, for u = −Kx). E are the eigenvalues of A + BK.
 
     Raises

@@ -34,7 +34,7 @@ class _Model(BaseModel):
 
 
 class SmoothingConfig(_Model):
-    """Smooth approximations of sign and |·| (DESIGN.md §4)."""
+    """Smooth approximations of sign and |·| (docs/physics.md § Smooth approximations)."""
 
     sign: Literal["exact", "sigmoid", "dirac"] = "exact"
     a: PositiveFloat = Field(100.0, description="sigmoid: tanh(a v/2), sharper as a→∞; dirac: erf(v/a), sharper as a→0")
@@ -93,7 +93,7 @@ class CartPoleInitial(_Model):
 
 
 class CartPolePlant(_Model):
-    """Cart with inverted pendulum (DESIGN.md §2); defaults: Quanser IP02 + long pendulum."""
+    """Cart with inverted pendulum (docs/physics.md § Plant); defaults: Quanser IP02 + long pendulum."""
 
     kind: Literal["cartpole"] = "cartpole"
     M: PositiveFloat = 0.57
@@ -271,7 +271,7 @@ class NoCompensator(_Model):
 
 
 class AADCompensator(_Model):
-    """Adaptive anti-disturbance compensator (DESIGN.md §6)."""
+    """Adaptive anti-disturbance compensator (docs/physics.md § AAD compensator)."""
 
     kind: Literal["aad"] = "aad"
     source: Literal["observer", "oracle"] = Field("observer", description="where d comes from")

@@ -4,7 +4,7 @@ Every function here takes an ``ops`` namespace (:data:`NUMPY` or :data:`SYMPY`) 
 expression builds the float arrays the simulator integrates and the sympy expressions the
 controllers are designed from (``tests/test_friction.py`` checks that the two agree).
 
-Models (DESIGN.md §3, seed equations 1–5), with v the sliding velocity and F the force of the
+Models (docs/physics.md § Friction, seed equations 1–5), with v the sliding velocity and F the force of the
 track on the body (it opposes motion):
 
 * ``none``:        F = 0
@@ -14,7 +14,7 @@ track on the body (it opposes motion):
 * ``lugre``:       F = σ0 z + σ1 ż + σ2 v,  ż = v − |v| z / g(v),
                    g(v) = (F_c + (F_s − F_c) e^{−(v/v_s)²}) / σ0
 
-Smooth approximations (DESIGN.md §4, seed equations 19–21):
+Smooth approximations (docs/physics.md § Smooth approximations, seed equations 19–21):
 
 * ``sigmoid(a)``:  sign(x) ≈ (1 − e^{−ax})/(1 + e^{−ax}) = tanh(a x / 2)     (sharper as a → ∞)
 * ``dirac(a)``:    sign(x) ≈ erf(x / a), the integral of 2 δ_a, δ_a(x) = e^{−(x/a)²}/(a √π)
@@ -100,7 +100,7 @@ EXACT = Smoothing()
 
 @dataclass(frozen=True)
 class FrictionParams:
-    """Friction parameters; defaults are Table 1 of DESIGN.md §3.
+    """Friction parameters; defaults are Table 1 of docs/physics.md § Friction.
 
     ``F_v`` is both the viscous coefficient of the static models and σ2 of LuGre.
     """

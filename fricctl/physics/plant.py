@@ -3,7 +3,7 @@
 The equations are written once, over an ``ops`` namespace (``fricctl.physics.friction.NUMPY`` or
 ``SYMPY``), so the simulator and the symbolic design model share them.
 
-Cart-pole (DESIGN.md §2), state x = [p, θ, v, ω] (+ z for LuGre), input u (N), friction F (N)::
+Cart-pole (docs/physics.md § Plant), state x = [p, θ, v, ω] (+ z for LuGre), input u (N), friction F (N)::
 
     (M + m) p̈ + m l (θ̈ cos θ − θ̇² sin θ) = u − F
     (J + m l²) θ̈ + m l p̈ cos θ − m g l sin θ = −b_p θ̇
@@ -32,7 +32,7 @@ QUANSER_ROD_LENGTH = 0.6413
 @dataclass(frozen=True)
 class CartPoleParams:
     """Cart-pole parameters. Defaults: Quanser IP02 cart with the long pendulum (an assumption:
-    the seed's own numbers are in a reference that is not available; DESIGN.md §2)."""
+    the seed's own numbers are in a reference that is not available; docs/physics.md § Plant)."""
 
     M: float = 0.57  # cart mass (kg)
     m: float = 0.230  # pole mass (kg)

@@ -3,7 +3,7 @@
 ``build_report(paths, out_dir)`` reads run and sweep result files (files or folders of them),
 and writes into ``out_dir``::
 
-    summary.csv, summary.md          one row per run (description + DESIGN.md §7 metrics)
+    summary.csv, summary.md          one row per run (description + docs/physics.md § Metrics metrics)
     claims.csv                       the seed's claims with verdict and deciding number
     figures/<name>.png, .svg         every figure in both formats
     report.md                        tables + figures (relative links to figures/)
@@ -64,7 +64,7 @@ DESCRIPTION_COLUMNS = [
     ("theta0", "θ0 [rad]"),
 ]
 
-#: Metric columns (DESIGN.md §7), (key, header, format).
+#: Metric columns (docs/physics.md § Metrics), (key, header, format).
 METRIC_COLUMNS = [
     ("status", "status", "{}"),
     ("stabilized", "stabilized", "{}"),
@@ -1255,7 +1255,7 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
         echo("Summary: runs")
         echo(text_table(headers[:nd], [r[:nd] for r in rows]))
         echo("")
-        echo("Summary: metrics (DESIGN.md §7; units and full headers in summary.md)")
+        echo("Summary: metrics (docs/physics.md § Metrics; units and full headers in summary.md)")
         echo(text_table(["run"] + [TERMINAL_HEADERS.get(k, k) for k in keys[nd:]], [[r[0]] + r[nd:] for r in rows]))
         for p, why in col.skipped:
             echo(f"skipped {p}: {why}")
@@ -1286,7 +1286,7 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
         b.append(("h2", "Files skipped"))
         b.append(("table", ["file", "reason"], [[str(p), str(w)] for p, w in col.skipped]))
     b.append(("h2", "Summary of runs"))
-    b.append(("p", "One row per run. Metrics as defined in DESIGN.md §7: energy of the error signal "
+    b.append(("p", "One row per run. Metrics as defined in docs/physics.md § Metrics: energy of the error signal "
                    "∫(p_ref−p)² dt and ∫θ² dt, cost J over the horizon, control energy ∫u² dt, steady-state "
                    "error (mean of p_ref − p over the tail), limit-cycle half peak-to-peak amplitude of p and θ "
                    "and dominant frequency over the tail, and 'stabilized'. Also in summary.csv."))

@@ -4,7 +4,7 @@ The full simulated state is ``X = [plant | controller | compensator]``:
 
 * plant: cart-pole [p, θ, v, ω] (+ z for LuGre), or block [x, v] (+ z);
 * controller: the LuGre observer state ẑ when the design model feeds back z with
-  ``z_source = observer`` (DESIGN.md §4: ẑ' = v − |v| ẑ / g(v) − k e, e = p − p_ref);
+  ``z_source = observer`` (docs/physics.md § Smooth approximations: ẑ' = v − |v| ẑ / g(v) − k e, e = p − p_ref);
 * compensator: e.g. the AAD's parameters θ and observer filter (``fricctl.control.aad``).
 
 ``rhs(t, X, F)`` takes the friction force as an argument so the simulator can impose the stick
