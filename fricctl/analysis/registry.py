@@ -75,6 +75,8 @@ def header(key: str) -> str:
 
 def fmt(value, spec: str = "{:.4g}") -> str:
     """A metric value as text: numbers by ``spec``, anything else (bool, str, None) as str."""
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return str(value)
     try:
         return spec.format(value)
     except (ValueError, TypeError):
