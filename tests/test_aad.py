@@ -28,8 +28,8 @@ from fricctl.control.aad import (
     identify,
     parabolic_peak,
     pick_peaks,
-    run_with_aad,
 )
+from fricctl.experiment.aad import make_block, run_with_aad
 from fricctl.experiment.config import load_config, validate
 from fricctl.experiment.run import DesignError, build_controller, build_loop, simulate_loop
 from fricctl.physics.plant import CartPoleParams
@@ -172,7 +172,6 @@ def _observer_run(d, lam, T=3.0, theta0=0.1):
     cfg = validate({**cfg.model_dump(mode="json"), "plant": {**cfg.plant.model_dump(mode="json"),
                                                              "initial": {"theta": theta0, "v": 0.2, "omega": -0.3}}})
     ctrl, info = build_controller(cfg)
-    from fricctl.control.aad import make_block
 
     blk = make_block(cfg, info, [], [])
     loop = DisturbedLoop(build_loop(cfg, ctrl, blk), d)

@@ -111,7 +111,8 @@ class ClosedLoop:
     compensator: Compensator | None = None
     u_max: float | None = None
     plant_names: tuple[str, ...] = ()
-    _sl: dict = field(default_factory=dict)
+    #: where each block's states sit in X: {"plant": slice, "controller": slice, "compensator": slice}
+    layout: dict = field(default_factory=dict)
 
     def __post_init__(self):
         base = ("p", "theta", "v", "omega") if self.kind == "cartpole" else ("x", "v")
@@ -121,7 +122,8 @@ class ClosedLoop:
         npl = len(base)
         nc = self.controller.n_states if self.controller is not None else 0
         ns = self.compensator.n_states if self.compensator is not None else 0
-        self._sl = {"p": slice(0, npl), "c": slice(npl, npl + nc), "s": slice(npl + nc, npl + nc + ns)}
+        self.layout = {"plant": slice(0, npl), "controller": slice(npl, npl + nc),
+                       "compensator": slice(npl + nc, npl + nc + ns)}
 
     # -- layout
     @property
@@ -130,8 +132,8 @@ class ClosedLoop:
 
     @property
     def names(self) -> tuple[str, ...]:
-        nc = self._sl["c"].stop - self._sl["c"].start
-        ns = self._sl["s"].stop - self._sl["s"].start
+        nc = self.layout["controller"].stop - self.layout["controller"].start
+        ns = self.layout["compensator"].stop - self.layout["compensator"].start
         comp_names = tuple(getattr(self.compensator, "state_names", [f"comp{i}" for i in range(ns)]))
         return self.plant_names + tuple(f"zhat{i}" if nc == 1 else f"ctrl{i}" for i in range(nc)) + comp_names
 
@@ -154,7 +156,7 @@ class ClosedLoop:
     # -- signals
     def control(self, t, X) -> tuple[float, float, float]:
         """(u applied, u of the controller, u of the compensator)."""
-        xp, xc, xs = X[self._sl["p"]], X[self._sl["c"]], X[self._sl["s"]]
+        xp, xc, xs = X[self.layout["plant"]], X[self.layout["controller"]], X[self.layout["compensator"]]
         uc = self.controller.output(t, xp, xc) if self.controller is not None else 0.0
         us = self.compensator.output(t, xp, xs) if self.compensator is not None else 0.0
         u = uc + us
@@ -163,7 +165,7 @@ class ClosedLoop:
         return u, uc, us
 
     def rhs(self, t, X, F) -> np.ndarray:
-        xp, xc, xs = X[self._sl["p"]], X[self._sl["c"]], X[self._sl["s"]]
+        xp, xc, xs = X[self.layout["plant"]], X[self.layout["controller"]], X[self.layout["compensator"]]
         u, _, _ = self.control(t, X)
         dX = np.empty_like(X)
         if self.kind == "cartpole":
@@ -177,9 +179,9 @@ class ClosedLoop:
         if self.friction.model == "lugre":
             dX[vi + (2 if self.kind == "cartpole" else 1)] = fr.lugre_zdot(xp[vi], xp[-1], self.friction)
         if self.controller is not None and self.controller.n_states:
-            dX[self._sl["c"]] = self.controller.derivative(t, xp, xc, u)
+            dX[self.layout["controller"]] = self.controller.derivative(t, xp, xc, u)
         if self.compensator is not None and self.compensator.n_states:
-            dX[self._sl["s"]] = self.compensator.derivative(t, xp, xs, u, F)
+            dX[self.layout["compensator"]] = self.compensator.derivative(t, xp, xs, u, F)
         return dX
 
     def friction_spec(self) -> SetValuedFriction | SmoothFriction:

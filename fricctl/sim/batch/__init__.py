@@ -131,7 +131,7 @@ _DESIGN_CACHE: dict = {}
 
 def design_for(cfg: Config):
     """``build_controller`` memoised on the design-relevant part of the config."""
-    from fricctl.experiment.run import build_controller
+    from fricctl.experiment.build import build_controller
 
     k = _design_key(cfg)
     if k not in _DESIGN_CACHE:
@@ -542,7 +542,7 @@ def run_batch_metrics(cfgs: list[Config], step: float | None = None, engine: str
                       ) -> tuple[list[BatchRun], BatchResult]:
     """Integrate a batch (``run_batch(cfgs, step, engine=engine, **kw)``) and compute each row's
     metrics with :func:`fricctl.experiment.run.metrics_for`."""
-    from fricctl.experiment.run import metrics_for
+    from fricctl.experiment.measure import metrics_for
 
     res = run_batch(cfgs, step, engine=engine, **kw)
     out = []
@@ -550,7 +550,7 @@ def run_batch_metrics(cfgs: list[Config], step: float | None = None, engine: str
         sim, u = res.sim_result(b)
         info = res.loop.infos[b]
         if info is None:
-            from fricctl.experiment.run import ControllerInfo
+            from fricctl.experiment.build import ControllerInfo
 
             info = ControllerInfo("none")
         met = metrics_for(cfg, sim, np.nan_to_num(u), info)
