@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fricctl.analysis.spectrum import hann_spectrum, parabolic_peak, strongest_bin
+
 LC_AMPLITUDE_FLOOR = 1e-6
 
 
@@ -31,25 +33,21 @@ def trapz(y, t):
 
 
 def dominant_frequency(t, y) -> tuple[float, np.ndarray, np.ndarray]:
-    """Dominant frequency (Hz) of y(t) on a uniform grid; returns (f, freqs, |Y|)."""
+    """Dominant frequency (Hz) of y(t) on a uniform grid; returns (f, freqs, |Y|).
+
+    f = (k + δ) Δf with k the strongest non-DC bin of the Hann spectrum and δ the log-parabola
+    vertex offset (:mod:`fricctl.analysis.spectrum`; k need not be a local maximum).
+    """
     t = np.asarray(t)
     y = np.asarray(y, dtype=float)
     if t.size < 8:
         return 0.0, np.zeros(0), np.zeros(0)
-    dt = float(np.median(np.diff(t)))
-    yy = (y - y.mean()) * np.hanning(y.size)
-    Y = np.abs(np.fft.rfft(yy))
-    f = np.fft.rfftfreq(y.size, dt)
+    # the median spacing: a run that ended between two grid points appends its last state off the grid
+    f, Y = hann_spectrum(t, y, dt=float(np.median(np.diff(t))))
     if Y.size < 3:
         return 0.0, f, Y
-    k = int(np.argmax(Y[1:]) + 1)
-    if 1 <= k < Y.size - 1 and Y[k - 1] > 0 and Y[k + 1] > 0 and Y[k] > 0:
-        a, b, c = np.log(Y[k - 1]), np.log(Y[k]), np.log(Y[k + 1])
-        den = a - 2 * b + c
-        delta = 0.5 * (a - c) / den if den != 0 else 0.0
-    else:
-        delta = 0.0
-    return float((k + delta) * (f[1] - f[0])), f, Y
+    k = strongest_bin(Y)
+    return float(parabolic_peak(Y, k, local_max=False) * (f[1] - f[0])), f, Y
 
 
 def compute_metrics(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, ball_theta=0.2,

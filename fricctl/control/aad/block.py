@@ -1,0 +1,198 @@
+"""The AAD compensator block: normalised-gradient adaptation and the momentum observer.
+
+See the package docstring (:mod:`fricctl.control.aad`) and docs/physics.md § AAD compensator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Callable
+
+import numpy as np
+
+import fricctl.physics.friction as fr
+from fricctl.errors import DesignError
+from fricctl.physics.plant import CartPoleParams
+
+ORACLE_LABEL = "oracle (idealised: reads the simulator's friction force)"
+OBSERVER_LABEL = "observer"
+
+
+def design_friction(info, plant_friction: fr.FrictionParams, smoothing: fr.Smoothing) -> Callable[[float], float]:
+    """F_design(v): the friction force the controller's design model already contains.
+
+    0 for ``nominal`` (or a frictionless plant), F_v v for ``viscous``, the smoothed static model
+    for an ``augmented`` Coulomb/Stribeck design. Augmented LuGre is refused (DesignError): its
+    friction depends on the design model's z state, not on measured signals alone.
+    """
+    dm = info.design_model
+    kind = dm.kind if dm is not None else "nominal"
+    if kind == "nominal" or plant_friction.model == "none":
+        return lambda v: 0.0
+    if kind == "viscous" or plant_friction.model == "viscous":
+        Fv = plant_friction.F_v
+        return lambda v: Fv * v
+    if plant_friction.model == "lugre":
+        raise DesignError("compensator: aad is not supported with an augmented LuGre design (its friction "
+                         "depends on the design model's z state); use controller.design.model viscous or nominal")
+    p = replace(plant_friction, smoothing=fr.Smoothing(sign=smoothing.sign, a=smoothing.a))
+    return lambda v: float(fr.static_friction(v, p))
+
+
+@dataclass
+class AADBlock:
+    """AAD compensator block (``Compensator`` protocol of ``fricctl.sim.loop``).
+
+    States ``xs = [α_11, α_12, …, α_N1, α_N2, P̂]``: the 2N adaptive parameters and the momentum
+    observer's P̂ (always simulated; used for the adaptation only with ``source='observer'``).
+
+    Parameters
+    ----------
+    omegas : array
+        ω_j (rad/s).
+    gamma : array
+        Diagonal of Γ (length 2N; a scalar is broadcast).
+    source : {"observer", "oracle"}
+    bandwidth : float
+        λ (rad/s) of the observer's low-pass ṙ = λ (d − r).
+    params : CartPoleParams
+        Design-model plant parameters (M, m, l) for the momentum P.
+    f_design : callable
+        F_design(v).
+    P0 : float
+        Momentum at t = 0 from the initial state, so that r(0) = 0.
+    """
+
+    omegas: np.ndarray
+    gamma: np.ndarray
+    source: str
+    bandwidth: float
+    params: CartPoleParams
+    f_design: Callable[[float], float]
+    P0: float = 0.0
+    theta0: np.ndarray | None = None
+    bias: str = "none"
+    _gain: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    _phase: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self):
+        self.omegas = np.asarray(self.omegas, dtype=float).reshape(-1)
+        if self.bias not in ("none", "estimate", "cancel"):
+            raise DesignError(f"compensator.bias: unknown {self.bias!r}")
+        n = 2 * self.omegas.size + (self.bias != "none")
+        g = np.asarray(self.gamma, dtype=float).reshape(-1)
+        if g.size == 1:
+            g = np.full(n, g[0])
+        elif g.size == n - 1 and self.bias != "none":
+            g = np.append(g, g.mean())  # bias gain: mean of the given diagonal
+        if g.size != n:
+            raise DesignError(f"compensator.gamma: expected a scalar or {n} values (2 per frequency"
+                             f"{', +1 for the bias' if self.bias != 'none' else ''}), got {g.size}")
+        self.gamma = g
+        lam = self.bandwidth
+        if self.source == "observer":
+            self._gain = 1.0 / np.sqrt(1.0 + (self.omegas / lam) ** 2)
+            self._phase = -np.arctan(self.omegas / lam)
+        else:
+            self._gain = np.ones(self.omegas.size)
+            self._phase = np.zeros(self.omegas.size)
+
+    # -- layout
+    @property
+    def n_theta(self) -> int:
+        return 2 * self.omegas.size
+
+    @property
+    def n_bias(self) -> int:
+        return 0 if self.bias == "none" else 1
+
+    @property
+    def n_states(self) -> int:
+        return self.n_theta + self.n_bias + 1
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        names = []
+        for j in range(self.omegas.size):
+            names += [f"aad_alpha{j + 1}_1", f"aad_alpha{j + 1}_2"]
+        if self.n_bias:
+            names.append("aad_bias")
+        return tuple(names) + ("aad_Phat",)
+
+    def initial_state(self) -> np.ndarray:
+        th = np.zeros(self.n_theta) if self.theta0 is None else np.asarray(self.theta0, dtype=float)
+        return np.concatenate([th, np.zeros(self.n_bias), [self.P0]])
+
+    # -- signals
+    def regressor(self, t: float) -> np.ndarray:
+        """ψ(t) = [sin ω_1 t, cos ω_1 t, …]."""
+        wt = self.omegas * t
+        return np.column_stack([np.sin(wt), np.cos(wt)]).reshape(-1)
+
+    def filtered_regressor(self, t: float) -> np.ndarray:
+        """ψ_f(t): ψ through the observer's low-pass in steady state (= ψ for the oracle)."""
+        wt = self.omegas * t + self._phase
+        return (self._gain[:, None] * np.column_stack([np.sin(wt), np.cos(wt)])).reshape(-1)
+
+    def momentum(self, xp: np.ndarray) -> float:
+        """P = (M+m) v + m l ω cos θ (design parameters)."""
+        p = self.params
+        return (p.M + p.m) * xp[2] + p.m * p.l * xp[3] * np.cos(xp[1])
+
+    def observer_output(self, xp, xs) -> float:
+        """r = λ (P̂ − P), the low-passed disturbance estimate."""
+        return self.bandwidth * (xs[-1] - self.momentum(xp))
+
+    def output(self, t, xp, xs) -> float:
+        """d̂ = θᵀψ (+ b with ``bias='cancel'``), added to the control."""
+        out = float(xs[: self.n_theta] @ self.regressor(t)) if self.n_theta else 0.0
+        if self.bias == "cancel":
+            out += float(xs[self.n_theta])
+        return out
+
+    def derivative(self, t, xp, xs, u, F) -> np.ndarray:
+        """[θ̇, (ḃ), P̂̇]: θ̇ = Γ ε φ, ε = (y − θᵀφ)/(1 + φᵀφ), φ = [ψ_f (, 1)]; P̂̇ = u − F_design(v) − r."""
+        out = np.empty(self.n_states)
+        r = self.observer_output(xp, xs)
+        out[-1] = u - self.f_design(xp[2]) - r
+        n = self.n_theta + self.n_bias
+        if n:
+            y = r if self.source == "observer" else F - self.f_design(xp[2])
+            phi = self.filtered_regressor(t)
+            if self.n_bias:
+                phi = np.append(phi, 1.0)
+            th = xs[:n]
+            eps = (y - th @ phi) / (1.0 + phi @ phi)
+            out[:n] = self.gamma * eps * phi
+        return out
+
+    def amplitudes_phases(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A_j = √(α_j1² + α_j2²), φ_j = atan2(α_j2, α_j1) for θ of shape (..., 2N)."""
+        a1, a2 = theta[..., 0::2], theta[..., 1::2]
+        return np.hypot(a1, a2), np.arctan2(a2, a1)
+
+
+class DisturbedLoop:
+    """A closed loop with an external force d_ext(t) acting on the cart like friction (tests).
+
+    The plant sees F + d_ext(t) (the cart equation gets −d_ext); the oracle sees it too, the observer
+    sees it through the momentum residual. All other attributes are those of the wrapped loop.
+    """
+
+    def __init__(self, loop, disturbance: Callable[[float], float]):
+        self._loop = loop
+        self.disturbance = disturbance
+
+    def __getattr__(self, name):
+        return getattr(self._loop, name)
+
+    def rhs(self, t, X, F):
+        return self._loop.rhs(t, X, F + self.disturbance(t))
+
+
+__all__ = ["AADBlock", "DisturbedLoop", "Identification", "identify", "hann_spectrum", "pick_peaks",
+           "parabolic_peak", "refine_frequencies", "fit_sinusoids", "design_friction", "sinusoid_design",
+           "ORACLE_LABEL", "OBSERVER_LABEL", "MIN_PEAK_AMPLITUDE"]
+
+
+__all__ = ["AADBlock", "DisturbedLoop", "design_friction", "ORACLE_LABEL", "OBSERVER_LABEL"]
