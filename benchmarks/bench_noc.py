@@ -70,7 +70,7 @@ def cartpole(lugre: bool):
             dm = models.cartpole_design_model()
         return list(dm.f), list(dm.states), list(dm.inputs), "fricctl.design.models"
     except Exception:  # noqa: BLE001 - fall back to the equations of docs/physics.md
-        return (*_cartpole_own(lugre), "benchmark's own (docs/physics.md § Plant-4)")
+        return (*_cartpole_own(lugre), "benchmark's own (docs/physics.md § Plant)")
 
 
 def pendulum():

@@ -50,7 +50,7 @@ def _cartpole(M=0.57, m=0.23, l=0.3302, J=None, g=9.81, Fv=0.0):
 
 
 def _lugre_cartpole(eps=1e-4):
-    """5-state cart-pole with the smoothed LuGre bristle state z (docs/physics.md § Friction-4, Table 1)."""
+    """5-state cart-pole with the smoothed LuGre bristle state z (docs/physics.md § Friction, Table 1)."""
     f, xs, us = _cartpole()
     p, th, v, om = xs
     z = sp.Symbol("z", real=True)

@@ -3,7 +3,7 @@
 Built from the same definitions the simulator integrates (``fricctl.physics.plant``,
 ``fricctl.physics.friction``) evaluated over sympy, so the design model and the truth cannot drift apart.
 
-Kinds (docs/physics.md, §4):
+Kinds (docs/physics.md § Smooth approximations, design models):
 
 * ``nominal``   — no friction: F = 0.
 * ``viscous``   — only the known, linear part F = F_v v (σ2 v for LuGre). The default.
