@@ -1,4 +1,4 @@
-"""Adaptive anti-disturbance compensator (fricctl.control.aad, docs/physics.md § AAD compensator).
+"""Adaptive anti-disturbance compensator (fricctl.control.aad, docs/physics.md § AAD compensator, issue 4).
 
 Physics/maths checked here:
 
