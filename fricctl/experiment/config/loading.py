@@ -1,0 +1,225 @@
+"""From a YAML file to a validated :class:`Config`: bounded reading with unique keys, ``--set``
+overrides, validation, and the one-line error message ``file:LINE: field.path: problem``."""
+
+from __future__ import annotations
+
+import copy
+import typing
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+from fricctl.errors import ConfigError
+from fricctl.experiment.config.models import Config
+from fricctl.experiment.config.plant import CartPolePlant
+
+
+def _field_path(loc) -> list:
+    """The user's field path: drop the union tag pydantic inserts after plant/controller/compensator
+    (only there — a user's unknown key may well be spelt 'none' or 'lqr')."""
+    loc = list(loc)
+    if len(loc) > 1 and loc[0] in ("plant", "controller", "compensator") and loc[1] in _UNION_TAGS:
+        del loc[1]
+    return loc
+
+
+def _loc(err: dict) -> str:
+    return ".".join(str(p) for p in _field_path(err["loc"]))
+
+
+def _union_tags() -> set[str]:
+    """The ``kind:`` tags of the tagged sections (pydantic puts the tag into an error's location)."""
+    return {m.model_fields["kind"].default for name in ("plant", "controller", "compensator")
+            for m in typing.get_args(Config.model_fields[name].annotation)}
+
+
+_UNION_TAGS = _union_tags()
+
+
+def _line_of(node, path: list) -> int | None:
+    """Line (1-based) of the YAML node at ``path`` in a composed document, if it exists."""
+    line = None
+    for key in path:
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                if k.value == str(key):
+                    line = k.start_mark.line + 1
+                    node = v
+                    break
+            else:
+                return line
+        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and key < len(node.value):
+            node = node.value[key]
+            line = node.start_mark.line + 1
+        else:
+            return line
+    return line
+
+
+def format_validation_error(exc: ValidationError, source: str, text: str | None = None) -> str:
+    """One line: ``source:LINE: field.path: problem`` for the first error (+ count of others)."""
+    errs = exc.errors(include_url=False)
+    e = errs[0]
+    loc = _loc(e) or "(top level)"
+    msg = e["msg"].removeprefix("Value error, ")
+    if e["type"] == "extra_forbidden":
+        msg = "unknown key (check the spelling; see `fricctl schema`)"
+    if e["type"] == "union_tag_invalid":
+        ctx = e.get("ctx") or {}
+        msg = f"kind {ctx.get('tag')!r} is not one of {ctx.get('expected_tags', '')}"
+    where = source
+    if text is not None:
+        try:
+            node = yaml.compose(text)
+            path = _field_path(e["loc"])
+            ln = _line_of(node, path) if node is not None else None
+            if ln:
+                where = f"{source}:{ln}"
+        except yaml.YAMLError:
+            pass
+    others = [(_loc(x) or "(top level)") for x in errs[1:]]
+    more = f" (also invalid: {', '.join(others[:5])}{', …' if len(others) > 5 else ''})" if others else ""
+    if not _loc(e):  # a cross-section check: its message starts with the field it is about
+        return f"{where}: {msg}{more}"
+    return f"{where}: {loc}: {msg}{more}"
+
+
+def set_dotted(data: dict, dotted: str, value: Any) -> dict:
+    """Return a copy of ``data`` with ``a.b.c = value`` (intermediate mappings created)."""
+    out = copy.deepcopy(data)
+    keys = dotted.split(".")
+    if not all(keys):
+        raise ConfigError(f"--set {dotted}: empty key in dotted path")
+    cur = out
+    for k in keys[:-1]:
+        nxt = cur.get(k)
+        if nxt is None:
+            nxt = {}
+            cur[k] = nxt
+        if not isinstance(nxt, dict):
+            raise ConfigError(f"--set {dotted}: '{k}' is not a mapping")
+        cur = nxt
+    cur[keys[-1]] = value
+    return out
+
+
+def parse_set(expr: str) -> tuple[str, Any]:
+    """Parse ``dotted.key=value`` (value as YAML: numbers, lists, strings)."""
+    if "=" not in expr:
+        raise ConfigError(f"--set {expr!r}: expected dotted.key=value")
+    key, raw = expr.split("=", 1)
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError:
+        value = raw
+    return key.strip(), value
+
+
+MAX_CONFIG_BYTES = 16 * 2**20
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last silently)."""
+
+
+def _construct_unique_mapping(loader, node, deep=False):
+    seen: dict = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            hash(key)
+        except TypeError:
+            continue  # PyYAML reports unhashable keys itself
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r} (first given on line {seen[key] + 1})", key_node.start_mark)
+        seen[key] = key_node.start_mark.line
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping)
+
+
+def read_yaml(path: str | Path) -> tuple[dict, str]:
+    """Read a YAML mapping; raise ConfigError with a one-line message on any problem."""
+    path = Path(path)
+    try:  # bounded read: `fricctl validate /dev/zero` (or a runaway generated file) must not eat the memory
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_CONFIG_BYTES + 1)
+        if len(raw) > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{path}: too large for a config file (over {MAX_CONFIG_BYTES // 2**20} MiB)")
+        text = raw.decode("utf-8").replace("\r\n", "\n")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a config file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read ({type(exc).__name__}: {exc})") from None
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{where}: malformed YAML: {problem}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: malformed YAML: nested too deeply") from None
+    if data is None:
+        raise ConfigError(f"{path}: empty config (expected a mapping of fields)")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: top level must be a mapping of fields, got {type(data).__name__}")
+    return data, text
+
+
+def validate(data: dict, source: str = "<config>", text: str | None = None) -> Config:
+    """Validate a mapping into a :class:`Config` (ConfigError on failure)."""
+    try:
+        cfg = Config.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, source, text)) from None
+    except (RecursionError, OverflowError, TypeError, ValueError) as exc:
+        raise ConfigError(f"{source}: invalid config ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+    _check_design(cfg, source)
+    return cfg
+
+
+def _check_design(cfg: Config, source: str) -> None:
+    """Cross-field checks that need the physics (design model must be differentiable)."""
+    c = cfg.controller
+    if c.kind not in ("lqr", "noc") or not isinstance(cfg.plant, CartPolePlant):
+        return
+    d = c.design
+    fm = cfg.plant.friction.model
+    if d.model == "augmented":
+        if fm in ("coulomb", "exponential") and d.smoothing.sign == "exact":
+            raise ConfigError(
+                f"{source}: controller.design.smoothing.sign: augmented design of the {fm} model needs sigmoid or dirac"
+            )
+        if fm == "lugre" and d.smoothing.abs == "exact":
+            raise ConfigError(
+                f"{source}: controller.design.smoothing.abs: augmented LuGre design needs sqrt (|v| ≈ sqrt(v²+ε))"
+            )
+
+
+def load_config(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, dict]:
+    """Load, override (``--set``) and validate a YAML config. Returns (config, raw mapping)."""
+    data, text = read_yaml(path)
+    for expr in overrides or []:
+        try:
+            key, value = parse_set(expr)
+            data = set_dotted(data, key, value)
+        except ConfigError as exc:  # name the file too: the override may clash with it
+            raise ConfigError(f"{path}: {exc}") from None
+        except RecursionError:
+            raise ConfigError(f"{path}: --set {expr.split('=', 1)[0].strip()}: value nested too deeply") from None
+        text = None  # line numbers refer to the file, not the overridden mapping
+    if "name" not in data:
+        data = {**data, "name": Path(path).stem}
+    return validate(data, str(path), text), data
+
+
+def resolved_yaml(cfg: Config) -> str:
+    """The fully resolved config (every default filled in) as YAML text."""
+    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False, allow_unicode=True)

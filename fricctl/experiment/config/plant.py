@@ -1,0 +1,112 @@
+"""Config sections of the plant: friction (with its smoothing) and the two plants, with their initial states."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import Field, field_validator, model_validator
+
+import fricctl.physics.friction as fr
+from fricctl.experiment.config.base import FiniteFloat, NonNegFloat, PositiveFloat, _Model
+from fricctl.physics.plant import QUANSER_ROD_LENGTH, BlockParams, CartPoleParams
+
+
+class SmoothingConfig(_Model):
+    """Smooth approximations of sign and |·| (docs/physics.md § Smooth approximations)."""
+
+    sign: Literal["exact", "sigmoid", "dirac"] = "exact"
+    a: PositiveFloat = Field(100.0, description="sigmoid: tanh(a v/2), sharper as a→∞; dirac: erf(v/a), sharper as a→0")
+    abs: Literal["exact", "sqrt"] = "exact"
+    eps: PositiveFloat = Field(1e-4, description="|v| ≈ sqrt(v² + eps) (m²/s²)")
+
+    def to_smoothing(self) -> fr.Smoothing:
+        return fr.Smoothing(sign=self.sign, a=self.a, abs=self.abs, eps=self.eps)
+
+
+class FrictionConfig(_Model):
+    """Friction of the track on the cart (Table 1 defaults)."""
+
+    model: Literal["none", "viscous", "coulomb", "davinci", "exponential", "stribeck", "lugre"] = "none"
+    F_c: NonNegFloat = 0.431
+    F_s: NonNegFloat = 0.844
+    v_s: PositiveFloat = 0.105
+    F_v: NonNegFloat = Field(3.0, description="viscous coefficient, = sigma2 of LuGre (N s/m)")
+    sigma0: PositiveFloat = 121.0
+    sigma1: NonNegFloat = 70.0
+    smooth_plant: SmoothingConfig | None = Field(
+        None,
+        description="smooth the TRUTH model too (normally the plant keeps the hard nonlinearity)",
+    )
+
+    @field_validator("model")
+    @classmethod
+    def _alias(cls, v: str) -> str:
+        return {"davinci": "coulomb", "stribeck": "exponential"}.get(v, v)
+
+    @model_validator(mode="after")
+    def _levels(self):
+        if self.model in ("exponential", "lugre") and self.F_s < self.F_c:
+            raise ValueError(f"F_s ({self.F_s:g}) must be ≥ F_c ({self.F_c:g})")
+        if self.model == "lugre" and self.F_c <= 0:
+            raise ValueError("LuGre needs F_c > 0 (g(v) = F_c/σ0 must stay positive)")
+        return self
+
+    def to_params(self) -> fr.FrictionParams:
+        sm = self.smooth_plant.to_smoothing() if self.smooth_plant else fr.Smoothing()
+        return fr.FrictionParams(
+            model=self.model, F_c=self.F_c, F_s=self.F_s, v_s=self.v_s, F_v=self.F_v,
+            sigma0=self.sigma0, sigma1=self.sigma1, smoothing=sm,
+        )
+
+
+# --------------------------------------------------------------------------- plants
+
+
+class CartPoleInitial(_Model):
+    p: FiniteFloat = 0.0
+    theta: FiniteFloat = 0.2325
+    v: FiniteFloat = 0.0
+    omega: FiniteFloat = 0.0
+    z: FiniteFloat = 0.0
+
+
+class CartPolePlant(_Model):
+    """Cart with inverted pendulum (docs/physics.md § Plant); defaults: Quanser IP02 + long pendulum."""
+
+    kind: Literal["cartpole"] = "cartpole"
+    M: PositiveFloat = 0.57
+    m: PositiveFloat = 0.230
+    l: PositiveFloat = 0.3302
+    J: NonNegFloat | None = Field(None, description="pole inertia about its CoM; default m·0.6413²/12")
+    g: PositiveFloat = 9.81
+    b_p: NonNegFloat = 0.0
+    friction: FrictionConfig = FrictionConfig()
+    initial: CartPoleInitial = CartPoleInitial()
+
+    def to_params(self) -> CartPoleParams:
+        J = self.m * QUANSER_ROD_LENGTH**2 / 12 if self.J is None else self.J
+        return CartPoleParams(M=self.M, m=self.m, l=self.l, J=J, g=self.g, b_p=self.b_p)
+
+
+class BlockInitial(_Model):
+    x: FiniteFloat = 0.0
+    v: FiniteFloat = 0.0
+    z: FiniteFloat = 0.0
+
+
+class BlockPlant(_Model):
+    """1-DOF mass on a track, optional spring whose far end moves at ``spring_velocity``."""
+
+    kind: Literal["block"] = "block"
+    mass: PositiveFloat = 1.0
+    spring_k: NonNegFloat = 0.0
+    spring_velocity: FiniteFloat = 0.0
+    spring_x0: FiniteFloat = 0.0
+    friction: FrictionConfig = FrictionConfig()
+    initial: BlockInitial = BlockInitial()
+
+    def to_params(self) -> BlockParams:
+        return BlockParams(self.mass, self.spring_k, self.spring_velocity, self.spring_x0)
+
+
+PlantConfig = Annotated[Union[CartPolePlant, BlockPlant], Field(discriminator="kind")]
