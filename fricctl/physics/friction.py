@@ -100,12 +100,14 @@ EXACT = Smoothing()
 
 @dataclass(frozen=True)
 class FrictionParams:
-    """Friction parameters; defaults are Table 1 of docs/physics.md § Friction.
+    """Friction parameters; the levels default to Table 1 of docs/physics.md § Friction.
 
-    ``F_v`` is both the viscous coefficient of the static models and σ2 of LuGre.
+    ``F_v`` is both the viscous coefficient of the static models and σ2 of LuGre. The model defaults
+    to ``"none"`` (frictionless), as an experiment config without ``friction.model`` does; these
+    defaults are the config's (``fricctl.experiment.config`` reads them from here).
     """
 
-    model: FrictionModel = "lugre"
+    model: FrictionModel = "none"
     F_c: float = 0.431  # Coulomb level (N)
     F_s: float = 0.844  # static / break-away level (N)
     v_s: float = 0.105  # Stribeck velocity (m/s)

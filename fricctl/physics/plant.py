@@ -25,19 +25,25 @@ from dataclasses import dataclass
 
 from fricctl.physics.friction import NUMPY
 
-#: Default pole inertia: a uniform rod of length 0.6413 m about its centre, J = m L²/12.
+#: Length (m) of the Quanser long pendulum rod; its inertia about the centre is J = m L²/12.
 QUANSER_ROD_LENGTH = 0.6413
+
+
+def rod_inertia(m: float) -> float:
+    """J = m L² / 12: a uniform rod of mass m and length L = QUANSER_ROD_LENGTH about its centre (kg m²)."""
+    return m * QUANSER_ROD_LENGTH**2 / 12
 
 
 @dataclass(frozen=True)
 class CartPoleParams:
     """Cart-pole parameters. Defaults: Quanser IP02 cart with the long pendulum (an assumption:
-    the seed's own numbers are in a reference that is not available; docs/physics.md § Plant)."""
+    the seed's own numbers are in a reference that is not available; docs/physics.md § Plant).
+    These are also the experiment config's defaults (``fricctl.experiment.config`` reads them from here)."""
 
     M: float = 0.57  # cart mass (kg)
     m: float = 0.230  # pole mass (kg)
     l: float = 0.3302  # pivot to pole centre of mass (m)
-    J: float = 0.230 * QUANSER_ROD_LENGTH**2 / 12  # pole inertia about its centre of mass (kg m²)
+    J: float = rod_inertia(m)  # pole inertia about its centre of mass (kg m²): the rod of mass m
     g: float = 9.81  # gravity (m/s²)
     b_p: float = 0.0  # pivot damping (N m s/rad)
 
@@ -67,12 +73,13 @@ def cartpole_energy(x, p: CartPoleParams, ops=NUMPY):
 
 @dataclass(frozen=True)
 class BlockParams:
-    """1-DOF block on a track. Defaults: Canudas de Wit et al. 1995 stick-slip benchmark
-    (unit mass, spring k = 2 N/m whose far end moves at 0.1 m/s)."""
+    """1-DOF block on a track. Defaults: a free unit mass (no spring), as in an experiment config;
+    the Canudas de Wit et al. 1995 stick-slip benchmark sets spring_k = 2 N/m and spring_velocity
+    = 0.1 m/s (configs/benchmarks/stick_slip.yaml)."""
 
-    mass: float = 1.0
-    spring_k: float = 0.0
-    spring_velocity: float = 0.0
+    mass: float = 1.0  # (kg)
+    spring_k: float = 0.0  # spring stiffness (N/m)
+    spring_velocity: float = 0.0  # velocity of the spring's far end (m/s)
     spring_x0: float = 0.0  # position of the spring's far end at t = 0
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
@@ -9,6 +10,7 @@ from pydantic import Field, field_validator, model_validator
 
 from fricctl.experiment.config.base import FiniteFloat, NonNegFloat, PositiveFloat, _Model, _check_small
 from fricctl.experiment.config.plant import SmoothingConfig
+from fricctl.physics.plant import CartPoleParams
 
 
 def _matrix(value, n: int | None, name: str) -> np.ndarray:
@@ -39,7 +41,7 @@ class DesignConfig(_Model):
     @field_validator("nominal")
     @classmethod
     def _nominal_keys(cls, v):
-        allowed = ("M", "m", "l", "J", "g", "b_p")
+        allowed = tuple(f.name for f in dataclasses.fields(CartPoleParams))  # M, m, l, J, g, b_p
         bad = sorted(set(v or {}) - set(allowed))
         if bad:
             raise ValueError(f"unknown plant parameter(s) {', '.join(bad)}; allowed: {', '.join(allowed)}")

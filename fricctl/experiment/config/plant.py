@@ -1,4 +1,10 @@
-"""Config sections of the plant: friction (with its smoothing) and the two plants, with their initial states."""
+"""Config sections of the plant: friction (with its smoothing) and the two plants, with their initial states.
+
+The physical defaults are not written here: they are read from the physics dataclasses
+(:class:`~fricctl.physics.friction.Smoothing`, :class:`~fricctl.physics.friction.FrictionParams`,
+:class:`~fricctl.physics.plant.CartPoleParams`, :class:`~fricctl.physics.plant.BlockParams`), so a
+config left empty builds exactly the dataclass defaults (tests/test_config_defaults.py).
+"""
 
 from __future__ import annotations
 
@@ -8,16 +14,18 @@ from pydantic import Field, field_validator, model_validator
 
 import fricctl.physics.friction as fr
 from fricctl.experiment.config.base import FiniteFloat, NonNegFloat, PositiveFloat, _Model
-from fricctl.physics.plant import QUANSER_ROD_LENGTH, BlockParams, CartPoleParams
+from fricctl.physics.plant import QUANSER_ROD_LENGTH, BlockParams, CartPoleParams, rod_inertia
+
+_SM, _FR, _CP, _BL = fr.Smoothing, fr.FrictionParams, CartPoleParams, BlockParams  # where the defaults live
 
 
 class SmoothingConfig(_Model):
     """Smooth approximations of sign and |·| (docs/physics.md § Smooth approximations)."""
 
-    sign: Literal["exact", "sigmoid", "dirac"] = "exact"
-    a: PositiveFloat = Field(100.0, description="sigmoid: tanh(a v/2), sharper as a→∞; dirac: erf(v/a), sharper as a→0")
-    abs: Literal["exact", "sqrt"] = "exact"
-    eps: PositiveFloat = Field(1e-4, description="|v| ≈ sqrt(v² + eps) (m²/s²)")
+    sign: Literal["exact", "sigmoid", "dirac"] = _SM.sign
+    a: PositiveFloat = Field(_SM.a, description="sigmoid: tanh(a v/2), sharper as a→∞; dirac: erf(v/a), sharper as a→0")
+    abs: Literal["exact", "sqrt"] = _SM.abs
+    eps: PositiveFloat = Field(_SM.eps, description="|v| ≈ sqrt(v² + eps) (m²/s²)")
 
     def to_smoothing(self) -> fr.Smoothing:
         return fr.Smoothing(sign=self.sign, a=self.a, abs=self.abs, eps=self.eps)
@@ -26,13 +34,13 @@ class SmoothingConfig(_Model):
 class FrictionConfig(_Model):
     """Friction of the track on the cart (Table 1 defaults)."""
 
-    model: Literal["none", "viscous", "coulomb", "davinci", "exponential", "stribeck", "lugre"] = "none"
-    F_c: NonNegFloat = 0.431
-    F_s: NonNegFloat = 0.844
-    v_s: PositiveFloat = 0.105
-    F_v: NonNegFloat = Field(3.0, description="viscous coefficient, = sigma2 of LuGre (N s/m)")
-    sigma0: PositiveFloat = 121.0
-    sigma1: NonNegFloat = 70.0
+    model: Literal["none", "viscous", "coulomb", "davinci", "exponential", "stribeck", "lugre"] = _FR.model
+    F_c: NonNegFloat = _FR.F_c
+    F_s: NonNegFloat = _FR.F_s
+    v_s: PositiveFloat = _FR.v_s
+    F_v: NonNegFloat = Field(_FR.F_v, description="viscous coefficient, = sigma2 of LuGre (N s/m)")
+    sigma0: PositiveFloat = _FR.sigma0
+    sigma1: NonNegFloat = _FR.sigma1
     smooth_plant: SmoothingConfig | None = Field(
         None,
         description="smooth the TRUTH model too (normally the plant keeps the hard nonlinearity)",
@@ -74,17 +82,17 @@ class CartPolePlant(_Model):
     """Cart with inverted pendulum (docs/physics.md § Plant); defaults: Quanser IP02 + long pendulum."""
 
     kind: Literal["cartpole"] = "cartpole"
-    M: PositiveFloat = 0.57
-    m: PositiveFloat = 0.230
-    l: PositiveFloat = 0.3302
-    J: NonNegFloat | None = Field(None, description="pole inertia about its CoM; default m·0.6413²/12")
-    g: PositiveFloat = 9.81
-    b_p: NonNegFloat = 0.0
+    M: PositiveFloat = _CP.M
+    m: PositiveFloat = _CP.m
+    l: PositiveFloat = _CP.l
+    J: NonNegFloat | None = Field(None, description=f"pole inertia about its CoM; default m·{QUANSER_ROD_LENGTH:g}²/12")
+    g: PositiveFloat = _CP.g
+    b_p: NonNegFloat = _CP.b_p
     friction: FrictionConfig = FrictionConfig()
     initial: CartPoleInitial = CartPoleInitial()
 
     def to_params(self) -> CartPoleParams:
-        J = self.m * QUANSER_ROD_LENGTH**2 / 12 if self.J is None else self.J
+        J = rod_inertia(self.m) if self.J is None else self.J
         return CartPoleParams(M=self.M, m=self.m, l=self.l, J=J, g=self.g, b_p=self.b_p)
 
 
@@ -98,10 +106,10 @@ class BlockPlant(_Model):
     """1-DOF mass on a track, optional spring whose far end moves at ``spring_velocity``."""
 
     kind: Literal["block"] = "block"
-    mass: PositiveFloat = 1.0
-    spring_k: NonNegFloat = 0.0
-    spring_velocity: FiniteFloat = 0.0
-    spring_x0: FiniteFloat = 0.0
+    mass: PositiveFloat = _BL.mass
+    spring_k: NonNegFloat = _BL.spring_k
+    spring_velocity: FiniteFloat = _BL.spring_velocity
+    spring_x0: FiniteFloat = _BL.spring_x0
     friction: FrictionConfig = FrictionConfig()
     initial: BlockInitial = BlockInitial()
 
