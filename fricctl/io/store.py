@@ -1,4 +1,7 @@
-"""HDF5 result files: layout, provenance, atomic writes, checked reads.
+"""HDF5 result files: the run layout, attributes, checked reads.
+
+Provenance (:mod:`fricctl.io.provenance`) and atomic writes (:mod:`fricctl.io.atomic`) are shared
+with the sweep file (``fricctl.sweep``) and re-exported here.
 
 Layout of a run file (``layout_version`` 1.x)::
 
@@ -17,51 +20,25 @@ Layout of a run file (``layout_version`` 1.x)::
     /<extra>               e.g. /aad (compensator data)
 
 Files are written to ``<name>.tmp-<pid>`` in the same folder, flushed, and renamed over the final
-name only when complete (``os.replace`` is atomic on POSIX), so an interrupted write never leaves a
+name only when complete (:func:`fricctl.io.atomic.atomic_h5`), so an interrupted write never leaves a
 half-written file under the final name.
 """
 
 from __future__ import annotations
 
-from fricctl.errors import ResultFileError  # noqa: F401  (re-exported)
-import datetime as _dt
-import glob
-import hashlib
 import json
-import os
-import subprocess
-from contextlib import contextmanager
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from fricctl import LAYOUT_VERSION, __version__
+from fricctl import LAYOUT_VERSION
+from fricctl.errors import ResultFileError
+from fricctl.io.atomic import atomic_h5, remove_stale_temps  # noqa: F401  (re-exported)
+from fricctl.io.provenance import git_commit, package_versions, provenance, sha256  # noqa: F401  (re-exported)
 
-
-def package_versions() -> dict:
-    import importlib.metadata as md
-
-    out = {}
-    for name in ("numpy", "scipy", "sympy", "pydantic", "h5py", "typer", "pyyaml"):
-        try:
-            out[name] = md.version(name)
-        except md.PackageNotFoundError:
-            pass
-    return out
-
-
-def git_commit() -> str:
-    here = Path(__file__).resolve().parent
-    try:
-        r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
-        return r.stdout.strip() if r.returncode == 0 else ""
-    except (OSError, subprocess.SubprocessError):
-        return ""
-
-
-def sha256(text: str) -> str:
-    return hashlib.sha256(text.encode()).hexdigest()
+__all__ = ["ResultFileError", "atomic_h5", "git_commit", "open_result", "package_versions", "provenance",
+           "read_attrs", "remove_stale_temps", "sha256", "write_attrs", "write_run"]
 
 
 def _attr(v):
@@ -81,101 +58,6 @@ def _attr(v):
 def write_attrs(obj, attrs: dict) -> None:
     for k, v in attrs.items():
         obj.attrs[k] = _attr(v)
-
-
-def provenance(kind: str, config_text: str, name: str) -> dict:
-    return {
-        "fricctl_version": __version__,
-        "layout_version": LAYOUT_VERSION,
-        "kind": kind,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "config_sha256": sha256(config_text),
-        "name": name,
-        "git_commit": git_commit(),
-        "versions": package_versions(),
-    }
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OverflowError, ValueError):
-        return True  # exists (another user's), or not a pid we can judge: leave it
-    return True
-
-
-def remove_stale_temps(path: str | Path) -> list[Path]:
-    """Delete ``<path>.tmp-<pid>`` left by a killed writer whose process no longer exists."""
-    path = Path(path)
-    removed = []
-    for tmp in path.parent.glob(f"{glob.escape(path.name)}.tmp-*"):
-        pid = tmp.name.rsplit(".tmp-", 1)[1]
-        if not pid.isdigit() or int(pid) == os.getpid() or _pid_alive(int(pid)):
-            continue
-        try:
-            tmp.unlink()
-            removed.append(tmp)
-        except OSError:
-            pass
-    return removed
-
-
-@contextmanager
-def atomic_h5(path: str | Path):
-    """Open a temporary HDF5 file next to ``path``; rename it over ``path`` on success only."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    remove_stale_temps(path)
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-    with _deferred_interrupts() as hits:
-        try:
-            with h5py.File(tmp, "w") as f:
-                yield f
-                f.flush()
-            with open(tmp, "rb+") as fh:
-                os.fsync(fh.fileno())
-            if hits:  # Ctrl-C during the write: finish it cleanly, then drop it
-                raise KeyboardInterrupt
-            os.replace(tmp, path)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
-
-
-@contextmanager
-def _deferred_interrupts():
-    """Hold SIGINT (and a Python SIGTERM handler) while HDF5 is being written.
-
-    A KeyboardInterrupt raised inside h5py's object clean-up is printed as "Exception ignored"
-    and lost, so the signal is recorded instead and acted on once the file is closed. A second
-    signal interrupts at once.
-    """
-    import signal
-    import threading
-
-    hits: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield hits
-        return
-
-    def handler(signum, frame):
-        hits.append(signum)
-        if len(hits) > 1:
-            raise KeyboardInterrupt
-
-    saved = {}
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        prev = signal.getsignal(sig)
-        if callable(prev):  # leave SIG_IGN / SIG_DFL alone
-            saved[sig] = prev
-            signal.signal(sig, handler)
-    try:
-        yield hits
-    finally:
-        for sig, prev in saved.items():
-            signal.signal(sig, prev)
 
 
 def _write_group_tree(g, tree: dict) -> None:
