@@ -8,6 +8,7 @@ config left empty builds exactly the dataclass defaults (tests/test_config_defau
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Annotated, Literal, Union
 
 from pydantic import Field, field_validator, model_validator
@@ -19,6 +20,12 @@ from fricctl.physics.plant import QUANSER_ROD_LENGTH, BlockParams, CartPoleParam
 _SM, _FR, _CP, _BL = fr.Smoothing, fr.FrictionParams, CartPoleParams, BlockParams  # where the defaults live
 
 
+def _build(dc, section, **given):
+    """The physics dataclass ``dc`` with each field from the same-named field of ``section`` (``given`` wins)."""
+    return dc(**{f.name: given[f.name] if f.name in given else getattr(section, f.name)
+                 for f in dataclasses.fields(dc)})
+
+
 class SmoothingConfig(_Model):
     """Smooth approximations of sign and |·| (docs/physics.md § Smooth approximations)."""
 
@@ -28,7 +35,7 @@ class SmoothingConfig(_Model):
     eps: PositiveFloat = Field(_SM.eps, description="|v| ≈ sqrt(v² + eps) (m²/s²)")
 
     def to_smoothing(self) -> fr.Smoothing:
-        return fr.Smoothing(sign=self.sign, a=self.a, abs=self.abs, eps=self.eps)
+        return _build(fr.Smoothing, self)
 
 
 class FrictionConfig(_Model):
@@ -61,10 +68,7 @@ class FrictionConfig(_Model):
 
     def to_params(self) -> fr.FrictionParams:
         sm = self.smooth_plant.to_smoothing() if self.smooth_plant else fr.Smoothing()
-        return fr.FrictionParams(
-            model=self.model, F_c=self.F_c, F_s=self.F_s, v_s=self.v_s, F_v=self.F_v,
-            sigma0=self.sigma0, sigma1=self.sigma1, smoothing=sm,
-        )
+        return _build(fr.FrictionParams, self, smoothing=sm)
 
 
 # --------------------------------------------------------------------------- plants
@@ -93,7 +97,7 @@ class CartPolePlant(_Model):
 
     def to_params(self) -> CartPoleParams:
         J = rod_inertia(self.m) if self.J is None else self.J
-        return CartPoleParams(M=self.M, m=self.m, l=self.l, J=J, g=self.g, b_p=self.b_p)
+        return _build(CartPoleParams, self, J=J)
 
 
 class BlockInitial(_Model):
@@ -114,7 +118,7 @@ class BlockPlant(_Model):
     initial: BlockInitial = BlockInitial()
 
     def to_params(self) -> BlockParams:
-        return BlockParams(self.mass, self.spring_k, self.spring_velocity, self.spring_x0)
+        return _build(BlockParams, self)
 
 
 PlantConfig = Annotated[Union[CartPolePlant, BlockPlant], Field(discriminator="kind")]
