@@ -7,6 +7,7 @@ import scipy.linalg
 import fricctl.physics.friction as fr
 from fricctl.design.lqr import lqr
 from fricctl.design.models import cartpole_design_model, example_lugre_augmented
+from fricctl.errors import DesignError
 from fricctl.physics.plant import CartPoleParams
 
 
@@ -61,9 +62,9 @@ def test_lugre_augmented_lqr_exists_and_stabilises():
 
 def test_lqr_rejects_bad_weights():
     A, B = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])
-    with pytest.raises(ValueError, match="positive semidefinite"):
+    with pytest.raises(DesignError, match="positive semidefinite"):
         lqr(A, B, np.diag([1.0, -1.0]), [[1.0]])
-    with pytest.raises(ValueError, match="positive definite"):
+    with pytest.raises(DesignError, match="positive definite"):
         lqr(A, B, np.eye(2), [[0.0]])
-    with pytest.raises(ValueError):  # uncontrollable unstable mode
+    with pytest.raises(DesignError):  # uncontrollable unstable mode
         lqr(np.diag([1.0, 2.0]), np.array([[1.0], [0.0]]), np.eye(2), [[1.0]])

@@ -12,6 +12,9 @@ from scipy.integrate import solve_ivp
 
 import fricctl.design.noc as noc
 from fricctl.design.noc import design
+from fricctl.design.noc.basis import Basis
+from fricctl.design.noc.solvers import LinearSubstitution, lyapunov_operator, solve_degree
+from fricctl.errors import DesignError
 
 x, u = sp.symbols("x u", real=True)
 x1, x2 = sp.symbols("x1 x2", real=True)
@@ -26,6 +29,18 @@ def _coeff_of(term: noc.HomogeneousTerm, exps) -> np.ndarray:
     rows = np.flatnonzero(np.all(term.exponents == np.asarray(exps), axis=1))
     assert rows.size == 1
     return term.coeffs[rows[0]]
+
+
+def _monomials(x: np.ndarray, exps: np.ndarray) -> np.ndarray:
+    """Monomials ``x**exps`` by direct powers (a reference independent of Basis.evaluate_monomials)."""
+    x = np.asarray(x)
+    x = x.astype(complex if np.iscomplexobj(x) else float, copy=False)
+    maxp = int(exps.max()) if exps.size else 0
+    pw = x[..., :, None] ** np.arange(maxp + 1)  # (..., n, maxp+1)
+    out = np.ones(x.shape[:-1] + (exps.shape[0],), dtype=x.dtype)
+    for i in range(exps.shape[1]):
+        out = out * pw[..., i, exps[:, i]]
+    return out
 
 
 def _series_coeffs(expr, syms, degree):
@@ -290,13 +305,13 @@ def test_structured_solver_matches_dense_kronecker(n, d, solver):
     rng = np.random.default_rng(n * 10 + d)
     Acl = rng.normal(size=(n, n)) - 3 * np.eye(n)
     assert np.all(np.linalg.eigvals(Acl).real < 0)
-    basis = noc._Basis(n, d)
+    basis = Basis(n, d)
     sl = basis.block(d)
     rhs = rng.normal(size=sl.stop - sl.start)
     if n == 3:  # a complex pair of closed-loop eigenvalues (exercises the complex Schur form)
         Acl[0, 1], Acl[1, 0] = 2.5, -2.5
     assert np.all(np.linalg.eigvals(Acl).real < 0)
-    w = noc._solve_degree(basis, Acl, d, rhs, solver)
+    w = solve_degree(basis, Acl, d, rhs, solver)
     # Kronecker: W(x) = c^T x^{⊗d}; W_x A x = (Σ_k I⊗..⊗A⊗..⊗I)^T c · x^{⊗d}
     Lk = np.zeros((n**d, n**d))
     for k in range(d):
@@ -313,10 +328,10 @@ def test_structured_solver_matches_dense_kronecker(n, d, solver):
     c = np.linalg.solve(Lk.T, b)
     pts = rng.normal(size=(20, n))
     kron_vals = np.array([c @ functools_reduce_kron(p, d) for p in pts])
-    mono_vals = noc._monomials(pts, basis.exps[sl]) @ w
+    mono_vals = _monomials(pts, basis.exps[sl]) @ w
     np.testing.assert_allclose(mono_vals, kron_vals, rtol=1e-9, atol=1e-10)
     # and the operator itself: L(w) reproduces rhs
-    L = noc._lyapunov_operator(basis, Acl, d)
+    L = lyapunov_operator(basis, Acl, d)
     np.testing.assert_allclose(L @ w, rhs, atol=1e-10)
 
 
@@ -351,13 +366,13 @@ def test_linear_substitution_is_composition():
     # p(M y) computed by the shear factorisation equals direct evaluation
     rng = np.random.default_rng(5)
     n, D = 4, 5
-    basis = noc._Basis(n, D)
+    basis = Basis(n, D)
     p = rng.normal(size=basis.M)
     M = rng.normal(size=(n, n)) + 1j * rng.normal(size=(n, n))
-    q = noc._LinearSubstitution(basis, M)(p)
+    q = LinearSubstitution(basis, M)(p)
     Y = rng.normal(size=(10, n))
-    direct = noc._monomials(Y @ M.T, basis.exps) @ p
-    np.testing.assert_allclose(noc._monomials(Y, basis.exps) @ q, direct, rtol=1e-10)
+    direct = _monomials(Y @ M.T, basis.exps) @ p
+    np.testing.assert_allclose(_monomials(Y, basis.exps) @ q, direct, rtol=1e-10)
 
 
 def test_taylor_expansion_matches_sympy():
@@ -426,5 +441,5 @@ def test_policy_shapes_and_arrays_roundtrip():
 def test_errors(kwargs, match):
     args = dict(f=[x2, sp.sin(x1) + u], states=[x1, x2], inputs=[u], Q=np.eye(2), R=1.0, order=3)
     args.update(kwargs)
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(DesignError, match=match):
         design(**args)

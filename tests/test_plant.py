@@ -7,6 +7,7 @@ from scipy.integrate import solve_ivp
 
 import fricctl.physics.friction as fr
 from fricctl.design.models import cartpole_design_model, example_lugre_augmented
+from fricctl.errors import DesignError
 from fricctl.physics.plant import CartPoleParams, cartpole_accel, cartpole_energy
 
 
@@ -110,7 +111,7 @@ def test_linearisation_matches_finite_differences():
 
 
 def test_augmented_hard_sign_needs_smoothing():
-    with pytest.raises(ValueError, match="sigmoid or dirac"):
+    with pytest.raises(DesignError, match="sigmoid or dirac"):
         cartpole_design_model(CartPoleParams(), fr.FrictionParams(model="coulomb"), "augmented", fr.Smoothing())
-    with pytest.raises(ValueError, match="sqrt"):
+    with pytest.raises(DesignError, match="sqrt"):
         cartpole_design_model(CartPoleParams(), fr.FrictionParams(model="lugre"), "augmented", fr.Smoothing())

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from fricctl.errors import DesignError
+
 
 def lqr(A, B, Q, R):
     """Infinite-horizon LQR: ``K, P, E = lqr(A, B, Q, R)``.
@@ -18,7 +20,7 @@ def lqr(A, B, Q, R):
 
     Raises
     ------
-    ValueError
+    DesignError
         If the shapes disagree, Q is not symmetric positive semidefinite, R is not positive
         definite, or no stabilising solution exists (e.g. (A, B) not stabilisable).
     """
@@ -30,17 +32,17 @@ def lqr(A, B, Q, R):
     R = np.atleast_2d(np.asarray(R, dtype=float))
     n, m = B.shape
     if A.shape != (n, n) or Q.shape != (n, n) or R.shape != (m, m):
-        raise ValueError(f"lqr: shapes A{A.shape}, B{B.shape}, Q{Q.shape}, R{R.shape} disagree")
+        raise DesignError(f"lqr: shapes A{A.shape}, B{B.shape}, Q{Q.shape}, R{R.shape} disagree")
     if not np.allclose(Q, Q.T) or np.linalg.eigvalsh((Q + Q.T) / 2).min() < -1e-12 * max(1.0, abs(Q).max()):
-        raise ValueError("lqr: Q must be symmetric positive semidefinite")
+        raise DesignError("lqr: Q must be symmetric positive semidefinite")
     if not np.allclose(R, R.T) or np.linalg.eigvalsh((R + R.T) / 2).min() <= 0:
-        raise ValueError("lqr: R must be symmetric positive definite")
+        raise DesignError("lqr: R must be symmetric positive definite")
     try:
         P = scipy.linalg.solve_continuous_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ValueError(f"lqr: no stabilising Riccati solution ({exc}); is (A, B) stabilisable?") from None
+        raise DesignError(f"lqr: no stabilising Riccati solution ({exc}); is (A, B) stabilisable?") from None
     K = -np.linalg.solve(R, B.T @ P)
     E = np.linalg.eigvals(A + B @ K)
     if not np.all(np.isfinite(P)) or E.real.max() >= 0:
-        raise ValueError("lqr: Riccati solution does not stabilise A + BK; is (A, B) stabilisable and (A, Q) detectable?")
+        raise DesignError("lqr: Riccati solution does not stabilise A + BK; is (A, B) stabilisable and (A, Q) detectable?")
     return K, P, E

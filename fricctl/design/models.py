@@ -20,6 +20,7 @@ from typing import Literal
 import numpy as np
 import sympy as sp
 
+from fricctl.errors import DesignError
 from fricctl.physics.friction import SYMPY, FrictionParams, Smoothing, lugre_force, lugre_zdot, static_friction
 from fricctl.physics.plant import CartPoleParams, cartpole_accel
 
@@ -73,7 +74,7 @@ def cartpole_design_model(
     kind : {"nominal", "viscous", "augmented"}
     smoothing : Smoothing
         For ``augmented``: how sign and |·| are smoothed. A hard nonlinearity left exact is an
-        error, because the model must be differentiable at the origin.
+        error (DesignError), because the model must be differentiable at the origin.
     """
     fr = friction if friction is not None else FrictionParams(model="none")
     p, th, v, om, z, u = sp.symbols("p theta v omega z u", real=True)
@@ -91,14 +92,14 @@ def cartpole_design_model(
             F = fr.F_v * v
         elif fr.model in ("coulomb", "exponential"):
             if sm.sign == "exact":
-                raise ValueError(
+                raise DesignError(
                     "augmented design of a hard sign needs smoothing.sign = sigmoid or dirac"
                 )
             F = static_friction(v, replace(fr, smoothing=sm), SYMPY)
             label = Smoothing(sign=sm.sign, a=sm.a).label
         elif fr.model == "lugre":
             if sm.abs == "exact":
-                raise ValueError("augmented LuGre design needs smoothing.abs = sqrt (|v| → sqrt(v²+ε))")
+                raise DesignError("augmented LuGre design needs smoothing.abs = sqrt (|v| → sqrt(v²+ε))")
             frs = replace(fr, smoothing=Smoothing(abs="sqrt", eps=sm.eps))
             F = lugre_force(v, z, frs, SYMPY)
             extra = [lugre_zdot(v, z, frs, SYMPY)]
@@ -106,9 +107,9 @@ def cartpole_design_model(
             names.append("z")
             label = Smoothing(abs="sqrt", eps=sm.eps).label
         else:  # pragma: no cover - guarded by the config
-            raise ValueError(f"unknown friction model {fr.model!r}")
+            raise DesignError(f"unknown friction model {fr.model!r}")
     else:
-        raise ValueError(f"unknown design model kind {kind!r}")
+        raise DesignError(f"unknown design model kind {kind!r}")
     pdd, thdd = cartpole_accel(th, om, u, F, params, SYMPY)
     f = (v, om, pdd, thdd, *extra)
     return DesignModel(
