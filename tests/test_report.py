@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import re
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -15,13 +16,15 @@ import pandas as pd
 import pytest
 import yaml
 
-from fricctl import LAYOUT_VERSION, __version__
 import fricctl.report as rp
+from fricctl import LAYOUT_VERSION, __version__
 from fricctl.analysis.claims import evaluate_claims
+from fricctl.analysis.registry import label
 from fricctl.cli import main
 from fricctl.experiment.config import validate
 from fricctl.experiment.run import run_experiment
 from fricctl.io.store import ResultFileError, write_run
+from fricctl.report.figures.timeseries import cum_trapz
 
 # --------------------------------------------------------------------------------------------
 # helpers
@@ -161,7 +164,8 @@ def test_summary_table_has_every_column_and_run(report, results):
     md = report.files["summary_md"].read_text()
     for _, h in rp.DESCRIPTION_COLUMNS:
         assert h in md
-    for _, h, _ in rp.METRIC_COLUMNS:
+    for k, _ in rp.METRIC_COLUMNS:
+        h = label(k)
         assert h in md and h in report.files["md"].read_text()
     fig7 = next(r for r in rows if r["run"] == "fig7_lugre_sqrt")
     assert (fig7["design_model"], fig7["smoothing"], fig7["friction"]) == ("augmented", "sqrt(eps=0.0001)", "lugre")
@@ -213,7 +217,7 @@ def test_aad_figure_has_all_panels(report):
 def test_error_energy_ends_at_ise_position(results):
     _, real = results
     p = real.sim.x[:, 0]
-    e = rp._cum_trapz((0.0 - p) ** 2, real.sim.t)
+    e = cum_trapz((0.0 - p) ** 2, real.sim.t)
     assert e[0] == 0.0 and np.all(np.diff(e) >= 0)
     assert e[-1] == pytest.approx(real.metrics["ise_position"], rel=1e-9)
 
@@ -286,7 +290,7 @@ def test_claim_b_needs_noc_to_cope():
 
 
 def _sweep(name, kind, df):
-    return rp.SweepData(path=rp.Path(f"{name}.h5"), name=name, attrs={}, table=df, sweep_kind=kind)
+    return rp.SweepData(path=Path(f"{name}.h5"), name=name, attrs={}, table=df, sweep_kind=kind)
 
 
 def test_sweep_figures_and_doa_claim(tmp_path):

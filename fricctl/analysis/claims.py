@@ -26,6 +26,9 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from fricctl.analysis.registry import fmt, is_numeric_column, number
+from fricctl.sim.status import Status
+
 STATIC_MODELS = ("coulomb", "exponential", "lugre")
 
 
@@ -41,19 +44,13 @@ class Claim:
 
 
 def _f(v, spec="{:.3g}"):
+    """A number in evidence text (bools and numeric strings as numbers too); anything else as str."""
     try:
         x = float(v)
     except (TypeError, ValueError):
         return str(v)
-    return spec.format(x) if math.isfinite(x) else str(x)
+    return fmt(x, spec)
 
-
-def _num(v):
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None
 
 
 def _pick(runs, group=None, **want):
@@ -85,21 +82,29 @@ def _no_comp(c) -> bool:
     return c == "none"
 
 
+def _missing(key, statement, criterion, needed) -> Claim | None:
+    """A ``not evaluated`` claim naming the runs of ``needed`` ((name, runs) pairs) that are absent, else None."""
+    missing = [n for n, rs in needed if not rs]
+    if missing:
+        return Claim(key, statement, f"not evaluated (missing {', '.join(missing)})", "–", criterion)
+    return None
+
+
 def claim_a(runs, sweeps) -> Claim:
     """(a) NOC beats LQR in error energy (fig1)."""
     st = "NOC beats LQR in error energy (Fig. 1: frictionless, θ0 = 0.5232)"
     crit = "ise_position(NOC) < ise_position(LQR)"
     lqr = _pick(runs, "fig1", controller_kind="lqr")
     noc = _pick(runs, "fig1", controller_kind="noc")
-    missing = [n for n, rs in (("fig1 LQR run", lqr), ("fig1 NOC run", noc)) if not rs]
-    if missing:
-        return Claim("a", st, f"not evaluated (missing {', '.join(missing)})", "–", crit)
+    absent = _missing("a", st, crit, (("fig1 LQR run", lqr), ("fig1 NOC run", noc)))
+    if absent:
+        return absent
     L, N = lqr[0], noc[0]
-    el, en = _num(L.metrics.get("ise_position")), _num(N.metrics.get("ise_position"))
+    el, en = number(L.metrics.get("ise_position")), number(N.metrics.get("ise_position"))
     if el is None or en is None:
         return Claim("a", st, "not evaluated (missing ise_position)", "–", crit)
     ev = f"ise_position NOC{N.order} {_f(en)} vs LQR {_f(el)} m² s (ratio {_f(en / el if el else math.inf)})"
-    cl, cn = _num(L.metrics.get("cost")), _num(N.metrics.get("cost"))
+    cl, cn = number(L.metrics.get("cost")), number(N.metrics.get("cost"))
     if cl is not None and cn is not None:
         ev += f"; for information, cost J NOC {_f(cn)} vs LQR {_f(cl)}"
     if not _stab(N) or not _stab(L):
@@ -109,7 +114,7 @@ def claim_a(runs, sweeps) -> Claim:
 
 def residual(r):
     """Tail deviation of p from p_ref: limit-cycle amplitude + |steady-state error| (m)."""
-    a, s = _num(r.metrics.get("lc_amplitude")), _num(r.metrics.get("steady_state_error"))
+    a, s = number(r.metrics.get("lc_amplitude")), number(r.metrics.get("steady_state_error"))
     if a is None and s is None:
         return None
     return (a or 0.0) + abs(s or 0.0)
@@ -153,18 +158,18 @@ def _before_after(metrics):
     """(before, after, key_before, key_after) lc amplitude of p; exact keys preferred."""
     def find(word):
         exact = f"{word}_lc_amplitude"
-        if _num(metrics.get(exact)) is not None:
-            return _num(metrics[exact]), exact
+        if number(metrics.get(exact)) is not None:
+            return number(metrics[exact]), exact
         for k in sorted(metrics):
             lk = k.lower()
-            if "lc_amplitude" in lk and "theta" not in lk and word in lk and _num(metrics[k]) is not None:
-                return _num(metrics[k]), k
+            if "lc_amplitude" in lk and "theta" not in lk and word in lk and number(metrics[k]) is not None:
+                return number(metrics[k]), k
         return None, None
 
     before, kb = find("before")
     after, ka = find("after")
-    if before is not None and after is None and _num(metrics.get("lc_amplitude")) is not None:
-        after, ka = _num(metrics["lc_amplitude"]), "lc_amplitude"
+    if before is not None and after is None and number(metrics.get("lc_amplitude")) is not None:
+        after, ka = number(metrics["lc_amplitude"]), "lc_amplitude"
     return before, after, kb, ka
 
 
@@ -180,7 +185,7 @@ def claim_c(runs, sweeps) -> Claim:
         if before is not None and after is not None:
             ratio = after / before if before > 0 else math.inf
             ev = f"{r.name}: {ka} {_f(after)} m vs {kb} {_f(before)} m (ratio {_f(ratio)}), stabilised {_stab(r)}"
-            sb, sa = _num(r.metrics.get("before_steady_state_error")), _num(r.metrics.get("after_steady_state_error"))
+            sb, sa = number(r.metrics.get("before_steady_state_error")), number(r.metrics.get("after_steady_state_error"))
             if sb is not None and sa is not None:
                 ev += f"; for information, steady-state error before {_f(sb)} m, after {_f(sa)} m"
             ok = before > 0 and after <= 0.1 * before
@@ -189,12 +194,6 @@ def claim_c(runs, sweeps) -> Claim:
                 verdict += f" (but the cart ends {_f(abs(sa))} m off the reference)"
             return Claim("c", st, verdict, ev, crit)
     return Claim("c", st, f"not evaluated (missing before/after lc_amplitude metrics in {cands[0].name})", "–", crit)
-
-
-def _is_numeric(col) -> bool:
-    import pandas as pd
-
-    return bool(pd.api.types.is_numeric_dtype(col) or pd.api.types.is_bool_dtype(col))
 
 
 def _sign_of(v) -> str | None:
@@ -217,10 +216,10 @@ def _doa_from_sweep(sw):
     if th is None or st is None:
         return None
     if "status" in cols:
-        df = df[~df[cols["status"]].astype(str).isin(["pending"])]
+        df = df[df[cols["status"]].astype(str) != Status.PENDING.value]
     sign_col = None
     for c in df.columns:
-        if not _is_numeric(df[c]) and {_sign_of(v) for v in df[c].unique()} >= {"sigmoid", "dirac"}:
+        if not is_numeric_column(df[c]) and {_sign_of(v) for v in df[c].unique()} >= {"sigmoid", "dirac"}:
             sign_col = c
             break
     if sign_col is None:
@@ -303,17 +302,17 @@ def claim_e(runs, sweeps) -> Claim:
     aug = _pick(runs, "fig7", friction_model="lugre", design_model="augmented")
     base = _pick(runs, "fig2", friction_model="lugre", controller_kind="lqr", design_model=_not_aug,
                  compensator=_no_comp)
-    missing = [n for n, rs in (("fig7 augmented LuGre run", aug), ("fig2 LuGre LQR run", base)) if not rs]
-    if missing:
-        return Claim("e", st, f"not evaluated (missing {', '.join(missing)})", "–", crit)
+    absent = _missing("e", st, crit, (("fig7 augmented LuGre run", aug), ("fig2 LuGre LQR run", base)))
+    if absent:
+        return absent
     A, B = aug[0], base[0]
-    aa, ab = _num(A.metrics.get("lc_amplitude")), _num(B.metrics.get("lc_amplitude"))
+    aa, ab = number(A.metrics.get("lc_amplitude")), number(B.metrics.get("lc_amplitude"))
     if aa is None or ab is None:
         return Claim("e", st, "not evaluated (missing lc_amplitude)", "–", crit)
     ratio = ab / aa if aa > 0 else math.inf
     ev = (f"lc_amplitude {B.name} {_f(ab)} m vs {A.name} {_f(aa)} m: ratio {_f(ratio)}× "
           f"(θ0 {_f(B.theta0)} vs {_f(A.theta0)} rad; stabilised {_stab(B)} / {_stab(A)})")
-    sb, sa = _num(B.metrics.get("steady_state_error")), _num(A.metrics.get("steady_state_error"))
+    sb, sa = number(B.metrics.get("steady_state_error")), number(A.metrics.get("steady_state_error"))
     if sb is not None and sa is not None:
         ev += f"; for information, steady-state error {_f(sb)} vs {_f(sa)} m"
     if not _stab(A):

@@ -7,6 +7,7 @@ themselves are in :mod:`fricctl.analysis.metrics` (docs/physics.md § Metrics).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -83,4 +84,21 @@ def fmt(value, spec: str = "{:.4g}") -> str:
         return str(value)
 
 
-__all__ = ["Metric", "METRICS", "metric", "label", "header", "fmt"]
+
+def number(value) -> float | None:
+    """A metric value as a finite float; None when it is missing, not a number, NaN or infinite."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def is_numeric_column(col) -> bool:
+    """Whether a table column (pandas Series) holds numbers or booleans rather than labels."""
+    import pandas as pd
+
+    return bool(pd.api.types.is_numeric_dtype(col) or pd.api.types.is_bool_dtype(col))
+
+
+__all__ = ["Metric", "METRICS", "metric", "label", "header", "fmt", "number", "is_numeric_column"]

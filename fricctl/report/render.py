@@ -1,0 +1,239 @@
+"""Assembling a report: tables and figures written into a folder, rendered as Markdown, HTML and JSON."""
+
+from __future__ import annotations
+
+import base64
+import csv
+import datetime as _dt
+import html
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from fricctl import __version__
+from fricctl.analysis import registry
+from fricctl.analysis.claims import evaluate_claims
+from fricctl.errors import ResultFileError
+from fricctl.report.collect import Collection, collect
+from fricctl.report.figures.aad import plot_aad
+from fricctl.report.figures.sweeps import plot_sweep, sweep_incomplete
+from fricctl.report.figures.timeseries import claim_figures, plot_error_energy, plot_timeseries
+from fricctl.report.tables import DESCRIPTION_COLUMNS, html_table, md_table, summary_rows, text_table, write_csv
+
+__all__ = ["Report", "build_report", "report_json"]
+
+
+@dataclass
+class Report:
+    """What :func:`build_report` wrote."""
+
+    out_dir: Path
+    collection: Collection
+    figures: list
+    claims: list
+    summary_headers: list
+    summary_rows: list
+    files: dict  # role -> Path
+
+
+def _groups(runs) -> dict:
+    out: dict = {}
+    for r in runs:
+        out.setdefault(r.group, []).append(r)
+    # big catch-all groups stay readable: at most 8 curves per figure
+    final = {}
+    for g, rs in out.items():
+        if len(rs) <= 8:
+            final[g] = rs
+        else:
+            for i in range(0, len(rs), 8):
+                final[f"{g}_{i // 8 + 1}"] = rs[i: i + 8]
+    return dict(sorted(final.items()))
+
+
+def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list | None = None,
+                 failures: list | None = None, strict: bool = True, collection: Collection | None = None,
+                 echo=None) -> Report:
+    """Read results and write tables, figures, ``report.md`` and ``report.html`` into ``out_dir``.
+
+    Parameters
+    ----------
+    paths : list of path-like
+        Run/sweep files or folders.
+    out_dir : path-like
+        Output folder (created).
+    title : str
+        Report title.
+    notes : list of str, optional
+        Extra paragraphs for the opening section (e.g. from ``fricctl reproduce``).
+    failures : list of (str, str), optional
+        Configs that failed to run: (config path, one-line reason).
+    strict : bool
+        Raise :class:`ResultFileError` for a named file that cannot be read.
+    collection : Collection, optional
+        Already loaded results (skips reading ``paths``).
+    echo : callable, optional
+        Receives the terminal output (tables); default: nothing printed.
+
+    Returns
+    -------
+    Report
+    """
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ResultFileError(f"{out_dir}: output path exists and is not a folder")
+    col = collection if collection is not None else collect(paths, strict=strict)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fig_dir = out_dir / "figures"
+    runs = col.runs
+    keys, headers, rows = summary_rows(runs)
+    write_csv(out_dir / "summary.csv", keys, runs)
+    (out_dir / "summary.md").write_text(md_table(headers, rows) + "\n", encoding="utf-8")
+
+    claims = evaluate_claims(runs, col.sweeps, failed=[str(c) for c, _ in (failures or [])])
+    claim_headers = ["claim", "seed statement", "verdict", "deciding numbers", "criterion"]
+    claim_rows = [[c.key, c.statement, c.verdict, c.evidence, c.criterion] for c in claims]
+    with open(out_dir / "claims.csv", "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(claim_headers)
+        w.writerows(claim_rows)
+
+    figures: list = []
+    for g, rs in _groups(runs).items():
+        for fn in (plot_timeseries, plot_error_energy):
+            f = fn(g, rs, fig_dir)
+            if f:
+                figures.append(f)
+    figures.extend(claim_figures(runs, fig_dir))
+    for r in runs:
+        f = plot_aad(r, fig_dir)
+        if f:
+            figures.append(f)
+    for sw in col.sweeps:
+        try:
+            figures.extend(plot_sweep(sw, fig_dir))
+        except (KeyError, ValueError, TypeError, IndexError) as exc:
+            col.skipped.append((sw.path, f"sweep figure failed ({type(exc).__name__}: {exc})"))
+
+    blocks = _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figures, notes or [],
+                     failures or [])
+    (out_dir / "report.md").write_text(_render_md(blocks), encoding="utf-8")
+    (out_dir / "report.html").write_text(_render_html(title, blocks), encoding="utf-8")
+    if echo is not None:
+        echo("Claims of the seed")
+        echo(text_table(["claim", "verdict", "deciding numbers"], [[c.key, c.verdict, c.evidence] for c in claims],
+                        max_width=110))
+        echo("")
+        nd = len(DESCRIPTION_COLUMNS)
+        echo("Summary: runs")
+        echo(text_table(headers[:nd], [r[:nd] for r in rows]))
+        echo("")
+        echo("Summary: metrics (docs/physics.md § Metrics; units and full headers in summary.md)")
+        echo(text_table(["run"] + [registry.header(k) for k in keys[nd:]], [[r[0]] + r[nd:] for r in rows]))
+        for p, why in col.skipped:
+            echo(f"skipped {p}: {why}")
+        echo(f"written {out_dir / 'report.md'}, {out_dir / 'report.html'}, {len(figures)} figures in {fig_dir}")
+    return Report(out_dir=out_dir, collection=col, figures=figures, claims=claims, summary_headers=headers,
+                  summary_rows=rows, files={"md": out_dir / "report.md", "html": out_dir / "report.html",
+                                            "csv": out_dir / "summary.csv", "summary_md": out_dir / "summary.md",
+                                            "claims_csv": out_dir / "claims.csv"})
+
+
+def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figures, notes, failures):
+    b = [("h1", title)]
+    now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    commits = sorted({str(r.attrs.get("git_commit", ""))[:10] for r in col.runs if r.attrs.get("git_commit")})
+    b.append(("p", f"Generated {now} by fricctl {__version__} from {len(col.runs)} run file(s) and "
+                   f"{len(col.sweeps)} sweep file(s)" + (f"; runs written at commit(s) {', '.join(commits)}" if commits
+                                                        else "") + "."))
+    for n in notes:
+        b.append(("p", n))
+    b.append(("h2", "Claims of the seed"))
+    b.append(("p", "For each claim: whether the results given support it, and the number that decides it. "
+                   "'not evaluated' means the inputs needed are missing from this report's files."))
+    b.append(("table", claim_headers, claim_rows))
+    if failures:
+        b.append(("h2", "Configs that failed"))
+        b.append(("table", ["config", "error"], [[str(c), str(e)] for c, e in failures]))
+    if col.skipped:
+        b.append(("h2", "Files skipped"))
+        b.append(("table", ["file", "reason"], [[str(p), str(w)] for p, w in col.skipped]))
+    b.append(("h2", "Summary of runs"))
+    b.append(("p", "One row per run. Metrics as defined in docs/physics.md § Metrics: energy of the error signal "
+                   "∫(p_ref−p)² dt and ∫θ² dt, cost J over the horizon, control energy ∫u² dt, steady-state "
+                   "error (mean of p_ref − p over the tail), limit-cycle half peak-to-peak amplitude of p and θ "
+                   "and dominant frequency over the tail, and 'stabilized'. Also in summary.csv."))
+    if rows:
+        b.append(("table", headers, rows))
+    else:
+        b.append(("p", "No run files were given."))
+    if col.sweeps:
+        b.append(("h2", "Sweeps"))
+        b.append(("table", ["sweep", "kind", "points", "complete", "file"],
+                  [[s.name, s.sweep_kind, str(len(s.table)), sweep_incomplete(s) or "yes", str(s.path)]
+                   for s in col.sweeps]))
+    b.append(("h2", "Figures"))
+    if not figures:
+        b.append(("p", "No figures (no time series in the inputs)."))
+    for i, f in enumerate(figures, 1):
+        b.append(("figure", f, i))
+    return b
+
+
+def _render_md(blocks) -> str:
+    out = []
+    for blk in blocks:
+        kind = blk[0]
+        if kind == "h1":
+            out.append(f"# {blk[1]}\n")
+        elif kind == "h2":
+            out.append(f"## {blk[1]}\n")
+        elif kind == "p":
+            out.append(f"{blk[1]}\n")
+        elif kind == "table":
+            out.append(md_table(blk[1], blk[2]) + "\n")
+        elif kind == "figure":
+            f, i = blk[1], blk[2]
+            out.append(f"![Figure {i}: {f.name}](figures/{f.png.name})\n\n"
+                       f"*Figure {i}.* {f.caption} (vector: [figures/{f.svg.name}](figures/{f.svg.name}))\n")
+    return "\n".join(out)
+
+
+_CSS = """
+body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
+table{border-collapse:collapse;margin:1em 0;font-size:0.85em}
+th,td{border:1px solid #bbb;padding:3px 6px;text-align:left;vertical-align:top}
+th{background:#eee} figure{margin:1.5em 0} figure img{max-width:100%;border:1px solid #ddd}
+figcaption{font-size:0.9em;color:#444}
+"""
+
+
+def _render_html(title, blocks) -> str:
+    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+           f"<title>{html.escape(title)}</title>", f"<style>{_CSS}</style></head><body>"]
+    for blk in blocks:
+        kind = blk[0]
+        if kind == "h1":
+            out.append(f"<h1>{html.escape(blk[1])}</h1>")
+        elif kind == "h2":
+            out.append(f"<h2>{html.escape(blk[1])}</h2>")
+        elif kind == "p":
+            out.append(f"<p>{html.escape(blk[1])}</p>")
+        elif kind == "table":
+            out.append(html_table(blk[1], blk[2]))
+        elif kind == "figure":
+            f, i = blk[1], blk[2]
+            data = base64.b64encode(f.png_bytes or f.png.read_bytes()).decode("ascii")
+            out.append(f'<figure><img alt="Figure {i}: {html.escape(f.name)}" src="data:image/png;base64,{data}">'
+                       f"<figcaption><b>Figure {i}.</b> {html.escape(f.caption)}</figcaption></figure>")
+    out.append("</body></html>")
+    return "\n".join(out) + "\n"
+
+
+def report_json(rep: Report) -> str:
+    """Machine-readable digest (claims and figure list)."""
+    return json.dumps({
+        "claims": [c.__dict__ for c in rep.claims],
+        "figures": [str(f.png) for f in rep.figures],
+        "runs": [str(r.path) for r in rep.collection.runs],
+    }, indent=2, default=str)

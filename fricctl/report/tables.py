@@ -1,0 +1,154 @@
+"""The report's tables: summary columns, cell formatting, and Markdown, HTML, text and CSV tables.
+
+Metric headers come from :mod:`fricctl.analysis.registry` (full ``label`` in the files, short ``header`` in
+the terminal); the number format of each column is the table's own.
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import math
+from pathlib import Path
+
+import numpy as np
+
+from fricctl.analysis import registry
+
+#: Descriptive columns of the summary table (key, header).
+DESCRIPTION_COLUMNS = [
+    ("run", "run"),
+    ("group", "group"),
+    ("friction", "friction model"),
+    ("controller", "controller"),
+    ("order", "order"),
+    ("design_model", "design model"),
+    ("smoothing", "smoothing"),
+    ("compensator", "compensator"),
+    ("theta0", "θ0 [rad]"),
+]
+
+#: Metric columns (docs/physics.md § Metrics): (key, number format); headers from the registry.
+METRIC_COLUMNS = [
+    ("status", "{}"),
+    ("stabilized", "{}"),
+    ("converged", "{}"),
+    ("ise_position", "{:.4g}"),
+    ("ise_angle", "{:.4g}"),
+    ("cost", "{:.4g}"),
+    ("control_energy", "{:.4g}"),
+    ("steady_state_error", "{:.3g}"),
+    ("lc_amplitude", "{:.3g}"),
+    ("lc_amplitude_theta", "{:.3g}"),
+    ("lc_frequency_hz", "{:.3g}"),
+]
+
+#: Every column key of the summary table, in order.
+SUMMARY_COLUMNS = [k for k, _ in DESCRIPTION_COLUMNS] + [k for k, _ in METRIC_COLUMNS]
+
+#: Compensator metrics shown as extra columns when any run has them (all stay in the run files).
+EXTRA_METRIC_KEYS = ["before_lc_amplitude", "after_lc_amplitude", "lc_amplitude_reduction", "before_ise_position",
+                     "after_ise_position"]
+
+
+def extra_metric_keys(runs) -> list:
+    """Those of :data:`EXTRA_METRIC_KEYS` present in any run, in that order."""
+    have = set()
+    for r in runs:
+        have.update(k for k, v in r.metrics.items() if isinstance(v, (int, float, np.number)))
+    return [k for k in EXTRA_METRIC_KEYS if k in have]
+
+
+def fmt(v, spec: str = "{:.4g}") -> str:
+    """Format a table cell: missing as ``–``, booleans as yes/no, integers whole, numbers with ``spec``."""
+    if v is None or (isinstance(v, str) and v == ""):
+        return "–"
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (int, np.integer)) and spec == "{:.4g}":
+        return str(int(v))
+    if isinstance(v, (float, np.floating)) and not math.isfinite(float(v)):
+        return str(float(v))
+    return registry.fmt(v, spec)
+
+
+def summary_row(run) -> dict:
+    """One summary-table row of a :class:`~fricctl.report.collect.RunData` (raw values), keyed by
+    :data:`SUMMARY_COLUMNS` (+ the extra metrics it has)."""
+    out = {
+        "run": run.name, "group": run.group, "friction": run.friction_model,
+        "controller": run.controller_kind, "order": run.order, "design_model": run.design_model,
+        "smoothing": run.smoothing, "compensator": run.compensator, "theta0": run.theta0,
+    }
+    for k, _ in METRIC_COLUMNS:
+        out[k] = run.metrics.get(k, "")
+    for k in extra_metric_keys([run]):
+        out[k] = run.metrics.get(k, "")
+    return out
+
+
+def summary_rows(runs) -> tuple[list, list, list]:
+    """(keys, headers, formatted rows) of the summary table."""
+    extra = extra_metric_keys(runs)
+    keys = SUMMARY_COLUMNS + extra
+    headers = [h for _, h in DESCRIPTION_COLUMNS] + [registry.label(k) for k in keys[len(DESCRIPTION_COLUMNS):]]
+    specs = ["{}"] * len(DESCRIPTION_COLUMNS) + [s for _, s in METRIC_COLUMNS] + ["{:.3g}"] * len(extra)
+    specs[[k for k, _ in DESCRIPTION_COLUMNS].index("theta0")] = "{:.4g}"
+    rows = []
+    for r in runs:
+        d = summary_row(r)
+        rows.append([fmt(d.get(k, ""), s) for k, s in zip(keys, specs)])
+    return keys, headers, rows
+
+
+def write_csv(path: Path, keys: list, runs) -> None:
+    """Summary table as CSV (raw values, full precision) with the file of each run."""
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(keys + ["file"])
+        for r in runs:
+            d = summary_row(r)
+            w.writerow([_csv_cell(d.get(k, "")) for k in keys] + [str(r.path)])
+
+
+def _csv_cell(v):
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def md_table(headers, rows) -> str:
+    """A GitHub-flavoured Markdown table."""
+    def esc(s):
+        return str(s).replace("|", "\\|").replace("\n", " ")
+
+    lines = ["| " + " | ".join(esc(h) for h in headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
+    lines += ["| " + " | ".join(esc(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def html_table(headers, rows) -> str:
+    """An HTML table (cells escaped)."""
+    out = ["<table>", "<thead><tr>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in headers) + "</tr></thead>",
+           "<tbody>"]
+    for row in rows:
+        out.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>")
+    out.append("</tbody></table>")
+    return "\n".join(out)
+
+
+def text_table(headers, rows, max_width: int = 28) -> str:
+    """Plain fixed-width table for the terminal."""
+    def cut(s):
+        s = str(s)
+        return s if len(s) <= max_width else s[: max_width - 1] + "…"
+
+    hs = [cut(h) for h in headers]
+    rs = [[cut(c) for c in row] for row in rows]
+    w = [max([len(h)] + [len(r[i]) for r in rs]) for i, h in enumerate(hs)]
+    line = "  ".join(h.ljust(w[i]) for i, h in enumerate(hs))
+    out = [line, "  ".join("-" * x for x in w)]
+    out += ["  ".join(c.ljust(w[i]) for i, c in enumerate(r)) for r in rs]
+    return "\n".join(out)
