@@ -70,6 +70,11 @@ def _pick(runs, group=None, **want):
     return out
 
 
+def _metric(key, *runs) -> tuple:
+    """``key`` of each run's metrics as a finite float or None."""
+    return tuple(number(r.metrics.get(key)) for r in runs)
+
+
 def _stab(r) -> bool:
     return bool(r.metrics.get("stabilized", False))
 
@@ -100,11 +105,11 @@ def claim_a(runs, sweeps) -> Claim:
     if absent:
         return absent
     L, N = lqr[0], noc[0]
-    el, en = number(L.metrics.get("ise_position")), number(N.metrics.get("ise_position"))
+    el, en = _metric("ise_position", L, N)
     if el is None or en is None:
         return Claim("a", st, "not evaluated (missing ise_position)", "–", crit)
     ev = f"ise_position NOC{N.order} {_f(en)} vs LQR {_f(el)} m² s (ratio {_f(en / el if el else math.inf)})"
-    cl, cn = number(L.metrics.get("cost")), number(N.metrics.get("cost"))
+    cl, cn = _metric("cost", L, N)
     if cl is not None and cn is not None:
         ev += f"; for information, cost J NOC {_f(cn)} vs LQR {_f(cl)}"
     if not _stab(N) or not _stab(L):
@@ -306,13 +311,13 @@ def claim_e(runs, sweeps) -> Claim:
     if absent:
         return absent
     A, B = aug[0], base[0]
-    aa, ab = number(A.metrics.get("lc_amplitude")), number(B.metrics.get("lc_amplitude"))
+    aa, ab = _metric("lc_amplitude", A, B)
     if aa is None or ab is None:
         return Claim("e", st, "not evaluated (missing lc_amplitude)", "–", crit)
     ratio = ab / aa if aa > 0 else math.inf
     ev = (f"lc_amplitude {B.name} {_f(ab)} m vs {A.name} {_f(aa)} m: ratio {_f(ratio)}× "
           f"(θ0 {_f(B.theta0)} vs {_f(A.theta0)} rad; stabilised {_stab(B)} / {_stab(A)})")
-    sb, sa = number(B.metrics.get("steady_state_error")), number(A.metrics.get("steady_state_error"))
+    sb, sa = _metric("steady_state_error", B, A)
     if sb is not None and sa is not None:
         ev += f"; for information, steady-state error {_f(sb)} vs {_f(sa)} m"
     if not _stab(A):

@@ -74,7 +74,7 @@ def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
     A, B = dm.linearize()
     try:
         K, P, E = lqr(A, B, Q, R)
-    except ValueError as exc:
+    except DesignError as exc:  # name the config section the error is about
         raise DesignError(f"controller: {exc}") from None
     attrs = {
         "design_model": dm.kind,
@@ -93,7 +93,7 @@ def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
 
         try:
             pol_obj = noc_design(dm.f, dm.states, dm.inputs, Q, R, c.order)
-        except ValueError as exc:
+        except DesignError as exc:
             raise DesignError(f"controller: {exc}") from None
         policy = lambda xd, pol=pol_obj: float(np.asarray(pol(xd)).reshape(-1)[0])  # noqa: E731
         attrs["order"] = int(c.order)
