@@ -22,6 +22,7 @@ __all__ = ["SeriesEvaluator", "taylor_expand", "u_pow"]
 
 # Univariate Taylor coefficients phi^(k)(c)/k!, k = 0..D
 
+
 def _smul(a, b):
     return np.convolve(a, b)[: len(a)]
 

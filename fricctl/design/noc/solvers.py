@@ -19,7 +19,8 @@ import scipy.sparse.linalg as spla
 from fricctl.design.noc.basis import Basis
 from fricctl.errors import DesignError
 
-__all__ = ["lyapunov_operator", "LinearSubstitution", "SchurSolver", "solve_degree", "AUTO_SPLU_MAX", "SOLVERS", "check_solver"]
+__all__ = ["lyapunov_operator", "LinearSubstitution", "SchurSolver", "solve_degree", "AUTO_SPLU_MAX", "SOLVERS",
+           "check_solver"]
 
 
 def lyapunov_operator(basis: Basis, Acl: np.ndarray, d: int) -> sps.csc_matrix:
