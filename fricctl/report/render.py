@@ -180,23 +180,30 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
     return b
 
 
+def _md_figure(f, i) -> str:
+    return (f"![Figure {i}: {f.name}](figures/{f.png.name})\n\n"
+            f"*Figure {i}.* {f.caption} (vector: [figures/{f.svg.name}](figures/{f.svg.name}))\n")
+
+
+def _html_figure(f, i) -> str:
+    data = base64.b64encode(f.png_bytes or f.png.read_bytes()).decode("ascii")
+    return (f'<figure><img alt="Figure {i}: {html.escape(f.name)}" src="data:image/png;base64,{data}">'
+            f"<figcaption><b>Figure {i}.</b> {html.escape(f.caption)}</figcaption></figure>")
+
+
+#: How each kind of block is written, per output format.
+_MD = {"h1": lambda t: f"# {t}\n", "h2": lambda t: f"## {t}\n", "p": lambda t: f"{t}\n",
+       "table": lambda h, r: md_table(h, r) + "\n", "figure": _md_figure}
+_HTML = {"h1": lambda t: f"<h1>{html.escape(t)}</h1>", "h2": lambda t: f"<h2>{html.escape(t)}</h2>",
+         "p": lambda t: f"<p>{html.escape(t)}</p>", "table": html_table, "figure": _html_figure}
+
+
+def _render(blocks, writers: dict) -> list:
+    return [writers[blk[0]](*blk[1:]) for blk in blocks if blk[0] in writers]
+
+
 def _render_md(blocks) -> str:
-    out = []
-    for blk in blocks:
-        kind = blk[0]
-        if kind == "h1":
-            out.append(f"# {blk[1]}\n")
-        elif kind == "h2":
-            out.append(f"## {blk[1]}\n")
-        elif kind == "p":
-            out.append(f"{blk[1]}\n")
-        elif kind == "table":
-            out.append(md_table(blk[1], blk[2]) + "\n")
-        elif kind == "figure":
-            f, i = blk[1], blk[2]
-            out.append(f"![Figure {i}: {f.name}](figures/{f.png.name})\n\n"
-                       f"*Figure {i}.* {f.caption} (vector: [figures/{f.svg.name}](figures/{f.svg.name}))\n")
-    return "\n".join(out)
+    return "\n".join(_render(blocks, _MD))
 
 
 _CSS = """
@@ -209,25 +216,9 @@ figcaption{font-size:0.9em;color:#444}
 
 
 def _render_html(title, blocks) -> str:
-    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-           f"<title>{html.escape(title)}</title>", f"<style>{_CSS}</style></head><body>"]
-    for blk in blocks:
-        kind = blk[0]
-        if kind == "h1":
-            out.append(f"<h1>{html.escape(blk[1])}</h1>")
-        elif kind == "h2":
-            out.append(f"<h2>{html.escape(blk[1])}</h2>")
-        elif kind == "p":
-            out.append(f"<p>{html.escape(blk[1])}</p>")
-        elif kind == "table":
-            out.append(html_table(blk[1], blk[2]))
-        elif kind == "figure":
-            f, i = blk[1], blk[2]
-            data = base64.b64encode(f.png_bytes or f.png.read_bytes()).decode("ascii")
-            out.append(f'<figure><img alt="Figure {i}: {html.escape(f.name)}" src="data:image/png;base64,{data}">'
-                       f"<figcaption><b>Figure {i}.</b> {html.escape(f.caption)}</figcaption></figure>")
-    out.append("</body></html>")
-    return "\n".join(out) + "\n"
+    head = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+            f"<title>{html.escape(title)}</title>", f"<style>{_CSS}</style></head><body>"]
+    return "\n".join(head + _render(blocks, _HTML) + ["</body></html>"]) + "\n"
 
 
 def report_json(rep: Report) -> str:
