@@ -33,6 +33,35 @@ BASE = {
 }
 
 
+@pytest.fixture
+def fail_points(monkeypatch):
+    """``fail_points(grid, indices)``: those points raise inside the worker (in this process), as a bug would.
+
+    A chunk holding one of them fails on the batched path (and is rerun point by point); the point
+    itself then raises on the single-run path.
+    """
+    import fricctl.sweep.worker as W
+
+    def arm(grid, indices):
+        bad = {grid.keys[i] for i in indices}
+        real_batch, real_one = W.simulate_batch, W.simulate_one
+
+        def batch(cfgs, opts):
+            if any(point_key(c) in bad for c in cfgs):
+                raise RuntimeError("injected failure (test)")
+            return real_batch(cfgs, opts)
+
+        def one(cfg):
+            if point_key(cfg) in bad:
+                raise RuntimeError("injected failure (test)")
+            return real_one(cfg)
+
+        monkeypatch.setattr(W, "simulate_batch", batch)
+        monkeypatch.setattr(W, "simulate_one", one)
+
+    return arm
+
+
 def write_sweep(tmp_path, axes, name="sw", base=BASE, **extra):
     d = {"name": name, "base_config": base, "axes": axes, **extra}
     p = tmp_path / f"{name}.yaml"
@@ -115,12 +144,13 @@ def test_point_key_is_hash_of_resolved_config(tmp_path):
 # ------------------------------------------------------------------------- execution, layout
 
 
-def test_sweep_file_layout_and_failure_isolation(tmp_path):
+def test_sweep_file_layout_and_failure_isolation(tmp_path, fail_points):
     axes = {"plant.initial.theta": [0.05, 0.1, 0.15, 0.2],
             "controller": [{"kind": "lqr", "design": {"model": "viscous"}}, {"kind": "none"}]}
     sw = load_sweep(write_sweep(tmp_path, axes))
     out = tmp_path / "out.h5"
-    o = run_sweep(sw, out, SweepOptions(progress=False, inject_error=(2,)))
+    fail_points(resolve(sw), [2])
+    o = run_sweep(sw, out, SweepOptions(progress=False))
     assert o.complete and o.n_run == 8
     df = load_table(out)
     assert len(df) == 8
@@ -138,9 +168,29 @@ def test_sweep_file_layout_and_failure_isolation(tmp_path):
         assert bool(f.attrs["complete"])
     # fail-fast stops early and leaves the rest pending
     out2 = tmp_path / "ff.h5"
-    o2 = run_sweep(sw, out2, SweepOptions(progress=False, inject_error=(0,), fail_fast=True, chunk=1,
-                                          engine="scipy"))
+    fail_points(resolve(sw), [0])
+    o2 = run_sweep(sw, out2, SweepOptions(progress=False, fail_fast=True, chunk=1, engine="scipy"))
     assert not o2.complete and o2.n_run < 8 and o2.counts.get("pending", 0) > 0
+
+
+def test_rows_record_the_integrator_their_result_reports(tmp_path):
+    """method / rtol / atol per row come from the run's SimResult.options, not from the sweep's options."""
+    import fricctl.sweep.worker as W
+
+    sw = load_sweep(write_sweep(tmp_path, {"plant.initial.theta": [0.05, 0.1]},
+                                base={**BASE, "simulation": {**BASE["simulation"], "rtol": 1e-7, "atol": 1e-9}}))
+    out = tmp_path / "sp.h5"
+    run_sweep(sw, out, SweepOptions(progress=False, engine="scipy"))
+    df = load_table(out)
+    assert list(df["method"]) == ["DOP853", "DOP853"]  # "auto" resolves to DOP853 without LuGre
+    assert list(df["rtol"]) == [1e-7, 1e-7] and list(df["atol"]) == [1e-9, 1e-9]
+    out = tmp_path / "bt.h5"
+    run_sweep(sw, out, SweepOptions(progress=False, rtol=1e-6, atol=1e-8))
+    runs, _ = W.simulate_batch(resolve(sw).configs, {"rtol": 1e-6, "atol": 1e-8})
+    df = load_table(out)
+    assert list(df["method"]) == [r.sim.options["method"] for r in runs] and df["method"].iloc[0] != ""
+    np.testing.assert_array_equal(df["rtol"], [r.sim.options["rtol"] for r in runs])
+    np.testing.assert_array_equal(df["atol"], [r.sim.options["atol"] for r in runs])
 
 
 def test_changed_grid_keeps_matching_points_and_code_change_is_refused(tmp_path, monkeypatch):
@@ -152,7 +202,7 @@ def test_changed_grid_keeps_matching_points_and_code_change_is_refused(tmp_path,
     o = run_sweep(sw2, out, SweepOptions(progress=False), echo=msgs.append)
     assert o.n_kept == 2 and o.n_run == 1
     assert any("grid changed" in m for m in msgs)
-    import fricctl.sweep as S
+    import fricctl.sweep.execute as S
 
     monkeypatch.setattr(S, "code_fingerprint", lambda: "different")
     with pytest.raises(SweepError, match="different code"):
@@ -272,7 +322,7 @@ def test_result_file_round_trip_keeps_string_and_bool_metrics(tmp_path):
 
 def test_broken_executor_keeps_done_points_and_reports(tmp_path, monkeypatch):
     """A worker pool that dies mid-sweep: finished chunks kept, one-line SweepError, resume finishes."""
-    import fricctl.sweep as S
+    import fricctl.sweep.execute as S
 
     sw = load_sweep(write_sweep(tmp_path, {"plant.initial.theta": [0.05, 0.1, 0.15, 0.2]}))
     real = S._execute

@@ -1,0 +1,291 @@
+r"""The sweep definition: axes, zip and link groups, the study, batch options (YAML or the command line).
+
+Sweep definition (YAML, ``configs/sweeps/*.yaml``)
+--------------------------------------------------
+::
+
+    name: doa_lugre
+    base: ../lqr_lugre.yaml            # experiment config, relative to this file (or base_config: {...})
+    set: {simulation.dt_save: 0.01}    # overrides applied to the base before the axes
+    axes:                              # dotted config fields; the grid is their Cartesian product
+      plant.initial.theta: {linspace: [-0.8, 0.8, 100]}
+      plant.initial.omega: {linspace: [-3.0, 3.0, 100]}
+      controller.kind: [lqr, noc]      # an explicit list
+      # {logspace: [0, 4, 9]} = 10**linspace(0, 4, 9);  {linspace: [0.5, 1.5, 5], scale: true}
+      # multiplies the base value of the field (robustness grids: plant.M over ±50 %)
+    zip: [[controller.kind, compensator.kind]]   # axes that vary together (equal lengths)
+    link: {plant.friction.smooth_plant.a: controller.design.smoothing.a}   # field := axis value
+    study: {kind: doa, theta: plant.initial.theta, omega: plant.initial.omega}
+    # or {kind: convergence, axis: controller.design.smoothing.a, reference: max}  (max | min, or
+    #    a mapping {other.axis: value} selecting the reference runs, e.g. the exact plant)
+    # or {kind: robustness, M: plant.M, m: plant.m}
+    batch: {chunk: 500, rtol: 1.0e-7, atol: 1.0e-9, engine: auto}
+
+On the command line: ``fricctl sweep BASE.yaml --axis controller.design.smoothing.a=logspace(0,4,9)``
+(``linspace(a,b,n)``, ``logspace(a,b,n)``, ``[v1, v2]`` or ``v1,v2``; ``--zip a,b``).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from fricctl.errors import SweepError
+from fricctl.experiment.config import parse_set, read_yaml, set_dotted, validate
+
+SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip", "link", "study", "batch"}
+#: Largest grid accepted unless batch.max_points / --max-points says otherwise.
+MAX_POINTS = 200_000
+
+
+@dataclass
+class Axis:
+    """One sweep axis: a dotted config field and the values it takes."""
+
+    name: str  # dotted config field
+    values: list
+
+    def __len__(self):
+        return len(self.values)
+
+
+@dataclass
+class SweepDef:
+    """A validated sweep definition (nothing resolved yet: see :func:`fricctl.sweep.grid.resolve`)."""
+
+    name: str
+    base: dict  # raw base mapping (after `set`)
+    axes: list[Axis]
+    zip_groups: list[list[str]] = field(default_factory=list)
+    study: dict = field(default_factory=dict)
+    batch: dict = field(default_factory=dict)
+    source: str = "<sweep>"
+    description: str = ""
+    link: dict = field(default_factory=dict)  # target field -> axis whose value it copies
+
+    @property
+    def dims(self) -> list[list[Axis]]:
+        """Grid dimensions: a lone axis, or a zip group of axes varying together."""
+        by = {a.name: a for a in self.axes}
+        zipped = {n for g in self.zip_groups for n in g}
+        out, seen = [], set()
+        for a in self.axes:
+            if a.name in seen:
+                continue
+            if a.name in zipped:
+                g = next(g for g in self.zip_groups if a.name in g)
+                out.append([by[n] for n in g])
+                seen.update(g)
+            else:
+                out.append([a])
+                seen.add(a.name)
+        return out
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(d[0]) for d in self.dims)
+
+    def to_mapping(self) -> dict:
+        return {"name": self.name, "description": self.description, "base_config": self.base,
+                "axes": {a.name: a.values for a in self.axes}, "zip": self.zip_groups, "link": self.link,
+                "study": self.study, "batch": self.batch}
+
+
+_FN = re.compile(r"^\s*(linspace|logspace|range)\s*\((.*)\)\s*$")
+
+
+def get_dotted(data: dict, dotted: str):
+    cur = data
+    for k in dotted.split("."):
+        if not isinstance(cur, dict) or k not in cur:
+            return None
+        cur = cur[k]
+    return cur
+
+
+def parse_axis_values(spec: Any, where: str, base_value=None) -> list:
+    """Values of one axis from YAML (list, {linspace|logspace: [a, b, n]}, scale) or CLI text."""
+    scale = False
+    if isinstance(spec, str):
+        m = _FN.match(spec)
+        if m:
+            try:
+                args = [float(x) for x in m.group(2).split(",")]
+            except ValueError:
+                raise SweepError(f"{where}: cannot parse {spec!r} (expected {m.group(1)}(a, b, n))") from None
+            spec = {m.group(1): args}
+        else:
+            try:
+                val = yaml.safe_load(spec if spec.strip().startswith("[") else f"[{spec}]")
+            except yaml.YAMLError:
+                raise SweepError(f"{where}: cannot parse {spec!r}") from None
+            spec = val
+    if isinstance(spec, dict):
+        spec = dict(spec)
+        scale = bool(spec.pop("scale", False))
+        if len(spec) != 1:
+            raise SweepError(f"{where}: expected one of values, linspace, logspace (and optional scale: true)")
+        (kind, args), = spec.items()
+        if kind == "values":
+            vals = list(args) if isinstance(args, list) else None
+        elif kind in ("linspace", "logspace", "range"):
+            if not isinstance(args, list) or len(args) != 3 or not all(isinstance(x, (int, float)) for x in args):
+                raise SweepError(f"{where}: {kind} needs [start, stop, n]")
+            a, b, n = args
+            if kind != "range" and (n != int(n) or n < 1):
+                raise SweepError(f"{where}: {kind} needs a positive integer count, got {n}")
+            if kind != "range" and n > 10**7:
+                raise SweepError(f"{where}: {kind} asks for {n:.3g} values (at most 1e+07 per axis)")
+            if kind == "range" and (n == 0 or not math.isfinite((b - a) / n) or (b - a) / n > 10**7):
+                raise SweepError(f"{where}: range needs a non-zero step giving at most 1e+07 values")
+            if kind == "linspace":
+                vals = np.linspace(a, b, int(n)).tolist()
+            elif kind == "logspace":
+                vals = np.logspace(a, b, int(n)).tolist()
+            else:
+                vals = np.arange(a, b, n).tolist()
+        else:
+            raise SweepError(f"{where}: unknown axis form {kind!r} (values, linspace, logspace)")
+        if vals is None:
+            raise SweepError(f"{where}: values must be a list")
+    elif isinstance(spec, list):
+        vals = list(spec)
+    else:
+        vals = [spec]
+    if not vals:
+        raise SweepError(f"{where}: an axis needs at least one value")
+    if scale:
+        if not isinstance(base_value, (int, float)) or isinstance(base_value, bool):
+            raise SweepError(f"{where}: scale: true needs a numeric base value (set it in the base config)")
+        vals = [float(base_value) * float(v) for v in vals]
+    return [v.item() if isinstance(v, np.generic) else v for v in vals]
+
+
+def base_with_defaults(data: dict, source: str) -> dict:
+    """Base mapping with every default filled (so `scale` finds e.g. plant.M)."""
+    return validate(data, source).model_dump(mode="json")
+
+
+def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = None, zip_cli: list[str] | None = None,
+               set_cli: list[str] | None = None, study_cli: dict | None = None, max_points: int | None = None) -> SweepDef:
+    """Read a sweep YAML (or an experiment YAML plus ``--axis`` options) into a :class:`SweepDef`.
+
+    A grid of more than ``max_points`` points (default ``batch.max_points`` or :data:`MAX_POINTS`)
+    is refused before any point is resolved.
+    """
+    data, _ = read_yaml(path)
+    src = str(path)
+    is_sweep = "axes" in data or "base" in data or "base_config" in data
+    if is_sweep:
+        unknown = set(data) - SWEEP_KEYS
+        if unknown:
+            raise SweepError(f"{src}: {sorted(unknown)[0]}: unknown sweep key (expected {', '.join(sorted(SWEEP_KEYS))})")
+        if "base" in data:
+            bp = (Path(path).parent / str(data["base"])).resolve()
+            base, _ = read_yaml(bp)
+            base_src = str(bp)
+        elif "base_config" in data:
+            base = data["base_config"]
+            base_src = f"{src}: base_config"
+            if not isinstance(base, dict):
+                raise SweepError(f"{src}: base_config must be a mapping")
+        else:
+            raise SweepError(f"{src}: a sweep needs base (a file) or base_config (a mapping)")
+        name = str(data.get("name") or Path(path).stem)
+        sets = data.get("set") or {}
+        if not isinstance(sets, dict):
+            raise SweepError(f"{src}: set must be a mapping of dotted.key: value")
+        for k, v in sets.items():
+            base = set_dotted(base, str(k), v)
+        axes_spec = data.get("axes") or {}
+        if not isinstance(axes_spec, dict):
+            raise SweepError(f"{src}: axes must be a mapping of dotted.field: values")
+        zips = data.get("zip") or []
+        link = data.get("link") or {}
+        study = data.get("study") or {}
+        batch = data.get("batch") or {}
+        desc = str(data.get("description", ""))
+    else:
+        base, base_src, name, axes_spec, zips, study, batch, desc = data, src, Path(path).stem, {}, [], {}, {}, ""
+        link = {}
+        if "name" in base:
+            name = str(base["name"])
+    for expr in set_cli or []:
+        k, v = parse_set(expr)
+        base = set_dotted(base, k, v)
+    base = {**base, "name": base.get("name", name)}
+    full = base_with_defaults(base, base_src)
+    axes: list[Axis] = []
+    for k, spec in axes_spec.items():
+        axes.append(Axis(str(k), parse_axis_values(spec, f"{src}: axes.{k}", get_dotted(full, str(k)))))
+    for expr in axes_cli or []:
+        if "=" not in expr:
+            raise SweepError(f"--axis {expr!r}: expected dotted.field=values")
+        k, spec = expr.split("=", 1)
+        k = k.strip()
+        axes = [a for a in axes if a.name != k]
+        axes.append(Axis(k, parse_axis_values(spec, f"--axis {k}", get_dotted(full, k))))
+    if not isinstance(zips, list) or not all(isinstance(g, list) for g in zips):
+        raise SweepError(f"{src}: zip must be a list of lists of axis names")
+    zips = [list(map(str, g)) for g in zips] + [[s.strip() for s in z.split(",")] for z in (zip_cli or [])]
+    names = [a.name for a in axes]
+    if len(set(names)) != len(names):
+        raise SweepError(f"{src}: axis {names[0]} given twice")
+    seen = set()
+    for g in zips:
+        for n in g:
+            if n not in names:
+                raise SweepError(f"{src}: zip: {n} is not an axis")
+            if n in seen:
+                raise SweepError(f"{src}: zip: {n} is in two zip groups")
+            seen.add(n)
+        lens = {len(next(a for a in axes if a.name == n)) for n in g}
+        if len(lens) > 1:
+            raise SweepError(f"{src}: zip: axes {', '.join(g)} have different lengths {sorted(lens)}")
+    if study_cli:
+        study = {**study, **study_cli}
+    if study and not isinstance(study, dict):
+        raise SweepError(f"{src}: study must be a mapping")
+    kind = study.get("kind") if study else None
+    if kind not in (None, "convergence", "doa", "robustness", "grid"):
+        raise SweepError(f"{src}: study.kind: {kind!r} is not convergence, doa, robustness or grid")
+    for key in ("axis", "theta", "omega", "M", "m"):
+        if study.get(key) is not None and study[key] not in names:
+            raise SweepError(f"{src}: study.{key}: {study[key]} is not an axis")
+    if kind == "convergence" and not study.get("axis"):
+        raise SweepError(f"{src}: study.axis: a convergence study names its axis")
+    if kind == "doa" and not study.get("theta"):
+        raise SweepError(f"{src}: study.theta: a doa study names its θ0 axis")
+    if not isinstance(link, dict) or not all(isinstance(v, str) for v in link.values()):
+        raise SweepError(f"{src}: link must map dotted.field: axis name")
+    for tgt, axn in link.items():
+        if axn not in names:
+            raise SweepError(f"{src}: link.{tgt}: {axn} is not an axis")
+    ref = study.get("reference", "max") if study else "max"
+    if isinstance(ref, dict):
+        for k in ref:
+            if k not in names:
+                raise SweepError(f"{src}: study.reference: {k} is not an axis")
+    elif ref not in ("max", "min"):
+        raise SweepError(f"{src}: study.reference: expected max, min or a mapping axis: value")
+    if not isinstance(batch, dict):
+        raise SweepError(f"{src}: batch must be a mapping")
+    unknown = set(batch) - {"chunk", "rtol", "atol", "engine", "step", "max_points"}
+    if unknown:
+        raise SweepError(f"{src}: batch.{sorted(unknown)[0]}: unknown key (chunk, rtol, atol, engine, step, max_points)")
+    sw = SweepDef(name=name, base=base, axes=axes, zip_groups=zips, study=dict(study), batch=dict(batch),
+                  source=src, description=desc, link={str(k): v for k, v in link.items()})
+    limit = max_points if max_points is not None else batch.get("max_points", MAX_POINTS)
+    if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
+        raise SweepError(f"{src}: batch.max_points must be a positive integer")
+    n = math.prod(sw.shape) if sw.shape else 1
+    if n > limit:
+        raise SweepError(f"{src}: the grid has {n:.3g} points ({' x '.join(map(str, sw.shape))}), more than "
+                         f"max_points = {limit}; use fewer values or raise batch.max_points / --max-points")
+    return sw

@@ -1,0 +1,190 @@
+"""Studies over a finished grid: robustness, convergence, domain of attraction; the end-of-sweep summary.
+
+Each study groups the points by the axes it does not analyse (e.g. one group per controller) and
+reduces each group to a few numbers, stored as the file's ``study`` attribute (JSON) and, for the
+convergence study, as table columns (``dev_p``, ``dev_theta``, ``is_reference``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fricctl.sim.status import Status
+from fricctl.sweep.grid import Grid
+
+
+def _group_rows(grid: Grid, exclude: set) -> dict:
+    groups: dict = {}
+    for i, vals in enumerate(grid.values):
+        key = tuple((k, v) for k, v in vals.items() if k not in exclude)
+        groups.setdefault(key, []).append(i)
+    return groups
+
+
+def _label(key) -> str:
+    short = [k.split(".")[-1] for k, _ in key]
+    names = [s if short.count(s) == 1 else ".".join(k.split(".")[-2:]) for s, (k, _) in zip(short, key)]
+    return ", ".join(f"{n}={v}" for n, (_, v) in zip(names, key)) or "all"
+
+
+def postprocess(grid: Grid, results: dict) -> dict:
+    """Study results (also stored as table columns ``dev_p``, ``dev_theta``); see module docstring."""
+    st = grid.sweep.study
+    kind = st.get("kind")
+    rows = [results[k] for k in grid.keys]
+    if kind == "convergence":
+        return _convergence(grid, rows, st)
+    if kind == "doa":
+        return _doa(grid, rows, st)
+    if kind == "robustness":
+        return _robustness(grid, rows, st)
+    return {}
+
+
+def _robustness(grid: Grid, rows, st) -> dict:
+    """Per variant (the axes other than the mass axes): stabilised count, limit-cycle amplitude."""
+    excl = {st.get("M", "plant.M"), st.get("m", "plant.m")}
+    out = {}
+    for key, idx in _group_rows(grid, excl).items():
+        ok = np.array([bool(rows[i]["metrics"].get("stabilized", False)) for i in idx])
+        lc = np.array([float(rows[i]["metrics"].get("lc_amplitude", np.nan)) for i in idx])
+        ise = np.array([float(rows[i]["metrics"].get("ise_position", np.nan)) for i in idx])
+        fin = np.isfinite(lc)
+        out[_label(key)] = {"n_points": len(idx), "n_stabilized": int(ok.sum()),
+                            "lc_amplitude_median": float(np.median(lc[fin])) if fin.any() else float("nan"),
+                            "lc_amplitude_max": float(np.max(lc[fin])) if fin.any() else float("nan"),
+                            "ise_position_median": float(np.nanmedian(ise)) if np.isfinite(ise).any() else float("nan")}
+    return {"kind": "robustness", "groups": out}
+
+
+def _convergence(grid: Grid, rows, st) -> dict:
+    """Deviation of each point's p(t), θ(t) from a reference run, per group of the other axes.
+
+    ``reference: max | min``: the run at the largest / smallest value of the axis (the sharpest
+    approximation; the most extreme *successful* run if that one failed). ``reference: {axis:
+    value}``: the run at the same axis value with that other axis at ``value`` — e.g. the exact
+    plant (``plant.friction.smooth_plant.sign: exact``) against the smoothed one. dev_p =
+    max_t |p(t) − p_ref(t)| on the stored trajectory grid; NaN when either run did not succeed.
+    The rate is the least-squares slope of log dev against log(axis value) over the non-reference
+    points; ``slope_successive`` uses max_t |p_{k+1} − p_k| between neighbouring axis values
+    instead (no reference needed).
+    """
+    ax = st["axis"]
+    ref_mode = st.get("reference", "max")
+    dev_p = np.full(grid.n, np.nan)
+    dev_th = np.full(grid.n, np.nan)
+    ok = [r["status"] == Status.SUCCESS and r.get("traj") is not None for r in rows]
+    is_ref = np.zeros(grid.n, bool)
+
+    def dev(i, j):
+        a, b = rows[i]["traj"][0], rows[j]["traj"][0]
+        return float(np.nanmax(np.abs(a[:, 0] - b[:, 0]))), float(np.nanmax(np.abs(a[:, 1] - b[:, 1])))
+
+    groups_out = {}
+    excl = {ax} | (set(ref_mode) if isinstance(ref_mode, dict) else set())
+    for key, idx in _group_rows(grid, excl).items():
+        if isinstance(ref_mode, dict):
+            cand = [i for i in idx if all(grid.values[i][k] == v for k, v in ref_mode.items())]
+            is_ref[cand] = True
+            test = [i for i in idx if i not in cand]
+            by_val = {grid.values[i][ax]: i for i in cand}
+            for i in test:
+                j = by_val.get(grid.values[i][ax])
+                if j is not None and ok[i] and ok[j]:
+                    dev_p[i], dev_th[i] = dev(i, j)
+            idx = test
+            ref_value = None
+        vals = np.array([float(grid.values[i][ax]) for i in idx])
+        order = np.argsort(vals)
+        idx = [idx[o] for o in order]
+        vals = vals[order]
+        if not isinstance(ref_mode, dict):
+            good = [i for i in idx if ok[i]]
+            ref = (good[-1] if ref_mode == "max" else good[0]) if good else None
+            ref_value = float(grid.values[ref][ax]) if ref is not None else None
+            if ref is not None:
+                is_ref[ref] = True
+            for i in idx:
+                if ref is not None and ok[i]:
+                    dev_p[i], dev_th[i] = dev(i, ref)
+        succ = np.array([dev(i, j)[0] if ok[i] and ok[j] and not isinstance(ref_mode, dict) else np.nan
+                         for i, j in zip(idx[:-1], idx[1:])])
+        mid = np.sqrt(vals[:-1] * vals[1:]) if np.all(vals > 0) else (vals[:-1] + vals[1:]) / 2
+        fit = [k for k, i in enumerate(idx) if isinstance(ref_mode, dict) or float(grid.values[i][ax]) != ref_value]
+        groups_out[_label(key)] = {
+            "axis": ax, "values": vals.tolist(), "reference": ref_mode if isinstance(ref_mode, dict) else ref_mode,
+            "reference_value": ref_value,
+            "dev_p": [float(dev_p[i]) for i in idx], "dev_theta": [float(dev_th[i]) for i in idx],
+            "successive_dev_p": succ.tolist(), "slope_successive": _loglog_slope(mid, succ),
+            "slope_vs_reference": _loglog_slope(vals[fit], dev_p[np.array(idx, int)[fit]] if idx else []),
+            "slope_theta_vs_reference": _loglog_slope(vals[fit], dev_th[np.array(idx, int)[fit]] if idx else []),
+            "status": [rows[i]["status"] for i in idx],
+        }
+    return {"kind": "convergence", "axis": ax, "reference": ref_mode, "groups": groups_out,
+            "columns": {"dev_p": dev_p, "dev_theta": dev_th, "is_reference": is_ref}}
+
+
+def _loglog_slope(x, y) -> float:
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    m = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    if m.sum() < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(x[m]), np.log(y[m]), 1)[0])
+
+
+def _doa(grid: Grid, rows, st) -> dict:
+    tax, oax = st["theta"], st.get("omega")
+    groups_out = {}
+    for key, idx in _group_rows(grid, {tax, oax} - {None}).items():
+        th = np.array([float(grid.values[i][tax]) for i in idx])
+        om = np.array([float(grid.values[i][oax]) for i in idx]) if oax else np.zeros(len(idx))
+        ok = np.array([bool(rows[i]["metrics"].get("stabilized", False)) for i in idx])
+        om0 = om[np.argmin(np.abs(om))]
+        line = np.isclose(om, om0)
+        thl, okl = th[line], ok[line]
+        max_any = float(np.max(np.abs(thl[okl]))) if okl.any() else 0.0
+        # contiguous: largest r with every grid θ0, |θ0| ≤ r (at ω0 ≈ 0), stabilised
+        order = np.argsort(np.abs(thl))
+        r = 0.0
+        for o in order:
+            if not okl[o]:
+                break
+            r = float(abs(thl[o]))
+        groups_out[_label(key)] = {"n_points": len(idx), "n_stabilized": int(ok.sum()),
+                                   "fraction": float(ok.mean()) if ok.size else 0.0, "omega0_line": float(om0),
+                                   "max_stabilized_abs_theta0": max_any, "contiguous_abs_theta0": r}
+    return {"kind": "doa", "theta": tax, "omega": oax, "groups": groups_out}
+
+
+
+def summary_lines(outcome) -> list[str]:
+    """Human-readable end-of-sweep summary (counts and study figures) of a :class:`fricctl.sweep.execute.SweepOutcome`."""
+    lines = []
+    c = ", ".join(f"{k} {v}" for k, v in sorted(outcome.counts.items(), key=lambda kv: -kv[1]))
+    lines.append(f"sweep: {outcome.n_points} points ({outcome.n_kept} kept, {outcome.n_run} run) in "
+                 f"{outcome.wall_time:.1f} s: {c}")
+    st = outcome.study or {}
+    if st.get("kind") == "convergence":
+        for g, d in st["groups"].items():
+            rv = d["reference_value"]
+            rdesc = (", ".join(f"{k}={v}" for k, v in d["reference"].items()) if isinstance(d["reference"], dict)
+                     else f"{d['axis']} = {rv:g}" if rv is not None else "none succeeded")
+            lines.append(f"convergence [{g}] along {d['axis']} (reference: {rdesc}):")
+            for v, dp, dt, s in zip(d["values"], d["dev_p"], d["dev_theta"], d["status"]):
+                lines.append(f"  {v:>12.4g}  max|p − p_ref| {dp:10.3e}  max|θ − θ_ref| {dt:10.3e}  {s}")
+            lines.append(f"  log-log slope d log(dev) / d log({d['axis'].split('.')[-1]}): max|p − p_ref| "
+                         f"{d['slope_vs_reference']:.3f}, max|θ − θ_ref| {d['slope_theta_vs_reference']:.3f}; "
+                         f"successive differences max|p_k+1 − p_k|: {d['slope_successive']:.3f}")
+    elif st.get("kind") == "robustness":
+        lines.append("robustness (true-plant masses varied, design nominal):")
+        for g, d in st["groups"].items():
+            lines.append(f"  [{g}] stabilised {d['n_stabilized']}/{d['n_points']}; limit cycle |p| median "
+                         f"{d['lc_amplitude_median']:.4g} m, max {d['lc_amplitude_max']:.4g} m; "
+                         f"∫p² dt median {d['ise_position_median']:.4g}")
+    elif st.get("kind") == "doa":
+        lines.append(f"domain of attraction over {st['theta']}" + (f" × {st['omega']}" if st.get("omega") else "") + ":")
+        for g, d in st["groups"].items():
+            lines.append(f"  [{g}] stabilised {d['n_stabilized']}/{d['n_points']} ({d['fraction']:.0%}); at ω0 = "
+                         f"{d['omega0_line']:g}: largest stabilised |θ0| {d['max_stabilized_abs_theta0']:.4g} rad, "
+                         f"all stabilised up to |θ0| = {d['contiguous_abs_theta0']:.4g} rad")
+    return lines

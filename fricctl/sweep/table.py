@@ -1,0 +1,273 @@
+r"""The sweep result file (HDF5): writing it whole, reading its table, reading rows back for a resume.
+
+Result layout (HDF5, ``layout_version`` 1.x, root attr ``kind = "sweep"``)
+--------------------------------------------------------------------------
+::
+
+    /                 attrs: provenance (fricctl_version, layout_version, kind="sweep", created,
+                      config_sha256, name, git_commit, versions), sweep_kind (convergence |
+                      robustness | doa | grid), parameter (convergence axis), axis_names, shape,
+                      zip (JSON), n_points, n_done, complete, grid_sha256, code_fingerprint,
+                      counts (JSON status → n), study (JSON of the study results)
+    /config           resolved base config (YAML text)
+    /sweep_config     the sweep definition (YAML text)
+    /axes/<dotted>    values of each axis (1-D); attrs dim (grid dimension)
+    /table/<column>   one 1-D dataset per column, one row per point (C order over the grid):
+                      index, key, status (fricctl.sim.status.Status values), message, engine,
+                      method, rtol, atol (what the run's SimResult.options reports; "" / NaN
+                      when nothing was integrated), wall_time, each axis value under its dotted
+                      name, the metrics of fricctl.analysis.metrics (ise_position, stabilized,
+                      ...), and study columns (dev_p, dev_theta, is_reference for convergence; cart_mass_scale,
+                      pole_mass_scale = truth / nominal for robustness). Pending points: status
+                      "pending", metrics NaN.
+    /trajectories     optional (--save-trajectories; convergence sweeps always keep them):
+                      time (n_t,), state (N, n_t, 4) [p, θ, v, ω], u (N, n_t), downsampled to
+                      about --traj-samples samples
+
+Read it with plain h5py or with :func:`load_table` (→ pandas DataFrame; adds short alias columns
+such as ``theta0``/``omega0``, ``a``/``eps`` and ``controller``/``label`` for reports).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from fricctl.experiment.config import resolved_yaml
+from fricctl.sim.status import Status
+from fricctl.sweep.grid import Grid
+from fricctl.sweep.spec import base_with_defaults, get_dotted
+
+PENDING = Status.PENDING.value
+#: Stored trajectory columns: p, θ, v, ω.
+TRAJ_COLS = 4
+#: Per-point columns of the row record (:func:`fricctl.sweep.worker.row`) and their value for a
+#: pending point: strings, then numbers.
+ROW_TEXT = {"status": PENDING, "message": "", "engine": "", "method": ""}
+ROW_NUMBERS = ("wall_time", "rtol", "atol")
+
+
+def downsample(t, n_target):
+    """Indices of every k-th sample, k = ⌈(n − 1)/(n_target − 1)⌉, so at most ``n_target`` remain."""
+    if n_target <= 0 or t.size <= n_target:
+        return np.arange(t.size)
+    step = int(math.ceil((t.size - 1) / (n_target - 1)))
+    return np.arange(0, t.size, step)
+
+
+def status_counts(rows) -> dict:
+    """Status value → number of points (``None`` rows count as pending)."""
+    counts: dict = {}
+    for r in rows:
+        s = r["status"] if r else PENDING
+        counts[s] = counts.get(s, 0) + 1
+    return counts
+
+
+def write_sweep(out: Path, grid: Grid, results: dict, fingerprint: str, study: dict, *, save_trajectories: bool,
+                complete: bool) -> Path:
+    """Write the whole sweep file atomically (fricctl.io.store.atomic_h5)."""
+    import h5py
+
+    from fricctl.io.store import atomic_h5, provenance, write_attrs
+
+    sw = grid.sweep
+    sweep_text = yaml.safe_dump(sw.to_mapping(), sort_keys=False, allow_unicode=True)
+    base_text = resolved_yaml(grid.configs[0]) if grid.configs else ""
+    N = grid.n
+    rows = [results.get(k) for k in grid.keys]
+    metric_cols: list = []
+    reserved = ({"index", "key", *ROW_TEXT, *ROW_NUMBERS} | {a.name for a in sw.axes}
+                | set(study.get("columns", {})))
+    for r in rows:
+        if r is None:
+            continue
+        for k in r["metrics"]:
+            if k not in metric_cols and k not in reserved:
+                metric_cols.append(k)
+    counts = status_counts(rows)
+    kind = sw.study.get("kind") or "grid"
+    with atomic_h5(out) as f:
+        write_attrs(f, provenance("sweep", sweep_text, sw.name))
+        write_attrs(f, {
+            "sweep_kind": kind, "axis_names": [a.name for a in sw.axes] or ["(none)"],
+            "shape": np.array(sw.shape or (1,), dtype=np.int64), "zip": json.dumps(sw.zip_groups),
+            "n_points": N, "n_done": sum(r is not None for r in rows), "complete": bool(complete),
+            "grid_sha256": grid.key, "code_fingerprint": fingerprint, "counts": json.dumps(counts),
+            "metric_columns": json.dumps(metric_cols),
+            "study": json.dumps({k: v for k, v in study.items() if k != "columns"}, default=float),
+        })
+        if kind == "convergence":
+            f.attrs["parameter"] = sw.study["axis"]
+            f.attrs["reference"] = json.dumps(sw.study.get("reference", "max"))
+        f.create_dataset("config", data=base_text, dtype=h5py.string_dtype())
+        f.create_dataset("sweep_config", data=sweep_text, dtype=h5py.string_dtype())
+        ga = f.create_group("axes")
+        for d_i, dim in enumerate(sw.dims):
+            for ax in dim:
+                ds = ga.create_dataset(ax.name, data=_column(ax.values))
+                ds.attrs["dim"] = d_i
+        t = f.create_group("table")
+        sdt = h5py.string_dtype()
+        t.create_dataset("index", data=np.arange(N, dtype=np.int64))
+        t.create_dataset("key", data=np.array(grid.keys, dtype=object), dtype=sdt)
+        for c, pending in ROW_TEXT.items():
+            t.create_dataset(c, data=np.array([str(r.get(c, "")) if r else pending for r in rows], dtype=object),
+                             dtype=sdt)
+        for c in ROW_NUMBERS:
+            t.create_dataset(c, data=np.array([r.get(c, np.nan) if r else np.nan for r in rows], float))
+        for ax in sw.axes:
+            t.create_dataset(ax.name, data=_column([v[ax.name] for v in grid.values]))
+        for c in metric_cols:
+            vals = [r["metrics"].get(c) if r else None for r in rows]
+            if any(isinstance(v, str) for v in vals):
+                t.create_dataset(c, data=np.array(["" if v is None else str(v) for v in vals], dtype=object), dtype=sdt)
+            elif all(isinstance(v, (bool, np.bool_)) or v is None for v in vals):
+                t.create_dataset(c, data=np.array([bool(v) if v is not None else False for v in vals]))
+            else:
+                t.create_dataset(c, data=np.array([np.nan if v is None else float(v) for v in vals], float))
+        for c, arr in study.get("columns", {}).items():
+            arr = np.asarray(arr)
+            t.create_dataset(c, data=arr if arr.dtype == bool else arr.astype(float))
+        if kind == "robustness":
+            base_full = base_with_defaults(sw.base, sw.source)
+            for col, field_key, default in (("cart_mass_scale", "M", "plant.M"), ("pole_mass_scale", "m", "plant.m")):
+                axn = sw.study.get(field_key, default)
+                nom = (base_full.get("controller", {}).get("design", {}).get("nominal") or {}).get(field_key)
+                nom = nom if nom is not None else get_dotted(base_full, default)
+                vals = [float(get_dotted(c.model_dump(mode="json"), axn)) / float(nom) for c in grid.configs]
+                t.create_dataset(col, data=np.array(vals))
+        trs = [r.get("traj") if r else None for r in rows]
+        if save_trajectories and any(x is not None for x in trs):
+            first = next(x for x in trs if x is not None)
+            nt = first[0].shape[0]
+            cfg0 = grid.configs[0].simulation
+            n_save = int(round(cfg0.t_final / cfg0.dt_save)) + 1
+            tt = np.linspace(0, cfg0.t_final, n_save)
+            tt = tt[downsample(tt, nt)]
+            g = f.create_group("trajectories")
+            g.attrs["columns"] = np.array(["p", "theta", "v", "omega"], dtype=object).astype(sdt)
+            g.create_dataset("time", data=tt[:nt])
+            S = np.full((N, nt, TRAJ_COLS), np.nan)
+            U = np.full((N, nt), np.nan)
+            for i, x in enumerate(trs):
+                if x is not None and x[0].shape[0] == nt:
+                    S[i], U[i] = x
+            g.create_dataset("state", data=S, compression="gzip", chunks=(1, nt, TRAJ_COLS))
+            g.create_dataset("u", data=U, compression="gzip", chunks=(1, nt))
+    return out
+
+
+def _column(vals):
+    if all(isinstance(v, bool) for v in vals):
+        return np.array(vals, bool)
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
+        return np.array(vals, float)
+    import h5py
+
+    return np.array([json.dumps(v) if isinstance(v, (dict, list)) else str(v) for v in vals], dtype=h5py.string_dtype())
+
+
+def load_table(path: str | Path):
+    """The sweep's /table as a pandas DataFrame (one row per point).
+
+    Strings are decoded, bool columns stay bool. Short aliases are added where unambiguous:
+    the last component of each axis name (``a``, ``eps``, ``M``, ``theta``, ...), ``theta0`` /
+    ``omega0`` for the initial-state axes, ``controller`` (controller kind) and ``label`` (the
+    non-numeric axis values, e.g. ``lqr / aad``).
+    """
+    import pandas as pd
+
+    from fricctl.io.store import open_result
+
+    with open_result(path, expect="sweep") as f:
+        t = f["table"]
+        cols = {}
+        for k, ds in t.items():
+            arr = ds[()]
+            if arr.dtype.kind in ("O", "S"):
+                arr = np.array([x.decode() if isinstance(x, bytes) else x for x in arr], dtype=object)
+            cols[k] = arr
+        axes = [a.decode() if isinstance(a, bytes) else str(a) for a in f.attrs.get("axis_names", [])]
+        cfg_text = f["config"][()]
+    df = pd.DataFrame(cols)
+    if "index" in df:
+        df = df.sort_values("index").reset_index(drop=True)
+    lasts = [a.split(".")[-1] for a in axes if a in df]
+    for a in axes:
+        if a not in df:
+            continue
+        short = a.split(".")[-1]
+        if lasts.count(short) == 1 and short not in df:
+            df[short] = df[a]
+        if a == "plant.initial.theta" and "theta0" not in df:
+            df["theta0"] = df[a]
+        if a == "plant.initial.omega" and "omega0" not in df:
+            df["omega0"] = df[a]
+    if "controller.kind" in df:
+        df["controller"] = df["controller.kind"]
+    elif "controller" not in df:
+        try:
+            text = cfg_text.decode() if isinstance(cfg_text, bytes) else str(cfg_text)
+            df["controller"] = (yaml.safe_load(text) or {}).get("controller", {}).get("kind", "")
+        except yaml.YAMLError:
+            pass
+    cat = [a for a in axes if a in df and df[a].dtype == object]
+    if cat:
+        df["label"] = df[cat].astype(str).agg(" / ".join, axis=1)
+    return df
+
+
+def existing_rows(out: Path, grid_keys: set) -> tuple[dict, dict]:
+    """key -> row from an existing result file (complete or partial), pending points left out; and its attrs.
+
+    Anything unreadable gives ``({}, {})``: the points simply run again. Files written before a row
+    column existed read it as its pending value ("" or NaN).
+    """
+    import h5py
+
+    if not out.exists():
+        return {}, {}
+    try:
+        with h5py.File(out, "r") as f:
+            if f.attrs.get("kind") not in ("sweep", b"sweep"):
+                return {}, {}
+            attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+            t = f["table"]
+            keys = _text(t["key"][()])
+            n = len(keys)
+            fields = {c: _text(t[c][()]) if c in t else [d] * n for c, d in ROW_TEXT.items()}
+            fields.update({c: t[c][()].astype(float) if c in t else np.full(n, np.nan) for c in ROW_NUMBERS})
+            cols = {}
+            for c in json.loads(attrs.get("metric_columns", "[]")):
+                if c in t:
+                    arr = t[c][()]
+                    cols[c] = np.array(_text(arr), dtype=object) if arr.dtype.kind in ("O", "S") else arr
+            trajX = f["trajectories/state"][()] if "trajectories/state" in f else None
+            trajU = f["trajectories/u"][()] if "trajectories/u" in f else None
+    except (OSError, KeyError, ValueError):
+        return {}, {}
+    rows = {}
+    for i, k in enumerate(keys):
+        if fields["status"][i] == PENDING or k not in grid_keys:
+            continue
+        met = {}
+        for c, arr in cols.items():
+            v = arr[i]
+            v = v.item() if isinstance(v, np.generic) else v
+            if (isinstance(v, float) and math.isnan(v)) or v == "":
+                continue
+            met[c] = v
+        rows[k] = {"metrics": met, **{c: fields[c][i] for c in ROW_TEXT},
+                   **{c: float(fields[c][i]) for c in ROW_NUMBERS},
+                   "traj": (trajX[i], trajU[i]) if trajX is not None else None}
+    return rows, attrs
+
+
+def _text(arr) -> list[str]:
+    """An HDF5 string dataset as a list of str."""
+    return [x.decode() if isinstance(x, bytes) else str(x) for x in arr]

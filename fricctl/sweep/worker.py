@@ -1,0 +1,164 @@
+"""Sweep workers: cut the points to run into chunks, run one chunk, return plain rows.
+
+Points sharing structure (``batch_key``) are chunked and run by the batched integrator; the others
+(AAD compensator, …) run one by one through :func:`fricctl.experiment.run.run_experiment`. A worker
+returns arrays and dicts only (it may live in another process or on a Dask cluster); only the
+parent writes files. A point never raises out of :func:`run_chunk`: a failing point becomes a row
+with its status and error message, and the sweep goes on.
+
+This is the one module of :mod:`fricctl.sweep` that imports the config-level batching functions
+(``batch_key``, ``run_batch_metrics``) and the single-run protocol, and the only place that knows
+the engine names. Those imports are made when a chunk is cut or run, so reading a sweep file
+(:func:`fricctl.sweep.load_table`) does not load the simulation engines.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from fricctl.errors import DesignError, NotBatchable, SweepError
+from fricctl.experiment.config import validate
+from fricctl.sim.status import Status
+from fricctl.sweep.table import TRAJ_COLS, downsample
+
+#: --engine / batch.engine: the batched integrator (auto picks numba when installed) or one
+#: run_experiment per point (scipy).
+ENGINES = ("auto", "numpy", "numba", "scipy")
+
+
+def engine_choice(engine: str | None, where: str) -> str:
+    """``engine`` if it is one of :data:`ENGINES` (``None`` → ``"auto"``), else a one-line SweepError."""
+    if engine is None:
+        return "auto"
+    if engine not in ENGINES:
+        raise SweepError(f"{where} {engine!r}: expected {', '.join(ENGINES[:-1])} or {ENGINES[-1]}")
+    return engine
+
+
+def make_tasks(grid, todo: list[int], chunk: int, opts: dict) -> list[dict]:
+    """Chunks of at most ``chunk`` points of equal ``batch_key``; a point that cannot be batched is a chunk alone."""
+    from fricctl.sim.batch import batch_key
+
+    groups: dict = {}
+    singles = []
+    for i in todo:
+        try:
+            k = batch_key(grid.configs[i])
+        except NotBatchable:
+            singles.append(i)
+            continue
+        groups.setdefault(k, []).append(i)
+    tasks = []
+    for idx in groups.values():
+        for s in range(0, len(idx), chunk):
+            part = idx[s:s + chunk]
+            tasks.append({"indices": part, "keys": [grid.keys[i] for i in part], "batch": True,
+                          "configs": [grid.configs[i] for i in part], "options": opts})
+    for i in singles:
+        tasks.append({"indices": [i], "keys": [grid.keys[i]], "batch": False,
+                      "configs": [grid.configs[i]], "options": opts})
+    return tasks
+
+
+def _number(v) -> float:
+    return float(v) if v is not None else float("nan")
+
+
+def row(metrics: dict, status, message: str, engine: str, wall: float, traj=None, options: dict | None = None) -> dict:
+    """The record of one point, as journalled, kept and written.
+
+    ``status`` is stored as its :class:`fricctl.sim.status.Status` value; ``method``, ``rtol`` and
+    ``atol`` are copied from the run's ``SimResult.options`` (what the integrator reports it used),
+    empty / NaN when no simulation ran (a design error, an exception).
+    """
+    opts = options or {}
+    return {"metrics": metrics, "status": Status.of(status).value, "message": message, "engine": engine,
+            "method": str(opts.get("method") or ""), "rtol": _number(opts.get("rtol")),
+            "atol": _number(opts.get("atol")), "wall_time": wall, "traj": traj}
+
+
+def _traj(t, x, u, t_grid):
+    """Trajectory resampled onto the common grid (NaN where the run had ended)."""
+    X = np.full((t_grid.size, TRAJ_COLS), np.nan)
+    U = np.full(t_grid.size, np.nan)
+    if t.size:
+        last = t[-1]
+        m = t_grid <= last + 1e-12
+        for c in range(min(TRAJ_COLS, x.shape[1])):
+            X[m, c] = np.interp(t_grid[m], t, x[:, c])
+        if u.size == t.size:
+            U[m] = np.interp(t_grid[m], t, np.nan_to_num(u))
+    return X, U
+
+
+def simulate_batch(cfgs: list, opts: dict):
+    """One chunk (equal ``batch_key``) through the batched integrator: ``(runs, BatchResult)``."""
+    from fricctl.sim.batch import run_batch_metrics
+
+    return run_batch_metrics(cfgs, opts.get("step"), engine=opts.get("engine", "auto"), rtol=opts.get("rtol", 1e-7),
+                             atol=opts.get("atol", 1e-9))
+
+
+def simulate_one(cfg):
+    """One point through the single-run path (build → simulate → measure, the AAD protocol included)."""
+    from fricctl.experiment.run import run_experiment
+
+    return run_experiment(cfg)
+
+
+def run_chunk(task: dict) -> dict:
+    """Worker: run the points of one chunk; return plain arrays/dicts (never raises for a point).
+
+    ``task``: {"indices", "keys", "configs" (validated Config objects, or JSON mappings), "batch" (bool),
+    "options" {...}}. A batched chunk that raises is rerun point by point on the single-run path.
+    """
+    t0 = time.perf_counter()
+    opts = task["options"]
+    cfgs = [validate(c, f"point {i}") if isinstance(c, dict) else c for i, c in zip(task["indices"], task["configs"])]
+    want_traj = opts.get("traj_samples", 0) > 0
+    rows: list = [None] * len(cfgs)
+
+    def t_grid_for(cfg):
+        s = cfg.simulation
+        n_save = int(round(s.t_final / s.dt_save)) + 1
+        t = np.linspace(0.0, s.t_final, n_save)
+        return t[downsample(t, opts.get("traj_samples", 0))]
+
+    if task["batch"] and opts.get("engine", "auto") != "scipy":
+        try:
+            runs, res = simulate_batch(cfgs, opts)
+            per = res.wall_time / max(len(cfgs), 1)
+            for k, (cfg, r) in enumerate(zip(cfgs, runs)):
+                traj = _traj(r.sim.t, r.sim.x, r.u, t_grid_for(cfg)) if want_traj else None
+                rows[k] = row(r.metrics, r.sim.status, r.sim.message, f"batch-{res.engine}", per, traj, r.sim.options)
+        except Exception:  # noqa: BLE001 - fall back to the single-run path, point by point
+            rows = [None] * len(cfgs)
+    for k, cfg in enumerate(cfgs):
+        if rows[k] is not None:
+            continue
+        t1 = time.perf_counter()
+        try:
+            r = simulate_one(cfg)
+            traj = _traj(r.sim.t, r.sim.x, r.u, t_grid_for(cfg)) if want_traj else None
+            rows[k] = row(r.metrics, r.sim.status, r.sim.message, "scipy", time.perf_counter() - t1, traj,
+                          r.sim.options)
+        except DesignError as exc:
+            rows[k] = row({"stabilized": False}, Status.DESIGN_ERROR, str(exc), "scipy", time.perf_counter() - t1)
+        except Exception as exc:  # noqa: BLE001 - a point that raises is recorded, the sweep goes on
+            msg = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            rows[k] = row({"stabilized": False}, Status.ERROR, msg, "scipy", time.perf_counter() - t1)
+    return {"indices": list(task["indices"]), "keys": list(task["keys"]), "rows": rows,
+            "wall_time": time.perf_counter() - t0, "pid": os.getpid()}
+
+
+def worker_init(threads: int):
+    """Process-pool initializer: numba's thread pool shared fairly between the workers."""
+    try:
+        import numba
+
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    except Exception:  # noqa: BLE001 - numba missing or its threading layer refuses: keep its default
+        pass
