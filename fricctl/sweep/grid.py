@@ -73,10 +73,11 @@ def resolve(sweep: SweepDef) -> Grid:
 def code_fingerprint() -> str:
     """Hash of the sources that turn a resolved config into a result (physics, design, control, sim,
     metrics, the experiment protocol). The config models are left out on purpose: their defaults are part of
-    each point's resolved config, hence of the point key, and their messages do not change results."""
+    each point's resolved config, hence of the point key, and their messages do not change results
+    (``experiment/config.py``, or an ``experiment/config/`` package)."""
     pkg = Path(__file__).resolve().parent.parent
     files = sorted(p for d in ("physics", "design", "control", "sim", "experiment") for p in (pkg / d).rglob("*.py")
-                   if not p.name.startswith("config"))
+                   if not p.name.startswith("config") and "config" not in p.relative_to(pkg).parts)
     files.append(pkg / "analysis" / "metrics.py")
     h = hashlib.sha256()
     for p in files:
