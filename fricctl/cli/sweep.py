@@ -1,4 +1,4 @@
-"""``fricctl sweep``: registered on the typer app when fricctl.cli.main() starts (see fricctl.sweep)."""
+"""``fricctl sweep``: a parameter sweep, robustness grid or domain-of-attraction map (see :mod:`fricctl.sweep`)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,9 @@ from typing import List, Optional
 
 import typer
 
-from fricctl.cli import UserError, app
+from fricctl.errors import UserError
 
 
-@app.command()
 def sweep(
     config: Path = typer.Argument(..., help="sweep YAML (configs/sweeps/*.yaml) or an experiment YAML used as the base"),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="result file (default results/<name>.h5)"),
@@ -36,14 +35,13 @@ def sweep(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar; print only the output path"),
 ):
     """Run a parameter sweep / robustness grid / domain-of-attraction map (resumable)."""
+    from fricctl.sim.status import Status
     from fricctl.sweep import SweepInterrupted, SweepOptions, load_sweep, run_sweep, summary_lines
 
     if workers < 0:
         raise UserError(f"--workers {workers}: must be ≥ 0 (0 or 1 runs in this process)")
     if workers and dask:
         raise UserError("--workers and --dask exclude each other")
-    if engine is not None and engine not in ("auto", "numpy", "numba", "scipy"):
-        raise UserError(f"--engine {engine!r}: expected auto, numpy, numba or scipy")
     if traj_samples < 2:
         raise UserError("--traj-samples must be at least 2")
     if chunk is not None and chunk < 1:
@@ -69,7 +67,7 @@ def sweep(
         outcome = run_sweep(sw, out, opts, echo=echo)
     except SweepInterrupted as exc:
         o = exc.outcome
-        done = o.n_points - o.counts.get("pending", 0)
+        done = o.n_points - o.counts.get(Status.PENDING.value, 0)
         cmd = " ".join(shlex.quote(a) for a in ["fricctl", *sys.argv[1:]]) if sys.argv and "fricctl" in sys.argv[0] else "the same fricctl sweep command"
         typer.echo(f"\nfricctl: interrupted: {done} of {o.n_points} points are kept (journal {out}.journal/, "
                    f"partial results in {out}); resume with: {cmd}", err=True)

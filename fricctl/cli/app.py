@@ -1,0 +1,130 @@
+"""The ``fricctl`` command: the typer app, :func:`main`, and how errors and interrupts end a command.
+
+Every user error — bad config, missing file, unreadable result — is a :class:`fricctl.errors.FricctlError`
+and ends with one line on stderr naming the file, the field and the problem, and exit code 2. An
+interrupt (Ctrl-C, SIGTERM) ends with one line and exit code 130. Numerical outcomes (divergence,
+solver failure) are not errors: they are written to the result with their status.
+
+The commands live one per module (:mod:`fricctl.cli.run`, ``validate``, ``schema``, ``sweep``,
+``report``, ``reproduce``) and are registered on :data:`app` by importing :mod:`fricctl.cli`.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import warnings
+
+import typer
+
+from fricctl.errors import FricctlError, Interrupted
+
+# The matrices here are small (n ≤ a few thousand monomials); multithreaded BLAS costs 20–35 ms
+# per LAPACK call on a busy 2-core machine instead of 0.5 ms. One thread unless the user says so.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Batch experiments on friction compensation for a stabilised inverted pendulum on a cart.",
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``fricctl`` with ``argv`` (default ``sys.argv[1:]``); return the exit code (0, 2 user error, 130 interrupt)."""
+    installed, prev_term = _sigterm_as_interrupt()
+    rc = 1
+    try:
+        # numpy/scipy warnings would print source lines on stderr: record them (the filters in
+        # force still decide which are shown) and print them as one line each afterwards
+        with warnings.catch_warnings(record=True) as caught:
+            rc = _main(argv)
+        return rc
+    finally:
+        if installed:
+            signal.signal(signal.SIGTERM, prev_term if prev_term is not None else signal.SIG_DFL)
+        if rc != 2:  # an error exit stays one line
+            _echo_warnings(caught if "caught" in locals() else [])
+
+
+def _echo_warnings(caught) -> None:
+    """Each distinct warning once, as one line (numerical warnings of a diverging run are expected)."""
+    seen = []
+    for w in caught:
+        line = f"{w.category.__name__}: {str(w.message).splitlines()[0] if str(w.message) else ''}"
+        if line not in seen:
+            seen.append(line)
+    for line in seen[:5]:
+        typer.echo(f"fricctl: warning: {line}", err=True)
+    if len(seen) > 5:
+        typer.echo(f"fricctl: warning: ({len(seen) - 5} more kinds of warning)", err=True)
+
+
+def _sigterm_as_interrupt():
+    """SIGTERM (kill, timeout, a scheduler) cleans up like Ctrl-C: temp files removed, message."""
+    if threading.current_thread() is not threading.main_thread():
+        return False, None
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    try:
+        return True, signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):
+        return False, None
+
+
+def _main(argv: list[str] | None) -> int:
+    try:  # the heavy imports (pydantic, numpy, h5py) take a second: Ctrl-C during them is an interrupt too
+        import fricctl.experiment.config  # noqa: F401
+        import fricctl.io.store  # noqa: F401
+    except KeyboardInterrupt:
+        typer.echo("fricctl: interrupted while starting; nothing was written", err=True)
+        return 130
+    try:
+        # typer (non-standalone) turns Ctrl-C and typer.Exit(n) into a *returned* exit code
+        rv = app(args=argv, standalone_mode=False)
+        if isinstance(rv, int) and not isinstance(rv, bool) and rv != 0:
+            if rv == 130:
+                raise KeyboardInterrupt
+            return rv
+    except Interrupted as exc:
+        typer.echo(f"fricctl: {exc}", err=True)
+        return 130
+    except FricctlError as exc:
+        typer.echo(f"fricctl: error: {exc}", err=True)
+        return 2
+    except typer.Exit as exc:
+        return exc.exit_code
+    except typer.Abort:
+        typer.echo("fricctl: aborted", err=True)
+        return 130
+    except KeyboardInterrupt:
+        typer.echo("fricctl: interrupted", err=True)
+        return 130
+    except Exception as exc:  # click usage errors and the like
+        if not _is_click_exception(exc):
+            raise
+        if type(exc).__name__ == "NoArgsIsHelpError":  # bare `fricctl`: show the help
+            exc.show()
+            return exc.exit_code
+        ctx = getattr(exc, "ctx", None)
+        sub = f" {ctx.info_name}" if ctx is not None and ctx.parent is not None else ""
+        hint = f" (see `fricctl{sub} --help`)" if exc.exit_code == 2 else ""
+        typer.echo(f"fricctl: error: {exc.format_message()}{hint}", err=True)
+        return exc.exit_code
+    return 0
+
+
+def _is_click_exception(exc) -> bool:
+    """Click's exceptions — typer ≥ 0.16 vendors click as ``typer._click``, so check both."""
+    classes = []
+    for mod in ("click.exceptions", "typer._click.exceptions"):
+        try:
+            classes.append(__import__(mod, fromlist=["ClickException"]).ClickException)
+        except (ImportError, AttributeError):
+            pass
+    return isinstance(exc, tuple(classes))

@@ -1,0 +1,322 @@
+"""``fricctl reproduce``: every config mirroring the seed's experiments, then the report.
+
+``reproduce`` runs every config under ``configs/paper/`` (recursively, ``*.yaml``), plus
+``configs/lugre_aad.yaml`` (seed Figs. 4–5) and the sweeps under ``configs/sweeps/``, writes one result file per config into ``DIR/runs`` and
+``DIR/sweeps`` and then the report into ``DIR``. Figure groups come from the file names
+(``fig3_noc_lugre.yaml`` → ``fig3``; a config in ``configs/paper/fig1_noc_vs_lqr/lqr.yaml`` is
+written as ``fig1_noc_vs_lqr_lqr.h5`` → ``fig1``). A config that fails (invalid, design error, an
+exception in the run) is recorded in the report and does not stop the others.
+
+``--quick`` coarsens the sweep grids (``QUICK_AXIS_POINTS`` values per numeric axis,
+``QUICK_DOA_POINTS`` for domain-of-attraction grids) and caps single-run horizons at
+``QUICK_T_FINAL`` s with samples at least every ``QUICK_DT_SAVE`` s (the paper configs are within
+both, so their runs and hence the run-based claims are identical to the full run); it finishes in
+a few minutes.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+import traceback
+from pathlib import Path
+
+import typer
+
+from fricctl.errors import Interrupted, UserError
+
+#: --quick: single runs longer than this are shortened (the paper runs are 20–60 s and cost seconds, so
+#: they run unchanged and give the same claims as the full run; only sweep grids are coarsened)
+QUICK_T_FINAL = 60.0
+QUICK_DT_SAVE = 0.002
+#: --quick: numeric sweep axes are cut to this many values (endpoints kept); DOA grids keep more
+QUICK_AXIS_POINTS = 3
+QUICK_DOA_POINTS = 15
+#: rough sweep cost per point and simulated second (batched integrator), for the up-front estimate:
+#: smooth friction (RK4/numba) vs hard friction (stick/slip time stepping)
+# (calibrated on a full `fricctl reproduce`: doa_lugre 20402 points × 20 s in 61 s, numba engine)
+_SWEEP_RATE_SMOOTH = 0.00015
+_SWEEP_RATE_HARD = 0.0001
+_SWEEP_RATE_NOC = 0.0002
+_SWEEP_RATE_AAD = 0.2
+
+#: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model,
+#: plus a design cost for NOC (measured on the 2-core reference box; the printed ETA is refined as runs finish)
+_RATE = {"none": 0.015, "viscous": 0.015, "coulomb": 0.02, "exponential": 0.02, "lugre": 0.05}
+_NOC_DESIGN = 1.0
+_REPORT = 20.0  # tables + figures
+
+
+def discover_configs(root: Path) -> list:
+    """Paper configs under ``root/paper`` (recursive) + ``root/lugre_aad.yaml``, sorted by figure.
+
+    Parameters
+    ----------
+    root : Path
+        The ``configs`` folder.
+
+    Returns
+    -------
+    list of (Path, str)
+        Config path and its result stem (sub-folders joined with ``_``).
+    """
+    out = []
+    paper = root / "paper"
+    if paper.is_dir():
+        for p in sorted(paper.rglob("*.yaml")) + sorted(paper.rglob("*.yml")):
+            rel = p.relative_to(paper).with_suffix("")
+            out.append((p, "_".join(rel.parts)))
+    aad = root / "lugre_aad.yaml"
+    if aad.is_file() and not any(p.resolve() == aad.resolve() for p, _ in out):
+        out.append((aad, "lugre_aad"))
+
+    def key(item):
+        m = re.match(r"fig(\d+)", item[1])
+        return (int(m.group(1)) if m else 4, item[1])  # lugre_aad sits with figs 4–5
+
+    return sorted(out, key=key)
+
+
+def _estimate(cfg) -> float:
+    T = cfg.simulation.t_final
+    rate = _RATE.get(cfg.plant.friction.model, 0.08)
+    est = rate * T * (1.0 + 0.002 / cfg.simulation.dt_save)
+    if cfg.controller.kind == "noc":
+        est += _NOC_DESIGN * max(1.0, (getattr(cfg.controller, "order", 3) / 5.0) ** 2)
+    if cfg.compensator.kind == "aad":
+        est *= 4.0  # identification run + compensated run with observer states
+    return est
+
+
+def _fmt_s(s: float) -> str:
+    s = max(0.0, s)
+    return f"{s:.0f} s" if s < 120 else f"{s / 60:.1f} min"
+
+
+def reproduce(
+    output: Path = typer.Option(None, "-o", "--output", help="output folder (default results/reproduce[-quick])"),
+    quick: bool = typer.Option(False, "--quick", help="short horizons and coarse sweep grids (a few minutes)"),
+    configs: Path = typer.Option(None, "--configs", help="configs folder (default ./configs, else the package's)"),
+    only: str = typer.Option(None, "--only", help="run only configs whose result name matches this regex"),
+):
+    """Run the configs that mirror the seed's experiments, then write the report."""
+    from fricctl.experiment.config import ConfigError, load_config
+    from fricctl.experiment.run import run_experiment
+    from fricctl.io.store import write_run
+    from fricctl.report import build_report
+    from fricctl.sweep import SweepInterrupted
+
+    root = configs or _default_configs()
+    if not root.is_dir():
+        raise UserError(f"{root}: configs folder not found (give --configs DIR)")
+    items = discover_configs(root)
+    if only:
+        try:
+            rx = re.compile(only)
+        except re.error as exc:
+            raise UserError(f"--only {only!r}: invalid regex ({exc})") from None
+        items = [it for it in items if rx.search(it[1])]
+    sweep_items = _discover_sweeps(root)
+    if only:
+        sweep_items = [it for it in sweep_items if rx.search(it[1])]
+    if not items and not sweep_items:
+        raise UserError(f"{root}: no configs found under paper/ (nor lugre_aad.yaml, sweeps/)")
+    out = output or Path("results") / ("reproduce-quick" if quick else "reproduce")
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: output path exists and is not a folder")
+    runs_dir, sweeps_dir = out / "runs", out / "sweeps"
+    overrides_quick = []
+
+    failures: list = []
+    loaded = []
+    for path, stem in items:
+        try:
+            cfg, _ = load_config(path)
+            if quick:
+                sets = []
+                if cfg.simulation.t_final > QUICK_T_FINAL:
+                    sets.append(f"simulation.t_final={QUICK_T_FINAL}")
+                if cfg.simulation.dt_save < QUICK_DT_SAVE:
+                    sets.append(f"simulation.dt_save={QUICK_DT_SAVE}")
+                if sets:
+                    cfg, _ = load_config(path, sets)
+                    overrides_quick.append(f"{stem}: {', '.join(sets)}")
+            loaded.append((path, stem, cfg))
+        except ConfigError as exc:
+            failures.append((str(path), f"invalid config: {exc}"))
+    est = {stem: _estimate(cfg) for _, stem, cfg in loaded}
+    sweep_defs, sweep_est = [], 0.0
+    for path, stem in sweep_items:
+        try:
+            sd = _load_sweep_def(path, quick)
+            npts = math.prod(sd.shape)
+            sweep_defs.append((path, stem, sd, npts))
+            sweep_est += _sweep_estimate(sd, npts)
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # noqa: BLE001 - an invalid sweep is recorded, not fatal
+            failures.append((str(path), f"invalid sweep: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"))
+    total = sum(est.values()) + sweep_est + _REPORT
+    mode = "quick" if quick else "full"
+    typer.echo(f"reproduce ({mode}): {len(loaded)} run config(s) from {root}"
+               + (f", {len(sweep_defs)} sweep(s) with {sum(d[3] for d in sweep_defs)} points" if sweep_defs else "")
+               + f"; expected time ≈ {_fmt_s(total)} (rough; refined as runs finish); output {out}")
+    if quick:
+        typer.echo("  --quick: coarse sweep grids" + (f"; shortened runs: {'; '.join(overrides_quick)}"
+                                                      if overrides_quick else "; runs unchanged"))
+
+    t_start = time.perf_counter()
+    done_est = done_wall = 0.0
+    n = len(loaded)
+    for i, (path, stem, cfg) in enumerate(loaded, 1):
+        t0 = time.perf_counter()
+        typer.echo(f"[{i}/{n}] {stem} ({cfg.plant.friction.model}, {cfg.controller.kind}"
+                   f"{', ' + cfg.compensator.kind if cfg.compensator.kind != 'none' else ''}) ...", nl=False)
+        try:
+            res = run_experiment(cfg)
+            write_run(runs_dir / f"{stem}.h5", res)
+            m = res.metrics
+            msg = (f" {res.sim.status}, stabilized={m.get('stabilized')}, ise_p={m.get('ise_position', float('nan')):.4g},"
+                   f" lc={m.get('lc_amplitude', float('nan')):.3g} m")
+        except KeyboardInterrupt:
+            typer.echo("")
+            raise _interrupted(f"during run {stem}", runs_dir, out) from None
+        except Exception as exc:  # noqa: BLE001 - a failing config is recorded, not fatal
+            line = str(exc).splitlines()[0] if str(exc) else ""
+            failures.append((str(path), f"{type(exc).__name__}: {line} (at {_where(exc)})"))
+            msg = f" FAILED ({type(exc).__name__}: {line})"
+        wall = time.perf_counter() - t0
+        done_est += est[stem]
+        done_wall += wall
+        scale = done_wall / done_est if done_est > 0 else 1.0
+        remaining = (sum(est.values()) - done_est) * scale + sweep_est * scale
+        typer.echo(f"{msg} [{wall:.1f} s; elapsed {_fmt_s(time.perf_counter() - t_start)}, "
+                   f"ETA {_fmt_s(remaining)}]")
+
+    for j, (path, stem, sd, npts) in enumerate(sweep_defs, 1):
+        t0 = time.perf_counter()
+        typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: {npts} points ...")
+        try:
+            line = _run_sweep(sd, sweeps_dir / f"{stem}.h5", lambda s: typer.echo(s, err=True))
+            typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: {line} [{time.perf_counter() - t0:.1f} s]")
+        except (KeyboardInterrupt, SweepInterrupted):
+            raise _interrupted(f"during sweep {stem}", runs_dir, out) from None
+        except Exception as exc:  # noqa: BLE001 - a failing sweep is recorded, not fatal
+            line = str(exc).splitlines()[0] if str(exc) else ""
+            failures.append((str(path), f"{type(exc).__name__}: {line} (at {_where(exc)})"))
+            typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: FAILED ({type(exc).__name__}: {line})")
+    notes = [f"Produced by `fricctl reproduce{' --quick' if quick else ''}` from {root}: {len(loaded)} run "
+             f"config(s), {len(sweep_defs)} sweep(s), {len(failures)} failure(s)."]
+    if quick:
+        msg = "Quick mode: sweeps on coarse grids"
+        if overrides_quick:
+            msg += (f"; run horizons capped at {QUICK_T_FINAL:g} s and dt_save ≥ {QUICK_DT_SAVE:g} s for "
+                    f"{'; '.join(overrides_quick)} (limit-cycle metrics use the last quarter of the horizon, so "
+                    "they are less precise than in the full run)")
+        notes.append(msg + ".")
+    notes.append("Plant parameters are those of a Quanser IP02 teaching rig (docs/physics.md § Plant), an assumption: "
+                 "the seed's own cart-pole numbers are not available, so numbers are not expected to match the "
+                 "seed's figures; the claims are checked qualitatively with the criteria stated.")
+    if not sweep_items:
+        notes.append(f"No sweep configs found under {root / 'sweeps'}.")
+    if quick and sweep_defs:
+        notes.append(f"Quick mode: numeric sweep axes cut to at most {QUICK_AXIS_POINTS} values "
+                     f"({QUICK_DOA_POINTS} for domain-of-attraction grids), endpoints kept.")
+    inputs = [d for d in (runs_dir, sweeps_dir) if d.is_dir()]
+    typer.echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
+    build_report(inputs, out, title="fricctl reproduce: the seed's experiments" + (" (quick)" if quick else ""),
+                 notes=notes, failures=failures, strict=False, echo=typer.echo)
+    if failures:
+        typer.echo(f"{len(failures)} config(s) failed; see 'Configs that failed' in {out / 'report.md'}")
+
+
+def _interrupted(where: str, runs_dir: Path, out: Path) -> Interrupted:
+    """The exception that ends an interrupted reproduce (one line, exit 130, via cli.main)."""
+    return Interrupted(f"reproduce interrupted {where}; finished runs are kept in {runs_dir}, no report was written "
+                       f"(`fricctl report {runs_dir} -o {out}` writes one from them)")
+
+
+def _where(exc: BaseException) -> str:
+    """``file:line`` of the deepest traceback frame inside fricctl (else the deepest frame)."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    pkg = str(Path(__file__).resolve().parent.parent)  # fricctl/
+    own = [f for f in frames if str(Path(f.filename).resolve()).startswith(pkg)]
+    f = (own or frames or [None])[-1]
+    return f"{Path(f.filename).name}:{f.lineno}" if f is not None else "?"
+
+
+def _default_configs() -> Path:
+    here = Path("configs")
+    if (here / "paper").is_dir():
+        return here
+    return Path(__file__).resolve().parent.parent / "configs"
+
+
+def _discover_sweeps(root: Path) -> list:
+    d = root / "sweeps"
+    if not d.is_dir():
+        return []
+    return [(p, "_".join(p.relative_to(d).with_suffix("").parts)) for p in sorted(d.rglob("*.yaml"))]
+
+
+def _coarsen(values: list, n: int) -> list:
+    """At most ``n`` values of a numeric axis, endpoints kept (non-numeric axes untouched)."""
+    if len(values) <= n or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return values
+    import numpy as np
+
+    idx = sorted({int(round(i)) for i in np.linspace(0, len(values) - 1, n)})
+    return [values[i] for i in idx]
+
+
+def _load_sweep_def(path: Path, quick: bool):
+    """The sweep definition, its numeric axes coarsened under --quick."""
+    from fricctl.sweep import load_sweep
+
+    sd = load_sweep(path)
+    if quick:
+        n = QUICK_DOA_POINTS if (getattr(sd, "study", None) or {}).get("kind") == "doa" else QUICK_AXIS_POINTS
+        for ax in sd.axes:
+            ax.values = _coarsen(list(ax.values), n)
+    return sd
+
+
+def _axis_fraction(sd, field: str, value: str, base_value) -> float:
+    """Fraction of grid points whose ``field`` equals ``value`` (1/0 from the base if not an axis)."""
+    for ax in getattr(sd, "axes", []):
+        if ax.name == field and ax.values:
+            return sum(str(v) == value for v in ax.values) / len(ax.values)
+    return 1.0 if str(base_value) == value else 0.0
+
+
+def _sweep_estimate(sd, npts: int) -> float:
+    """Rough wall time (s) of a sweep from its size, horizon, friction model(s), controller and compensator.
+
+    Rates (s per point and simulated second, measured on the shared 2-core box): batched LQR with
+    smooth friction 1.5e-4, batched NOC 2e-4, hard friction (stick/slip) 1e-4, AAD points
+    (run one by one) 0.2.
+    """
+    base = sd.base if isinstance(getattr(sd, "base", None), dict) else {}
+    T = float((base.get("simulation") or {}).get("t_final", 20.0) or 20.0)
+    models = {str(((base.get("plant") or {}).get("friction") or {}).get("model", "none"))}
+    for ax in getattr(sd, "axes", []):
+        if ax.name == "plant.friction.model":
+            models |= {str(v) for v in ax.values}
+    hard = bool(models & {"coulomb", "davinci", "exponential", "stribeck"})
+    f_noc = _axis_fraction(sd, "controller.kind", "noc", (base.get("controller") or {}).get("kind", "lqr"))
+    f_aad = _axis_fraction(sd, "compensator.kind", "aad", (base.get("compensator") or {}).get("kind", "none"))
+    rate = _SWEEP_RATE_HARD if hard else (1 - f_noc) * _SWEEP_RATE_SMOOTH + f_noc * _SWEEP_RATE_NOC
+    rate += f_aad * _SWEEP_RATE_AAD
+    return 5.0 + rate * npts * T
+
+
+def _run_sweep(sd, out: Path, echo) -> str:
+    """Run one sweep definition through :func:`fricctl.sweep.run_sweep`; returns a one-line summary."""
+    from fricctl.sweep import SweepOptions, run_sweep
+
+    outcome = run_sweep(sd, out, SweepOptions(progress=True), echo=echo)
+    if not out.exists():
+        raise RuntimeError(f"sweep wrote no file at {out}")
+    counts = ", ".join(f"{k} {v}" for k, v in sorted(getattr(outcome, "counts", {}).items()))
+    return f"{getattr(outcome, 'n_points', '?')} points ({counts})"

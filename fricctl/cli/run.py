@@ -1,0 +1,102 @@
+"""``fricctl run``: one experiment → one HDF5 result, and the summary printed after it."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from fricctl.analysis.registry import fmt, label
+from fricctl.errors import DesignError, Interrupted, UserError
+
+#: Metrics printed after a run, in this order, with their number format (labels: fricctl.analysis.registry).
+SUMMARY_FORMATS = [
+    ("status", "{}"),
+    ("stabilized", "{}"),
+    ("converged", "{}"),
+    ("ise_position", "{:.6g}"),
+    ("ise_angle", "{:.6g}"),
+    ("cost", "{:.6g}"),
+    ("predicted_cost", "{:.6g}"),
+    ("control_energy", "{:.6g}"),
+    ("steady_state_error", "{:.4g}"),
+    ("lc_amplitude", "{:.4g}"),
+    ("lc_amplitude_theta", "{:.4g}"),
+    ("lc_frequency_hz", "{:.4g}"),
+    ("stuck_fraction", "{:.3f}"),
+]
+
+
+def print_summary(res, out: Path) -> None:
+    """What ran (plant, friction, controller, solver) and its metrics, one per line."""
+    cfg = res.config
+    c = cfg.controller
+    ctrl = c.kind
+    if c.kind in ("lqr", "noc"):
+        ctrl += f" (order {getattr(c, 'order', 1)}, design {c.design.model}"
+        ctrl += f", {res.controller.attrs.get('smoothing', 'exact')})"
+    typer.echo(f"run {cfg.name}: plant {cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {ctrl}, "
+               f"compensator {cfg.compensator.kind}")
+    s = res.sim
+    typer.echo(f"solver {s.options.get('method')} rtol={s.options.get('rtol'):g} atol={s.options.get('atol'):g}: "
+               f"{s.status} ({s.message}); nfev={s.nfev}, stick/slip switches={s.n_switches}; "
+               f"wall: solver {s.wall_time:.2f} s, whole run {res.wall_time:.2f} s")
+    shown = [(key, spec) for key, spec in SUMMARY_FORMATS if key in res.metrics]
+    w = max((len(label(key)) for key, _ in shown), default=0)
+    for key, spec in shown:
+        typer.echo(f"  {label(key):<{w}}  {fmt(res.metrics[key], spec)}")
+    for name, grp in res.extra.items():
+        table = grp.get("table")
+        if table:
+            typer.echo(table)
+    typer.echo(f"written {out}")
+
+
+def check_output(out: Path, config: Path) -> None:
+    """Refuse an unwritable output before spending the run on it (missing parents are created)."""
+    if out.exists() and out.is_dir():
+        raise UserError(f"{out}: output path is a directory")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise UserError(f"{out}: a parent of the output path is a file, not a folder") from None
+    except OSError as exc:
+        raise UserError(f"{out}: cannot create the output folder ({exc.strerror or exc})") from None
+    if not os.access(out.parent, os.W_OK):
+        raise UserError(f"{out.parent}: output folder is not writable")
+    if out.exists() and out.resolve() == Path(config).resolve():
+        raise UserError(f"{out}: the output path is the config file itself")
+
+
+def run(
+    config: Path = typer.Argument(..., help="YAML experiment config"),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="result file (default results/<name>.h5)"),
+    set_: List[str] = typer.Option([], "--set", help="override a field: dotted.key=value (repeatable)"),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
+):
+    """Run one experiment and write an HDF5 result."""
+    from fricctl.experiment.config import load_config
+    from fricctl.experiment.run import run_experiment
+    from fricctl.io.store import write_run
+
+    cfg, _ = load_config(config, set_)
+    out = output or Path("results") / f"{cfg.name}.h5"
+    check_output(out, config)
+    try:
+        res = run_experiment(cfg)
+        write_run(out, res)
+    except DesignError as exc:
+        raise UserError(f"{config}: {exc}") from None
+    except MemoryError:
+        raise UserError(f"{config}: not enough memory for this run (simulation.t_final/dt_save too large?)") from None
+    except OSError as exc:
+        raise UserError(f"{out}: cannot write the result ({exc.strerror or exc}); nothing was written under this name") from None
+    except KeyboardInterrupt:
+        kept = "the previous result there is unchanged" if out.exists() else "nothing was written"
+        raise Interrupted(f"interrupted; {out}: {kept} (a run is not resumable: rerun the same command)") from None
+    if quiet:
+        typer.echo(str(out))
+    else:
+        print_summary(res, out)
