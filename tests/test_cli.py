@@ -133,6 +133,23 @@ def test_not_a_mapping(tmp_path, capsys, text, problem):
     assert code == 2 and problem in se and se.count("\n") == 1
 
 
+@pytest.mark.parametrize("exc", ["NotBatchable", "DesignError", "ResultFileError", "Interrupted"])
+def test_every_fricctl_error_is_one_line(exc, tmp_path, capsys, monkeypatch):
+    """Any FricctlError a command raises ends as one line: exit 2, or 130 for an interrupt."""
+    import fricctl.cli.run as run_cmd
+    import fricctl.errors as errors
+
+    def refuse(out, config):
+        raise getattr(errors, exc)(f"{out}: refused for the test")
+
+    monkeypatch.setattr(run_cmd, "check_output", refuse)
+    code, so, se = run_cli(["run", "configs/paper/fig2_lqr_coulomb.yaml", "-o", tmp_path / "r.h5"], capsys)
+    assert code == (130 if exc == "Interrupted" else 2)
+    assert se.strip().splitlines() == [f"fricctl: {'' if exc == 'Interrupted' else 'error: '}{tmp_path / 'r.h5'}: "
+                                       "refused for the test"]
+    assert not (tmp_path / "r.h5").exists()
+
+
 def test_missing_file(tmp_path, capsys):
     code, _, se = run_cli(["run", tmp_path / "nope.yaml"], capsys)
     assert code == 2 and "file not found" in se and "nope.yaml" in se

@@ -257,13 +257,6 @@ simulation: {t_final: 1, dt_save: 0.01}
 SWEEP_ARGS = ["--axis", "plant.initial.theta=linspace(-0.3,0.3,40)", "--engine", "scipy", "--chunk", "1", "-q"]
 
 
-def _sweep_cli_available() -> bool:
-    from fricctl.cli import _register_optional, app
-
-    _register_optional()
-    return any((c.name or c.callback.__name__) == "sweep" for c in app.registered_commands)
-
-
 def _check_sweep_file(out: Path, n: int):
     """A sweep file under its final name is whole: every column has one row per grid point."""
     from fricctl.io.store import open_result
@@ -288,9 +281,6 @@ def _table(out: Path):
 
 @pytest.fixture
 def sweep_env(tmp_path):
-    pytest.importorskip("fricctl.sweep")
-    if not _sweep_cli_available():
-        pytest.skip("fricctl sweep command not registered yet")
     base = tmp_path / "swbase.yaml"
     base.write_text(SWEEP_BASE)
     return base
