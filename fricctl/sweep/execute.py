@@ -70,6 +70,32 @@ class SweepOutcome:
     messages: list = field(default_factory=list)
 
 
+def _done_before(out: Path, grid, fp: str, journal: Journal) -> tuple[dict, list]:
+    """Rows of this grid already in the result file or the journal (key -> row), and messages about them.
+
+    Refused (SweepError) when either was computed by code with another fingerprint.
+    """
+    msgs: list = []
+    keyset = set(grid.keys)
+    man = journal.manifest() if journal.exists() else None
+    file_rows, file_attrs = existing_rows(out, keyset)
+    for src_name, fpr, gk in (("journal", (man or {}).get("code_fingerprint"), (man or {}).get("grid_sha256")),
+                              ("result file", file_attrs.get("code_fingerprint"), file_attrs.get("grid_sha256"))):
+        if fpr is None:
+            continue
+        if fpr != fp:
+            raise SweepError(
+                f"{out}: the existing {src_name} was computed by different code (fingerprint {fpr} ≠ {fp}); "
+                "rerun with --force to recompute every point, or write to another file")
+        if gk != grid.key:
+            msgs.append(f"grid changed since the existing {src_name} was written; points whose resolved config "
+                        "is unchanged are kept")
+    kept = dict(file_rows)
+    if man is not None:
+        kept.update({k: v for k, v in journal.load().items() if k in keyset})
+    return kept, msgs
+
+
 def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOptions(), echo=None) -> SweepOutcome:
     """Resolve, (resume,) execute and write a sweep; see the module docstring."""
     echo = echo or (lambda s: print(s, file=sys.stderr))
@@ -81,26 +107,7 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
     grid = resolve(sweep)
     fp = code_fingerprint()
     journal = Journal(out)
-    msgs: list = []
-    keyset = set(grid.keys)
-    kept: dict = {}
-    if not options.force:
-        man = journal.manifest() if journal.exists() else None
-        file_rows, file_attrs = existing_rows(out, keyset)
-        for src_name, fpr, gk in (("journal", (man or {}).get("code_fingerprint"), (man or {}).get("grid_sha256")),
-                                  ("result file", file_attrs.get("code_fingerprint"), file_attrs.get("grid_sha256"))):
-            if fpr is None:
-                continue
-            if fpr != fp:
-                raise SweepError(
-                    f"{out}: the existing {src_name} was computed by different code (fingerprint {fpr} ≠ {fp}); "
-                    "rerun with --force to recompute every point, or write to another file")
-            if gk != grid.key:
-                msgs.append(f"grid changed since the existing {src_name} was written; points whose resolved config "
-                            "is unchanged are kept")
-        kept.update(file_rows)
-        if man is not None:
-            kept.update({k: v for k, v in journal.load().items() if k in keyset})
+    kept, msgs = ({}, []) if options.force else _done_before(out, grid, fp, journal)
     need_traj = options.save_trajectories or sweep.study.get("kind") == "convergence"
     if need_traj:  # kept points without a trajectory are rerun
         kept = {k: v for k, v in kept.items() if v.get("traj") is not None}
