@@ -32,9 +32,10 @@ import time
 
 import numpy as np
 
-from fricctl.sim.batch import run_batch, run_batch_metrics
 from fricctl.experiment.config import set_dotted, validate
-from fricctl.experiment.run import build_controller, build_loop, simulate_loop
+from fricctl.experiment.run import build_controller, build_loop, build_problem, simulate_loop
+from fricctl.experiment.batching import run_batch_metrics
+from fricctl.sim.batch import run_batch
 
 BASE = {
     "plant": {"kind": "cartpole", "friction": {"model": "lugre"}},
@@ -80,8 +81,9 @@ def equal_accuracy(model, n_sample, n_batch, rtols, method, engine, step=None, b
     ref_cfgs = cfgs_for(model, th[:n_sample], om[:n_sample], method="DOP853", rtol=1e-11, atol=1e-13)
     refs, _ = scipy_loop(ref_cfgs)
     cfgs = cfgs_for(model, th, om)
+    problems = [build_problem(c, build_controller(c)[0]) for c in cfgs]
     t0 = time.perf_counter()
-    res = run_batch(cfgs, step=step, engine=engine, rtol=batch_rtol, atol=batch_rtol * 1e-2)
+    res = run_batch(problems, engine=engine, rtol=batch_rtol, atol=batch_rtol * 1e-2)
     t_batch = (time.perf_counter() - t0) / n_batch
     t_batch1 = float("nan")
     if res.engine == "numba":  # the same batch on one thread: time per trajectory per core
@@ -91,7 +93,7 @@ def equal_accuracy(model, n_sample, n_batch, rtols, method, engine, step=None, b
         numba.set_num_threads(1)
         try:
             t0 = time.perf_counter()
-            run_batch(cfgs, step=step, engine=engine, rtol=batch_rtol, atol=batch_rtol * 1e-2)
+            run_batch(problems, engine=engine, rtol=batch_rtol, atol=batch_rtol * 1e-2)
             t_batch1 = (time.perf_counter() - t0) / n_batch
         finally:
             numba.set_num_threads(nthr)
@@ -153,7 +155,7 @@ def main():
     nb = 256 if a.quick else 1024
     ngrid = 30 if a.quick else 100
     # warm up (numba compile / cache load) outside the timings
-    run_batch(cfgs_for("lugre", [0.1], [0.0]))
+    run_batch([build_problem(c, build_controller(c)[0]) for c in cfgs_for("lugre", [0.1], [0.0])])
     rtols = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
     results = [equal_accuracy(m, 6, nb, rtols, meth, "auto", batch_rtol=brt)
                for m, meth in (("lugre", "LSODA"), ("coulomb", "DOP853")) for brt in (1e-7, 1e-5)]

@@ -23,7 +23,6 @@ from scipy.integrate import solve_ivp
 
 from fricctl.control.aad import (
     AADBlock,
-    DisturbedLoop,
     hann_spectrum,
     identify,
     parabolic_peak,
@@ -31,7 +30,8 @@ from fricctl.control.aad import (
 )
 from fricctl.experiment.aad import make_block, run_with_aad
 from fricctl.experiment.config import load_config, validate
-from fricctl.experiment.run import DesignError, build_controller, build_loop, simulate_loop
+from fricctl.experiment.run import DesignError, build_controller, build_problem, simulate_loop
+from fricctl.sim.scipy_engine import simulate
 from fricctl.physics.plant import CartPoleParams
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -174,8 +174,7 @@ def _observer_run(d, lam, T=3.0, theta0=0.1):
     ctrl, info = build_controller(cfg)
 
     blk = make_block(cfg, info, [], [])
-    loop = DisturbedLoop(build_loop(cfg, ctrl, blk), d)
-    sim, _ = simulate_loop(cfg, loop, t_final=T)
+    sim = simulate(build_problem(cfg, ctrl, (blk,), t_final=T, disturbance=d))
     r = np.array([blk.observer_output(x[:4], x[4:]) for x in sim.x])
     return sim.t, r, sim
 
@@ -269,8 +268,7 @@ def test_gamma_zero_changes_nothing():
     cfg = frictionless_cfg(gamma=0.0, frequencies_hz=F_HZ.tolist())
     ctrl, info = build_controller(cfg)
     loop, sim, U, extra = run_with_aad(cfg, ctrl, info, disturbance=d_ext)
-    plain = DisturbedLoop(build_loop(cfg, ctrl), d_ext)
-    sim0, U0 = simulate_loop(cfg, plain)
+    sim0, U0 = simulate_loop(cfg, build_problem(cfg, ctrl, disturbance=d_ext))
     assert np.all(extra["aad"]["datasets"]["theta"] == 0.0)
     assert np.all(U[:, 2] == 0.0)
     assert np.max(np.abs(sim.x[:, :4] - sim0.x)) < 1e-6

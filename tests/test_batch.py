@@ -1,10 +1,9 @@
-"""Batched integrator (fricctl.sim.batch) against the single-run scipy path (fricctl.experiment.run).
+"""Batched engine (fricctl.sim.batch) against the single-run scipy engine (fricctl.sim.scipy_engine).
 
-Stated tolerance: on the save grid of a 4 s run (2 s for the numpy stick/slip stepper) from θ0 = 0.1 and 0.2325 rad, for every friction model,
-max |Δp| and max |Δθ| ≤ 1e-6 (m, rad) for the numba engine (DP5 at rtol 1e-9; hard friction with
-located stick/slip events) and ≤ 1e-4 for the numpy engine (smooth models: RK4 at h = 1 ms; hard friction: numpy RK4 + stick/slip time stepping at h = 0.5 ms; its error is O(h²), from the linear event location), the
-same number of stick/slip switches, and metrics that agree (stabilized flag; ISE and limit-cycle
-amplitude within 5e-3 relative + 1e-6 absolute).
+Stated tolerance: on the save grid of a 4 s run from θ0 = 0.1 and 0.2325 rad, for every friction model,
+max |Δp| and max |Δθ| ≤ 1e-6 (m, rad) for the compiled engine (DP5 at rtol 1e-9; hard friction with
+located stick/slip events), the same number of stick/slip switches, and metrics that agree (stabilized
+flag; ISE and limit-cycle amplitude within 5e-3 relative + 1e-6 absolute).
 """
 
 from __future__ import annotations
@@ -12,9 +11,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fricctl.sim.batch import BatchLoop, NotBatchable, batch_key, numba_available, run_batch, run_batch_metrics
+from fricctl.errors import UserError
+from fricctl.experiment.batching import NotBatchable, batch_key, design_for, run_batch_metrics
+from fricctl.experiment.build import build_problem, controller_block
 from fricctl.experiment.config import set_dotted, validate
 from fricctl.experiment.run import run_experiment
+from fricctl.sim.batch import BatchLoop, run_batch
 
 BASE = {
     "plant": {"kind": "cartpole", "friction": {"model": "lugre"}, "initial": {"theta": 0.2325}},
@@ -48,6 +50,11 @@ def _cfg(model, design=None, extra=None, theta=0.2325):
     return validate(set_dotted(d, "plant.initial.theta", theta))
 
 
+def _problem(cfg):
+    info = design_for(cfg) if cfg.controller.kind in ("lqr", "noc") else None
+    return build_problem(cfg, controller_block(cfg, info) if info is not None else None)
+
+
 def _compare(ref, run, tol=1e-4):
     n = min(ref.sim.t.size, run.sim.t.size)
     assert n == ref.sim.t.size == run.sim.t.size
@@ -65,30 +72,23 @@ def _compare(ref, run, tol=1e-4):
 def test_batch_agrees_with_scipy_path(case):
     model, design, extra = CASES[case]
     hard = _cfg(model, design, extra).plant.friction.to_params().is_set_valued
-    engines = ["numba", "numpy"] if numba_available() else ["numpy"]
-    for eng in engines:
-        # the numpy stick/slip stepper is slow per step: a shorter horizon keeps the test quick
-        T = 2.0 if (hard and eng == "numpy") else 4.0
-        ex = {**extra, "simulation.t_final": T}
-        cfgs = [_cfg(model, design, ex, th) for th in (0.1, 0.2325)]
-        refs = [run_experiment(c) for c in cfgs]
-        runs, _ = run_batch_metrics(cfgs, step=5e-4 if hard else 1e-3, engine=eng, rtol=1e-9, atol=1e-11)
-        for ref, run in zip(refs, runs):
-            _compare(ref, run, tol=1e-6 if eng == "numba" else 1e-4)
-            if hard:
-                assert run.sim.n_switches == ref.sim.n_switches
+    cfgs = [_cfg(model, design, extra, th) for th in (0.1, 0.2325)]
+    refs = [run_experiment(c) for c in cfgs]
+    runs, _ = run_batch_metrics(cfgs, rtol=1e-9, atol=1e-11)
+    for ref, run in zip(refs, runs):
+        _compare(ref, run, tol=1e-6)
+        if hard:
+            assert run.sim.n_switches == ref.sim.n_switches
 
 
 def test_numba_tolerance_controls_error():
     """DP5 error shrinks with rtol: the tight run matches scipy better than the loose one."""
-    if not numba_available():
-        pytest.skip("numba not installed")
     cfg = _cfg("lugre", extra={"simulation.dt_save": 0.02, "simulation.method": "DOP853",
                                "simulation.rtol": 1e-11, "simulation.atol": 1e-13})
     ref = run_experiment(cfg).sim.x[:, 0]
     errs = []
     for rtol in (1e-4, 1e-8):
-        r = run_batch([cfg], engine="numba", rtol=rtol, atol=rtol * 1e-2)
+        r = run_batch([_problem(cfg)], rtol=rtol, atol=rtol * 1e-2)
         errs.append(np.max(np.abs(r.x[0, :, 0] - ref)))
     assert errs[1] < errs[0]
     assert errs[1] < 1e-6 < errs[0]
@@ -101,11 +101,10 @@ def test_hard_friction_stick_holds_below_breakaway():
         "controller": {"kind": "none"}, "simulation": {"t_final": 1.0},
     })
     # upright pole at rest, no input: the holding force is 0 < F_c: stuck throughout, p ≡ 0 exactly
-    for eng in ("numpy", "numba") if numba_available() else ("numpy",):
-        r = run_batch([cfg], engine=eng)
-        assert r.status == ["success"]
-        assert np.all(r.stuck[0])
-        assert np.all(r.x[0, :, 0] == 0.0) and np.all(r.x[0, :, 2] == 0.0)
+    r = run_batch([_problem(cfg)])
+    assert r.status == ["success"]
+    assert np.all(r.stuck[0])
+    assert np.all(r.x[0, :, 0] == 0.0) and np.all(r.x[0, :, 2] == 0.0)
 
 
 def test_divergence_is_a_status_not_an_error():
@@ -121,10 +120,10 @@ def test_divergence_is_a_status_not_an_error():
 def test_rows_may_differ_in_parameters():
     """One batch, different masses and K per row: each row equals its own single-run result."""
     cfgs = [_cfg("viscous", extra={"plant.M": M, "controller.design.nominal": {"M": 0.57}}) for M in (0.4, 0.57, 0.8)]
-    runs, _ = run_batch_metrics(cfgs, engine="numpy")
+    runs, _ = run_batch_metrics(cfgs)
     for c, run in zip(cfgs, runs):
         _compare(run_experiment(c), run)
-    loop = BatchLoop(cfgs)
+    loop = BatchLoop([_problem(c) for c in cfgs])
     np.testing.assert_allclose(loop.rows.cp.M, [0.4, 0.57, 0.8])
     # the design used the nominal mass: the same gain on every row
     assert np.allclose(loop.rows.K[:, 0], loop.rows.K[:, 2])
@@ -146,4 +145,21 @@ def test_noc_policy_in_batch(model):
     refs = [run_experiment(c) for c in cfgs]
     runs, res = run_batch_metrics(cfgs, rtol=1e-9, atol=1e-11)
     for ref, run in zip(refs, runs):
-        _compare(ref, run, tol=1e-6 if res.engine == "numba" else 1e-4)
+        _compare(ref, run, tol=1e-6)
+
+
+def test_numpy_engine_is_refused_with_one_line():
+    cfg = _cfg("viscous")
+    with pytest.raises(UserError, match="numpy.*removed"):
+        run_batch([_problem(cfg)], engine="numpy")
+
+
+def test_batch_provenance_is_the_method_actually_used():
+    """The stored options name the adaptive Dormand–Prince engine and its real tolerances and step bound."""
+    smooth = run_batch([_problem(_cfg("lugre"))], rtol=1e-8, atol=1e-10)
+    hard = run_batch([_problem(_cfg("coulomb", extra={"simulation.max_step": 0.01}))], rtol=1e-7, atol=1e-9)
+    assert smooth.sim_result(0).options == {"method": "dopri5(4)-numba", "rtol": 1e-8, "atol": 1e-10,
+                                            "max_step": 0.1, "max_events": 20000}
+    o = hard.sim_result(0).options
+    assert o["method"] == "dopri5(4)-numba+stick/slip" and (o["rtol"], o["atol"], o["max_step"]) == (1e-7, 1e-9, 0.01)
+    assert 0 < hard.sim_result(0).n_steps < 4.0 / 1e-4  # adaptive steps counted per row, not t/h of a fixed step

@@ -18,7 +18,7 @@ import h5py
 import numpy as np
 import pytest
 
-from fricctl.sim.scipy_engine import SetValuedFriction, SmoothFriction, SolverOptions, simulate
+from fricctl.sim.scipy_engine import SetValuedFriction, SmoothFriction, SolverOptions, solve
 from fricctl.io.store import ResultFileError, open_result
 
 
@@ -123,7 +123,7 @@ def _smooth(rhs):
 def test_nan_mid_run_is_nonfinite_with_the_trajectory_so_far():
     fr, rhs = _smooth(lambda t, x: np.array([x[1], -x[0] if t < 0.5 else np.nan]))
     t0 = time.perf_counter()
-    r = simulate(rhs, [1.0, 0.0], 2.0, fr, vel_index=1, pos_index=0, t_save=np.linspace(0, 2, 201),
+    r = solve(rhs, [1.0, 0.0], 2.0, fr, vel_index=1, pos_index=0, t_save=np.linspace(0, 2, 201),
                  options=SolverOptions(method="RK45", rtol=1e-6, atol=1e-9))
     assert time.perf_counter() - t0 < 10
     assert r.status == "nonfinite"
@@ -136,7 +136,7 @@ def test_finite_time_blow_up_fails_cleanly(method):
     """x' = x², x(0) = 1 blows up at t = 1: the solver gives up or the state turns non-finite."""
     fr, rhs = _smooth(lambda t, x: np.array([x[0] ** 2, 0.0]))
     t0 = time.perf_counter()
-    r = simulate(rhs, [1.0, 0.0], 2.0, fr, vel_index=1, pos_index=0, t_save=np.linspace(0, 2, 201),
+    r = solve(rhs, [1.0, 0.0], 2.0, fr, vel_index=1, pos_index=0, t_save=np.linspace(0, 2, 201),
                  options=SolverOptions(method=method, rtol=1e-8, atol=1e-10, max_wall_time=2))
     assert time.perf_counter() - t0 < 20
     assert r.status in ("failed", "nonfinite", "timeout"), (r.status, r.message)
@@ -150,7 +150,7 @@ def test_exception_in_vector_field_is_recorded():
             raise ZeroDivisionError("division by zero in the model")
         return np.array([x[1], -x[0]])
 
-    r = simulate(rhs, [1.0, 0.0], 1.0, SmoothFriction(lambda t, x: 0.0), vel_index=1, pos_index=0,
+    r = solve(rhs, [1.0, 0.0], 1.0, SmoothFriction(lambda t, x: 0.0), vel_index=1, pos_index=0,
                  options=SolverOptions(method="RK45"))
     assert r.status == "failed" and "ZeroDivisionError" in r.message
 
@@ -164,7 +164,7 @@ def test_wall_time_budget_holds_across_many_short_stick_slip_phases():
 
     fr = SetValuedFriction(level=lambda v: 1.0, F_v=0.0, breakaway=1.0)
     t0 = time.perf_counter()
-    r = simulate(rhs, [0.0, 0.0], 1000.0, fr, vel_index=1, pos_index=0, t_save=np.linspace(0, 1000, 1001),
+    r = solve(rhs, [0.0, 0.0], 1000.0, fr, vel_index=1, pos_index=0, t_save=np.linspace(0, 1000, 1001),
                  options=SolverOptions(method="RK45", rtol=1e-3, atol=1e-6, max_events=10**9, max_wall_time=0.5))
     wall = time.perf_counter() - t0
     assert r.status == "timeout", (r.status, r.message, wall)
@@ -177,7 +177,7 @@ def test_event_budget_stops_zeno_chatter():
         return np.array([x[1], 2.0 * np.sin(50 * t) - F])
 
     fr = SetValuedFriction(level=lambda v: 1.0, F_v=0.0, breakaway=1.0)
-    r = simulate(rhs, [0.0, 0.0], 1000.0, fr, vel_index=1, pos_index=0,
+    r = solve(rhs, [0.0, 0.0], 1000.0, fr, vel_index=1, pos_index=0,
                  options=SolverOptions(method="RK45", rtol=1e-3, atol=1e-6, max_events=25, max_wall_time=30))
     assert r.status == "event_budget" and r.n_switches == 26
     assert "25 stick/slip switches" in r.message

@@ -5,7 +5,9 @@ import pytest
 from scipy.signal import find_peaks
 
 import fricctl.physics.friction as fr
-from fricctl.sim.loop import ClosedLoop, OpenLoop
+from fricctl.control.open_loop import OpenLoop
+from fricctl.sim.loop import ClosedLoop
+from fricctl.sim.problem import Horizon, Plant, Problem
 from fricctl.experiment.config import validate
 from fricctl.experiment.run import run_experiment
 from fricctl.physics.plant import BlockParams
@@ -49,12 +51,11 @@ def test_coulomb_spring_oscillator_analytic():
     amplitude, half period π√(m/k), and it sticks for good once |x| ≤ F_c/k."""
     m, k, Fc, x0 = 1.0, 4.0, 0.5, 1.0
     P = BlockParams(mass=m, spring_k=k)
-    loop = ClosedLoop("block", P, fr.FrictionParams(model="coulomb", F_c=Fc, F_v=0.0), OpenLoop())
-    spec = loop.friction_spec()
-    assert isinstance(spec, SetValuedFriction)
     T = 8.0
-    sim = simulate(loop.rhs, [x0, 0.0], T, spec, vel_index=1, pos_index=0, t_save=np.linspace(0, T, 8001),
-                   options=SolverOptions(rtol=1e-10, atol=1e-12))
+    problem = Problem(Plant("block", P, fr.FrictionParams(model="coulomb", F_c=Fc, F_v=0.0), [x0, 0.0]), OpenLoop(),
+                      horizon=Horizon(T, T / 8000), solver=SolverOptions(rtol=1e-10, atol=1e-12))
+    assert isinstance(ClosedLoop(problem).friction_spec(), SetValuedFriction)
+    sim = simulate(problem)
     assert sim.success
     d = Fc / k  # 0.125
     # amplitudes: 1 → −0.75 → 0.5 → −0.25 → 0 (|0| ≤ 0.125: stuck at x = 0.0)

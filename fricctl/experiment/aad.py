@@ -17,11 +17,12 @@ from typing import Callable
 
 import numpy as np
 
-from fricctl.control.aad import (MIN_PEAK_AMPLITUDE, OBSERVER_LABEL, ORACLE_LABEL, AADBlock, DisturbedLoop,
+from fricctl.control.aad import (MIN_PEAK_AMPLITUDE, OBSERVER_LABEL, ORACLE_LABEL, AADBlock,
                                  design_friction, identify)
 from fricctl.analysis import registry
 from fricctl.errors import DesignError
-from fricctl.experiment.build import build_loop, design_params, simulate_loop
+from fricctl.experiment.build import build_problem, design_params
+from fricctl.sim.scipy_engine import simulate
 from fricctl.experiment.measure import metrics_for
 
 
@@ -39,17 +40,15 @@ def make_block(cfg, info, omegas, gamma, source=None, bias="none") -> AADBlock:
 
 
 def _simulate(cfg, ctrl, block, t_final, disturbance):
-    loop = build_loop(cfg, ctrl, block)
-    if disturbance is not None:
-        loop = DisturbedLoop(loop, disturbance)
-    sim, U = simulate_loop(cfg, loop, t_final=t_final)
-    return loop, sim, U
+    problem = build_problem(cfg, ctrl, (block,), t_final=t_final, disturbance=disturbance)
+    sim = simulate(problem)
+    return problem, sim, np.column_stack([sim.u, sim.u_controller, sim.u_compensator]).reshape(-1, 3)
 
 
-def _signals(loop, sim, block: AADBlock, disturbance):
+def _signals(problem, sim, block: AADBlock, disturbance):
     """Observer r(t), true d(t) = F (+ d_ext) − F_design(v), d̂(t), θ(t) of a finished run."""
-    sl = loop.layout["compensator"]
-    npl = loop.n_plant
+    sl = problem.layout[block.name]
+    npl = len(problem.plant.state_names)
     xs = sim.x[:, sl]
     xp = sim.x[:, :npl]
     P = (block.params.M + block.params.m) * xp[:, 2] + block.params.m * block.params.l * xp[:, 3] * np.cos(xp[:, 1])
@@ -137,8 +136,8 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
 
     Returns
     -------
-    loop, sim, U, extra
-        The compensated loop, its SimResult and control samples, and ``{"aad": {...}}`` with
+    problem, sim, U, extra
+        The compensated problem, its SimResult and control samples, and ``{"aad": {...}}`` with
         datasets, attrs, metrics (``before_*``/``after_*``) and the printed before/after table.
     """
     comp = cfg.compensator
@@ -152,8 +151,8 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
         raise DesignError(f"compensator.id_window: [{win[0]:g}, {win[1]:g}] must satisfy t0 < t1 ≤ the identification "
                           f"run length {T_id:g} s")
     # ---- 1. identification run: same loop, no compensation (observer only, θ empty)
-    id_loop, id_sim, id_U = _simulate(cfg, ctrl, mon, T_id, disturbance)
-    r_id, d_id, _, _, _ = _signals(id_loop, id_sim, mon, disturbance)
+    id_problem, id_sim, id_U = _simulate(cfg, ctrl, mon, T_id, disturbance)
+    r_id, d_id, _, _, _ = _signals(id_problem, id_sim, mon, disturbance)
     y_id = r_id if comp.source == "observer" else d_id
     ident = None
     id_status = "ok"
@@ -187,8 +186,8 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
     # ---- 2. compensated run
     block = make_block(cfg, info, omegas, g, bias=bias)
     g = block.gamma
-    loop, sim, U = _simulate(cfg, ctrl, block, T, disturbance)
-    r, d_true, d_hat, theta, b_t = _signals(loop, sim, block, disturbance)
+    problem, sim, U = _simulate(cfg, ctrl, block, T, disturbance)
+    r, d_true, d_hat, theta, b_t = _signals(problem, sim, block, disturbance)
     A, phi = block.amplitudes_phases(theta)
 
     before = metrics_for(cfg, id_sim, id_U[:, 0] if id_U.size else np.zeros(0), info)
@@ -222,7 +221,7 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
         "harmonics_requested": comp.harmonics,
         "power_threshold": comp.power_threshold,
         "identification": id_status,
-        "identification_status": id_sim.status,
+        "identification_status": str(id_sim.status),
         "identified_frequencies_hz": f_hz.tolist(),
         "id_window": list(win),
         "id_t_final": T_id,
@@ -268,7 +267,7 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
     table = before_after_table(before, after, header)
     attrs["table"] = table
     extra = {"aad": {"datasets": datasets, "attrs": attrs, "metrics": metrics, "table": table}}
-    return loop, sim, U, extra
+    return problem, sim, U, extra
 
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 
@@ -17,8 +18,11 @@ from fricctl.design.lqr import lqr
 from fricctl.design.models import DesignModel, cartpole_design_model
 from fricctl.errors import DesignError
 from fricctl.experiment.config import CartPolePlant, Config
-from fricctl.sim.loop import ClosedLoop, OpenLoop, StateFeedback
-from fricctl.sim.scipy_engine import SimResult, SolverOptions, simulate
+from fricctl.control.feedback import StateFeedback
+from fricctl.control.open_loop import OpenLoop
+from fricctl.sim.problem import Actuator, Bounds, Horizon, Plant, Problem
+from fricctl.sim.result import SimResult, SolverOptions
+from fricctl.sim.scipy_engine import simulate
 
 
 @dataclass
@@ -31,13 +35,11 @@ class ControllerInfo:
     design_model: DesignModel | None = None
 
 
-
 def design_params(cfg: Config):
     """Plant parameters the controller is designed on (nominal overrides for robustness)."""
     P = cfg.plant.to_params()
     ov = cfg.controller.design.nominal if hasattr(cfg.controller, "design") else None
     return replace(P, **ov) if ov else P
-
 
 
 def make_design_model(cfg: Config) -> DesignModel:
@@ -46,15 +48,13 @@ def make_design_model(cfg: Config) -> DesignModel:
     return cartpole_design_model(design_params(cfg), fp, c.design.model, c.design.smoothing.to_smoothing())
 
 
-
-def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
-    """Design the configured controller; return (controller block, info to store)."""
+def design_controller(cfg: Config) -> ControllerInfo:
+    """Design the configured LQR or NOC controller on the design model (data to store, no block)."""
     c = cfg.controller
     if c.kind == "none":
-        return None, ControllerInfo("none")
+        return ControllerInfo("none")
     if c.kind == "open_loop":
-        ctrl = OpenLoop(c.signal, c.amplitude, c.t_start, c.rate, c.frequency_hz, c.offset)
-        return ctrl, ControllerInfo("open_loop", attrs={"signal": c.signal})
+        return ControllerInfo("open_loop", attrs={"signal": c.signal})
     t0 = time.perf_counter()
     dm = make_design_model(cfg)
     n = dm.n
@@ -62,7 +62,7 @@ def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
     A, B = dm.linearize()
     try:
         K, P, E = lqr(A, B, Q, R)
-    except ValueError as exc:
+    except ValueError as exc:  # fricctl.design raises ValueError; the design error of a config is ours
         raise DesignError(f"controller: {exc}") from None
     attrs = {
         "design_model": dm.kind,
@@ -73,7 +73,6 @@ def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
     }
     groups: dict = {}
     if c.kind == "lqr":
-        policy = lambda xd, K=K: float(K[0] @ xd)  # noqa: E731
         attrs["design_time"] = time.perf_counter() - t0
         pol_obj = None
     else:
@@ -83,7 +82,6 @@ def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
             pol_obj = noc_design(dm.f, dm.states, dm.inputs, Q, R, c.order)
         except ValueError as exc:
             raise DesignError(f"controller: {exc}") from None
-        policy = lambda xd, pol=pol_obj: float(np.asarray(pol(xd)).reshape(-1)[0])  # noqa: E731
         attrs["order"] = int(c.order)
         attrs["design_time"] = time.perf_counter() - t0
         dt = getattr(pol_obj, "design_time", None)
@@ -95,39 +93,50 @@ def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
             parts = key.split("/")
             if len(parts) == 3:
                 groups.setdefault(f"{parts[0]}_terms", {}).setdefault(parts[1], {})[parts[2]] = np.asarray(val)
-    z_source = c.design.z_source if n == 5 else None
-    ctrl = StateFeedback(
-        policy=policy, n_design=n, z_source=z_source, friction=cfg.plant.friction.to_params(),
-        observer_gain=c.design.observer_gain, p_ref=cfg.metrics.p_ref, label=c.kind,
-    )
-    if z_source:
-        attrs["z_source"] = z_source
-    info = ControllerInfo(
+    if n == 5 and c.design.z_source:
+        attrs["z_source"] = c.design.z_source
+    return ControllerInfo(
         kind=c.kind,
         arrays={"A": A, "B": B, "K": K, "P": P, "Q": Q, "R": R, "closed_loop_eigenvalues": E},
         attrs=attrs, groups=groups, policy=pol_obj, design_model=dm,
     )
-    return ctrl, info
 
 
+def controller_block(cfg: Config, info: ControllerInfo):
+    """The controller block of a designed controller: StateFeedback, OpenLoop or None.
 
-def build_loop(cfg: Config, controller, compensator=None) -> ClosedLoop:
-    kind = cfg.plant.kind
-    u_max = getattr(cfg.controller, "u_max", None)
-    return ClosedLoop(kind, cfg.plant.to_params(), cfg.plant.friction.to_params(), controller, compensator, u_max)
+    Per-run numbers (p_ref, the plant friction of the observer) come from ``cfg``, so one design
+    (``info``) can serve configs that differ only in those.
+    """
+    c = cfg.controller
+    if c.kind == "none":
+        return None
+    if c.kind == "open_loop":
+        return OpenLoop(c.signal, c.amplitude, c.t_start, c.rate, c.frequency_hz, c.offset)
+    n = info.design_model.n
+    return StateFeedback(
+        K=np.asarray(info.arrays["K"])[0], n_design=n, policy=info.policy,
+        z_source=c.design.z_source if n == 5 else None, friction=cfg.plant.friction.to_params(),
+        observer_gain=c.design.observer_gain, p_ref=cfg.metrics.p_ref, label=c.kind,
+    )
 
 
+def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
+    """Design the configured controller; return (controller block, info to store)."""
+    info = design_controller(cfg)
+    return controller_block(cfg, info), info
 
-def plant_initial_state(cfg: Config, loop: ClosedLoop) -> np.ndarray:
+
+def plant_initial_state(cfg: Config) -> np.ndarray:
+    """[p, θ, v, ω] or [x, v] (+ z for a LuGre plant) from ``plant.initial``."""
     ic = cfg.plant.initial
     if isinstance(cfg.plant, CartPolePlant):
         x = [ic.p, ic.theta, ic.v, ic.omega]
     else:
         x = [ic.x, ic.v]
-    if loop.friction.model == "lugre":
+    if cfg.plant.friction.model == "lugre":
         x.append(ic.z)
     return np.array(x, dtype=float)
-
 
 
 def solver_options(cfg: Config) -> SolverOptions:
@@ -139,24 +148,45 @@ def solver_options(cfg: Config) -> SolverOptions:
                          max_events=s.max_events, max_wall_time=s.max_wall_time)
 
 
+def build_problem(cfg: Config, controller, compensators=(), *, t_final: float | None = None,
+                  disturbance: Callable[[float], float] | None = None) -> Problem:
+    """The config's closed loop as a :class:`fricctl.sim.problem.Problem` (the engines' input).
 
-def simulate_loop(cfg: Config, loop: ClosedLoop, t_final: float | None = None) -> tuple[SimResult, np.ndarray]:
-    """Simulate a closed loop; returns (SimResult, control samples (n_t, 3): u, u_ctrl, u_comp)."""
-    T = cfg.simulation.t_final if t_final is None else t_final
-    n_save = int(round(T / cfg.simulation.dt_save)) + 1
-    t_save = np.linspace(0.0, T, n_save)
-    x0 = loop.initial_state(plant_initial_state(cfg, loop))
-    bounds = {}
-    if loop.kind == "cartpole":
-        bounds = {1: cfg.simulation.theta_bound, 0: cfg.simulation.position_bound}
-    else:
-        bounds = {0: cfg.simulation.position_bound}
-    sim = simulate(loop.rhs, x0, T, loop.friction_spec(), vel_index=loop.vel_index, pos_index=loop.pos_index,
-                   t_save=t_save, options=solver_options(cfg), bounds=bounds, names=loop.names)
-    U = np.array([loop.control(t, x) for t, x in zip(sim.t, sim.x)]) if sim.t.size else np.zeros((0, 3))
-    return sim, U
+    Parameters
+    ----------
+    controller :
+        Block from :func:`build_controller` (or None).
+    compensators : sequence of blocks
+        E.g. an :class:`fricctl.control.aad.AADBlock`.
+    t_final : float, optional
+        Horizon instead of ``simulation.t_final`` (the AAD identification run).
+    disturbance : callable, optional
+        External force d_ext(t) on the contact, added to the friction force (tests).
+    """
+    s = cfg.simulation
+    plant = Plant(cfg.plant.kind, cfg.plant.to_params(), cfg.plant.friction.to_params(), plant_initial_state(cfg),
+                  disturbance)
+    return Problem(
+        plant=plant, controller=controller, compensators=tuple(compensators),
+        actuator=Actuator(getattr(cfg.controller, "u_max", None)),
+        horizon=Horizon(s.t_final if t_final is None else t_final, s.dt_save),
+        bounds=Bounds(theta=s.theta_bound, position=s.position_bound), solver=solver_options(cfg),
+    )
 
 
+def build_loop(cfg: Config, controller, compensator=None, disturbance=None) -> Problem:
+    """:func:`build_problem` with at most one compensator (the call of earlier versions)."""
+    return build_problem(cfg, controller, () if compensator is None else (compensator,), disturbance=disturbance)
 
-__all__ = ["ControllerInfo", "build_controller", "build_loop", "design_params", "make_design_model",
-           "plant_initial_state", "solver_options", "simulate_loop", "DesignError"]
+
+def simulate_loop(cfg: Config, problem: Problem, t_final: float | None = None) -> tuple[SimResult, np.ndarray]:
+    """Simulate with the scipy engine; returns (SimResult, control samples (n_t, 3): u, u_ctrl, u_comp)."""
+    if t_final is not None:
+        problem = replace(problem, horizon=Horizon(t_final, problem.horizon.dt_save))
+    sim = simulate(problem)
+    return sim, np.column_stack([sim.u, sim.u_controller, sim.u_compensator]).reshape(-1, 3)
+
+
+__all__ = ["ControllerInfo", "build_controller", "design_controller", "controller_block", "build_problem",
+           "build_loop", "design_params", "make_design_model", "plant_initial_state", "solver_options",
+           "simulate_loop", "DesignError"]

@@ -20,7 +20,7 @@ def metrics_for(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInfo
         sim.t, sim.x, u, Q=Q, R=R, p_ref=m.p_ref, tail_fraction=m.tail_fraction, ball_theta=m.ball_theta,
         ball_p=m.ball_p, converged_tol=m.converged_tol, reached_end=sim.success, kind=cfg.plant.kind,
     )
-    met["status"] = sim.status
+    met["status"] = str(sim.status)  # the stored value (result files hold plain strings)
     met["stuck_fraction"] = float(np.mean(sim.stuck)) if sim.stuck.size else 0.0
     if cfg.plant.friction.model == "lugre" and sim.x.size:
         # LuGre has no stick phase in the solver (the bristles carry the load): count the time the

@@ -16,7 +16,7 @@ import numpy as np
 
 from fricctl.errors import DesignError
 from fricctl.experiment.aad import run_with_aad
-from fricctl.experiment.build import ControllerInfo, build_controller, build_loop, simulate_loop
+from fricctl.experiment.build import ControllerInfo, build_controller, build_loop, build_problem, simulate_loop
 from fricctl.experiment.config import Config
 from fricctl.experiment.measure import metrics_for
 from fricctl.sim.scipy_engine import SimResult
@@ -43,21 +43,20 @@ def run_experiment(cfg: Config) -> RunResult:
     ctrl, info = build_controller(cfg)
     extra: dict = {}
     if cfg.compensator.kind == "aad":
-        loop, sim, U, extra = run_with_aad(cfg, ctrl, info)
+        _, sim, U, extra = run_with_aad(cfg, ctrl, info)
     else:
-        loop = build_loop(cfg, ctrl)
-        sim, U = simulate_loop(cfg, loop)
+        sim, U = simulate_loop(cfg, build_problem(cfg, ctrl))
     met = metrics_for(cfg, sim, U[:, 0] if U.size else np.zeros(0), info)
     for grp in extra.values():
         for k, v in grp.get("metrics", {}).items():
             met[k] = v
     return RunResult(
         config=cfg, sim=sim, u=U[:, 0] if U.size else np.zeros(0), u_controller=U[:, 1] if U.size else np.zeros(0),
-        u_compensator=U[:, 2] if U.size else np.zeros(0), metrics=met, controller=info, state_names=loop.names,
+        u_compensator=U[:, 2] if U.size else np.zeros(0), metrics=met, controller=info, state_names=sim.names,
         extra=extra, wall_time=time.perf_counter() - t0,
     )
 
 
 
-__all__ = ["run_experiment", "RunResult", "ControllerInfo", "build_controller", "build_loop", "simulate_loop",
+__all__ = ["run_experiment", "RunResult", "ControllerInfo", "build_controller", "build_loop", "build_problem", "simulate_loop",
            "metrics_for", "DesignError"]

@@ -220,7 +220,7 @@ def write_run(path: str | Path, result) -> Path:
         sol = f.create_group("solver")
         write_attrs(sol, sim.options)
         write_attrs(sol, {
-            "status": sim.status, "message": sim.message, "nfev": sim.nfev, "njev": sim.njev, "nlu": sim.nlu,
+            "status": str(sim.status), "message": sim.message, "nfev": sim.nfev, "njev": sim.njev, "nlu": sim.nlu,
             "n_steps": sim.n_steps, "n_switches": sim.n_switches, "t_end": sim.t_end, "wall_time": sim.wall_time,
             "stick_slip": "event-driven stick/slip state machine" if getattr(sim, "n_switches", 0) or _is_hard(cfg) else "none (smooth friction)",
         })

@@ -22,80 +22,19 @@ all end the run with a status and message — never a crash or a hang.
 from __future__ import annotations
 
 import time as _time
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-
-@dataclass(frozen=True)
-class SetValuedFriction:
-    """Hard friction F ∈ L(v)·Sign(v) + F_v v with break-away level ``breakaway`` = L(0)."""
-
-    level: Callable[[float], float]
-    F_v: float
-    breakaway: float
-
-
-@dataclass(frozen=True)
-class SmoothFriction:
-    """Friction as a function of the (full) state: F = force(t, X)."""
-
-    force: Callable[[float, np.ndarray], float]
-
-
-@dataclass(frozen=True)
-class SolverOptions:
-    method: str = "DOP853"
-    rtol: float = 1e-8
-    atol: float = 1e-10
-    max_step: float | None = None
-    max_events: int = 20000
-    max_wall_time: float = 120.0
-
-    def as_dict(self) -> dict:
-        return {
-            "method": self.method,
-            "rtol": self.rtol,
-            "atol": self.atol,
-            "max_step": np.inf if self.max_step is None else self.max_step,
-            "max_events": self.max_events,
-            "max_wall_time": self.max_wall_time,
-        }
-
-
-@dataclass
-class SimResult:
-    """Outcome of one run, in the spirit of scipy's OdeResult.
-
-    ``status``: ``"success"``, ``"diverged"`` (a bound was crossed), ``"failed"`` (the solver
-    gave up), ``"nonfinite"``, ``"event_budget"`` or ``"timeout"``. Fields are sampled on the save
-    grid up to the time the run ended.
-    """
-
-    t: np.ndarray
-    x: np.ndarray  # (n_t, n)
-    friction: np.ndarray  # (n_t,)
-    stuck: np.ndarray  # (n_t,) bool: in a stick phase
-    status: str
-    message: str
-    t_end: float
-    nfev: int = 0
-    njev: int = 0
-    nlu: int = 0
-    n_steps: int = 0
-    n_switches: int = 0
-    wall_time: float = 0.0
-    options: dict = field(default_factory=dict)
-
-    @property
-    def success(self) -> bool:
-        return self.status == "success"
+from fricctl.sim.loop import ClosedLoop, SetValuedFriction, SmoothFriction
+from fricctl.sim.problem import Problem
+from fricctl.sim.result import SimResult, SolverOptions
+from fricctl.sim.status import Status
 
 
 class _Abort(Exception):
-    def __init__(self, status: str, message: str):
+    def __init__(self, status: Status, message: str):
         super().__init__(message)
         self.status = status
         self.message = message
@@ -115,7 +54,7 @@ class _Guard:
 
     def __init__(self, fun, t_wall0: float, budget: float):
         self.fun, self.t0, self.budget, self.calls = fun, t_wall0, budget, 0
-        self.stop: tuple[str, str] | None = None
+        self.stop: tuple[Status, str] | None = None
         self.t_stop = np.inf
         self.n_after = 0
         self.n_nonfinite = 0
@@ -125,7 +64,7 @@ class _Guard:
         self.calls += 1
         if self.stop is None:
             if self.calls % 200 == 0 and _time.perf_counter() - self.t0 > self.budget:
-                self.stop = ("timeout", f"wall-clock budget of {self.budget:g} s exhausted at t = {t:.6g} s")
+                self.stop = (Status.TIMEOUT, f"wall-clock budget of {self.budget:g} s exhausted at t = {t:.6g} s")
                 self.t_stop = t
         else:
             self.n_after += 1
@@ -137,7 +76,7 @@ class _Guard:
             if self.nonfinite is None:
                 self.nonfinite = f"non-finite state derivative at t = {t:.6g} s"
             if self.n_nonfinite > self.HARD_LIMIT:
-                raise _Abort("nonfinite", self.nonfinite)
+                raise _Abort(Status.NONFINITE, self.nonfinite)
         return dx
 
     def event(self, t, x):
@@ -159,7 +98,24 @@ def _bound_events(bounds: dict[int, float]):
     return evs
 
 
-def simulate(
+def simulate(problem: Problem) -> SimResult:
+    """Run a problem with the event-driven scipy engine.
+
+    Returns the :class:`SimResult` on the problem's save grid, with the applied force ``u`` and its
+    parts ``u_controller``, ``u_compensator`` (before saturation) on the same samples.
+    """
+    loop = ClosedLoop(problem)
+    pl = problem.plant
+    sim = solve(loop.rhs, problem.initial_state(), problem.horizon.t_final, loop.friction_spec(),
+                vel_index=pl.vel_index, pos_index=pl.pos_index, t_save=problem.horizon.t_save,
+                options=problem.solver, bounds=problem.state_bounds, names=loop.names)
+    U = np.array([loop.control(t, x) for t, x in zip(sim.t, sim.x)]) if sim.t.size else np.zeros((0, 3))
+    sim.names = loop.names
+    sim.u, sim.u_controller, sim.u_compensator = U[:, 0], U[:, 1], U[:, 2]
+    return sim
+
+
+def solve(
     rhs: Callable[[float, np.ndarray, float], np.ndarray],
     x0,
     t_final: float,
@@ -198,12 +154,12 @@ def simulate(
     out_F = np.full(t_save.size, np.nan)
     out_stuck = np.zeros(t_save.size, dtype=bool)
     stats = {"nfev": 0, "njev": 0, "nlu": 0, "n_steps": 0}
-    status, message = "success", "reached t_final"
+    status, message = Status.SUCCESS, "reached t_final"
     n_switches = 0
     t = 0.0
     filled = np.zeros(t_save.size, dtype=bool)
     guards: list[_Guard] = []
-    halt: list[tuple[str, str]] = []  # (status, message) when a guard ended the last phase
+    halt: list[tuple[Status, str]] = []  # (status, message) when a guard ended the last phase
 
     def _solve(fun, t_start, x_start, events):
         g = _Guard(fun, t0_wall, options.max_wall_time)
@@ -225,11 +181,11 @@ def simulate(
         if bad.any():  # a solver that stepped on through NaN (LSODA does): keep what was finite
             k = max(int(np.argmax(bad)), 1)
             sol.t, sol.y = sol.t[:k], sol.y[:, :k]
-            halt.append(("nonfinite", g.nonfinite or f"non-finite state at t = {sol.t[-1]:.6g} s"))
+            halt.append((Status.NONFINITE, g.nonfinite or f"non-finite state at t = {sol.t[-1]:.6g} s"))
         elif g.stop is not None and sol.status == 1 and sol.t_events[0].size:
             halt.append(g.stop)
         elif sol.status == -1 and g.nonfinite is not None:
-            halt.append(("nonfinite", f"{g.nonfinite} ({sol.message})"))
+            halt.append((Status.NONFINITE, f"{g.nonfinite} ({sol.message})"))
         return sol
 
     def _fill(sol, t_a, t_b, force_of, stuck):
@@ -261,9 +217,9 @@ def simulate(
             if halt:
                 status, message = halt[0]
             elif sol.status == -1:
-                status, message = "failed", sol.message
+                status, message = Status.FAILED, sol.message
             elif sol.status == 1:
-                status, message = "diverged", _which_bound(sol)
+                status, message = Status.DIVERGED, _which_bound(sol)
         else:
             vi = vel_index
 
@@ -327,23 +283,23 @@ def simulate(
                     status, message = halt[0]
                     break
                 if sol.status == -1:
-                    status, message = "failed", sol.message
+                    status, message = Status.FAILED, sol.message
                     break
                 if sol.status == 0:
                     break
                 b = _which_bound(sol)
                 if b is not None:
-                    status, message = "diverged", b
+                    status, message = Status.DIVERGED, b
                     break
                 n_switches += 1
                 if n_switches > options.max_events:
-                    status = "event_budget"
+                    status = Status.EVENT_BUDGET
                     message = f"more than {options.max_events} stick/slip switches by t = {t:.4g} s (Zeno-like chattering?)"
                     break
                 # the guard's clock check is per phase (every 200 calls); many short phases
                 # would never trip it, so the budget is also checked at every switch
                 if _time.perf_counter() - t0_wall > options.max_wall_time:
-                    status = "timeout"
+                    status = Status.TIMEOUT
                     message = f"wall-clock budget of {options.max_wall_time:g} s exhausted at t = {t:.6g} s"
                     break
                 x[vi] = 0.0
@@ -354,18 +310,19 @@ def simulate(
     except _Abort as ab:
         status, message = ab.status, ab.message
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-        status, message = "failed", f"{type(exc).__name__}: {exc}"
+        status, message = Status.FAILED, f"{type(exc).__name__}: {exc}"
         seen = [g.nonfinite for g in guards if g.nonfinite]
         if seen:  # e.g. BDF's LU factorisation refusing a NaN Jacobian
-            status, message = "nonfinite", f"{seen[-1]} ({message})"
+            status, message = Status.NONFINITE, f"{seen[-1]} ({message})"
 
-    if status in ("timeout", "nonfinite", "failed"):
+    # a phase cut short by the guard or an exception reported no nfev of its own: count the calls
+    if status in (Status.TIMEOUT, Status.NONFINITE, Status.FAILED):
         stats["nfev"] = max(stats["nfev"], sum(g.calls for g in guards))
     keep = filled.copy()
     # trajectory ends where the run ended; the last sample is the last state reached
     last = np.flatnonzero(keep)
     upto = (last[-1] + 1) if last.size else 0
-    if status != "success" or upto < t_save.size:
+    if status is not Status.SUCCESS or upto < t_save.size:
         tt = np.append(t_save[:upto][keep[:upto]], t)
         xx = np.vstack([out_x[:upto][keep[:upto]], x[None, :]])
         FF = np.append(out_F[:upto][keep[:upto]], np.nan)
@@ -379,3 +336,6 @@ def simulate(
         n_switches=n_switches, wall_time=_time.perf_counter() - t0_wall,
         options=options.as_dict(), **stats,
     )
+
+
+__all__ = ["simulate", "solve", "SimResult", "SolverOptions", "SetValuedFriction", "SmoothFriction"]

@@ -468,7 +468,7 @@ def run_chunk(task: dict) -> dict:
     engine = opts.get("engine", "auto")
     if task["batch"] and engine != "scipy":
         try:
-            from fricctl.sim.batch import run_batch_metrics
+            from fricctl.experiment.batching import run_batch_metrics
 
             if set(opts.get("_inject_error") or ()) & set(task["indices"]):
                 raise RuntimeError("injected failure (test)")
@@ -695,7 +695,7 @@ class SweepOutcome:
 
 
 def _tasks(grid: Grid, todo: list[int], chunk: int, opts: dict) -> list[dict]:
-    from fricctl.sim.batch import NotBatchable, batch_key
+    from fricctl.experiment.batching import NotBatchable, batch_key
 
     groups: dict = {}
     singles = []

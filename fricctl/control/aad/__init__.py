@@ -64,10 +64,10 @@ F_s = 0.844 N within |p| < F_s/K_p ≈ 0.27 m, so the limit cycle is traded for 
 """
 
 from fricctl.analysis.spectrum import hann_spectrum, parabolic_peak, pick_peaks
-from fricctl.control.aad.block import OBSERVER_LABEL, ORACLE_LABEL, AADBlock, DisturbedLoop, design_friction
+from fricctl.control.aad.block import OBSERVER_LABEL, ORACLE_LABEL, AADBlock, design_friction
 from fricctl.control.aad.identification import (MIN_PEAK_AMPLITUDE, Identification, fit_sinusoids, identify,
                                                 refine_frequencies, sinusoid_design)
 
-__all__ = ["AADBlock", "DisturbedLoop", "Identification", "identify", "hann_spectrum", "pick_peaks",
+__all__ = ["AADBlock", "Identification", "identify", "hann_spectrum", "pick_peaks",
            "parabolic_peak", "refine_frequencies", "fit_sinusoids", "design_friction", "sinusoid_design",
            "ORACLE_LABEL", "OBSERVER_LABEL", "MIN_PEAK_AMPLITUDE"]

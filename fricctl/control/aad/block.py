@@ -41,7 +41,7 @@ def design_friction(info, plant_friction: fr.FrictionParams, smoothing: fr.Smoot
 
 @dataclass
 class AADBlock:
-    """AAD compensator block (``Compensator`` protocol of ``fricctl.sim.loop``).
+    """AAD compensator block (continuous-block protocol of :mod:`fricctl.sim.problem`, named ``aad``).
 
     States ``xs = [α_11, α_12, …, α_N1, α_N2, P̂]``: the 2N adaptive parameters and the momentum
     observer's P̂ (always simulated; used for the adaptation only with ``source='observer'``).
@@ -74,6 +74,8 @@ class AADBlock:
     bias: str = "none"
     _gain: np.ndarray = field(default_factory=lambda: np.zeros(0))
     _phase: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the block's name in ``Problem.layout``
+    name = "aad"
 
     def __post_init__(self):
         self.omegas = np.asarray(self.omegas, dtype=float).reshape(-1)
@@ -172,27 +174,4 @@ class AADBlock:
         return np.hypot(a1, a2), np.arctan2(a2, a1)
 
 
-class DisturbedLoop:
-    """A closed loop with an external force d_ext(t) acting on the cart like friction (tests).
-
-    The plant sees F + d_ext(t) (the cart equation gets −d_ext); the oracle sees it too, the observer
-    sees it through the momentum residual. All other attributes are those of the wrapped loop.
-    """
-
-    def __init__(self, loop, disturbance: Callable[[float], float]):
-        self._loop = loop
-        self.disturbance = disturbance
-
-    def __getattr__(self, name):
-        return getattr(self._loop, name)
-
-    def rhs(self, t, X, F):
-        return self._loop.rhs(t, X, F + self.disturbance(t))
-
-
-__all__ = ["AADBlock", "DisturbedLoop", "Identification", "identify", "hann_spectrum", "pick_peaks",
-           "parabolic_peak", "refine_frequencies", "fit_sinusoids", "design_friction", "sinusoid_design",
-           "ORACLE_LABEL", "OBSERVER_LABEL", "MIN_PEAK_AMPLITUDE"]
-
-
-__all__ = ["AADBlock", "DisturbedLoop", "design_friction", "ORACLE_LABEL", "OBSERVER_LABEL"]
+__all__ = ["AADBlock", "design_friction", "ORACLE_LABEL", "OBSERVER_LABEL"]

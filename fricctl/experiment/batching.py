@@ -1,0 +1,102 @@
+"""Configs → batched runs: which configs can share a batch, one design per batch, metrics per row.
+
+The batched engine (:mod:`fricctl.sim.batch`) takes problems; this module is the config-level side
+used by sweeps: :func:`batch_key` groups configs before anything is designed, :func:`design_for`
+memoises the controller design (a NOC design takes seconds and a whole batch shares it), and
+:func:`run_batch_metrics` turns configs into problems, runs them and computes each row's metrics.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from fricctl.errors import NotBatchable
+from fricctl.experiment.build import ControllerInfo, build_problem, controller_block, design_controller
+from fricctl.experiment.config import CartPolePlant, Config
+from fricctl.experiment.measure import metrics_for
+from fricctl.sim.batch import BatchResult, run_batch
+from fricctl.sim.result import SimResult
+
+
+def _design_key(cfg: Config) -> str:
+    """Hash of everything the controller design depends on (plant without initial state)."""
+    d = cfg.model_dump(mode="json")
+    pl = dict(d["plant"])
+    pl.pop("initial", None)
+    return hashlib.sha256(json.dumps([d["controller"], pl], sort_keys=True).encode()).hexdigest()[:16]
+
+
+def batch_key(cfg: Config) -> tuple:
+    """Rows with equal keys can be integrated in one batch; raises NotBatchable otherwise.
+
+    The key holds the structure (friction model and plant smoothing, controller kind and design
+    state size, z source, time grid). Numeric parameters (masses, friction levels, gains,
+    initial states, bounds) may differ from row to row. A NOC policy is shared by the batch, so
+    NOC rows also key on their design.
+    """
+    if not isinstance(cfg.plant, CartPolePlant):
+        raise NotBatchable("block plant")
+    if cfg.compensator.kind != "none":
+        raise NotBatchable(f"compensator {cfg.compensator.kind}")
+    c = cfg.controller
+    if c.kind not in ("lqr", "noc", "none"):
+        raise NotBatchable(f"controller {c.kind}")
+    f = cfg.plant.friction
+    sp = f.smooth_plant.model_dump(mode="json") if f.smooth_plant else None
+    n_design, z_source = 0, None
+    if c.kind in ("lqr", "noc"):
+        aug_lugre = c.design.model == "augmented" and f.model == "lugre"
+        n_design = 5 if aug_lugre else 4
+        z_source = c.design.z_source if aug_lugre else None
+    s = cfg.simulation
+    key = (f.model, json.dumps(sp, sort_keys=True), c.kind, n_design, z_source, s.t_final, s.dt_save)
+    if c.kind == "noc":
+        key = key + (_design_key(cfg),)
+    return key
+
+
+_DESIGN_CACHE: dict = {}
+
+
+def design_for(cfg: Config) -> ControllerInfo:
+    """``design_controller`` memoised on the design-relevant part of the config."""
+    k = _design_key(cfg)
+    if k not in _DESIGN_CACHE:
+        if len(_DESIGN_CACHE) > 256:
+            _DESIGN_CACHE.clear()
+        _DESIGN_CACHE[k] = design_controller(cfg)
+    return _DESIGN_CACHE[k]
+
+
+@dataclass
+class BatchRun:
+    """One row's outcome: the same fields the sweep stores for a single run."""
+
+    sim: SimResult
+    u: np.ndarray
+    metrics: dict
+
+
+def run_batch_metrics(cfgs: list[Config], step: float | None = None, engine: str = "auto", **kw
+                      ) -> tuple[list[BatchRun], BatchResult]:
+    """Integrate configs sharing :func:`batch_key` as one batch and compute each row's metrics.
+
+    ``step`` (the RK4 step of the removed numpy engine) is accepted and ignored: the compiled
+    engine chooses its steps from ``rtol``/``atol`` (``**kw``, passed to
+    :func:`fricctl.sim.batch.run_batch` with ``engine``).
+    """
+    infos = [design_for(c) if c.controller.kind in ("lqr", "noc") else ControllerInfo(c.controller.kind) for c in cfgs]
+    problems = [build_problem(c, controller_block(c, i)) for c, i in zip(cfgs, infos)]
+    res = run_batch(problems, engine=engine, **kw)
+    out = []
+    for b, (cfg, info) in enumerate(zip(cfgs, infos)):
+        sim = res.sim_result(b)
+        out.append(BatchRun(sim, sim.u, metrics_for(cfg, sim, np.nan_to_num(sim.u), info)))
+    return out, res
+
+
+__all__ = ["batch_key", "design_for", "run_batch_metrics", "BatchRun", "NotBatchable"]
