@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import fricctl.physics.friction as fr
+from fricctl.control import law
 
 
 @dataclass
@@ -70,18 +71,21 @@ class StateFeedback:
         return np.zeros(self.n_states)
 
     def design_state(self, xp, xc) -> np.ndarray:
-        """x_d = [p − p_ref, θ, v, ω (, z or ẑ)] from the plant state xp and the block's state xc."""
-        xd = np.empty(self.n_design)
-        xd[0] = xp[0] - self.p_ref
-        xd[1:4] = xp[1:4]
-        if self.n_design == 5:
-            xd[4] = xp[4] if self.z_source == "oracle" else xc[0]
-        return xd
+        """x_d = [p − p_ref, θ, v, ω (, z or ẑ)] from the plant state xp and the block's state xc
+        (:func:`fricctl.control.law.design_state` on x = [x_p | x_c])."""
+        x = np.concatenate([xp, xc]) if self.observer else xp
+        z_index = xp.size if self.observer else 4
+        return law.design_state(x, self.p_ref, self.n_design, z_index, np.empty(self.n_design))
 
     def output(self, t, xp, xc) -> float:
         xd = self.design_state(xp, xc)
         if self.policy is None:
+            # law.linear_law's u = Σ_i K_i x_d,i, evaluated by numpy's dot: its summation order is the
+            # one the stored numbers were made with (the sequential loop moves the LuGre/LSODA runs by
+            # up to 2e-7 relative: round-off amplified by the solver's step selection)
             return float(self.K @ xd)
+        # the NOC policy's own numpy evaluation of u = Σ_k c_k Π_i x_d,i^e_ki (law.polynomial_law over
+        # law.monomial_table(policy) is the same polynomial, summed in another order)
         return float(np.asarray(self.policy(xd)).reshape(-1)[0])
 
     def derivative(self, t, xp, xc, u) -> np.ndarray:

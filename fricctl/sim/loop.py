@@ -20,6 +20,7 @@ from typing import Callable
 import numpy as np
 
 import fricctl.physics.friction as fr
+from fricctl.control import law
 from fricctl.control.feedback import StateFeedback  # noqa: F401  (re-exported)
 from fricctl.control.open_loop import OpenLoop  # noqa: F401  (re-exported)
 from fricctl.physics.plant import block_accel, cartpole_accel
@@ -74,7 +75,7 @@ class ClosedLoop:
             us += blk.output(t, xp, X[sl])
         u = uc + us
         if self.u_max is not None:
-            u = float(np.clip(u, -self.u_max, self.u_max))
+            u = float(law.saturate(u, self.u_max))
         return u, uc, us
 
     def rhs(self, t, X, F) -> np.ndarray:

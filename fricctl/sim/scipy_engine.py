@@ -27,6 +27,7 @@ from typing import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from fricctl.control.law import holding_force
 from fricctl.sim.loop import ClosedLoop, SetValuedFriction, SmoothFriction
 from fricctl.sim.problem import Problem
 from fricctl.sim.result import SimResult, SolverOptions
@@ -228,7 +229,7 @@ def solve(
                 xx[vi] = 0.0
                 a0 = rhs(tt, xx, 0.0)[vi]
                 a1 = rhs(tt, xx, 1.0)[vi]
-                return a0 / (a0 - a1)
+                return holding_force(a0, a1)
 
             def stick_rhs(tt, xx):
                 xx = xx.copy()
