@@ -25,10 +25,9 @@ def sweep(
     force: bool = typer.Option(False, "--force", help="recompute every point (ignore the journal and an existing file)"),
     save_trajectories: bool = typer.Option(False, "--save-trajectories", help="store p, θ, v, ω, u of every point (downsampled)"),
     traj_samples: int = typer.Option(1001, "--traj-samples", help="samples per stored trajectory"),
-    engine: Optional[str] = typer.Option(None, "--engine", help="auto | numpy | numba (batched integrator) | scipy (one run_experiment per point)"),
+    engine: Optional[str] = typer.Option(None, "--engine", help="auto | numba (batched compiled integrator) | scipy (one event-driven run per point)"),
     rtol: Optional[float] = typer.Option(None, "--rtol", help="tolerance of the batched (numba) integrator (default 1e-7)"),
     atol: Optional[float] = typer.Option(None, "--atol", help="absolute tolerance of the batched integrator (default 1e-9)"),
-    step: Optional[float] = typer.Option(None, "--step", help="RK4 step of the numpy batched integrator (s)"),
     convergence: Optional[str] = typer.Option(None, "--convergence", help="study: AXIS[:max|min] — deviation from the extreme point's trajectory"),
     doa: Optional[str] = typer.Option(None, "--doa", help="study: THETA_AXIS[,OMEGA_AXIS] — domain of attraction"),
     max_points: Optional[int] = typer.Option(None, "--max-points", help="refuse grids larger than this (default 200000)"),
@@ -61,7 +60,7 @@ def sweep(
     out = output or Path("results") / f"{sw.name}.h5"
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,
                         save_trajectories=save_trajectories, traj_samples=traj_samples, engine=engine, rtol=rtol,
-                        atol=atol, step=step, progress=not quiet)
+                        atol=atol, progress=not quiet)
     echo = (lambda s: None) if quiet else (lambda s: typer.echo(s, err=True))
     try:
         outcome = run_sweep(sw, out, opts, echo=echo)

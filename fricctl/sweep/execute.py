@@ -50,7 +50,6 @@ class SweepOptions:
     engine: str | None = None
     rtol: float | None = None
     atol: float | None = None
-    step: float | None = None
     progress: bool = True
 
 
@@ -117,7 +116,7 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
     b = sweep.batch
     chunk = int(options.chunk or b.get("chunk") or 256)
     wopts = {"engine": engine, "rtol": float(options.rtol or b.get("rtol", 1e-7)),
-             "atol": float(options.atol or b.get("atol", 1e-9)), "step": options.step or b.get("step"),
+             "atol": float(options.atol or b.get("atol", 1e-9)),
              "traj_samples": int(options.traj_samples) if need_traj else 0}
     if kept:
         msgs.append(f"resuming: {len(grid.keys) - len(todo)} of {grid.n} points kept (not recomputed), {len(todo)} to run")

@@ -276,9 +276,9 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         raise SweepError(f"{src}: study.reference: expected max, min or a mapping axis: value")
     if not isinstance(batch, dict):
         raise SweepError(f"{src}: batch must be a mapping")
-    unknown = set(batch) - {"chunk", "rtol", "atol", "engine", "step", "max_points"}
+    unknown = set(batch) - {"chunk", "rtol", "atol", "engine", "max_points"}
     if unknown:
-        raise SweepError(f"{src}: batch.{sorted(unknown)[0]}: unknown key (chunk, rtol, atol, engine, step, max_points)")
+        raise SweepError(f"{src}: batch.{sorted(unknown)[0]}: unknown key (chunk, rtol, atol, engine, max_points)")
     sw = SweepDef(name=name, base=base, axes=axes, zip_groups=zips, study=dict(study), batch=dict(batch),
                   source=src, description=desc, link={str(k): v for k, v in link.items()})
     limit = max_points if max_points is not None else batch.get("max_points", MAX_POINTS)

@@ -24,15 +24,18 @@ from fricctl.experiment.config import validate
 from fricctl.sim.status import Status
 from fricctl.sweep.table import TRAJ_COLS, downsample
 
-#: --engine / batch.engine: the batched integrator (auto picks numba when installed) or one
-#: run_experiment per point (scipy).
-ENGINES = ("auto", "numpy", "numba", "scipy")
+#: --engine / batch.engine: the batched compiled integrator (auto = numba) or one run_experiment per
+#: point (scipy). The fixed-step numpy RK4 engine was removed (numba is a required dependency).
+ENGINES = ("auto", "numba", "scipy")
 
 
 def engine_choice(engine: str | None, where: str) -> str:
     """``engine`` if it is one of :data:`ENGINES` (``None`` → ``"auto"``), else a one-line SweepError."""
     if engine is None:
         return "auto"
+    if engine == "numpy":
+        raise SweepError(f"{where} 'numpy': the numpy RK4 engine was removed; use auto or numba (the compiled "
+                         "Dormand–Prince engine) or scipy (one event-driven run per point)")
     if engine not in ENGINES:
         raise SweepError(f"{where} {engine!r}: expected {', '.join(ENGINES[:-1])} or {ENGINES[-1]}")
     return engine
@@ -40,7 +43,7 @@ def engine_choice(engine: str | None, where: str) -> str:
 
 def make_tasks(grid, todo: list[int], chunk: int, opts: dict) -> list[dict]:
     """Chunks of at most ``chunk`` points of equal ``batch_key``; a point that cannot be batched is a chunk alone."""
-    from fricctl.sim.batch import batch_key
+    from fricctl.experiment.batching import batch_key
 
     groups: dict = {}
     singles = []
@@ -96,9 +99,9 @@ def _traj(t, x, u, t_grid):
 
 def simulate_batch(cfgs: list, opts: dict):
     """One chunk (equal ``batch_key``) through the batched integrator: ``(runs, BatchResult)``."""
-    from fricctl.sim.batch import run_batch_metrics
+    from fricctl.experiment.batching import run_batch_metrics
 
-    return run_batch_metrics(cfgs, opts.get("step"), engine=opts.get("engine", "auto"), rtol=opts.get("rtol", 1e-7),
+    return run_batch_metrics(cfgs, engine=opts.get("engine", "auto"), rtol=opts.get("rtol", 1e-7),
                              atol=opts.get("atol", 1e-9))
 
 
