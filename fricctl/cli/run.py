@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import List, Optional
 
@@ -10,6 +9,7 @@ import typer
 
 from fricctl.analysis.registry import fmt, label
 from fricctl.errors import DesignError, Interrupted, UserError
+from fricctl.io.paths import check_output
 
 #: Metrics printed after a run, in this order, with their number format (labels: fricctl.analysis.registry).
 SUMMARY_FORMATS = [
@@ -52,22 +52,6 @@ def print_summary(res, out: Path) -> None:
         if table:
             typer.echo(table)
     typer.echo(f"written {out}")
-
-
-def check_output(out: Path, config: Path) -> None:
-    """Refuse an unwritable output before spending the run on it (missing parents are created)."""
-    if out.exists() and out.is_dir():
-        raise UserError(f"{out}: output path is a directory")
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-    except (FileExistsError, NotADirectoryError):
-        raise UserError(f"{out}: a parent of the output path is a file, not a folder") from None
-    except OSError as exc:
-        raise UserError(f"{out}: cannot create the output folder ({exc.strerror or exc})") from None
-    if not os.access(out.parent, os.W_OK):
-        raise UserError(f"{out.parent}: output folder is not writable")
-    if out.exists() and out.resolve() == Path(config).resolve():
-        raise UserError(f"{out}: the output path is the config file itself")
 
 
 def run(

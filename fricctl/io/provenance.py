@@ -7,7 +7,7 @@ import hashlib
 import subprocess
 from pathlib import Path
 
-from fricctl import LAYOUT_VERSION, __version__
+from fricctl.version import LAYOUT_VERSION, __version__
 
 
 #: Distributions whose version can change a stored number: the arithmetic (numpy, scipy), the generated

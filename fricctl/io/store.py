@@ -32,7 +32,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from fricctl import LAYOUT_VERSION
+from fricctl.version import LAYOUT_VERSION
 from fricctl.errors import ResultFileError
 from fricctl.io.atomic import atomic_h5, remove_stale_temps  # noqa: F401  (re-exported)
 from fricctl.io.provenance import git_commit, package_versions, provenance, sha256  # noqa: F401  (re-exported)

@@ -10,7 +10,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from fricctl import __version__
+from fricctl.version import __version__
 from fricctl.analysis import registry
 from fricctl.analysis.claims import evaluate_claims
 from fricctl.errors import ResultFileError

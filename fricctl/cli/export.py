@@ -1,0 +1,42 @@
+"""``fricctl export``: a run's controller as JSON, a C99 header or a MATLAB .mat file (see docs/export.md)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from fricctl.errors import UserError
+
+
+def export(
+    result: Path = typer.Argument(..., help="run result file (.h5 of `fricctl run`) with an lqr or noc controller"),
+    format_: str = typer.Option("json", "--format", "-f", help="json | c (C99 header) | mat (MATLAB)"),
+    output: Optional[Path] = typer.Option(None, "-o", "--output",
+                                          help="output file (default RESULT with .json/.h/.mat; - for stdout, json and c only)"),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
+):
+    """Export a run's state-feedback controller (gains, NOC polynomial, units, signs) for a rig."""
+    from fricctl.export import FORMATS, default_output, load_controller, render, write
+
+    fmt = format_.lower()
+    if fmt not in FORMATS:
+        raise UserError(f"--format {format_}: unknown format (expected one of {', '.join(FORMATS)})")
+    to_stdout = output is not None and str(output) == "-"
+    if to_stdout and fmt == "mat":
+        raise UserError("-o -: a .mat file is binary; give a file name")
+    ctrl = load_controller(result)
+    if to_stdout:
+        sys.stdout.write(render(ctrl, fmt).decode())
+        sys.stdout.flush()
+        return
+    out = write(ctrl, fmt, output if output is not None else default_output(result, fmt), result)
+    if quiet:
+        typer.echo(str(out))
+        return
+    sat = "no saturation" if ctrl.u_max is None else f"|u| <= {ctrl.u_max:g} N"
+    typer.echo(f"controller {ctrl.kind} (order {ctrl.order}, {len(ctrl.monomials()[1])} terms) on "
+               f"x = [{', '.join('p - p_ref' if s == 'p' else s for s in ctrl.state_names)}], {sat}")
+    typer.echo(f"written {out}")
