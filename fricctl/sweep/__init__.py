@@ -14,6 +14,9 @@ The way through a sweep, one module each:
 
 from __future__ import annotations
 
+import sys
+import types
+
 from fricctl.errors import Interrupted, SweepError
 from fricctl.sweep.execute import SweepInterrupted, SweepOptions, SweepOutcome, run_sweep
 from fricctl.sweep.grid import Grid, code_fingerprint, point_key, resolve
@@ -21,7 +24,19 @@ from fricctl.sweep.spec import MAX_POINTS, Axis, SweepDef, load_sweep, parse_axi
 from fricctl.sweep.studies import postprocess, summary_lines
 from fricctl.sweep.table import existing_rows as _existing_rows
 from fricctl.sweep.table import load_table, write_sweep
+from fricctl.sweep.result import Sweep
+from fricctl.sweep.result import sweep as _sweep_call
 
-__all__ = ["Axis", "Grid", "Interrupted", "MAX_POINTS", "SweepDef", "SweepError", "SweepInterrupted", "SweepOptions",
+
+class _CallableModule(types.ModuleType):
+    """The package is callable: ``fricctl.sweep(definition, output, ...)`` is :func:`fricctl.sweep.result.sweep`."""
+
+    def __call__(self, *args, **kwargs):
+        return _sweep_call(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
+
+__all__ = ["Axis", "Grid", "Interrupted", "MAX_POINTS", "Sweep", "SweepDef", "SweepError", "SweepInterrupted", "SweepOptions",
            "SweepOutcome", "code_fingerprint", "load_sweep", "load_table", "parse_axis_values", "point_key",
            "postprocess", "resolve", "run_sweep", "summary_lines", "write_sweep", "_existing_rows"]
