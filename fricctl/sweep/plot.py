@@ -15,13 +15,23 @@ from fricctl.errors import UserError
 def _column(sw, name: str, what: str) -> str:
     """The table column of an axis or metric given by dotted name or short alias."""
     df = sw.table
-    if name in df:
+    if what == "axis":
+        if name in sw.axis_names:
+            return name
+        matches = [a for a in sw.axis_names if name in (a.split(".")[-1], _short(a))
+                   or (name in ("theta0", "omega0") and a == f"plant.initial.{name[:-1]}")]
+        if len(matches) == 1:
+            return matches[0]
+    elif name in df:
         return name
-    matches = [a for a in sw.axis_names if a.split(".")[-1] == name]
-    if len(matches) == 1:
-        return matches[0]
     known = ", ".join(sw.axis_names) if what == "axis" else ", ".join(c for c in df.columns if df[c].dtype.kind in "fib")
     raise UserError(f"{sw.path}: no {what} {name!r} in this sweep (known: {known})")
+
+
+def _short(axis: str) -> str:
+    """A legend name for an axis: ``controller.kind`` → ``controller``, else the last component."""
+    parts = axis.split(".")
+    return parts[-2] if parts[-1] == "kind" and len(parts) > 1 else parts[-1]
 
 
 def _numeric(values) -> bool:
@@ -59,7 +69,7 @@ def plot_sweep_table(sw, metric: str, x: str | None = None, *, by: str | None = 
         for key, g in groups:
             g = g.sort_values(x)
             key = key if isinstance(key, tuple) else (key,)
-            name = ", ".join(f"{o.split('.')[-1]}={k}" for o, k in zip(others, key))
+            name = ", ".join(f"{_short(o)}={k}" for o, k in zip(others, key))
             ax.plot(g[x], g["_m"], marker="o", ms=3, label=name or None)
         if others:
             ax.legend(fontsize="small")
