@@ -174,9 +174,10 @@ def _design_summary(rf: RunFile, kind: str, names: list) -> dict:
     if len(names) == 5:
         out["z_source"] = a.get("z_source", design.get("z_source"))
         out["observer_gain"] = design.get("observer_gain")
+        # the observer of docs/physics.md § Smooth approximations
         out["z_note"] = ("x_d[4] is the LuGre bristle state: with z_source 'observer' the rig runs "
-                         "zhat' = v - |v| zhat / g(v) - k (p - p_ref), zhat(0) = 0 (docs/physics.md § Smooth "
-                         "approximations), k = observer_gain, with the friction parameters above")
+                         "zhat' = v - |v| zhat / g(v) - k (p - p_ref), zhat(0) = 0, k = observer_gain, "
+                         "with the friction parameters above (fricctl's docs/physics.md, Smooth approximations)")
     return out
 
 
