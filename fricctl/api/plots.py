@@ -40,7 +40,7 @@ def plot_run(run, axes=None):
                 continue  # no compensator: nothing to show
             ax.plot(t, y, lw=1.2 if col == cols[0] else 0.9, label=col)
         main = cols[0]
-        sym = _SYMBOLS.get(main, main)
+        sym = _SYMBOLS.get(main, main) if len(ax.get_lines()) == 1 or main != "u" else "force"
         ax.set_ylabel(f"{sym} [{units[main]}]" if units.get(main) else sym)
         p_ref = (run.config_dict.get("metrics") or {}).get("p_ref") or 0.0
         if main == "p" and p_ref:

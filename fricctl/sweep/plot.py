@@ -40,7 +40,12 @@ def _numeric(values) -> bool:
 
 def plot_sweep_table(sw, metric: str, x: str | None = None, *, by: str | None = None, y: str | None = None,
                      ax=None, logx: bool | None = None):
-    """Lines of ``metric`` over ``x`` grouped by ``by``, or a map over ``x`` × ``y``; returns the Figure."""
+    """Lines of ``metric`` over ``x`` grouped by ``by``, or a map over ``x`` × ``y``; returns the Figure.
+
+    A ``dev_*`` metric of a convergence sweep leaves out the reference runs (their deviation is 0 by
+    definition); an axis left constant is not a group. x (y) is logarithmic when its values are
+    positive and span two decades or more; y too, and always for a convergence sweep's positive metric.
+    """
     from matplotlib.figure import Figure
 
     df = sw.table
@@ -57,6 +62,8 @@ def plot_sweep_table(sw, metric: str, x: str | None = None, *, by: str | None = 
         ax = fig.subplots()
     else:
         fig = ax.figure
+    if metric.startswith("dev_") and "is_reference" in df:  # a deviation from the reference runs: not of them
+        df = df[~df["is_reference"].astype(bool)]
     vals = df[metric].astype(float)
     if y is not None:
         grid = df.assign(_m=vals).pivot_table(index=y, columns=x, values="_m", aggfunc="mean")
@@ -64,7 +71,8 @@ def plot_sweep_table(sw, metric: str, x: str | None = None, *, by: str | None = 
         fig.colorbar(mesh, ax=ax, label=label(metric))
         ax.set_ylabel(y)
     else:
-        others = [a for a in axes if a != x and a in df] if by is None else [_column(sw, by, "axis")]
+        others = ([a for a in axes if a != x and a in df and df[a].nunique() > 1] if by is None
+                  else [_column(sw, by, "axis")])
         groups = df.assign(_m=vals).groupby(others, sort=False) if others else [((), df.assign(_m=vals))]
         for key, g in groups:
             g = g.sort_values(x)
@@ -74,6 +82,10 @@ def plot_sweep_table(sw, metric: str, x: str | None = None, *, by: str | None = 
         if others:
             ax.legend(fontsize="small")
         ax.set_ylabel(label(metric))
+        pos = vals[np.isfinite(vals) & (vals > 0)]
+        span = pos.max() / pos.min() if len(pos) > 1 else 1.0
+        if len(pos) == vals.notna().sum() and (span >= 100 or (sw.kind == "convergence" and span > 1)):
+            ax.set_yscale("log")  # a convergence rate reads as a slope on log-log axes
     xs = df[x]
     if logx is None:
         logx = bool(_numeric(xs) and (xs > 0).all() and xs.max() / xs.min() >= 100)
