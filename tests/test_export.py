@@ -25,6 +25,8 @@ U_MAX = 6.0
 CASES = {  # name: (config, overrides)
     "lqr": (ROOT / "configs" / "lqr_lugre.yaml", ["simulation.t_final=0.2", f"controller.u_max={U_MAX}"]),
     "noc": (ROOT / "configs" / "paper" / "fig1_noc.yaml", ["simulation.t_final=0.2"]),
+    # five design states: [p − p_ref, θ, v, ω, ẑ] (augmented LuGre design, z from the observer), p_ref ≠ 0
+    "lqr5": (ROOT / "configs" / "paper" / "fig7_lugre_sqrt.yaml", ["simulation.t_final=0.2", "metrics.p_ref=0.1"]),
 }
 
 
@@ -52,7 +54,7 @@ def runs(tmp_path_factory):
 
 def _states(n: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    return rng.uniform(-1, 1, (200, n)) * np.array([0.5, 0.4, 1.0, 2.0][:n])
+    return rng.uniform(-1, 1, (200, n)) * np.array([0.5, 0.4, 1.0, 2.0, 1e-3][:n])
 
 
 def _compiler():
@@ -91,7 +93,8 @@ def test_c_header_compiles_and_equals_the_python_policy(name, runs, cli, tmp_pat
     comp = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2", "-o", str(exe),
                            str(tmp_path / "main.c")], capture_output=True, text=True, cwd=tmp_path)
     assert comp.returncode == 0, comp.stderr
-    X = _states(4, seed=1)
+    n = len(res.controller.attrs["design_states"])
+    X = _states(n, seed=1)
     stdin = "\n".join(" ".join(repr(float(v)) for v in row) for row in X) + "\n"
     u_c = np.array(subprocess.run([str(exe)], input=stdin, capture_output=True, text=True, check=True).stdout.split(),
                    float)
@@ -100,7 +103,7 @@ def test_c_header_compiles_and_equals_the_python_policy(name, runs, cli, tmp_pat
     np.testing.assert_allclose(u_c, u_py, rtol=1e-12, atol=1e-12 * np.abs(u_py).max())
     if name == "lqr":  # the limit is in the header: some states saturate, at exactly ±u_max
         assert np.sum(np.abs(u_c) == U_MAX) > 10 and np.abs(u_c).max() == U_MAX
-    else:
+    elif name == "noc":
         assert np.abs(u_c).max() > 10  # no limit: large states give large forces
 
 
@@ -117,11 +120,15 @@ def test_json_and_mat_read_back(name, runs, cli, tmp_path):
     K = np.asarray(res.controller.arrays["K"])
     np.testing.assert_array_equal(np.array(doc["gains"]["K"]), K[0])
     np.testing.assert_array_equal(mat["K"], K)
-    assert doc["state"]["names"] == ["p", "theta", "v", "omega"] and doc["state"]["units"][1] == "rad"
+    names = ["p", "theta", "v", "omega", "z"][: K.shape[1]]
+    assert doc["state"]["names"] == names and doc["state"]["units"][:2] == ["m", "rad"]
+    assert doc["state"]["definition"][0] == "p - p_ref" and doc["p_ref"] == res.config.metrics.p_ref
     assert doc["sample_rate_hz"] is None and "continuous-time" in doc["sampling"]
     assert "u = K x_d" in doc["sign_convention"] and "python-control" in doc["sign_convention"]
     assert doc["design"]["model"] == res.config.controller.design.model
     assert doc["design"]["order"] == doc["controller"]["order"] == (5 if name == "noc" else 1)
+    if name == "lqr5":
+        assert doc["design"]["z_source"] == "observer" and "zhat'" in doc["design"]["z_note"]
     # per degree: the stored coefficients, exactly
     if name == "noc":
         pol = res.controller.policy
@@ -135,7 +142,7 @@ def test_json_and_mat_read_back(name, runs, cli, tmp_path):
     assert doc["u_max"] == res.config.controller.u_max
     assert (mat["u_max"].size == 0) == (res.config.controller.u_max is None)
     # the JSON polynomial, evaluated independently, is the simulation's law
-    X = _states(4, seed=2)
+    X = _states(K.shape[1], seed=2)
     E = np.vstack([t["exponents"] for t in doc["polynomial"]])
     c = np.concatenate([t["coefficients"] for t in doc["polynomial"]])
     np.testing.assert_array_equal(E, mat["exponents"])
