@@ -36,16 +36,9 @@ def sweep(
 ):
     """Run a parameter sweep / robustness grid / domain-of-attraction map (resumable)."""
     from fricctl.sim.status import Status
-    from fricctl.sweep import SweepInterrupted, SweepOptions, load_sweep, run_sweep, summary_lines
+    from fricctl.sweep import SweepInterrupted, SweepOptions, check_options, load_sweep, run_sweep, summary_lines
 
-    if workers < 0:
-        raise UserError(f"--workers {workers}: must be ≥ 0 (0 or 1 runs in this process)")
-    if workers and dask:
-        raise UserError("--workers and --dask exclude each other")
-    if traj_samples < 2:
-        raise UserError("--traj-samples must be at least 2")
-    if chunk is not None and chunk < 1:
-        raise UserError("--chunk must be at least 1")
+    check_options(workers, dask, traj_samples, chunk, max_points)
     study = None
     if convergence:
         ax, _, ref = convergence.partition(":")
@@ -55,8 +48,6 @@ def sweep(
     if doa:
         parts = [p.strip() for p in doa.split(",")]
         study = {"kind": "doa", "theta": parts[0], "omega": parts[1] if len(parts) > 1 else None}
-    if max_points is not None and max_points < 1:
-        raise UserError("--max-points must be at least 1")
     sw = load_sweep(config, axes_cli=axis, zip_cli=zip_, set_cli=set_, study_cli=study, max_points=max_points)
     out = output or Path("results") / f"{sw.name}.h5"
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,

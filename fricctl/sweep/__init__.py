@@ -24,7 +24,7 @@ from fricctl.sweep.spec import MAX_POINTS, Axis, SweepDef, load_sweep, parse_axi
 from fricctl.sweep.studies import postprocess, summary_lines
 from fricctl.sweep.table import existing_rows as _existing_rows
 from fricctl.sweep.table import load_table, write_sweep
-from fricctl.sweep.result import Sweep
+from fricctl.sweep.result import Sweep, check_options
 from fricctl.sweep.result import sweep as _sweep_call
 
 
@@ -38,5 +38,5 @@ class _CallableModule(types.ModuleType):
 sys.modules[__name__].__class__ = _CallableModule
 
 __all__ = ["Axis", "Grid", "Interrupted", "MAX_POINTS", "Sweep", "SweepDef", "SweepError", "SweepInterrupted", "SweepOptions",
-           "SweepOutcome", "code_fingerprint", "load_sweep", "load_table", "parse_axis_values", "point_key",
+           "SweepOutcome", "check_options", "code_fingerprint", "load_sweep", "load_table", "parse_axis_values", "point_key",
            "postprocess", "resolve", "run_sweep", "summary_lines", "write_sweep", "_existing_rows"]

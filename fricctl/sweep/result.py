@@ -114,7 +114,7 @@ class Sweep:
                                 ax=ax, logx=logx)
 
 
-def _check_options(workers, dask, traj_samples, chunk, max_points) -> None:
+def check_options(workers, dask, traj_samples, chunk, max_points) -> None:
     """The checks ``fricctl sweep`` makes on its options, with its messages."""
     if workers < 0:
         raise UserError(f"--workers {workers}: must be ≥ 0 (0 or 1 runs in this process)")
@@ -170,7 +170,7 @@ def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None
     Interrupted
         Ctrl-C: what was finished is kept; the same call resumes.
     """
-    _check_options(workers, dask, traj_samples, chunk, max_points)
+    check_options(workers, dask, traj_samples, chunk, max_points)
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,
                         save_trajectories=save_trajectories, traj_samples=traj_samples, engine=engine, rtol=rtol,
                         atol=atol, step=step, progress=progress)
@@ -204,4 +204,4 @@ def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None
     return result
 
 
-__all__ = ["DEFAULT_METRIC", "Sweep", "sweep"]
+__all__ = ["DEFAULT_METRIC", "Sweep", "check_options", "sweep"]
