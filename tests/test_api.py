@@ -115,6 +115,26 @@ def test_config_errors_are_the_cli_line(cli, tmp_path):
         fricctl.run({"plant": {"kind": "cartpole", "mass": 1}})
 
 
+@pytest.mark.parametrize("bad", [
+    {"plant": "cartpole"},                                   # a section that is not a mapping
+    {"controller": {"kind": "pid"}},                         # an unknown kind
+    {"simulation": {"t_final": "long"}},                     # a wrong type
+    {"name": ""},                                            # a field validator
+    {"controller": {"Q": [1, 2, 3]}},                        # a matrix of the wrong size
+    {"plant": {"friction": {"model": "coulomb"}},            # a cross-field check (not a pydantic one)
+     "controller": {"kind": "lqr", "design": {"model": "augmented"}}},
+])
+def test_no_raw_pydantic_error_leaks(bad):
+    from pydantic import ValidationError
+
+    with pytest.raises(ConfigError) as exc:
+        fricctl.run(bad)
+    assert not isinstance(exc.value, ValidationError) and exc.value.__cause__ is None
+    assert str(exc.value).startswith("<config>: ") and "\n" not in str(exc.value)
+    with pytest.raises(ConfigError):
+        fricctl.run(LQR, overrides={k: v for k, v in bad.items() if k != "plant"} or {"plant.M": -1})
+
+
 def test_design_error_and_output_errors_are_fricctl_errors(cli, tmp_path):
     sets = ["plant.g=1e307", "plant.M=1e300"]
     with pytest.raises(DesignError) as exc:
