@@ -11,7 +11,13 @@ import numpy as np
 import pytest
 
 import fricctl
-from fricctl.errors import ConfigError, DesignError, FricctlError, ResultFileError, UserError
+from fricctl.errors import (
+    ConfigError,
+    DesignError,
+    FricctlError,
+    ResultFileError,
+    UserError,
+)
 from fricctl.experiment.config import Config, read_yaml, validate
 from fricctl.io.runfile import read_run
 
@@ -209,7 +215,7 @@ def test_example_matches_the_cli(cli, tmp_path):
     """examples/quickstart.py through the API, against `fricctl run` of the same config."""
     out = tmp_path / "example"
     proc = subprocess.run([sys.executable, str(ROOT / "examples" / "quickstart.py"), str(out)],
-                          capture_output=True, text=True, cwd=tmp_path, timeout=120)
+                          capture_output=True, text=True, cwd=tmp_path, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
     printed = {}
     for line in proc.stdout.splitlines():

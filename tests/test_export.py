@@ -91,7 +91,7 @@ def test_c_header_compiles_and_equals_the_python_policy(name, runs, cli, tmp_pat
     (tmp_path / "main.c").write_text(PROGRAM)
     exe = tmp_path / "policy"
     comp = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2", "-o", str(exe),
-                           str(tmp_path / "main.c")], capture_output=True, text=True, cwd=tmp_path)
+                           str(tmp_path / "main.c")], capture_output=True, text=True, cwd=tmp_path, check=False)
     assert comp.returncode == 0, comp.stderr
     n = len(res.controller.attrs["design_states"])
     X = _states(n, seed=1)

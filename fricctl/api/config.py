@@ -9,11 +9,18 @@ pydantic error.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Iterable, Mapping
 
 from fricctl.errors import ConfigError
-from fricctl.experiment.config import Config, load_config, parse_set, read_yaml, set_dotted, validate
+from fricctl.experiment.config import (
+    Config,
+    load_config,
+    parse_set,
+    read_yaml,
+    set_dotted,
+    validate,
+)
 
 #: The source name of a mapping in error messages (a file's errors name the file and line).
 DICT_SOURCE = "<config>"

@@ -69,7 +69,7 @@ class Run:
     _result: object = field(default=None, repr=False)
 
     @classmethod
-    def from_file(cls, path: str | Path, *, keep_path: bool = True) -> "Run":
+    def from_file(cls, path: str | Path, *, keep_path: bool = True) -> Run:
         """Read a run file (ResultFileError if it is not one)."""
         import pandas as pd
 
@@ -188,4 +188,4 @@ def run(config, *, overrides=None, output: str | Path | None = None) -> Run:
     return r
 
 
-__all__ = ["Run", "UNITS", "run"]
+__all__ = ["UNITS", "Run", "run"]

@@ -73,5 +73,16 @@ def export(result: str | Path, fmt: str, output: str | Path | None = None) -> Pa
     return write(ctrl, fmt, output if output is not None else default_output(result, fmt), result)
 
 
-__all__ = ["Controller", "FORMATS", "default_output", "describe", "export", "load_controller", "render", "write",
-           "to_c_header", "to_json", "to_mat"]
+__all__ = [
+    "FORMATS",
+    "Controller",
+    "default_output",
+    "describe",
+    "export",
+    "load_controller",
+    "render",
+    "to_c_header",
+    "to_json",
+    "to_mat",
+    "write",
+]

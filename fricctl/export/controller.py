@@ -114,7 +114,7 @@ class Controller:
 
     # -- from a run file ---------------------------------------------------------------------------
     @classmethod
-    def from_run(cls, rf: RunFile) -> "Controller":
+    def from_run(cls, rf: RunFile) -> Controller:
         """The controller of a run file (UserError if it has no state-feedback controller)."""
         a, arr = rf.controller_attrs, rf.controller_arrays
         kind = str(a.get("kind", "none"))
@@ -186,4 +186,4 @@ def _source(rf: RunFile) -> dict:
     return {"file": str(rf.path), **{k: rf.attrs.get(k) for k in keys if k in rf.attrs}}
 
 
-__all__ = ["Controller", "SAMPLING", "SIGN_CONVENTION", "STATE_UNITS"]
+__all__ = ["SAMPLING", "SIGN_CONVENTION", "STATE_UNITS", "Controller"]

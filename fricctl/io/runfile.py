@@ -114,4 +114,4 @@ def file_kind(path: str | Path) -> str:
     return kind.decode() if isinstance(kind, bytes) else str(kind)
 
 
-__all__ = ["RunFile", "SIGNALS", "file_kind", "read_run"]
+__all__ = ["SIGNALS", "RunFile", "file_kind", "read_run"]

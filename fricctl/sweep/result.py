@@ -62,7 +62,7 @@ class Sweep:
     definition: str = field(repr=False, default="")
 
     @classmethod
-    def from_file(cls, path: str | Path) -> "Sweep":
+    def from_file(cls, path: str | Path) -> Sweep:
         """Read a sweep file (ResultFileError if it is not one)."""
         from fricctl.io.store import open_result, read_attrs
 
@@ -139,7 +139,7 @@ def _definition_file(definition: dict, folder: Path) -> Path:
     return path
 
 
-def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None, study: dict | None = None,  # noqa: A002
+def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None, study: dict | None = None,
           max_points: int | None = None, workers: int = 0, dask: str | None = None, chunk: int | None = None,
           fail_fast: bool = False, force: bool = False, save_trajectories: bool = False, traj_samples: int = 1001,
           engine: str | None = None, rtol: float | None = None, atol: float | None = None, step: float | None = None,
@@ -176,7 +176,7 @@ def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None
                         atol=atol, step=step, progress=progress)
     echo = (lambda s: print(s, file=sys.stderr)) if progress else (lambda s: None)
     out = Path(output)
-    as_list = lambda v: [v] if isinstance(v, str) else list(v or [])  # noqa: E731
+    as_list = lambda v: [v] if isinstance(v, str) else list(v or [])
     with tempfile.TemporaryDirectory(prefix="fricctl-sweep-") as tmp:
         if isinstance(definition, dict):
             path, shown = _definition_file(definition, Path(tmp)), "<sweep>"
