@@ -57,3 +57,46 @@ def check_complete_run(path) -> dict:
 def complete_run():
     """``complete_run(path) -> {"metrics": ..., "solver": ...}`` or an AssertionError."""
     return check_complete_run
+
+
+# ------------------------------------------------------------------ the suite writes only to temporary folders
+
+#: Files the test tools themselves keep in the checkout (caches); anything else new is a test writing there.
+_TOOL_CACHES = ("__pycache__", ".pytest_cache", ".hypothesis", ".egg-info", ".benchmarks")
+
+
+def _checkout_status(root) -> set | None:
+    """Paths of ``git status --porcelain --ignored`` (untracked and ignored included), None outside git."""
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--ignored", "--untracked-files=all"],
+                             capture_output=True, text=True, timeout=60, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {ln[3:] for ln in out.splitlines() if not any(c in ln for c in _TOOL_CACHES)}
+
+
+def _checkout_root():
+    from pathlib import Path
+
+    return Path(__file__).resolve().parent.parent
+
+
+def pytest_sessionstart(session):
+    session.config._fricctl_status_before = _checkout_status(_checkout_root())
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """After the suite: nothing new in the checkout (results/, report folders, stray files); else the run fails."""
+    before = getattr(session.config, "_fricctl_status_before", None)
+    if before is None or getattr(session.config.option, "collectonly", False):
+        return
+    after = _checkout_status(_checkout_root())
+    new = sorted((after or set()) - before)
+    if new:
+        import sys
+
+        sys.stderr.write("\nthe test suite wrote into the checkout (tests must write only to temporary folders):\n"
+                         + "".join(f"  {p}\n" for p in new[:20]))
+        session.exitstatus = 1

@@ -369,6 +369,7 @@ def test_empty_folder_is_an_error(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert main(["report", str(tmp_path / "empty"), "-o", str(tmp_path / "o")]) == 2
     assert "no readable fricctl results" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()  # nothing is written for nothing (it used to write an empty report)
 
 
 # --------------------------------------------------------------------------------------------

@@ -17,8 +17,9 @@ def report(
     title: str = typer.Option("fricctl report", "--title", help="report title"),
 ):
     """Summary table, figures, report.md and self-contained report.html from result files."""
-    from fricctl.report import build_report
+    from fricctl.report import build_report, collect
 
-    rep = build_report(results, output, title=title, echo=typer.echo)
-    if not rep.collection.runs and not rep.collection.sweeps:
+    col = collect(results)  # read first: nothing is written for inputs without a readable result
+    if not col.runs and not col.sweeps:
         raise UserError(f"{', '.join(map(str, results))}: no readable fricctl results found")
+    build_report(results, output, title=title, echo=typer.echo, collection=col)
