@@ -206,3 +206,23 @@ def test_duplicate_key_is_refused_with_line(tmp_path, capsys):
     code, _, se = run_cli(["validate", p], capsys)
     assert code == 2 and f"{p}:3" in se and "duplicate key 'controller'" in se and "line 1" in se
     assert se.count("\n") == 1
+
+
+@pytest.mark.parametrize("text, expect", [
+    ("plant: {frictoin: {model: lugre}}\n", "plant.frictoin: unknown key (did you mean 'friction'?)"),
+    ("compensator: {kind: aad, harmonic: 3}\n", "compensator.harmonic: unknown key (did you mean 'harmonics'?)"),
+    ("simulaton: {t_final: 1}\n", "simulaton: unknown key (did you mean 'simulation'?)"),
+    ("controller: {kind: nco}\n", "(did you mean 'noc'?)"),
+    ("plant: {friction: {model: lugr}}\n", "(did you mean 'lugre'?)"),
+    ("plant: {kind: block, mas: 1}\n", "plant.mas: unknown key (did you mean 'mass'?)"),
+])
+def test_misspelt_key_or_kind_gets_a_suggestion(tmp_path, capsys, text, expect):
+    code, _, se = run_cli(["validate", write(tmp_path, text)], capsys)
+    assert code == 2 and expect in se, se
+
+
+def test_version(capsys):
+    from fricctl import __version__
+
+    code, so, _ = run_cli(["--version"], capsys)
+    assert code == 0 and so.strip() == f"fricctl {__version__}"

@@ -33,6 +33,22 @@ app = typer.Typer(
 )
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from fricctl import __version__
+
+        typer.echo(f"fricctl {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _options(
+    version: bool = typer.Option(False, "--version", help="print the version and exit", is_eager=True,
+                                 callback=_print_version),
+):
+    """Batch experiments on friction compensation for a stabilised inverted pendulum on a cart."""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``fricctl`` with ``argv`` (default ``sys.argv[1:]``); return the exit code (0, 2 user error, 130 interrupt)."""
     installed, prev_term = _sigterm_as_interrupt()

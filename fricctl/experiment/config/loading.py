@@ -14,6 +14,7 @@ from pydantic import ValidationError
 from fricctl.errors import ConfigError
 from fricctl.experiment.config.models import Config
 from fricctl.experiment.config.plant import CartPolePlant
+from fricctl.experiment.config.suggest import allowed_keys, did_you_mean, literal_choices
 
 
 def _field_path(loc) -> list:
@@ -64,11 +65,15 @@ def format_validation_error(exc: ValidationError, source: str, text: str | None 
     e = errs[0]
     loc = _loc(e) or "(top level)"
     msg = e["msg"].removeprefix("Value error, ")
+    ctx = e.get("ctx") or {}
     if e["type"] == "extra_forbidden":
-        msg = "unknown key (check the spelling; see `fricctl schema`)"
+        hint = did_you_mean(e["loc"][-1], allowed_keys(Config, e["loc"]))
+        msg = f"unknown key{hint or ' (check the spelling; see `fricctl schema`)'}"
     if e["type"] == "union_tag_invalid":
-        ctx = e.get("ctx") or {}
-        msg = f"kind {ctx.get('tag')!r} is not one of {ctx.get('expected_tags', '')}"
+        msg = (f"kind {ctx.get('tag')!r} is not one of {ctx.get('expected_tags', '')}"
+               + did_you_mean(ctx.get("tag"), literal_choices(ctx.get("expected_tags", ""))))
+    if e["type"] == "literal_error" and isinstance(e.get("input"), str):
+        msg += did_you_mean(e["input"], literal_choices(ctx.get("expected", "")))
     where = source
     if text is not None:
         try:
