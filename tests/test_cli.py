@@ -10,6 +10,8 @@ import pytest
 from fricctl.cli import main
 
 CONFIGS = sorted(p for p in Path("configs").rglob("*.yaml") if "sweeps" not in p.parts)
+#: every file under configs/, sweep files included: each must pass `fricctl validate`
+ALL_CONFIGS = sorted(Path("configs").rglob("*.yaml"))
 
 
 def _golden_module():
@@ -67,10 +69,15 @@ def test_run_writes_complete_result(tmp_path, capsys):
     assert not list(out.parent.glob("*.tmp-*"))
 
 
-@pytest.mark.parametrize("cfg", CONFIGS, ids=lambda p: str(p))
+@pytest.mark.parametrize("cfg", ALL_CONFIGS, ids=lambda p: str(p))
 def test_every_shipped_config_validates(cfg, capsys):
     code, so, se = run_cli(["validate", cfg], capsys)
     assert code == 0, se
+    assert so.strip().startswith(f"{cfg}: ok")
+
+
+def test_every_shipped_sweep_is_among_the_validated():
+    assert any("sweeps" in p.parts for p in ALL_CONFIGS)
 
 
 def test_schema_is_json(capsys):

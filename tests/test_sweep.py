@@ -351,3 +351,24 @@ def test_absurd_grid_is_refused_before_resolution(tmp_path):
     assert load_sweep(p, max_points=10**8).shape == (10000, 10000)  # allowed when asked for (not resolved here)
     with pytest.raises(SweepError, match="at most 1e\\+07 per axis"):
         parse_axis_values("linspace(0, 1, 1e9)", "x")
+
+
+@pytest.mark.parametrize("text, expect", [
+    ("name: s\nbase_config:\n  plant: {M: -1}\naxes:\n  plant.m: [1, 2]\n", "s.yaml:3: base_config.plant.M: "),
+    ("name: s\nbase_config: {}\naxes:\n  plant.m: [1, 2]\nstudy:\n  kind: convergance\n",
+     "s.yaml:6: study.kind: 'convergance' is not convergence, doa, robustness or grid (did you mean 'convergence'?)"),
+    ("name: s\nbase_config: {}\naxis:\n  plant.m: [1, 2]\n", "s.yaml:3: axis: unknown sweep key (did you mean 'axes'?)"),
+    ("name: s\nbase_config: {}\naxes:\n  plant.M: [1]\n  plant.m: [1, -2]\n",
+     "s.yaml:5: axes: plant.m=-2: plant.m: Input should be greater than 0"),
+    ("name: s\nbase_config: {}\naxes:\n  plant.m: [1, 2]\nlink: {plant.M: plant.mm}\n",
+     "s.yaml:5: link.plant.M: plant.mm is not an axis (did you mean 'plant.m'?)"),
+    ("name: s\nbase_config: {}\naxes:\n  plant.m: [1, 2]\nbatch:\n  chunks: 3\n",
+     "s.yaml:6: batch.chunks: unknown key (did you mean 'chunk'?)"),
+])
+def test_validate_sweep_file_errors_name_the_line(tmp_path, text, expect):
+    from conftest import invoke
+
+    (tmp_path / "s.yaml").write_text(text)
+    res = invoke("validate", tmp_path / "s.yaml")
+    assert res.rc == 2 and expect in res.err, res.err
+    assert len(res.err.strip().splitlines()) == 1

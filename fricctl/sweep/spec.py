@@ -38,6 +38,8 @@ import yaml
 
 from fricctl.errors import SweepError
 from fricctl.experiment.config import parse_set, read_yaml, set_dotted, validate
+from fricctl.experiment.config.loading import line_of
+from fricctl.experiment.config.suggest import did_you_mean
 
 SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip", "link", "study", "batch"}
 #: Largest grid accepted unless batch.max_points / --max-points says otherwise.
@@ -167,9 +169,23 @@ def parse_axis_values(spec: Any, where: str, base_value=None) -> list:
     return [v.item() if isinstance(v, np.generic) else v for v in vals]
 
 
-def base_with_defaults(data: dict, source: str) -> dict:
-    """Base mapping with every default filled (so `scale` finds e.g. plant.M)."""
-    return validate(data, source).model_dump(mode="json")
+def base_with_defaults(data: dict, source: str, text: str | None = None, prefix: tuple = ()) -> dict:
+    """Base mapping with every default filled (so `scale` finds e.g. plant.M); errors name the YAML line."""
+    return validate(data, source, text, prefix).model_dump(mode="json")
+
+
+def locator(src: str, text: str | None):
+    """``at(*path)`` → ``"src:LINE"`` of the YAML key at ``path`` in ``text`` (``src`` when not found)."""
+    try:
+        node = yaml.compose(text) if text else None
+    except yaml.YAMLError:
+        node = None
+
+    def at(*path) -> str:
+        ln = line_of(node, [str(p) for p in path]) if node is not None else None
+        return f"{src}:{ln}" if ln else src
+
+    return at
 
 
 def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = None, zip_cli: list[str] | None = None,
@@ -179,33 +195,37 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
     A grid of more than ``max_points`` points (default ``batch.max_points`` or :data:`MAX_POINTS`)
     is refused before any point is resolved.
     """
-    data, _ = read_yaml(path)
+    data, text = read_yaml(path)
     src = str(path)
+    at = locator(src, text)
+    base_text, base_prefix = text, ()
     is_sweep = "axes" in data or "base" in data or "base_config" in data
     if is_sweep:
         unknown = set(data) - SWEEP_KEYS
         if unknown:
-            raise SweepError(f"{src}: {sorted(unknown)[0]}: unknown sweep key (expected {', '.join(sorted(SWEEP_KEYS))})")
+            key = sorted(unknown)[0]
+            raise SweepError(f"{at(key)}: {key}: unknown sweep key{did_you_mean(key, SWEEP_KEYS)} "
+                             f"(expected {', '.join(sorted(SWEEP_KEYS))})")
         if "base" in data:
             bp = (Path(path).parent / str(data["base"])).resolve()
-            base, _ = read_yaml(bp)
+            base, base_text = read_yaml(bp)
             base_src = str(bp)
         elif "base_config" in data:
             base = data["base_config"]
-            base_src = f"{src}: base_config"
+            base_src, base_prefix = src, ("base_config",)
             if not isinstance(base, dict):
-                raise SweepError(f"{src}: base_config must be a mapping")
+                raise SweepError(f"{at('base_config')}: base_config must be a mapping")
         else:
             raise SweepError(f"{src}: a sweep needs base (a file) or base_config (a mapping)")
         name = str(data.get("name") or Path(path).stem)
         sets = data.get("set") or {}
         if not isinstance(sets, dict):
-            raise SweepError(f"{src}: set must be a mapping of dotted.key: value")
+            raise SweepError(f"{at('set')}: set must be a mapping of dotted.key: value")
         for k, v in sets.items():
             base = set_dotted(base, str(k), v)
         axes_spec = data.get("axes") or {}
         if not isinstance(axes_spec, dict):
-            raise SweepError(f"{src}: axes must be a mapping of dotted.field: values")
+            raise SweepError(f"{at('axes')}: axes must be a mapping of dotted.field: values")
         zips = data.get("zip") or []
         link = data.get("link") or {}
         study = data.get("study") or {}
@@ -213,17 +233,19 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         desc = str(data.get("description", ""))
     else:
         base, base_src, name, axes_spec, zips, study, batch, desc = data, src, Path(path).stem, {}, [], {}, {}, ""
+        base_text = text
         link = {}
         if "name" in base:
             name = str(base["name"])
     for expr in set_cli or []:
         k, v = parse_set(expr)
         base = set_dotted(base, k, v)
+        base_text = None  # line numbers refer to the file, not the overridden mapping
     base = {**base, "name": base.get("name", name)}
-    full = base_with_defaults(base, base_src)
+    full = base_with_defaults(base, base_src, base_text, base_prefix)
     axes: list[Axis] = []
     for k, spec in axes_spec.items():
-        axes.append(Axis(str(k), parse_axis_values(spec, f"{src}: axes.{k}", get_dotted(full, str(k)))))
+        axes.append(Axis(str(k), parse_axis_values(spec, f"{at('axes', k)}: axes.{k}", get_dotted(full, str(k)))))
     for expr in axes_cli or []:
         if "=" not in expr:
             raise SweepError(f"--axis {expr!r}: expected dotted.field=values")
@@ -232,60 +254,64 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         axes = [a for a in axes if a.name != k]
         axes.append(Axis(k, parse_axis_values(spec, f"--axis {k}", get_dotted(full, k))))
     if not isinstance(zips, list) or not all(isinstance(g, list) for g in zips):
-        raise SweepError(f"{src}: zip must be a list of lists of axis names")
+        raise SweepError(f"{at('zip')}: zip must be a list of lists of axis names")
     zips = [list(map(str, g)) for g in zips] + [[s.strip() for s in z.split(",")] for z in (zip_cli or [])]
     names = [a.name for a in axes]
     if len(set(names)) != len(names):
-        raise SweepError(f"{src}: axis {names[0]} given twice")
+        raise SweepError(f"{at('axes')}: axis {names[0]} given twice")
     seen = set()
     for g in zips:
         for n in g:
             if n not in names:
-                raise SweepError(f"{src}: zip: {n} is not an axis")
+                raise SweepError(f"{at('zip')}: zip: {n} is not an axis{did_you_mean(n, names)}")
             if n in seen:
-                raise SweepError(f"{src}: zip: {n} is in two zip groups")
+                raise SweepError(f"{at('zip')}: zip: {n} is in two zip groups")
             seen.add(n)
         lens = {len(next(a for a in axes if a.name == n)) for n in g}
         if len(lens) > 1:
-            raise SweepError(f"{src}: zip: axes {', '.join(g)} have different lengths {sorted(lens)}")
+            raise SweepError(f"{at('zip')}: zip: axes {', '.join(g)} have different lengths {sorted(lens)}")
     if study_cli:
         study = {**study, **study_cli}
     if study and not isinstance(study, dict):
-        raise SweepError(f"{src}: study must be a mapping")
+        raise SweepError(f"{at('study')}: study must be a mapping")
     kind = study.get("kind") if study else None
     if kind not in (None, "convergence", "doa", "robustness", "grid"):
-        raise SweepError(f"{src}: study.kind: {kind!r} is not convergence, doa, robustness or grid")
+        raise SweepError(f"{at('study', 'kind')}: study.kind: {kind!r} is not convergence, doa, robustness or grid"
+                         + did_you_mean(kind, ("convergence", "doa", "robustness", "grid")))
     for key in ("axis", "theta", "omega", "M", "m"):
         if study.get(key) is not None and study[key] not in names:
-            raise SweepError(f"{src}: study.{key}: {study[key]} is not an axis")
+            raise SweepError(f"{at('study', key)}: study.{key}: {study[key]} is not an axis"
+                             + did_you_mean(study[key], names))
     if kind == "convergence" and not study.get("axis"):
-        raise SweepError(f"{src}: study.axis: a convergence study names its axis")
+        raise SweepError(f"{at('study')}: study.axis: a convergence study names its axis")
     if kind == "doa" and not study.get("theta"):
-        raise SweepError(f"{src}: study.theta: a doa study names its θ0 axis")
+        raise SweepError(f"{at('study')}: study.theta: a doa study names its θ0 axis")
     if not isinstance(link, dict) or not all(isinstance(v, str) for v in link.values()):
-        raise SweepError(f"{src}: link must map dotted.field: axis name")
+        raise SweepError(f"{at('link')}: link must map dotted.field: axis name")
     for tgt, axn in link.items():
         if axn not in names:
-            raise SweepError(f"{src}: link.{tgt}: {axn} is not an axis")
+            raise SweepError(f"{at('link', tgt)}: link.{tgt}: {axn} is not an axis{did_you_mean(axn, names)}")
     ref = study.get("reference", "max") if study else "max"
     if isinstance(ref, dict):
         for k in ref:
             if k not in names:
-                raise SweepError(f"{src}: study.reference: {k} is not an axis")
+                raise SweepError(f"{at('study', 'reference')}: study.reference: {k} is not an axis")
     elif ref not in ("max", "min"):
-        raise SweepError(f"{src}: study.reference: expected max, min or a mapping axis: value")
+        raise SweepError(f"{at('study', 'reference')}: study.reference: expected max, min or a mapping axis: value")
     if not isinstance(batch, dict):
-        raise SweepError(f"{src}: batch must be a mapping")
+        raise SweepError(f"{at('batch')}: batch must be a mapping")
     unknown = set(batch) - {"chunk", "rtol", "atol", "engine", "step", "max_points"}
     if unknown:
-        raise SweepError(f"{src}: batch.{sorted(unknown)[0]}: unknown key (chunk, rtol, atol, engine, step, max_points)")
+        key = sorted(unknown)[0]
+        allowed = ("chunk", "rtol", "atol", "engine", "step", "max_points")
+        raise SweepError(f"{at('batch', key)}: batch.{key}: unknown key{did_you_mean(key, allowed)} ({', '.join(allowed)})")
     sw = SweepDef(name=name, base=base, axes=axes, zip_groups=zips, study=dict(study), batch=dict(batch),
                   source=src, description=desc, link={str(k): v for k, v in link.items()})
     limit = max_points if max_points is not None else batch.get("max_points", MAX_POINTS)
     if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
-        raise SweepError(f"{src}: batch.max_points must be a positive integer")
+        raise SweepError(f"{at('batch', 'max_points')}: batch.max_points must be a positive integer")
     n = math.prod(sw.shape) if sw.shape else 1
     if n > limit:
-        raise SweepError(f"{src}: the grid has {n:.3g} points ({' x '.join(map(str, sw.shape))}), more than "
+        raise SweepError(f"{at('axes')}: the grid has {n:.3g} points ({' x '.join(map(str, sw.shape))}), more than "
                          f"max_points = {limit}; use fewer values or raise batch.max_points / --max-points")
     return sw

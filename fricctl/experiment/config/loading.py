@@ -39,7 +39,7 @@ def _union_tags() -> set[str]:
 _UNION_TAGS = _union_tags()
 
 
-def _line_of(node, path: list) -> int | None:
+def line_of(node, path: list) -> int | None:
     """Line (1-based) of the YAML node at ``path`` in a composed document, if it exists."""
     line = None
     for key in path:
@@ -59,11 +59,16 @@ def _line_of(node, path: list) -> int | None:
     return line
 
 
-def format_validation_error(exc: ValidationError, source: str, text: str | None = None) -> str:
-    """One line: ``source:LINE: field.path: problem`` for the first error (+ count of others)."""
+def format_validation_error(exc: ValidationError, source: str, text: str | None = None, prefix: tuple = ()) -> str:
+    """One line: ``source:LINE: field.path: problem`` for the first error (+ count of others).
+
+    ``prefix`` is where the config sits inside the YAML document ``text`` (a sweep's ``("base_config",)``):
+    the line is looked up there and the field path shown from the document's top.
+    """
     errs = exc.errors(include_url=False)
     e = errs[0]
-    loc = _loc(e) or "(top level)"
+    pre = "".join(f"{p}." for p in prefix)
+    loc = pre + (_loc(e) or "(top level)")
     msg = e["msg"].removeprefix("Value error, ")
     ctx = e.get("ctx") or {}
     if e["type"] == "extra_forbidden":
@@ -78,16 +83,16 @@ def format_validation_error(exc: ValidationError, source: str, text: str | None 
     if text is not None:
         try:
             node = yaml.compose(text)
-            path = _field_path(e["loc"])
-            ln = _line_of(node, path) if node is not None else None
+            path = [*prefix, *_field_path(e["loc"])]
+            ln = line_of(node, path) if node is not None else None
             if ln:
                 where = f"{source}:{ln}"
         except yaml.YAMLError:
             pass
-    others = [(_loc(x) or "(top level)") for x in errs[1:]]
+    others = [pre + (_loc(x) or "(top level)") for x in errs[1:]]
     more = f" (also invalid: {', '.join(others[:5])}{', …' if len(others) > 5 else ''})" if others else ""
     if not _loc(e):  # a cross-section check: its message starts with the field it is about
-        return f"{where}: {msg}{more}"
+        return f"{where}: {pre}{msg}{more}"
     return f"{where}: {loc}: {msg}{more}"
 
 
@@ -178,12 +183,12 @@ def read_yaml(path: str | Path) -> tuple[dict, str]:
     return data, text
 
 
-def validate(data: dict, source: str = "<config>", text: str | None = None) -> Config:
-    """Validate a mapping into a :class:`Config` (ConfigError on failure)."""
+def validate(data: dict, source: str = "<config>", text: str | None = None, prefix: tuple = ()) -> Config:
+    """Validate a mapping into a :class:`Config` (ConfigError on failure); ``prefix``: see :func:`format_validation_error`."""
     try:
         cfg = Config.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, source, text)) from None
+        raise ConfigError(format_validation_error(exc, source, text, prefix)) from None
     except (RecursionError, OverflowError, TypeError, ValueError) as exc:
         raise ConfigError(f"{source}: invalid config ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
     _check_design(cfg, source)
