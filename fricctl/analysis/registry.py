@@ -53,6 +53,15 @@ _ALL = [
     Metric("lc_amplitude_reduction", "limit cycle before/after", short="lc before/after"),
     Metric("before_ise_position", "∫(p_ref−p)² dt before", "m² s", "ISE_p before"),
     Metric("after_ise_position", "∫(p_ref−p)² dt after", "m² s", "ISE_p after"),
+    Metric("peak_force", "peak |u|", "N", "max|u|[N]", "largest applied force over the run"),
+    Metric("lc_frequency_theta_hz", "limit-cycle freq θ", "Hz", "f_lc θ[Hz]", "dominant frequency of θ over the tail"),
+    Metric("final_position", "final position p", "m", "p(T)[m]", "cart position at the end of the run"),
+    Metric("max_abs_position", "max |p|", "m", "max|p|[m]", "largest cart excursion"),
+    Metric("max_abs_theta", "max |θ|", "rad", "max|θ|[rad]", "largest pole angle"),
+    Metric("dev_p", "max_t |p − p_ref(t)|", "m", "dev_p[m]", "deviation from the study's reference trajectory"),
+    Metric("dev_theta", "max_t |θ − θ_ref(t)|", "rad", "dev_θ[rad]",
+           "deviation of θ from the study's reference trajectory"),
+    Metric("wall_time", "wall time", "s", "wall[s]", "computing time of the point"),
 ]
 
 #: Every known metric by key.
@@ -72,6 +81,74 @@ def label(key: str) -> str:
 def header(key: str) -> str:
     """Short header of a metric key (terminal tables)."""
     return metric(key).header
+
+
+@dataclass(frozen=True)
+class Field:
+    """How a swept config field is shown on an axis or in a legend: ``name`` and ``unit``."""
+
+    name: str
+    unit: str = ""
+
+    @property
+    def label(self) -> str:
+        return f"{self.name} [{self.unit}]" if self.unit else self.name
+
+
+#: Config fields that sweeps vary, by dotted key (an unknown field is named by its last two parts).
+FIELDS: dict[str, Field] = {
+    "plant.initial.theta": Field("initial pole angle θ0", "rad"),
+    "plant.initial.omega": Field("initial angular velocity ω0", "rad/s"),
+    "plant.initial.p": Field("initial position p0", "m"),
+    "plant.initial.v": Field("initial velocity v0", "m/s"),
+    "plant.M": Field("cart mass M", "kg"),
+    "plant.m": Field("pole mass m", "kg"),
+    "plant.l": Field("pole length l", "m"),
+    "plant.friction.model": Field("friction model"),
+    "plant.friction.F_c": Field("Coulomb level F_c", "N"),
+    "plant.friction.F_s": Field("static level F_s", "N"),
+    "plant.friction.sigma0": Field("bristle stiffness σ0", "N/m"),
+    "plant.friction.smooth_plant.sign": Field("plant sign"),
+    "plant.friction.smooth_plant.a": Field("plant smoothing a"),
+    "controller.kind": Field("controller"),
+    "controller.order": Field("NOC order"),
+    "controller.design.model": Field("design model"),
+    "controller.design.smoothing.sign": Field("design sign smoothing"),
+    "controller.design.smoothing.a": Field("smoothing a"),
+    "controller.design.smoothing.eps": Field("smoothing ε", "m²/s²"),
+    "controller.design.z_source": Field("z source"),
+    "compensator.kind": Field("compensator"),
+    "cart_mass_scale": Field("cart mass M: truth / design"),
+    "pole_mass_scale": Field("pole mass m: truth / design"),
+}
+
+#: How category values read in a legend (kinds are acronyms).
+_VALUE_NAMES = {"lqr": "LQR", "noc": "NOC", "aad": "AAD", "lugre": "LuGre", "none": "none", "open_loop": "open loop"}
+
+
+def field(key: str) -> Field:
+    """The registry entry of a config field (an unknown one gets its last two dotted parts as its name)."""
+    if key in FIELDS:
+        return FIELDS[key]
+    parts = str(key).split(".")
+    return Field(" ".join(parts[-2:]).replace("_", " "))
+
+
+def field_label(key: str) -> str:
+    """"name [unit]" of a config field, for an axis."""
+    return field(key).label
+
+
+def value_text(value) -> str:
+    """A category value as a legend shows it (``lqr`` → ``LQR``; numbers with 4 significant digits)."""
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return _VALUE_NAMES.get(str(value), str(value))
+
+
+def series_label(keys, values) -> str:
+    """Legend text of one series: ``controller LQR, compensator AAD`` (field names, not dotted keys)."""
+    return ", ".join(f"{field(k).name} {value_text(v)}" for k, v in zip(keys, values))
 
 
 def fmt(value, spec: str = "{:.4g}") -> str:
@@ -101,4 +178,5 @@ def is_numeric_column(col) -> bool:
     return bool(pd.api.types.is_numeric_dtype(col) or pd.api.types.is_bool_dtype(col))
 
 
-__all__ = ["Metric", "METRICS", "metric", "label", "header", "fmt", "number", "is_numeric_column"]
+__all__ = ["Metric", "METRICS", "metric", "label", "header", "fmt", "number", "is_numeric_column", "Field", "FIELDS",
+           "field", "field_label", "value_text", "series_label"]

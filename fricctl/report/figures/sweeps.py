@@ -9,57 +9,16 @@ from pathlib import Path
 import numpy as np
 
 from fricctl.analysis import registry
-from fricctl.report.collect import SweepData, decode
+from fricctl.report.collect import SweepData
 from fricctl.report.figures.base import FigureOut, new_figure, safe_name, save
-from fricctl.sim.status import Status
-
-#: Statuses of sweep points without results to draw: not computed yet, no controller, an error, or a
-#: solver that gave up (the other failures -- nonfinite, event budget, timeout -- still carry metrics).
-NOT_RUN = frozenset(s.value for s in (Status.PENDING, Status.ERROR, Status.DESIGN_ERROR, Status.FAILED))
+from fricctl.report.figures.columns import (NOT_RUN, axis_columns, label_cols, numeric_cols, pick_col,  # noqa: F401
+                                            series_label, valid_rows)
+from fricctl.report.figures.grid import plot_grid
 
 __all__ = ["plot_sweep", "plot_convergence", "plot_robustness", "plot_doa", "sweep_incomplete"]
 
 
 _METRIC_PREF = ["lc_amplitude", "ise_position", "cost", "lc_amplitude_theta", "steady_state_error"]
-
-
-def _numeric_cols(df):
-    import pandas as pd
-
-    return [c for c in df.columns if pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c])]
-
-
-def _pick_col(df, candidates):
-    """First candidate that is a column: exact names first, then case-insensitive."""
-    cols = [str(c) for c in df.columns]
-    for c in candidates:
-        if c in cols:
-            return c
-    for c in candidates:
-        hits = [x for x in cols if x.lower() == c.lower()]
-        if len(hits) == 1:
-            return hits[0]
-    return None
-
-
-def _label_cols(df, attrs: dict | None = None, exclude=()):
-    """Columns describing which series a row belongs to (non-numeric sweep axes, controller, …)."""
-    out = []
-    names = list(decode((attrs or {}).get("axis_names", [])) or [])
-    for n in names:
-        c = _pick_col(df, [str(n)])
-        if c is not None and c not in exclude and not registry.is_numeric_column(df[c]) and df[c].nunique() > 1:
-            out.append(c)
-    if out:
-        return out
-    cands = ["controller", "controller_kind", "smoothing", "sign", "series", "label", "design", "variant", "model"]
-    return [c for c in (_pick_col(df, [x]) for x in cands)
-            if c is not None and c not in exclude and df[c].nunique() > 1]
-
-
-def _series_label(key, cols) -> str:
-    key = key if isinstance(key, tuple) else (key,)
-    return ", ".join(f"{'.'.join(c.split('.')[-2:])}={k}" for c, k in zip(cols, key))
 
 
 def sweep_incomplete(sw: SweepData) -> str:
@@ -74,14 +33,16 @@ def plot_sweep(sw: SweepData, fig_dir: Path) -> list:
     """Figures for one sweep, dispatched on its kind (convergence, robustness, doa)."""
     kind = sw.sweep_kind.lower()
     df = sw.table
-    if df is None or len(df) == 0 or len(_valid_rows(df)) == 0:
+    if df is None or len(df) == 0 or len(valid_rows(df)) == 0:
         return []
     if "doa" in kind or "domain" in kind or "attraction" in kind:
         out = [f for f in [plot_doa(sw, fig_dir)] if f]
     elif "robust" in kind or "mass" in kind:
         out = [f for f in [plot_robustness(sw, fig_dir)] if f]
-    else:
+    elif "convergence" in kind:
         out = [f for f in [plot_convergence(sw, fig_dir)] if f]
+    else:  # a grid: drawn against its own axes
+        out = [f for f in [plot_grid(sw, fig_dir)] if f]
     inc = sweep_incomplete(sw)
     for f in out:
         if inc:
@@ -94,18 +55,21 @@ def _param_col(sw: SweepData):
     for key in ("parameter", "param", "swept", "sweep_parameter"):
         v = sw.attrs.get(key)
         if isinstance(v, str):
-            c = _pick_col(df, [v, v.split(".")[-1]])
+            c = pick_col(df, [v, v.split(".")[-1]])
             if c is not None:
                 return c
-    c = _pick_col(df, ["value", "a", "eps", "epsilon", "param_value", "parameter_value"])
+    numeric_axes = [c for c in axis_columns(sw) if registry.is_numeric_column(df[c]) and df[c].nunique() > 1]
+    if numeric_axes:
+        return numeric_axes[0]
+    c = pick_col(df, ["value", "a", "eps", "epsilon", "param_value", "parameter_value"])
     if c is not None:
         return c
-    nc = _numeric_cols(df)
+    nc = numeric_cols(df)
     return nc[0] if nc else None
 
 
 def _metric_cols(df, exclude):
-    nc = [c for c in _numeric_cols(df) if c not in exclude]
+    nc = [c for c in numeric_cols(df) if c not in exclude]
     pref = [c for c in _METRIC_PREF if c in nc]
     return pref or nc[:1]
 
@@ -122,7 +86,7 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     finish stabilised are drawn as red crosses at the bottom, not as values. Bottom (when the sweep
     has it): ``dev_p`` = max_t |p(t) − p_ref(t)| against the reference trajectory.
     """
-    df = _valid_rows(sw.table)
+    df = valid_rows(sw.table)
     pc = _param_col(sw)
     if pc is None or len(df) == 0:
         return None
@@ -141,15 +105,15 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     for g in (study.get("groups") or {}).values():
         if isinstance(g, dict) and registry.number(g.get("reference_value")) is not None:
             ref_val = registry.number(g.get("reference_value"))
-    st = _pick_col(pts, ["stabilized"])
-    series = _label_cols(pts, sw.attrs, exclude={pc})
+    st = pick_col(pts, ["stabilized"])
+    series = label_cols(pts, sw.attrs, exclude={pc})
     groups = list(pts.groupby(series)) if series else [("", pts)]
     npan = len(metrics) + (1 if has_dev else 0)
     fig, ax = new_figure(npan, 1, size=(7.8, 2.9 * npan + 0.6), sharex=True)
     for i, m in enumerate(metrics):
         a = ax[i, 0]
         for j, (key, sub) in enumerate(groups):
-            lab = _series_label(key, series) if series else m
+            lab = series_label(key, series) if series else registry.metric(m).name
             ok = sub[st].astype(bool).values if st is not None else np.ones(len(sub), bool)
             x, y = sub[pc].astype(float).values, sub[m].astype(float).values
             good = ok & np.isfinite(y)
@@ -164,7 +128,7 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
             if lim is None and ref_val is not None:
                 r = sub[np.isclose(sub[pc].astype(float), float(ref_val))]
                 if len(r):
-                    lim, how = float(r[m].astype(float).iloc[0]), f"reference {pc.split('.')[-1]}={ref_val:.3g}"
+                    lim, how = float(r[m].astype(float).iloc[0]), f"reference {registry.field(pc).name} {ref_val:.3g}"
             if lim is not None and math.isfinite(lim):
                 a.axhline(lim, color=f"C{j}", ls="--", lw=0.9, alpha=0.8, label=f"dashed: {how}" if j == 0 else None)
             if (~ok).any():
@@ -185,14 +149,14 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
             x, y = sub[pc].astype(float).values, sub["dev_p"].astype(float).values
             good = np.isfinite(y) & (y > 0)
             a.loglog(x[good], y[good], marker=_MK[j % 4], ls=_LS[j % 4], ms=5 - j % 4, lw=1.1, color=f"C{j}",
-                     label=_series_label(key, series) if series else "dev_p")
-        a.set_ylabel("max_t |p − p_ref(t)| [m]")
+                     label=series_label(key, series) if series else registry.metric("dev_p").name)
+        a.set_ylabel(registry.label("dev_p"))
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7, loc="best")
         a.set_title("deviation of p(t) from the reference trajectory", fontsize=9)
     short = pc.split(".")[-1]
-    ax[-1, 0].set_xlabel(f"{pc} (log scale)")
-    ax[0, 0].set_title(f"sweep {sw.name}: convergence in {short}")
+    ax[-1, 0].set_xlabel(f"{registry.field_label(pc)} (log scale)")
+    ax[0, 0].set_title(f"convergence in {registry.field(pc).name}")
     direction = ""
     if short == "a" and "dirac" in sw.name.lower():
         direction = " (Dirac/erf: sharper as a → 0)"
@@ -200,7 +164,8 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
         direction = " (sigmoid: sharper as a → ∞; Dirac: sharper as a → 0)"
     elif "eps" in short.lower():
         direction = " (|v| ≈ sqrt(v²+ε) is exact as ε → 0)"
-    cap = (f"Sweep {sw.name}: {', '.join(metrics)} vs {pc}{direction}; dashed: the unsmoothed limit where stored, "
+    cap = (f"Sweep {sw.name}: {', '.join(registry.metric(m).name for m in metrics)} vs "
+           f"{registry.field(pc).name}{direction}; dashed: the unsmoothed limit where stored, "
            "else the reference (sharpest) point; red crosses: not stabilised"
            + ("; bottom: deviation from the reference trajectory." if has_dev else "."))
     return save(fig, fig_dir, f"{safe_name(sw.name)}_convergence", cap)
@@ -208,17 +173,17 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
 
 def plot_robustness(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     """Heat map of a metric over the (M scale, m scale) grid, one panel per controller/compensator."""
-    df = _valid_rows(sw.table)
-    cx = _pick_col(df, ["cart_mass_scale", "M_scale", "scale_M"])
-    cy = _pick_col(df, ["pole_mass_scale", "m_scale", "scale_m"])
+    df = valid_rows(sw.table)
+    cx = pick_col(df, ["cart_mass_scale", "M_scale", "scale_M"])
+    cy = pick_col(df, ["pole_mass_scale", "m_scale", "scale_m"])
     if cx is None or cy is None or cx == cy:
-        nc = _numeric_cols(df)
+        nc = numeric_cols(df)
         if len(nc) < 3:
             return None
         cx, cy = nc[0], nc[1]
     metrics = [m for m in ("lc_amplitude", "ise_position", "cost") if m in df.columns] or _metric_cols(df, {cx, cy})
-    stab = _pick_col(df, ["stabilized", "stable"])
-    series = _label_cols(df, sw.attrs, exclude={cx, cy})
+    stab = pick_col(df, ["stabilized", "stable"])
+    series = label_cols(df, sw.attrs, exclude={cx, cy})
     groups = list(df.groupby(series)) if series else [("", df)]
     m = metrics[0]
     ok_all = df[stab].astype(bool) if stab is not None else np.ones(len(df), bool)
@@ -248,26 +213,17 @@ def plot_robustness(sw: SweepData, fig_dir: Path) -> FigureOut | None:
             if len(bad):
                 a.plot(bad[cx].astype(float), bad[cy].astype(float), "rx", ms=8, mew=2, label="not stabilised")
                 a.legend(fontsize=7, loc="upper right")
-        a.set_xlabel("cart mass M: truth / design [–]")
-        a.set_ylabel("pole mass m: truth / design [–]")
-        a.set_title(_series_label(key, series) if series else sw.name, fontsize=9)
+        a.set_xlabel(registry.field_label("cart_mass_scale"))
+        a.set_ylabel(registry.field_label("pole_mass_scale"))
+        a.set_title(series_label(key, series) if series else "", fontsize=9)
     for j in range(len(groups), nrow * ncol):
         ax[j // ncol, j % ncol].set_visible(False)
     if im is not None:
         fig.colorbar(im, ax=ax.ravel().tolist(), label=registry.label(m))
-    fig.suptitle(f"robustness: {sw.name}", fontsize=10)
-    cap = (f"Robustness sweep {sw.name}: {m} over the (M, m) scale grid of the true plant relative to the "
+    fig.suptitle("robustness to the true plant's masses", fontsize=10)
+    cap = (f"Robustness sweep {sw.name}: {registry.metric(m).name} over the (M, m) scale grid of the true plant relative to the "
            "design model (common colour scale); red crosses: not stabilised.")
     return save(fig, fig_dir, f"{safe_name(sw.name)}_robustness", cap)
-
-
-def _valid_rows(df):
-    """Drop points that have not run (status pending/error) from a sweep table."""
-    st = _pick_col(df, ["status"])
-    if st is None:
-        return df
-    bad = df[st].astype(str).isin(NOT_RUN)
-    return df[~bad]
 
 
 def plot_doa(sw: SweepData, fig_dir: Path) -> FigureOut | None:
@@ -279,13 +235,13 @@ def plot_doa(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    df = _valid_rows(sw.table)
-    cx = _pick_col(df, ["theta0", "theta_0", "initial_theta", "plant.initial.theta", "theta"])
-    cy = _pick_col(df, ["omega0", "omega_0", "initial_omega", "plant.initial.omega", "omega"])
-    st = _pick_col(df, ["stabilized", "stable", "converged"])
+    df = valid_rows(sw.table)
+    cx = pick_col(df, ["theta0", "theta_0", "initial_theta", "plant.initial.theta", "theta"])
+    cy = pick_col(df, ["omega0", "omega_0", "initial_omega", "plant.initial.omega", "omega"])
+    st = pick_col(df, ["stabilized", "stable", "converged"])
     if cx is None or st is None or len(df) == 0:
         return None
-    series = _label_cols(df, sw.attrs, exclude={cx, cy})
+    series = label_cols(df, sw.attrs, exclude={cx, cy})
     groups = list(df.groupby(series)) if series else [("", df)]
     ncol = min(len(groups), 2 if len(groups) == 4 else 3)
     nrow = int(math.ceil(len(groups) / ncol))
@@ -304,19 +260,20 @@ def plot_doa(sw: SweepData, fig_dir: Path) -> FigureOut | None:
         else:
             a.scatter(xs[ok], ys[ok], s=24, marker="s", color="#2ca02c")
             a.scatter(xs[~ok], ys[~ok], s=24, marker="x", color="#d62728")
-        a.set_xlabel("initial pole angle θ0 [rad]")
-        a.set_ylabel("initial angular velocity ω0 [rad/s]")
-        lab = key if isinstance(key, str) else ", ".join(map(str, key if isinstance(key, tuple) else [key]))
+        a.set_xlabel(registry.field_label("plant.initial.theta"))
+        a.set_ylabel(registry.field_label("plant.initial.omega"))
+        lab = series_label(key, series) if series else ""
         frac = float(ok.mean()) if ok.size else 0.0
-        a.set_title(f"{lab or sw.name}: {frac:.0%} of {ok.size} stabilised", fontsize=9)
+        a.set_title(f"{lab + ': ' if lab else ''}{frac:.0%} of {ok.size} stabilised", fontsize=9)
         a.grid(True, alpha=0.3)
     for j in range(len(groups), nrow * ncol):
         ax[j // ncol, j % ncol].set_visible(False)
     fig.legend(handles=[Patch(color="#2ca02c", label="stabilised"), Patch(color="#d62728", label="not stabilised")],
                loc="outside lower center", ncols=2, fontsize=8)
-    ctrl = _pick_col(df, ["controller"])
-    extra = f", controller {df[ctrl].iloc[0]}" if ctrl is not None and df[ctrl].nunique() == 1 else ""
-    fig.suptitle(f"domain of attraction: {sw.name}{extra}", fontsize=10)
+    ctrl = pick_col(df, ["controller"])
+    extra = (f", controller {registry.value_text(df[ctrl].iloc[0])}" if ctrl is not None and df[ctrl].nunique() == 1
+             else "")
+    fig.suptitle(f"domain of attraction{extra}", fontsize=10)
     cap = (f"Domain of attraction ({sw.name}{extra}): initial states (θ0, ω0) from which the loop is "
            "stabilised (green) or not (red); panel titles give the stabilised fraction of the grid.")
     return save(fig, fig_dir, f"{safe_name(sw.name)}_doa", cap)
