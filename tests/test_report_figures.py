@@ -81,3 +81,81 @@ def test_grid_sweep_is_drawn_against_its_axes(grid_sweep, tmp_path, drawn):
     # each line is the table's numbers against θ0
     line = fig.axes[0].get_lines()[0]
     np.testing.assert_allclose(line.get_xdata(), [0.1, 0.2, 0.3])
+
+
+def write_run(path, name, t, x, names, u, friction, cfg, metrics=None):
+    """A run file in the layout of fricctl.io.store (what the report reads)."""
+    import h5py
+    import yaml
+
+    from fricctl import LAYOUT_VERSION, __version__
+
+    with h5py.File(path, "w") as f:
+        f.attrs.update({"fricctl_version": __version__, "layout_version": LAYOUT_VERSION, "kind": "run", "name": name})
+        f.create_dataset("config", data=yaml.safe_dump({"name": name, **cfg}), dtype=h5py.string_dtype())
+        ts = f.create_group("timeseries")
+        ts["time"], ts["state"], ts["u"], ts["friction"] = t, x, u, friction
+        ts["state"].attrs["names"] = np.array(names, dtype=h5py.string_dtype())
+        f.create_group("controller").attrs.update({"kind": cfg.get("controller", {}).get("kind", "none")})
+        m = f.create_group("metrics")
+        for k, v in (metrics or {"status": "success", "stabilized": True}).items():
+            m.attrs[k] = v
+    return path
+
+
+@pytest.fixture(scope="module")
+def block_run(tmp_path_factory):
+    """The stick-slip benchmark over 4 s: a real block-plant run."""
+    out = tmp_path_factory.mktemp("block") / "stick_slip.h5"
+    assert main(["run", "configs/benchmarks/stick_slip.yaml", "--set", "simulation.t_final=4", "-o", str(out), "-q"]) == 0
+    return out
+
+
+def test_block_plant_run_is_drawn(block_run, tmp_path, drawn):
+    rep = rp.build_report([block_run], tmp_path / "rep")
+    assert [f.name for f in rep.figures] == ["runs_block"]
+    fig = drawn["runs_block"]
+    labels = {a.get_ylabel() for a in fig.axes} | {a.get_xlabel() for a in fig.axes}
+    assert {"block position x [m]", "block velocity v [m/s]", "friction force F [N]", "time t [s]"} <= labels
+    loop = next(a for a in fig.axes if a.get_xlabel() == "block velocity v [m/s]")
+    run = rp.collect([block_run]).runs[0]
+    v, F = loop.get_lines()[0].get_data()
+    np.testing.assert_allclose(v, run.state("v"))  # the hysteresis loop is F against v
+    np.testing.assert_allclose(F, run.friction)
+    assert F.max() > 0.5  # the spring has loaded the friction
+    assert_labels_clean(fig, forbidden=["stick_slip"])
+
+
+def _long_run_with_transient(path, name="fig7_long"):
+    """60 s, a 90 N transient in the first 0.6 s, then a small limit cycle (like fig7)."""
+    t = np.linspace(0.0, 60.0, 30001)
+    decay = np.exp(-8 * t)
+    u = 90 * decay * np.cos(30 * t) + 0.5 * np.sin(2 * t)
+    th = 0.25 * decay * np.cos(30 * t) + 1e-4 * np.sin(2 * t)
+    p = 0.2 * decay * np.sin(30 * t) + 0.01 * np.sin(2 * t)
+    x = np.column_stack([p, th, np.gradient(p, t), np.gradient(th, t)])
+    cfg = {"plant": {"kind": "cartpole", "friction": {"model": "lugre"}, "initial": {"theta": 0.25}},
+           "controller": {"kind": "lqr", "design": {"model": "augmented", "smoothing": {"abs": "sqrt"}}}}
+    return write_run(path, name, t, x, ["p", "theta", "v", "omega"], u, 0 * t, cfg)
+
+
+def test_initial_transient_gets_a_zoom_panel_with_the_force(tmp_path, drawn):
+    run = _long_run_with_transient(tmp_path / "fig7_long.h5")
+    rp.build_report([run], tmp_path / "rep")
+    fig = drawn["fig7_timeseries"]
+    zoom = [a for a in fig.axes if a.get_xlim()[1] <= 2.0]
+    assert zoom, [a.get_xlim() for a in fig.axes]
+    assert any(a.get_ylabel() == "applied force u [N]" for a in fig.axes)
+    # the zoom shows the 90 N peak that the 60 s axis squashes
+    peaks = [np.abs(ln.get_ydata()).max() for a in zoom for ln in a.get_lines() if len(ln.get_ydata()) > 2]
+    assert max(peaks) == pytest.approx(90, rel=1e-3)
+    assert_labels_clean(fig, forbidden=["fig7_long"])
+
+
+def test_short_runs_get_no_zoom(tmp_path):
+    from fricctl.report.figures.timeseries import transient_window
+
+    run = rp.collect([_long_run_with_transient(tmp_path / "a.h5")]).runs[0]
+    assert 0.5 <= transient_window([run]) <= 2.0
+    run.t = run.t / 10  # a 6 s horizon shows its transient well
+    assert transient_window([run]) is None

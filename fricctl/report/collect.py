@@ -129,16 +129,31 @@ class RunData:
         return None
 
     def label(self) -> str:
-        """Legend label: run name with controller, friction, design and compensator."""
+        """Legend label: what the run is (controller, friction, design, compensator), not its file name."""
+        if self.cfg("plant", "kind") == "block":
+            return f"block, {_MODEL_NAMES.get(self.friction_model, self.friction_model)} friction"
         ctrl = self.controller_kind.upper()
         if self.controller_kind == "noc":
             ctrl += f"{self.order}"
-        bits = [ctrl, self.friction_model]
+        bits = [ctrl, f"{_MODEL_NAMES.get(self.friction_model, self.friction_model)} friction"]
         if self.design_model == "augmented":
-            bits.append(f"aug. {self.smoothing}")
+            bits.append(f"augmented design, {self.smoothing}")
         if self.compensator.startswith("aad"):
-            bits.append("+AAD")
-        return f"{self.name} ({', '.join(bits)})"
+            bits.append("+ AAD")
+        return ", ".join(bits)
+
+
+_MODEL_NAMES = {"lugre": "LuGre", "coulomb": "Coulomb", "exponential": "exponential", "viscous": "viscous",
+                "none": "no"}
+
+
+def legend_labels(runs) -> list:
+    """:meth:`RunData.label` of each run, made distinct by θ0 and then by a number where they coincide."""
+    labels = [r.label() for r in runs]
+    for i, r in enumerate(runs):
+        if labels.count(labels[i]) > 1 and r.theta0 is not None:
+            labels[i] = f"{labels[i]}, θ0 = {float(r.theta0):.4g} rad"
+    return [f"{lab} ({labels[:i].count(lab) + 1})" if labels.count(lab) > 1 else lab for i, lab in enumerate(labels)]
 
 
 @dataclass

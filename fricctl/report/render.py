@@ -16,6 +16,7 @@ from fricctl.analysis.claims import evaluate_claims
 from fricctl.errors import ResultFileError
 from fricctl.report.collect import Collection, collect
 from fricctl.report.figures.aad import plot_aad
+from fricctl.report.figures.block import plot_block
 from fricctl.report.figures.sweeps import plot_sweep, sweep_incomplete
 from fricctl.report.figures.timeseries import claim_figures, plot_error_energy, plot_timeseries
 from fricctl.report.tables import DESCRIPTION_COLUMNS, html_table, md_table, summary_rows, text_table, write_csv
@@ -100,7 +101,7 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
 
     figures: list = []
     for g, rs in _groups(runs).items():
-        for fn in (plot_timeseries, plot_error_energy):
+        for fn in (plot_timeseries, plot_error_energy, plot_block):
             f = fn(g, rs, fig_dir)
             if f:
                 figures.append(f)
