@@ -159,3 +159,23 @@ def test_short_runs_get_no_zoom(tmp_path):
     assert 0.5 <= transient_window([run]) <= 2.0
     run.t = run.t / 10  # a 6 s horizon shows its transient well
     assert transient_window([run]) is None
+
+
+def test_aad_figure_is_compact_and_in_newtons(tmp_path, drawn):
+    from test_report import _aad_datasets, _m, synthetic_run
+
+    run = synthetic_run(tmp_path / "lugre_aad.h5", "lugre_aad", friction="lugre", compensator="aad", theta0=0.35,
+                        metrics=_m(0.3, 0.004, before_lc_amplitude=0.17, after_lc_amplitude=0.004),
+                        aad=_aad_datasets())
+    rep = rp.build_report([run], tmp_path / "rep")
+    f = next(f for f in rep.figures if f.name == "lugre_aad_aad")
+    from matplotlib.image import imread
+
+    h, w = imread(f.png).shape[:2]
+    assert w >= h and h <= 1000, (w, h)  # was six stacked panels, 935 × 1782 px
+    fig = drawn["lugre_aad_aad"]
+    shown = [a for a in fig.axes if a.get_visible()]
+    assert 4 <= len(shown) <= 6
+    assert not any("a.u." in t for t in texts(fig))
+    assert "amplitude |Y| [N]" in texts(fig)
+    assert_labels_clean(fig, forbidden=["lugre_aad"])

@@ -93,17 +93,23 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
         panels.append("amplitude")
         if phases is not None and phases.shape == amps.shape:
             panels.append("phase")
+    if "amplitude" in panels and "theta" in panels:  # A_j and φ_j say what θ(t) says, readably
+        panels.remove("theta")
     if not panels:
         return None
-    fig, ax = new_figure(len(panels), 1, size=(8.5, 2.6 * len(panels) + 0.6))
+    ncol = 1 if len(panels) == 1 else 2
+    nrow = -(-len(panels) // ncol)
+    fig, ax = new_figure(nrow, ncol, size=(5.2 * ncol + 0.4, 2.5 * nrow + 0.5))
+    for j in range(len(panels), nrow * ncol):
+        ax.ravel()[j].set_visible(False)
     for i, kind in enumerate(panels):
-        a = ax[i, 0]
+        a = ax.ravel()[i]
         if kind == "position":
             a.plot(*thin(id_t, id_p), lw=1.0, color="0.5", label="without AAD (identification run)")
             a.plot(*thin(run.t, run.state("p")), lw=1.1, color="C0", label="with AAD")
             a.set_xlabel("time t [s]")
             a.set_ylabel("cart position p [m]")
-            a.set_title(f"{run.name}: cart position without and with AAD (seed Fig. 5)")
+            a.set_title("cart position without and with AAD (seed Fig. 5)", fontsize=9)
         elif kind == "disturbance":
             if d_true is not None:
                 a.plot(*thin(tt, d_true), lw=1.0, color="k", label="true disturbance d = F − F_design (simulator)")
@@ -113,7 +119,7 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
                 a.plot(*thin(tt, d_hat), lw=1.1, ls="--", color="C3", label="AAD estimate d̂ = θᵀψ")
             a.set_xlabel("time t [s]")
             a.set_ylabel("disturbance force [N]")
-            a.set_title("true and estimated disturbance (seed Fig. 4)")
+            a.set_title("true and estimated disturbance (seed Fig. 4)", fontsize=9)
         elif kind == "spectrum":
             mag = np.abs(sa)
             top = float(mag.max()) if mag.size else 1.0
@@ -125,8 +131,8 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
                 a.set_xlim(0, min(hi, float(sf.max())))
             a.set_ylim(max(1e-5 * top, float(mag[mag > 0].min()) if np.any(mag > 0) else 1e-5 * top) * 0.5, top * 2)
             a.set_xlabel("frequency f [Hz]")
-            a.set_ylabel("magnitude [N (a.u.)]")
-            a.set_title("offline identification: spectrum and picked frequencies")
+            a.set_ylabel("amplitude |Y| [N]")
+            a.set_title("identification: spectrum and picked frequencies", fontsize=9)
         elif kind == "theta":
             for j in range(theta.shape[1]):
                 a.plot(*thin(tt, theta[:, j]), lw=1.0, label=f"α_{j // 2 + 1},{1 + j % 2}")
@@ -134,14 +140,14 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
                 a.plot(*thin(tt, bias), lw=1.0, color="k", ls="--", label="bias (constant regressor)")
             a.set_xlabel("time t [s]")
             a.set_ylabel("adapted parameter [N]")
-            a.set_title("adapted parameters θ(t) = [α_11, α_12, α_21, …]")
+            a.set_title("adapted parameters θ(t) = [α_11, α_12, α_21, …]", fontsize=9)
         elif kind == "amplitude":
             for j in range(amps.shape[1]):
                 fl = f" ({picked[j]:.3g} Hz)" if picked is not None and j < picked.size else ""
                 a.plot(*thin(tt, amps[:, j]), lw=1.1, color=f"C{j}", label=f"A_{j + 1}{fl}")
             a.set_xlabel("time t [s]")
             a.set_ylabel("amplitude A_j [N]")
-            a.set_title("amplitude estimates A_j = √(α_j1² + α_j2²)")
+            a.set_title("amplitude estimates A_j = √(α_j1² + α_j2²)", fontsize=9)
         elif kind == "phase":
             for j in range(phases.shape[1]):
                 fl = f" ({picked[j]:.3g} Hz)" if picked is not None and j < picked.size else ""
@@ -149,13 +155,14 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
             a.set_xlabel("time t [s]")
             a.set_ylabel("phase φ_j [rad]")
             a.set_ylim(-np.pi * 1.05, np.pi * 1.05)
-            a.set_title("phase estimates φ_j = atan2(α_j2, α_j1)")
+            a.set_title("phase estimates φ_j = atan2(α_j2, α_j1)", fontsize=9)
         a.grid(True, alpha=0.3)
-        a.legend(fontsize=7, loc="upper right")
+        a.legend(fontsize=6, loc="upper right")
     desc = {"position": "cart position without (identification run) and with AAD (seed Fig. 5)",
             "disturbance": "true, observed and estimated disturbance (seed Fig. 4)",
             "spectrum": "spectrum of the identification signal with the picked frequencies",
-            "theta": "adapted parameters θ(t)", "amplitude": "amplitude estimates", "phase": "phase estimates"}
+            "theta": "adapted parameters θ(t)", "amplitude": "amplitude estimates of the adapted parameters θ(t)",
+            "phase": "phase estimates"}
     src = attrs.get("source")
     cap = (f"Run {run.name}: adaptive anti-disturbance compensator" + (f" (source: {src})" if src else "")
            + " — " + "; ".join(desc[p] for p in panels) + ".")
