@@ -165,8 +165,7 @@ def test_summary_table_has_every_column_and_run(report, results):
     for _, h in rp.DESCRIPTION_COLUMNS:
         assert h in md
     for k, _ in rp.METRIC_COLUMNS:
-        h = label(k)
-        assert h in md and h in report.files["md"].read_text()
+        assert label(k) in md  # the full table: summary.md (and summary.csv)
     fig7 = next(r for r in rows if r["run"] == "fig7_lugre_sqrt")
     assert (fig7["design_model"], fig7["smoothing"], fig7["friction"]) == ("augmented", "sqrt(eps=0.0001)", "lugre")
     aad = next(r for r in rows if r["run"] == "lugre_aad")

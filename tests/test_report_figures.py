@@ -179,3 +179,27 @@ def test_aad_figure_is_compact_and_in_newtons(tmp_path, drawn):
     assert not any("a.u." in t for t in texts(fig))
     assert "amplitude |Y| [N]" in texts(fig)
     assert_labels_clean(fig, forbidden=["lugre_aad"])
+
+
+def _summary_table(md: str) -> list:
+    """Header cells of the first table after '## Summary of runs' in report.md."""
+    part = md.split("## Summary of runs", 1)[1]
+    head = next(ln for ln in part.splitlines() if ln.startswith("|"))
+    return [c.strip() for c in head.strip("|").split("|")]
+
+
+def test_report_has_a_core_summary_table_and_the_csv_keeps_everything(tmp_path):
+    from test_report import _m, synthetic_run
+
+    runs = [synthetic_run(tmp_path / "fig3_noc.h5", "fig3_noc", metrics=_m(0.3, 0.001), friction="coulomb",
+                          controller="noc", design="augmented", smoothing_label="sigmoid(a=100)"),
+            synthetic_run(tmp_path / "fig2_lqr.h5", "fig2_lqr", metrics=_m(0.4, 0.05), friction="coulomb")]
+    rep = rp.build_report(runs, tmp_path / "rep")
+    heads = _summary_table(rep.files["md"].read_text())
+    assert 7 <= len(heads) <= 9, heads
+    assert heads[:2] == ["run", "controller"] and "∫u² dt [N² s]" in heads and "limit cycle p [m]" in heads
+    assert not [h for h in heads if re.fullmatch(r"[a-z0-9]+(_[a-z0-9]+)+", h)]  # formatted headers, no raw keys
+    md = rep.files["md"].read_text()
+    assert "NOC5 (augmented: sigmoid(a=100))" in md
+    with open(rep.files["csv"]) as fh:
+        assert len(fh.readline().split(",")) >= len(rp.SUMMARY_COLUMNS)  # the full table

@@ -19,7 +19,8 @@ from fricctl.report.figures.aad import plot_aad
 from fricctl.report.figures.block import plot_block
 from fricctl.report.figures.sweeps import plot_sweep, sweep_incomplete
 from fricctl.report.figures.timeseries import claim_figures, plot_error_energy, plot_timeseries
-from fricctl.report.tables import DESCRIPTION_COLUMNS, html_table, md_table, summary_rows, text_table, write_csv
+from fricctl.report.tables import (DESCRIPTION_COLUMNS, core_rows, html_table, md_table, summary_rows, text_table,
+                                   write_csv)
 
 __all__ = ["Report", "build_report", "report_json"]
 
@@ -160,12 +161,12 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
         b.append(("h2", "Files skipped"))
         b.append(("table", ["file", "reason"], [[str(p), str(w)] for p, w in col.skipped]))
     b.append(("h2", "Summary of runs"))
-    b.append(("p", "One row per run. Metrics as defined in docs/physics.md § Metrics: energy of the error signal "
-                   "∫(p_ref−p)² dt and ∫θ² dt, cost J over the horizon, control energy ∫u² dt, steady-state "
-                   "error (mean of p_ref − p over the tail), limit-cycle half peak-to-peak amplitude of p and θ "
-                   "and dominant frequency over the tail, and 'stabilized'. Also in summary.csv."))
+    b.append(("p", "One row per run: what ran, whether it was stabilised, the energy of the position error "
+                   "∫(p_ref−p)² dt, the control energy ∫u² dt and the limit-cycle half peak-to-peak amplitude of p "
+                   "over the tail (docs/physics.md § Metrics). Every metric (∫θ² dt, cost J, steady-state error, "
+                   "limit-cycle frequency, …) is in summary.csv and summary.md."))
     if rows:
-        b.append(("table", headers, rows))
+        b.append(("table", *core_rows(col.runs)))
     else:
         b.append(("p", "No run files were given."))
     if col.sweeps:

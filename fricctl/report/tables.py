@@ -101,6 +101,34 @@ def summary_rows(runs) -> tuple[list, list, list]:
     return keys, headers, rows
 
 
+#: The core summary of report.md/html (the full table is summary.csv and summary.md): what ran and how it did.
+CORE_COLUMNS = [("run", "run"), ("controller", "controller"), ("friction", "friction"), ("compensator", "compensator"),
+                ("theta0", "θ0 [rad]"), ("stabilized", None), ("ise_position", None), ("control_energy", None),
+                ("lc_amplitude", None)]
+
+
+def controller_text(run) -> str:
+    """``NOC5 (augmented: sigmoid(a=100))``, ``LQR (viscous)``, ``none``: controller, order and design model."""
+    kind = run.controller_kind
+    if kind not in ("lqr", "noc"):
+        return kind.replace("_", " ")
+    name = kind.upper() + (str(run.order) if kind == "noc" else "")
+    design = run.design_model + (f": {run.smoothing}" if run.smoothing not in ("", "exact") else "")
+    return f"{name} ({design})" if design else name
+
+
+def core_rows(runs) -> tuple[list, list]:
+    """(headers, formatted rows) of the core summary table (:data:`CORE_COLUMNS`)."""
+    specs = dict(METRIC_COLUMNS)
+    headers = [h or registry.label(k) for k, h in CORE_COLUMNS]
+    rows = []
+    for r in runs:
+        d = summary_row(r)
+        d["controller"] = controller_text(r)
+        rows.append([fmt(d.get(k, ""), "{:.4g}" if k == "theta0" else specs.get(k, "{}")) for k, _ in CORE_COLUMNS])
+    return headers, rows
+
+
 def write_csv(path: Path, keys: list, runs) -> None:
     """Summary table as CSV (raw values, full precision) with the file of each run."""
     with open(path, "w", newline="", encoding="utf-8") as fh:
