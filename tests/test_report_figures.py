@@ -203,3 +203,28 @@ def test_report_has_a_core_summary_table_and_the_csv_keeps_everything(tmp_path):
     assert "NOC5 (augmented: sigmoid(a=100))" in md
     with open(rep.files["csv"]) as fh:
         assert len(fh.readline().split(",")) >= len(rp.SUMMARY_COLUMNS)  # the full table
+
+
+def test_claims_only_where_claim_runs_are_present(block_run, tmp_path):
+    rep = rp.build_report([block_run], tmp_path / "a")
+    assert rep.claims == [] and "Claims of the seed" not in rep.files["md"].read_text()
+    assert not (tmp_path / "a" / "claims.csv").exists()
+    rep = rp.build_report([block_run], tmp_path / "b", claims=True)  # as `fricctl reproduce` asks
+    assert len(rep.claims) == 5 and "Claims of the seed" in rep.files["md"].read_text()
+
+
+def test_claim_verdicts_carry_their_costs(tmp_path):
+    from test_report import _m, synthetic_run
+
+    fig7 = _long_run_with_transient(tmp_path / "fig7_lugre_sqrt.h5", "fig7_lugre_sqrt")
+    with __import__("h5py").File(fig7, "a") as f:
+        f["metrics"].attrs.update({"control_energy": 897.0, "lc_amplitude": 0.001})
+    base = synthetic_run(tmp_path / "fig2_lqr_lugre.h5", "fig2_lqr_lugre", friction="lugre",
+                         metrics=_m(0.4, 0.02, control_energy=81.0))
+    rep = rp.build_report([fig7, base], tmp_path / "rep")
+    e = next(c for c in rep.claims if c.key == "e")
+    assert e.verdict == "supported"
+    assert e.cost == "∫u² dt augmented (fig7) 897 vs viscous design (fig2) 81 N² s; peak |u| augmented (fig7) 90 " \
+                     "vs viscous design (fig2) 0 N"
+    md = rep.files["md"].read_text()
+    assert "| cost |" in md and "897" in md.split("## Claims of the seed")[1].split("##")[0]

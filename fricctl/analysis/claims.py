@@ -41,6 +41,31 @@ class Claim:
     verdict: str
     evidence: str
     criterion: str
+    cost: str = ""  # what the deciding runs spend: ∫u² dt and peak |u| of each
+
+
+def peak_force(r) -> float | None:
+    """Largest |u| over a run (N): the ``peak_force`` metric, else its stored force series."""
+    v = number(r.metrics.get("peak_force"))
+    if v is not None:
+        return v
+    u = getattr(r, "u", None)
+    try:
+        return float(max(abs(float(x)) for x in u)) if u is not None and len(u) else None
+    except (TypeError, ValueError):
+        return None
+
+
+def costs(*named) -> str:
+    """``∫u² dt NOC5 0.52 vs LQR 0.66 N² s; peak |u| 90 vs 12 N`` for (name, run) pairs ('' if nothing is known)."""
+    parts = []
+    for what, unit, get in (("∫u² dt", "N² s", lambda r: number(r.metrics.get("control_energy"))),
+                            ("peak |u|", "N", peak_force)):
+        vals = [(n, get(r)) for n, r in named]
+        if all(v is None for _, v in vals):
+            continue
+        parts.append(f"{what} " + " vs ".join(f"{n} {_f(v)}" for n, v in vals) + f" {unit}")
+    return "; ".join(parts)
 
 
 def _f(v, spec="{:.3g}"):
@@ -114,7 +139,8 @@ def claim_a(runs, sweeps) -> Claim:
         ev += f"; for information, cost J NOC {_f(cn)} vs LQR {_f(cl)}"
     if not _stab(N) or not _stab(L):
         ev += f"; stabilised: NOC {_stab(N)}, LQR {_stab(L)}"
-    return Claim("a", st, "supported" if en < el else "not supported", ev, crit)
+    return Claim("a", st, "supported" if en < el else "not supported", ev, crit,
+                 costs((f"NOC{N.order}", N), ("LQR", L)))
 
 
 def residual(r):
@@ -130,7 +156,7 @@ def claim_b(runs, sweeps) -> Claim:
     st = "NOC copes with static friction where LQR does not (Figs. 2–3)"
     crit = ("per static model: NOC stabilised and (LQR not stabilised or residual(LQR) ≥ 2 × residual(NOC)), "
             "residual = lc_amplitude + |steady_state_error| of p")
-    parts, verdicts, missing = [], [], []
+    parts, verdicts, missing, spent = [], [], [], []
     for fm in STATIC_MODELS:
         lq = _pick(runs, "fig2", controller_kind="lqr", friction_model=fm, design_model=_not_aug,
                    compensator=_no_comp)
@@ -143,6 +169,9 @@ def claim_b(runs, sweeps) -> Claim:
         rl, rn = residual(L), residual(N)
         ok = _stab(N) and (not _stab(L) or (rl is not None and rn is not None and rl >= 2 * rn))
         verdicts.append(ok)
+        c = costs((f"NOC{N.order}", N), ("LQR", L))
+        if c:
+            spent.append(f"{fm}: {c}")
         parts.append(f"{fm}: LQR stab={_stab(L)} residual={_f(rl)} m, NOC{N.order} stab={_stab(N)} residual={_f(rn)} m")
     if not verdicts:
         return Claim("b", st, f"not evaluated (missing {'; '.join(missing)})", "–", crit)
@@ -156,7 +185,7 @@ def claim_b(runs, sweeps) -> Claim:
     th = sorted({_f(r.theta0) for r in runs if r.group in ("fig2", "fig3") and getattr(r, "theta0", None) is not None})
     if th:
         ev += f" [θ0 used: {', '.join(th)} rad]"
-    return Claim("b", st, v, ev, crit)
+    return Claim("b", st, v, ev, crit, "; ".join(spent))
 
 
 def _before_after(metrics):
@@ -197,7 +226,7 @@ def claim_c(runs, sweeps) -> Claim:
             verdict = "supported" if ok else "not supported"
             if ok and sa is not None and abs(sa) > max(0.05, 2 * abs(sb or 0.0)):
                 verdict += f" (but the cart ends {_f(abs(sa))} m off the reference)"
-            return Claim("c", st, verdict, ev, crit)
+            return Claim("c", st, verdict, ev, crit, costs(("with AAD", r)))
     return Claim("c", st, f"not evaluated (missing before/after lc_amplitude metrics in {cands[0].name})", "–", crit)
 
 
@@ -295,7 +324,9 @@ def claim_d(runs, sweeps) -> Claim:
     ev = "; ".join(pairs) or "no sigmoid/Dirac pair with the same controller"
     if decisive:
         v = "supported" if all(decisive) else "not supported" if not any(decisive) else "partly supported"
-        return Claim("d", st, v, ev + " (single initial state, not a full DOA)", crit)
+        spent = "; ".join(costs(("sigmoid", s), ("Dirac", d)) for s in sig for d in dir_
+                          if d.controller_kind == s.controller_kind)
+        return Claim("d", st, v, ev + " (single initial state, not a full DOA)", crit, spent)
     return Claim("d", st, "not evaluated (missing a sigmoid-vs-Dirac DOA sweep; the fig6 runs from one initial "
                           "state do not separate the two)", ev, crit)
 
@@ -320,9 +351,10 @@ def claim_e(runs, sweeps) -> Claim:
     sb, sa = _metric("steady_state_error", B, A)
     if sb is not None and sa is not None:
         ev += f"; for information, steady-state error {_f(sb)} vs {_f(sa)} m"
+    spent = costs(("augmented (fig7)", A), ("viscous design (fig2)", B))
     if not _stab(A):
-        return Claim("e", st, "not supported", ev + "; augmented run not stabilised", crit)
-    return Claim("e", st, "supported" if ratio >= 5 else "not supported", ev, crit)
+        return Claim("e", st, "not supported", ev + "; augmented run not stabilised", crit, spent)
+    return Claim("e", st, "supported" if ratio >= 5 else "not supported", ev, crit, spent)
 
 
 CLAIMS = (claim_a, claim_b, claim_c, claim_d, claim_e)

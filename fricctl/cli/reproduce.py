@@ -226,7 +226,7 @@ def reproduce(
     inputs = [d for d in (runs_dir, sweeps_dir) if d.is_dir()]
     typer.echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
     build_report(inputs, out, title="fricctl reproduce: the seed's experiments" + (" (quick)" if quick else ""),
-                 notes=notes, failures=failures, strict=False, echo=typer.echo)
+                 notes=notes, failures=failures, strict=False, echo=typer.echo, claims=True)
     if failures:
         typer.echo(f"{len(failures)} config(s) failed; see 'Configs that failed' in {out / 'report.md'}")
 

@@ -55,7 +55,7 @@ def _groups(runs) -> dict:
 
 def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list | None = None,
                  failures: list | None = None, strict: bool = True, collection: Collection | None = None,
-                 echo=None) -> Report:
+                 echo=None, claims: bool | None = None) -> Report:
     """Read results and write tables, figures, ``report.md`` and ``report.html`` into ``out_dir``.
 
     Parameters
@@ -76,6 +76,9 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
         Already loaded results (skips reading ``paths``).
     echo : callable, optional
         Receives the terminal output (tables); default: nothing printed.
+    claims : bool, optional
+        Show the claims of the seed (table, claims.csv): True always (``fricctl reproduce``), False never,
+        None (default) only when the inputs hold runs a claim is decided on.
 
     Returns
     -------
@@ -92,13 +95,17 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
     write_csv(out_dir / "summary.csv", keys, runs)
     (out_dir / "summary.md").write_text(md_table(headers, rows) + "\n", encoding="utf-8")
 
-    claims = evaluate_claims(runs, col.sweeps, failed=[str(c) for c, _ in (failures or [])])
-    claim_headers = ["claim", "seed statement", "verdict", "deciding numbers", "criterion"]
-    claim_rows = [[c.key, c.statement, c.verdict, c.evidence, c.criterion] for c in claims]
-    with open(out_dir / "claims.csv", "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(claim_headers)
-        w.writerows(claim_rows)
+    claims_all = evaluate_claims(runs, col.sweeps, failed=[str(c) for c, _ in (failures or [])])
+    if claims is None:
+        claims = any(not c.verdict.startswith("not evaluated") for c in claims_all)
+    claims = claims_all if claims else []
+    claim_headers = ["claim", "seed statement", "verdict", "deciding numbers", "cost", "criterion"]
+    claim_rows = [[c.key, c.statement, c.verdict, c.evidence, c.cost or "–", c.criterion] for c in claims]
+    if claims:
+        with open(out_dir / "claims.csv", "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(claim_headers)
+            w.writerows(claim_rows)
 
     figures: list = []
     for g, rs in _groups(runs).items():
@@ -122,10 +129,11 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
     (out_dir / "report.md").write_text(_render_md(blocks), encoding="utf-8")
     (out_dir / "report.html").write_text(_render_html(title, blocks), encoding="utf-8")
     if echo is not None:
-        echo("Claims of the seed")
-        echo(text_table(["claim", "verdict", "deciding numbers"], [[c.key, c.verdict, c.evidence] for c in claims],
-                        max_width=110))
-        echo("")
+        if claims:
+            echo("Claims of the seed")
+            echo(text_table(["claim", "verdict", "deciding numbers"], [[c.key, c.verdict, c.evidence] for c in claims],
+                            max_width=110))
+            echo("")
         nd = len(DESCRIPTION_COLUMNS)
         echo("Summary: runs")
         echo(text_table(headers[:nd], [r[:nd] for r in rows]))
@@ -135,10 +143,12 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
         for p, why in col.skipped:
             echo(f"skipped {p}: {why}")
         echo(f"written {out_dir / 'report.md'}, {out_dir / 'report.html'}, {len(figures)} figures in {fig_dir}")
+    files = {"md": out_dir / "report.md", "html": out_dir / "report.html", "csv": out_dir / "summary.csv",
+             "summary_md": out_dir / "summary.md"}
+    if claims:
+        files["claims_csv"] = out_dir / "claims.csv"
     return Report(out_dir=out_dir, collection=col, figures=figures, claims=claims, summary_headers=headers,
-                  summary_rows=rows, files={"md": out_dir / "report.md", "html": out_dir / "report.html",
-                                            "csv": out_dir / "summary.csv", "summary_md": out_dir / "summary.md",
-                                            "claims_csv": out_dir / "claims.csv"})
+                  summary_rows=rows, files=files)
 
 
 def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figures, notes, failures):
@@ -150,10 +160,12 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
                                                         else "") + "."))
     for n in notes:
         b.append(("p", n))
-    b.append(("h2", "Claims of the seed"))
-    b.append(("p", "For each claim: whether the results given support it, and the number that decides it. "
-                   "'not evaluated' means the inputs needed are missing from this report's files."))
-    b.append(("table", claim_headers, claim_rows))
+    if claims:
+        b.append(("h2", "Claims of the seed"))
+        b.append(("p", "For each claim: whether the results given support it, the number that decides it, and "
+                       "what the deciding runs spend (control energy ∫u² dt, peak force |u|). 'not evaluated' "
+                       "means the inputs needed are missing from this report's files."))
+        b.append(("table", claim_headers, claim_rows))
     if failures:
         b.append(("h2", "Configs that failed"))
         b.append(("table", ["config", "error"], [[str(c), str(e)] for c, e in failures]))
