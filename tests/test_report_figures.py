@@ -228,3 +228,39 @@ def test_claim_verdicts_carry_their_costs(tmp_path):
                      "vs viscous design (fig2) 0 N"
     md = rep.files["md"].read_text()
     assert "| cost |" in md and "897" in md.split("## Claims of the seed")[1].split("##")[0]
+
+
+def test_no_raw_keys_or_file_names_in_any_figure(tmp_path, drawn):
+    import pandas as pd
+
+    from test_report import _aad_datasets, _m, _sweep, synthetic_run
+
+    runs = [synthetic_run(tmp_path / "fig1_lqr.h5", "fig1_lqr", metrics=_m(0.66, 1e-8), design="nominal"),
+            synthetic_run(tmp_path / "fig1_noc.h5", "fig1_noc", metrics=_m(0.5, 1e-8), controller="noc",
+                          design="nominal"),
+            synthetic_run(tmp_path / "lugre_aad.h5", "lugre_aad", friction="lugre", compensator="aad",
+                          metrics=_m(0.3, 0.004, before_lc_amplitude=0.17, after_lc_amplitude=0.004),
+                          aad=_aad_datasets())]
+    rep = rp.build_report(runs, tmp_path / "rep")
+    a = np.logspace(0, 3, 4)
+    conv = pd.DataFrame({"controller.design.smoothing.a": np.r_[a, a], "lc_amplitude": np.r_[0.1 / a, 0.2 / a],
+                         "ise_position": np.r_[1 + 1 / a, 2 + 1 / a], "stabilized": True,
+                         "plant.friction.model": ["coulomb"] * 4 + ["exponential"] * 4})
+    conv_sw = _sweep("sigmoid_a", "convergence", conv)
+    conv_sw.attrs.update({"axis_names": ["plant.friction.model", "controller.design.smoothing.a"],
+                          "parameter": "controller.design.smoothing.a"})
+    th, om = np.meshgrid(np.linspace(-0.5, 0.5, 5), np.linspace(-1, 1, 3))
+    doa = pd.DataFrame([{"controller.kind": k, "plant.initial.theta": t0, "plant.initial.omega": w0,
+                         "stabilized": abs(t0) < lim} for k, lim in (("lqr", 0.3), ("noc", 0.4))
+                        for t0, w0 in zip(th.ravel(), om.ravel())])
+    doa_sw = _sweep("doa_lugre", "doa", doa)
+    doa_sw.attrs["axis_names"] = ["controller.kind", "plant.initial.theta", "plant.initial.omega"]
+    figs = rep.figures + rp.plot_sweep(conv_sw, tmp_path) + rp.plot_sweep(doa_sw, tmp_path)
+    assert len(figs) >= 7
+    names = ["fig1_lqr", "fig1_noc", "lugre_aad", "sigmoid_a", "doa_lugre"]
+    for f in figs:
+        assert_labels_clean(drawn[f.name], forbidden=names)
+    legend = [t.get_text() for t in drawn["sigmoid_a_convergence"].axes[0].get_legend().get_texts()]
+    assert "friction model coulomb" in legend and "friction model exponential" in legend
+    titles = [ax.get_title() for ax in drawn["doa_lugre_doa"].axes]
+    assert any(t.startswith("controller LQR:") for t in titles) and any(t.startswith("controller NOC:") for t in titles)
