@@ -264,3 +264,31 @@ def test_no_raw_keys_or_file_names_in_any_figure(tmp_path, drawn):
     assert "friction model coulomb" in legend and "friction model exponential" in legend
     titles = [ax.get_title() for ax in drawn["doa_lugre_doa"].axes]
     assert any(t.startswith("controller LQR:") for t in titles) and any(t.startswith("controller NOC:") for t in titles)
+
+
+def test_style_figsize_and_format_options(tmp_path):
+    from matplotlib.image import imread
+
+    run = _long_run_with_transient(tmp_path / "fig7_long.h5")
+    out = tmp_path / "paper"
+    assert main(["report", str(run), "-o", str(out), "--style", "paper", "--figsize", "3.5", "--format", "pdf"]) == 0
+    figs = out / "figures"
+    assert sorted(p.suffix for p in figs.iterdir()) == [".pdf", ".pdf", ".png", ".png"]
+    assert all(p.read_bytes()[:5] == b"%PDF-" for p in figs.glob("*.pdf"))
+    h, w = imread(figs / "fig7_timeseries.png").shape[:2]
+    assert w == pytest.approx(3.5 * 300, abs=3)  # 3.5 in at the paper style's 300 dpi
+    assert "(vector: [figures/fig7_timeseries.pdf]" in (out / "report.md").read_text()
+    assert main(["report", str(run), "-o", str(tmp_path / "png"), "--format", "png", "--figsize", "6x2"]) == 0
+    assert {p.suffix for p in (tmp_path / "png" / "figures").iterdir()} == {".png"}
+    h, w = imread(tmp_path / "png" / "figures" / "fig7_timeseries.png").shape[:2]
+    assert h <= 2 * 110 + 2  # WxH: H is the largest height
+
+
+@pytest.mark.parametrize("argv, problem", [(["--style", "poster"], "--style"), (["--format", "gif"], "--format"),
+                                           (["--figsize", "big"], "--figsize"), (["--figsize", "0.1"], "--figsize")])
+def test_bad_figure_options_are_one_line_errors(tmp_path, capsys, argv, problem):
+    run = _long_run_with_transient(tmp_path / "r.h5")
+    assert main(["report", str(run), "-o", str(tmp_path / "o"), *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and problem in err[0]
+    assert not (tmp_path / "o").exists()

@@ -5,7 +5,7 @@ and writes into ``out_dir``::
 
     summary.csv, summary.md          one row per run (description + docs/physics.md § Metrics metrics)
     claims.csv                       the seed's claims with verdict and deciding number
-    figures/<name>.png, .svg         every figure in both formats
+    figures/<name>.png, .svg         every figure as PNG and SVG (``style``: PDF or PNG only, paper style, size)
     report.md                        tables + figures (relative links to figures/)
     report.html                      self-contained: figures embedded as base64 PNG, inline CSS,
                                      no external resources
@@ -34,9 +34,10 @@ sweeps) and :mod:`~fricctl.report.render` (:func:`build_report`, Markdown/HTML/J
 
 from fricctl.report.collect import Collection, RunData, SweepData, collect, figure_group, load_run, load_sweep
 from fricctl.report.figures import FigureOut, plot_aad, plot_sweep
+from fricctl.report.figures.base import FigureStyle
 from fricctl.report.render import Report, build_report, report_json
 from fricctl.report.tables import DESCRIPTION_COLUMNS, METRIC_COLUMNS, SUMMARY_COLUMNS, summary_rows
 
 __all__ = ["build_report", "collect", "report_json", "load_run", "load_sweep", "figure_group", "Report",
-           "Collection", "RunData", "SweepData", "FigureOut", "plot_aad", "plot_sweep", "summary_rows",
+           "Collection", "RunData", "SweepData", "FigureOut", "FigureStyle", "plot_aad", "plot_sweep", "summary_rows",
            "DESCRIPTION_COLUMNS", "METRIC_COLUMNS", "SUMMARY_COLUMNS"]

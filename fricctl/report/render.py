@@ -16,6 +16,7 @@ from fricctl.analysis.claims import evaluate_claims
 from fricctl.errors import ResultFileError
 from fricctl.report.collect import Collection, collect
 from fricctl.report.figures.aad import plot_aad
+from fricctl.report.figures.base import FigureStyle, figure_style
 from fricctl.report.figures.block import plot_block
 from fricctl.report.figures.sweeps import plot_sweep, sweep_incomplete
 from fricctl.report.figures.timeseries import claim_figures, plot_error_energy, plot_timeseries
@@ -55,7 +56,7 @@ def _groups(runs) -> dict:
 
 def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list | None = None,
                  failures: list | None = None, strict: bool = True, collection: Collection | None = None,
-                 echo=None, claims: bool | None = None) -> Report:
+                 echo=None, claims: bool | None = None, style: FigureStyle | None = None) -> Report:
     """Read results and write tables, figures, ``report.md`` and ``report.html`` into ``out_dir``.
 
     Parameters
@@ -79,6 +80,8 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
     claims : bool, optional
         Show the claims of the seed (table, claims.csv): True always (``fricctl reproduce``), False never,
         None (default) only when the inputs hold runs a claim is decided on.
+    style : FigureStyle, optional
+        Style, size and file format of the figures (default: notebook style, PNG + SVG).
 
     Returns
     -------
@@ -107,22 +110,8 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
             w.writerow(claim_headers)
             w.writerows(claim_rows)
 
-    figures: list = []
-    for g, rs in _groups(runs).items():
-        for fn in (plot_timeseries, plot_error_energy, plot_block):
-            f = fn(g, rs, fig_dir)
-            if f:
-                figures.append(f)
-    figures.extend(claim_figures(runs, fig_dir))
-    for r in runs:
-        f = plot_aad(r, fig_dir)
-        if f:
-            figures.append(f)
-    for sw in col.sweeps:
-        try:
-            figures.extend(plot_sweep(sw, fig_dir))
-        except (KeyError, ValueError, TypeError, IndexError) as exc:
-            col.skipped.append((sw.path, f"sweep figure failed ({type(exc).__name__}: {exc})"))
+    with figure_style(style or FigureStyle()):
+        figures = _figures(col, fig_dir)
 
     blocks = _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figures, notes or [],
                      failures or [])
@@ -149,6 +138,27 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
         files["claims_csv"] = out_dir / "claims.csv"
     return Report(out_dir=out_dir, collection=col, figures=figures, claims=claims, summary_headers=headers,
                   summary_rows=rows, files=files)
+
+
+def _figures(col: Collection, fig_dir: Path) -> list:
+    """Every figure of the report: per group of runs, per claim comparison, per AAD run, per sweep."""
+    figures: list = []
+    for g, rs in _groups(col.runs).items():
+        for fn in (plot_timeseries, plot_error_energy, plot_block):
+            f = fn(g, rs, fig_dir)
+            if f:
+                figures.append(f)
+    figures.extend(claim_figures(col.runs, fig_dir))
+    for r in col.runs:
+        f = plot_aad(r, fig_dir)
+        if f:
+            figures.append(f)
+    for sw in col.sweeps:
+        try:
+            figures.extend(plot_sweep(sw, fig_dir))
+        except (KeyError, ValueError, TypeError, IndexError) as exc:
+            col.skipped.append((sw.path, f"sweep figure failed ({type(exc).__name__}: {exc})"))
+    return figures
 
 
 def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figures, notes, failures):
@@ -195,8 +205,8 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
 
 
 def _md_figure(f, i) -> str:
-    return (f"![Figure {i}: {f.name}](figures/{f.png.name})\n\n"
-            f"*Figure {i}.* {f.caption} (vector: [figures/{f.svg.name}](figures/{f.svg.name}))\n")
+    vec = f" (vector: [figures/{f.vector.name}](figures/{f.vector.name}))" if f.vector is not None else ""
+    return f"![Figure {i}: {f.name}](figures/{f.png.name})\n\n*Figure {i}.* {f.caption}{vec}\n"
 
 
 def _html_figure(f, i) -> str:

@@ -1,7 +1,10 @@
-"""What every report figure shares: the figure object, saving as PNG + SVG, thinning long series."""
+"""What every report figure shares: the figure object, its style and size, saving (PNG plus SVG or PDF),
+thinning long series."""
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import io
 import math
 import re
@@ -10,41 +13,109 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FigureOut", "new_figure", "save", "safe_name", "thin", "PLOT_MAX_SAMPLES"]
+__all__ = ["FigureOut", "FigureStyle", "figure_style", "new_figure", "save", "safe_name", "thin", "PLOT_MAX_SAMPLES",
+           "STYLES", "FORMATS"]
 
 
 @dataclass
 class FigureOut:
-    """A written figure: base name, PNG and SVG paths, caption, PNG bytes (for the HTML)."""
+    """A written figure: base name, PNG path, vector file (SVG or PDF, None for PNG only), caption, PNG bytes
+    (for the HTML)."""
 
     name: str
     png: Path
-    svg: Path
+    vector: Path | None
     caption: str
     png_bytes: bytes = field(default=b"", repr=False)
 
+    @property
+    def svg(self) -> Path | None:
+        """The SVG file, when the vector format is SVG (the default)."""
+        return self.vector if self.vector is not None and self.vector.suffix == ".svg" else None
+
+
+#: Figure styles: matplotlib rc settings, PNG resolution (dpi) and a scale of the default figure sizes.
+#: ``notebook`` (default): screen-sized, 110 dpi; ``paper``: 75 % size, serif, small print, 300 dpi.
+STYLES = {
+    "notebook": ({}, 110, 1.0),
+    "paper": ({"font.size": 7, "axes.titlesize": 7, "axes.labelsize": 7, "legend.fontsize": 6,
+               "xtick.labelsize": 6, "ytick.labelsize": 6, "lines.linewidth": 0.9, "font.family": "serif",
+               "mathtext.fontset": "dejavuserif"}, 300, 0.75),
+}
+#: ``--format``: the files written per figure (a PNG is always written: report.html embeds it).
+FORMATS = {"png": None, "svg": "svg", "pdf": "pdf"}
+
+
+@dataclass(frozen=True)
+class FigureStyle:
+    """How figures are drawn and written: ``style`` (a key of :data:`STYLES`), ``width`` (inches; every
+    figure is scaled to it, aspect kept), ``max_height`` (inches; scaled down further to fit) and
+    ``format`` (a key of :data:`FORMATS`)."""
+
+    style: str = "notebook"
+    width: float | None = None
+    max_height: float | None = None
+    format: str = "svg"
+
+    def __post_init__(self):
+        if self.style not in STYLES:
+            raise ValueError(f"style {self.style!r}: expected one of {', '.join(STYLES)}")
+        if self.format not in FORMATS:
+            raise ValueError(f"format {self.format!r}: expected one of {', '.join(FORMATS)}")
+        for v in (self.width, self.max_height):
+            if v is not None and not (0.5 <= v <= 50):
+                raise ValueError(f"figure size {v:g} in: expected 0.5 to 50 inches")
+
+    def size(self, w: float, h: float) -> tuple[float, float]:
+        """A figure's size (inches) under this style: the default ``(w, h)`` scaled, aspect kept."""
+        k = self.width / w if self.width else STYLES[self.style][2]
+        if self.max_height and h * k > self.max_height:
+            k = self.max_height / h
+        return (w * k, h * k)
+
+
+_STYLE = contextvars.ContextVar("fricctl_figure_style", default=FigureStyle())
+
+
+@contextlib.contextmanager
+def figure_style(style: FigureStyle):
+    """Draw and write the figures made inside the block with ``style``."""
+    import matplotlib
+
+    token = _STYLE.set(style)
+    try:
+        with matplotlib.rc_context(STYLES[style.style][0]):
+            yield style
+    finally:
+        _STYLE.reset(token)
+
 
 def new_figure(nrows=1, ncols=1, size=(8.0, 4.0), **kw):
-    """A matplotlib Figure on the Agg canvas (no pyplot state) and its 2-D array of axes."""
+    """A matplotlib Figure on the Agg canvas (no pyplot state) and its 2-D array of axes; ``size`` is the
+    notebook-style default, scaled by the current :class:`FigureStyle`."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=size, layout="constrained")
+    fig = Figure(figsize=_STYLE.get().size(*size), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
     return fig, axes
 
 
 def save(fig, fig_dir: Path, name: str, caption: str) -> FigureOut:
-    """Write ``fig`` as ``<name>.png`` and ``.svg`` into ``fig_dir`` (reproducible: no date metadata)."""
+    """Write ``fig`` as ``<name>.png`` (+ ``.svg`` or ``.pdf``) into ``fig_dir`` (reproducible: no date metadata)."""
+    style = _STYLE.get()
     fig_dir.mkdir(parents=True, exist_ok=True)
-    png, svg = fig_dir / f"{name}.png", fig_dir / f"{name}.svg"
+    png = fig_dir / f"{name}.png"
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    fig.savefig(buf, format="png", dpi=STYLES[style.style][1], metadata={"Software": None})
     data = buf.getvalue()
     png.write_bytes(data)
-    fig.savefig(svg, format="svg", metadata={"Date": None})
-    return FigureOut(name=name, png=png, svg=svg, caption=caption, png_bytes=data)
+    fmt = FORMATS[style.format]
+    vector = fig_dir / f"{name}.{fmt}" if fmt else None
+    if vector is not None:
+        fig.savefig(vector, format=fmt, metadata={"CreationDate": None} if fmt == "pdf" else {"Date": None})
+    return FigureOut(name=name, png=png, vector=vector, caption=caption, png_bytes=data)
 
 
 def safe_name(name: str) -> str:
