@@ -12,6 +12,15 @@ NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 
 
+def described(default, description: str, unit: str = "", shape: str = "", **kw):
+    """A pydantic ``Field`` with its description, unit and (for the reference) the shape a reader writes.
+
+    ``unit`` and ``shape`` go into the JSON Schema as ``unit`` and ``shape`` and into docs/config.md.
+    """
+    extra = {k: v for k, v in (("unit", unit), ("shape", shape)) if v}
+    return Field(default, description=description, json_schema_extra=extra or None, **kw)
+
+
 class _Model(BaseModel):
     # unknown keys are errors (a typo must not be a silently ignored setting); defaults are validated too
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)

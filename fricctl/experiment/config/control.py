@@ -8,7 +8,7 @@ from typing import Annotated, Any, Literal, Union
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from fricctl.experiment.config.base import FiniteFloat, NonNegFloat, PositiveFloat, _Model, _check_small
+from fricctl.experiment.config.base import FiniteFloat, NonNegFloat, PositiveFloat, _Model, _check_small, described
 from fricctl.experiment.config.plant import SmoothingConfig
 from fricctl.physics.plant import CartPoleParams
 
@@ -27,16 +27,17 @@ def _matrix(value, n: int | None, name: str) -> np.ndarray:
 class DesignConfig(_Model):
     """Which model the controller is designed on."""
 
-    model: Literal["nominal", "viscous", "augmented"] = "viscous"
-    smoothing: SmoothingConfig = SmoothingConfig()
-    z_source: Literal["oracle", "observer"] = Field(
-        "observer",
-        description="augmented LuGre: where the fed-back z comes from; 'oracle' reads the simulator",
-    )
-    observer_gain: NonNegFloat = Field(0.0, description="k of the LuGre observer ẑ' = v − |v|ẑ/g(v) − k e, e = p − p_ref")
-    nominal: dict[str, PositiveFloat] | None = Field(
-        None, description="override plant parameters for the design (robustness studies): M, m, l, J, g"
-    )
+    model: Literal["nominal", "viscous", "augmented"] = described(
+        "viscous", "friction in the design model: nominal (none), viscous (F_v v) or augmented (the plant's own "
+        "model, smoothed)")
+    smoothing: SmoothingConfig = described(SmoothingConfig(), "smoothing of the augmented design model's sign and |v|")
+    z_source: Literal["oracle", "observer"] = described(
+        "observer", "augmented LuGre: where the fed-back z comes from; 'oracle' reads the simulator")
+    observer_gain: NonNegFloat = described(
+        0.0, "gain k of the LuGre observer ẑ' = v − |v|ẑ/g(v) − k (p − p_ref)", "1/s")
+    nominal: dict[str, PositiveFloat] | None = described(
+        None, "plant parameters the design assumes instead of the plant's (robustness studies): M, m, l, J, g, b_p",
+        shape="mapping: parameter → value > 0 (SI units of the plant's fields)")
 
     @field_validator("nominal")
     @classmethod
@@ -49,11 +50,12 @@ class DesignConfig(_Model):
 
 
 class _FeedbackController(_Model):
-    design: DesignConfig = DesignConfig()
-    Q: Any = Field([10.0, 100.0, 1.0, 1.0], description="state weight: diagonal list or matrix over [p, θ, v, ω]")
-    q_z: NonNegFloat = Field(0.0, description="weight of z when the design model has it")
-    R: Any = 1.0
-    u_max: PositiveFloat | None = Field(None, description="actuator saturation |u| ≤ u_max (N)")
+    design: DesignConfig = described(DesignConfig(), "the model the controller is designed on")
+    Q: Any = described([10.0, 100.0, 1.0, 1.0], "state weight of the cost ∫ xᵀQx + uᵀRu dt over [p, θ, v, ω]; "
+                       "symmetric positive semidefinite", shape="4×4 matrix, or its diagonal as a list of 4")
+    q_z: NonNegFloat = described(0.0, "weight of z in Q when the design model has it (augmented LuGre)")
+    R: Any = described(1.0, "input weight of the cost, > 0", shape="positive number (or 1×1 matrix)")
+    u_max: PositiveFloat | None = described(None, "actuator saturation |u| ≤ u_max (none: unbounded)", "N")
 
     @field_validator("Q", "R")
     @classmethod
@@ -95,30 +97,34 @@ class _FeedbackController(_Model):
 class LQRController(_FeedbackController):
     """LQR by Riccati on the design model's linearisation, u = K x."""
 
-    kind: Literal["lqr"] = "lqr"
+    kind: Literal["lqr"] = described("lqr", "controller type")
 
 
 class NOCController(_FeedbackController):
     """Nonlinear optimal controller: power-series HJB solution of the given order."""
 
-    kind: Literal["noc"] = "noc"
-    order: Annotated[int, Field(ge=1, le=15)] = 3
+    kind: Literal["noc"] = described("noc", "controller type")
+    order: Annotated[int, Field(ge=1, le=15)] = described(3, "order of the power-series solution (1 = LQR)")
 
 
 class OpenLoopController(_Model):
     """Open-loop force u(t) for friction identification experiments."""
 
-    kind: Literal["open_loop"] = "open_loop"
-    signal: Literal["constant", "step", "ramp", "sine"] = "constant"
-    amplitude: FiniteFloat = 0.0
-    t_start: NonNegFloat = Field(0.0, description="step/ramp start time (s)")
-    rate: FiniteFloat = Field(0.0, description="ramp rate (N/s)")
-    frequency_hz: NonNegFloat = 0.0
-    offset: FiniteFloat = 0.0
+    kind: Literal["open_loop"] = described("open_loop", "controller type")
+    signal: Literal["constant", "step", "ramp", "sine"] = described(
+        "constant", "u(t): constant (amplitude), step (amplitude from t_start), ramp (rate·(t − t_start)), "
+        "sine (amplitude·sin(2π f t))")
+    amplitude: FiniteFloat = described(0.0, "force of constant and step; amplitude of the sine", "N")
+    t_start: NonNegFloat = described(0.0, "start of the step or ramp", "s")
+    rate: FiniteFloat = described(0.0, "slope of the ramp", "N/s")
+    frequency_hz: NonNegFloat = described(0.0, "frequency of the sine", "Hz")
+    offset: FiniteFloat = described(0.0, "constant force added to every signal", "N")
 
 
 class NoController(_Model):
-    kind: Literal["none"] = "none"
+    """No controller: u = 0."""
+
+    kind: Literal["none"] = described("none", "controller type")
 
 
 ControllerConfig = Annotated[
@@ -130,23 +136,31 @@ ControllerConfig = Annotated[
 
 
 class NoCompensator(_Model):
-    kind: Literal["none"] = "none"
+    """No compensator."""
+
+    kind: Literal["none"] = described("none", "compensator type")
 
 
 class AADCompensator(_Model):
     """Adaptive anti-disturbance compensator (docs/physics.md § AAD compensator)."""
 
-    kind: Literal["aad"] = "aad"
-    source: Literal["observer", "oracle"] = Field("observer", description="where d comes from")
-    observer_bandwidth: PositiveFloat = Field(50.0, description="low-pass cutoff of the disturbance observer (rad/s)")
-    harmonics: Annotated[int, Field(ge=0, le=50)] = Field(3, description="number of frequencies; 0 = automatic")
-    power_threshold: Annotated[float, Field(gt=0, lt=1)] = Field(0.05, description="automatic: keep peaks above this fraction of the largest")
-    gamma: Any = Field(50.0, description="adaptation gain Γ: scalar or list (diagonal, 2 per frequency)")
-    id_t_final: PositiveFloat | None = Field(None, description="identification run length (s); default = simulation.t_final")
-    id_window: Annotated[list[NonNegFloat], Field(min_length=2, max_length=2)] | None = Field(
-        None, description="[t0, t1] of the identification window; default: last half of the run"
-    )
-    frequencies_hz: list[PositiveFloat] | None = Field(None, description="skip identification and use these")
+    kind: Literal["aad"] = described("aad", "compensator type")
+    source: Literal["observer", "oracle"] = described(
+        "observer", "where the disturbance d comes from: the disturbance observer, or the simulator (oracle)")
+    observer_bandwidth: PositiveFloat = described(50.0, "low-pass cutoff of the disturbance observer", "rad/s")
+    harmonics: Annotated[int, Field(ge=0, le=50)] = described(
+        3, "number of frequencies to identify; 0 = all peaks above power_threshold")
+    power_threshold: Annotated[float, Field(gt=0, lt=1)] = described(
+        0.05, "harmonics = 0: keep spectral peaks above this fraction of the largest peak's power")
+    gamma: Any = described(50.0, "adaptation gain Γ", shape="number ≥ 0, or a list ≥ 0 (the diagonal, 2 per "
+                           "frequency, +1 for the bias)")
+    id_t_final: PositiveFloat | None = described(
+        None, "length of the identification run (default: simulation.t_final)", "s")
+    id_window: Annotated[list[NonNegFloat], Field(min_length=2, max_length=2)] | None = described(
+        None, "part of the identification run whose spectrum is used (default: its last half)", "s",
+        shape="[t0, t1] window, 0 ≤ t0 < t1 ≤ id_t_final")
+    frequencies_hz: list[PositiveFloat] | None = described(
+        None, "skip the identification and use these frequencies", "Hz", shape="list of numbers > 0")
     bias: Literal["none", "estimate", "cancel"] = Field(
         "none",
         description="constant term in the regressor: none (sinusoids only, seed law); estimate (absorbs the DC "

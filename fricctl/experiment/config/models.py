@@ -7,25 +7,27 @@ from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from fricctl.experiment.config.base import FiniteFloat, PositiveFloat, _Model
+from fricctl.experiment.config.base import FiniteFloat, PositiveFloat, _Model, described
 from fricctl.experiment.config.control import CompensatorConfig, ControllerConfig, LQRController, NoCompensator
 from fricctl.experiment.config.plant import BlockPlant, CartPolePlant, PlantConfig
 
 
 class SimulationConfig(_Model):
-    t_final: PositiveFloat = 20.0
-    dt_save: PositiveFloat = Field(0.002, description="sampling of the stored time series (s)")
-    method: Literal["auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = Field(
-        "auto", description="scipy solve_ivp method; auto: LSODA for LuGre, DOP853 otherwise"
-    )
-    rtol: PositiveFloat = 1e-8
-    atol: PositiveFloat = 1e-10
-    max_step: PositiveFloat | None = None
-    max_events: Annotated[int, Field(ge=1)] = Field(20000, description="stick/slip switch budget")
-    max_wall_time: PositiveFloat = Field(120.0, description="wall-clock budget of one run (s)")
-    theta_bound: PositiveFloat = Field(1.5, description="|θ| above this ends the run as diverged (rad)")
-    position_bound: PositiveFloat = Field(50.0, description="|p| above this ends the run as diverged (m)")
-    max_samples: Annotated[int, Field(ge=10, le=10**12)] = Field(5_000_000, description="refuse runs that would store more samples")
+    """Horizon, solver and budgets of one run."""
+
+    t_final: PositiveFloat = described(20.0, "simulated horizon", "s")
+    dt_save: PositiveFloat = described(0.002, "sampling of the stored time series, ≤ t_final/2", "s")
+    method: Literal["auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = described(
+        "auto", "scipy solve_ivp method; auto: LSODA for LuGre, DOP853 otherwise")
+    rtol: PositiveFloat = described(1e-8, "relative tolerance of the solver")
+    atol: PositiveFloat = described(1e-10, "absolute tolerance of the solver (state units)")
+    max_step: PositiveFloat | None = described(None, "largest solver step (none: the solver's choice)", "s")
+    max_events: Annotated[int, Field(ge=1)] = described(20000, "stick/slip switch budget of one run")
+    max_wall_time: PositiveFloat = described(120.0, "wall-clock budget of one run", "s")
+    theta_bound: PositiveFloat = described(1.5, "|θ| above this ends the run as diverged", "rad")
+    position_bound: PositiveFloat = described(50.0, "|p| above this ends the run as diverged", "m")
+    max_samples: Annotated[int, Field(ge=10, le=10**12)] = described(
+        5_000_000, "refuse runs that would store more samples (t_final/dt_save)")
 
     @model_validator(mode="after")
     def _samples(self):
@@ -38,23 +40,29 @@ class SimulationConfig(_Model):
 
 
 class MetricsConfig(_Model):
-    p_ref: FiniteFloat = 0.0
-    tail_fraction: Annotated[float, Field(gt=0, le=1)] = Field(0.25, description="'last part' of the horizon")
-    ball_theta: PositiveFloat = Field(0.2, description="stabilised: |θ| in the tail below this (rad); a bounded limit cycle counts")
-    ball_p: PositiveFloat = Field(1.0, description="stabilised: |p − p_ref| in the tail below this (m)")
-    converged_tol: PositiveFloat = Field(0.01, description="converged: tail |θ| (rad) and |p − p_ref| (m) below this")
+    """How a run is measured (docs/physics.md § Metrics)."""
+
+    p_ref: FiniteFloat = described(0.0, "position reference of the error metrics", "m")
+    tail_fraction: Annotated[float, Field(gt=0, le=1)] = described(
+        0.25, "the 'tail': this last fraction of the horizon, where limit cycles and steady state are measured")
+    ball_theta: PositiveFloat = described(
+        0.2, "stabilised: |θ| stays below this in the tail (a bounded limit cycle counts)", "rad")
+    ball_p: PositiveFloat = described(1.0, "stabilised: |p − p_ref| stays below this in the tail", "m")
+    converged_tol: PositiveFloat = described(
+        0.01, "converged: tail |θ| (rad) and |p − p_ref| (m) below this", "rad, m")
 
 
 class Config(_Model):
     """One experiment."""
 
-    name: str = "experiment"
-    description: str = ""
-    plant: PlantConfig = CartPolePlant()
-    controller: ControllerConfig = LQRController()
-    compensator: CompensatorConfig = NoCompensator()
-    simulation: SimulationConfig = SimulationConfig()
-    metrics: MetricsConfig = MetricsConfig()
+    name: str = described("experiment", "name of the run: the default result file results/<name>.h5 "
+                          "(default: the config file's stem)")
+    description: str = described("", "free text, stored with the result")
+    plant: PlantConfig = described(CartPolePlant(), "the plant and its friction, by kind (cartpole, block)")
+    controller: ControllerConfig = described(LQRController(), "the controller, by kind (lqr, noc, open_loop, none)")
+    compensator: CompensatorConfig = described(NoCompensator(), "an added compensator, by kind (none, aad)")
+    simulation: SimulationConfig = described(SimulationConfig(), "horizon, solver and budgets")
+    metrics: MetricsConfig = described(MetricsConfig(), "how the run is measured")
 
     @field_validator("name")
     @classmethod

@@ -14,7 +14,7 @@ from typing import Annotated, Literal, Union
 from pydantic import Field, field_validator, model_validator
 
 import fricctl.physics.friction as fr
-from fricctl.experiment.config.base import FiniteFloat, NonNegFloat, PositiveFloat, _Model
+from fricctl.experiment.config.base import FiniteFloat, NonNegFloat, PositiveFloat, _Model, described
 from fricctl.physics.plant import QUANSER_ROD_LENGTH, BlockParams, CartPoleParams, rod_inertia
 
 _SM, _FR, _CP, _BL = fr.Smoothing, fr.FrictionParams, CartPoleParams, BlockParams  # where the defaults live
@@ -29,10 +29,12 @@ def _build(dc, section, **given):
 class SmoothingConfig(_Model):
     """Smooth approximations of sign and |·| (docs/physics.md § Smooth approximations)."""
 
-    sign: Literal["exact", "sigmoid", "dirac"] = _SM.sign
-    a: PositiveFloat = Field(_SM.a, description="sigmoid: tanh(a v/2), sharper as a→∞; dirac: erf(v/a), sharper as a→0")
-    abs: Literal["exact", "sqrt"] = _SM.abs
-    eps: PositiveFloat = Field(_SM.eps, description="|v| ≈ sqrt(v² + eps) (m²/s²)")
+    sign: Literal["exact", "sigmoid", "dirac"] = described(
+        _SM.sign, "approximation of sign(v): exact, sigmoid tanh(a v/2) or dirac erf(v/a)")
+    a: PositiveFloat = described(_SM.a, "sharpness of the sign approximation: sigmoid tanh(a v/2), exact as a → ∞; "
+                                 "dirac erf(v/a), exact as a → 0", "s/m (sigmoid), m/s (dirac)")
+    abs: Literal["exact", "sqrt"] = described(_SM.abs, "approximation of |v|: exact or sqrt(v² + eps)")
+    eps: PositiveFloat = described(_SM.eps, "|v| ≈ sqrt(v² + eps), exact as eps → 0", "m²/s²")
 
     def to_smoothing(self) -> fr.Smoothing:
         return _build(fr.Smoothing, self)
@@ -41,17 +43,16 @@ class SmoothingConfig(_Model):
 class FrictionConfig(_Model):
     """Friction of the track on the cart (Table 1 defaults)."""
 
-    model: Literal["none", "viscous", "coulomb", "davinci", "exponential", "stribeck", "lugre"] = _FR.model
-    F_c: NonNegFloat = _FR.F_c
-    F_s: NonNegFloat = _FR.F_s
-    v_s: PositiveFloat = _FR.v_s
-    F_v: NonNegFloat = Field(_FR.F_v, description="viscous coefficient, = sigma2 of LuGre (N s/m)")
-    sigma0: PositiveFloat = _FR.sigma0
-    sigma1: NonNegFloat = _FR.sigma1
-    smooth_plant: SmoothingConfig | None = Field(
-        None,
-        description="smooth the TRUTH model too (normally the plant keeps the hard nonlinearity)",
-    )
+    model: Literal["none", "viscous", "coulomb", "davinci", "exponential", "stribeck", "lugre"] = described(
+        _FR.model, "friction model of the plant (docs/physics.md § Friction); davinci = coulomb, stribeck = exponential")
+    F_c: NonNegFloat = described(_FR.F_c, "Coulomb (sliding) friction level", "N")
+    F_s: NonNegFloat = described(_FR.F_s, "static (break-away) friction level, ≥ F_c (exponential, LuGre)", "N")
+    v_s: PositiveFloat = described(_FR.v_s, "Stribeck velocity: L(v) = F_c + (F_s − F_c) exp(−(v/v_s)²)", "m/s")
+    F_v: NonNegFloat = described(_FR.F_v, "viscous coefficient (σ2 of LuGre)", "N s/m")
+    sigma0: PositiveFloat = described(_FR.sigma0, "LuGre bristle stiffness σ0", "N/m")
+    sigma1: NonNegFloat = described(_FR.sigma1, "LuGre bristle damping σ1", "N s/m")
+    smooth_plant: SmoothingConfig | None = described(
+        None, "smooth the plant's (truth) friction too; by default the plant keeps the hard nonlinearity")
 
     @field_validator("model")
     @classmethod
@@ -75,25 +76,29 @@ class FrictionConfig(_Model):
 
 
 class CartPoleInitial(_Model):
-    p: FiniteFloat = 0.0
-    theta: FiniteFloat = 0.2325
-    v: FiniteFloat = 0.0
-    omega: FiniteFloat = 0.0
-    z: FiniteFloat = 0.0
+    """Initial state of the cart-pole."""
+
+    p: FiniteFloat = described(0.0, "cart position", "m")
+    theta: FiniteFloat = described(0.2325, "pole angle from upright, below simulation.theta_bound", "rad")
+    v: FiniteFloat = described(0.0, "cart velocity", "m/s")
+    omega: FiniteFloat = described(0.0, "pole angular velocity", "rad/s")
+    z: FiniteFloat = described(0.0, "LuGre bristle deflection", "m")
 
 
 class CartPolePlant(_Model):
     """Cart with inverted pendulum (docs/physics.md § Plant); defaults: Quanser IP02 + long pendulum."""
 
-    kind: Literal["cartpole"] = "cartpole"
-    M: PositiveFloat = _CP.M
-    m: PositiveFloat = _CP.m
-    l: PositiveFloat = _CP.l
-    J: NonNegFloat | None = Field(None, description=f"pole inertia about its CoM; default m·{QUANSER_ROD_LENGTH:g}²/12")
-    g: PositiveFloat = _CP.g
-    b_p: NonNegFloat = _CP.b_p
-    friction: FrictionConfig = FrictionConfig()
-    initial: CartPoleInitial = CartPoleInitial()
+    kind: Literal["cartpole"] = described("cartpole", "plant type: cartpole (cart with inverted pendulum)")
+    M: PositiveFloat = described(_CP.M, "cart mass", "kg")
+    m: PositiveFloat = described(_CP.m, "pole mass", "kg")
+    l: PositiveFloat = described(_CP.l, "distance from the pivot to the pole's centre of mass", "m")
+    J: NonNegFloat | None = described(
+        None, f"pole inertia about its centre of mass; default that of a rod of length {QUANSER_ROD_LENGTH:g} m, "
+        f"m·{QUANSER_ROD_LENGTH:g}²/12", "kg m²")
+    g: PositiveFloat = described(_CP.g, "gravitational acceleration", "m/s²")
+    b_p: NonNegFloat = described(_CP.b_p, "viscous damping at the pivot", "N m s/rad")
+    friction: FrictionConfig = described(FrictionConfig(), "friction of the track on the cart")
+    initial: CartPoleInitial = described(CartPoleInitial(), "initial state")
 
     def to_params(self) -> CartPoleParams:
         J = rod_inertia(self.m) if self.J is None else self.J
@@ -101,21 +106,23 @@ class CartPolePlant(_Model):
 
 
 class BlockInitial(_Model):
-    x: FiniteFloat = 0.0
-    v: FiniteFloat = 0.0
-    z: FiniteFloat = 0.0
+    """Initial state of the block."""
+
+    x: FiniteFloat = described(0.0, "block position", "m")
+    v: FiniteFloat = described(0.0, "block velocity", "m/s")
+    z: FiniteFloat = described(0.0, "LuGre bristle deflection", "m")
 
 
 class BlockPlant(_Model):
     """1-DOF mass on a track, optional spring whose far end moves at ``spring_velocity``."""
 
-    kind: Literal["block"] = "block"
-    mass: PositiveFloat = _BL.mass
-    spring_k: NonNegFloat = _BL.spring_k
-    spring_velocity: FiniteFloat = _BL.spring_velocity
-    spring_x0: FiniteFloat = _BL.spring_x0
-    friction: FrictionConfig = FrictionConfig()
-    initial: BlockInitial = BlockInitial()
+    kind: Literal["block"] = described("block", "plant type: block (1-DOF mass on a track)")
+    mass: PositiveFloat = described(_BL.mass, "block mass", "kg")
+    spring_k: NonNegFloat = described(_BL.spring_k, "spring stiffness (0: no spring)", "N/m")
+    spring_velocity: FiniteFloat = described(_BL.spring_velocity, "velocity of the spring's far end", "m/s")
+    spring_x0: FiniteFloat = described(_BL.spring_x0, "position of the spring's far end at t = 0", "m")
+    friction: FrictionConfig = described(FrictionConfig(), "friction of the track on the block")
+    initial: BlockInitial = described(BlockInitial(), "initial state")
 
     def to_params(self) -> BlockParams:
         return _build(BlockParams, self)
