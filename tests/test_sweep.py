@@ -372,3 +372,32 @@ def test_validate_sweep_file_errors_name_the_line(tmp_path, text, expect):
     res = invoke("validate", tmp_path / "s.yaml")
     assert res.rc == 2 and expect in res.err, res.err
     assert len(res.err.strip().splitlines()) == 1
+
+
+def test_dry_run_prints_size_engine_and_estimate_and_runs_nothing(tmp_path):
+    from conftest import invoke
+
+    out = tmp_path / "d.h5"
+    res = invoke("sweep", "configs/sweeps/robust_mass.yaml", "--dry-run", "-o", out)
+    assert res.rc == 0, res.err
+    lines = res.out.strip().splitlines()
+    assert lines[0].startswith("sweep robust_mass: 100 points (5 plant.M × 5 plant.m × 2 controller.kind × 2 "
+                               "compensator.kind)")
+    assert "50 batched with" in lines[1] and "50 one by one (scipy)" in lines[1]  # AAD points are not batchable
+    assert "expected time ≈" in lines[2] and "nothing was run" in lines[2]
+    assert not list(tmp_path.iterdir())
+    res = invoke("sweep", "configs/sweeps/robust_mass.yaml", "--dry-run", "--engine", "scipy", "-o", out)
+    assert "100 one by one (scipy)" in res.out
+
+
+def test_grid_sweep_ends_with_a_summary_table(tmp_path):
+    from conftest import invoke
+
+    res = invoke("sweep", "configs/paper/fig1_lqr.yaml", "--axis", "plant.initial.theta=[0.1,0.3]",
+                 "--axis", "controller.kind=[lqr,noc]", "--set", "simulation.t_final=1", "-o", tmp_path / "g.h5")
+    assert res.rc == 0, res.err
+    table = res.out.split("success 4\n", 1)[1].splitlines()
+    assert table[0].startswith("points") and "stabilised" in table[0]
+    assert "∫u² dt [N² s]" in table[0] and "limit cycle p [m]" in table[0]
+    assert table[2].startswith("controller LQR") and " 2/2 " in table[2]
+    assert table[3].startswith("controller NOC")

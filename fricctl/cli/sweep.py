@@ -33,6 +33,8 @@ def sweep(
     doa: Optional[str] = typer.Option(None, "--doa", help="study: THETA_AXIS[,OMEGA_AXIS] — domain of attraction"),
     max_points: Optional[int] = typer.Option(None, "--max-points", help="refuse grids larger than this (default 200000)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar; print only the output path"),
+    dry_run: bool = typer.Option(False, "--dry-run", help="resolve and check every point, print the grid size, the "
+                                 "engine and a time estimate; run nothing"),
 ):
     """Run a parameter sweep / robustness grid / domain-of-attraction map (resumable)."""
     from fricctl.sim.status import Status
@@ -59,6 +61,10 @@ def sweep(
         raise UserError("--max-points must be at least 1")
     sw = load_sweep(config, axes_cli=axis, zip_cli=zip_, set_cli=set_, study_cli=study, max_points=max_points)
     out = output or Path("results") / f"{sw.name}.h5"
+    if dry_run:
+        for line in dry_run_lines(sw, engine, out):
+            typer.echo(line)
+        return
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,
                         save_trajectories=save_trajectories, traj_samples=traj_samples, engine=engine, rtol=rtol,
                         atol=atol, step=step, progress=not quiet)
@@ -78,4 +84,80 @@ def sweep(
         return
     for line in summary_lines(outcome):
         typer.echo(line)
+    if (sw.study or {}).get("kind") in (None, "grid") and out.exists():
+        table = grid_summary_table(out)
+        if table:
+            typer.echo(table)
     typer.echo(f"written {out}" + ("" if outcome.complete else " (incomplete: rerun the same command to finish)"))
+
+
+def dry_run_lines(sw, engine: str | None, out: Path) -> list:
+    """What ``--dry-run`` prints: grid shape and size, the engine of the points, a rough time estimate."""
+    import math
+
+    from fricctl.cli.reproduce import _fmt_s, _sweep_estimate
+    from fricctl.errors import NotBatchable
+    from fricctl.sim.batch import batch_key
+    from fricctl.sweep import resolve
+    from fricctl.sweep.worker import engine_choice
+
+    eng = engine_choice(engine or sw.batch.get("engine"), "--engine" if engine else "batch.engine")
+    grid = resolve(sw)  # every point validated, as the real run does first
+    batched = 0
+    if eng != "scipy":
+        for cfg in grid.configs:
+            try:
+                batch_key(cfg)
+                batched += 1
+            except NotBatchable:
+                pass
+    if eng in ("auto", "numba"):
+        try:
+            import numba  # noqa: F401
+            integrator = "numba (compiled Dormand–Prince)"
+        except ImportError:
+            integrator = "numpy (RK4)" if eng == "auto" else "numba (not installed: the run will fail)"
+    else:
+        integrator = {"numpy": "numpy (RK4)", "scipy": "scipy (one run per point)"}[eng]
+    shape = " × ".join(f"{len(d[0])} {'+'.join(a.name for a in d)}" for d in sw.dims) or "1"
+    single = grid.n - batched
+    how = (f"{batched} batched with {integrator}" if batched else "") + \
+        (f"{', ' if batched else ''}{single} one by one (scipy)" if single else "")
+    est = _sweep_estimate(sw, math.prod(sw.shape) if sw.shape else 1)
+    return [f"sweep {sw.name}: {grid.n} points ({shape}), study {(sw.study or {}).get('kind', 'none')}",
+            f"engine: {eng}: {how}",
+            f"expected time ≈ {_fmt_s(est)} in one process (rough); output {out}; nothing was run (--dry-run)"]
+
+
+#: Metrics of the end-of-sweep table of a plain grid (headers from the metric registry).
+GRID_SUMMARY = ("ise_position", "control_energy", "lc_amplitude")
+
+
+def grid_summary_table(path: Path) -> str:
+    """A short table of a finished plain grid: one row per combination of its non-numeric axes, with the
+    stabilised count and the range (min … max) of the main metrics over the numeric axes."""
+    import h5py
+
+    from fricctl.analysis import registry
+    from fricctl.report.tables import text_table
+    from fricctl.sweep import load_table
+
+    df = load_table(path)
+    with h5py.File(path, "r") as f:
+        axes = [a.decode() if isinstance(a, bytes) else str(a) for a in f.attrs.get("axis_names", [])]
+    axes = [a for a in axes if a in df.columns]
+    if not axes or "status" not in df.columns:
+        return ""
+    cats = [a for a in axes if not registry.is_numeric_column(df[a]) and df[a].nunique() > 1]
+    metrics = [m for m in GRID_SUMMARY if m in df.columns]
+    groups = list(df.groupby(cats)) if cats else [((), df)]
+    rows = []
+    for key, sub in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        stab = int(sub["stabilized"].astype(bool).sum()) if "stabilized" in sub else 0
+        cells = [registry.series_label(cats, key) or "all points", f"{stab}/{len(sub)}"]
+        for m in metrics:
+            v = sub[m].astype(float)
+            cells.append(f"{v.min():.3g} … {v.max():.3g}" if v.notna().any() else "–")
+        rows.append(cells)
+    return text_table(["points", "stabilised"] + [registry.label(m) for m in metrics], rows, max_width=40)
