@@ -233,3 +233,30 @@ def test_version(capsys):
 
     code, so, _ = run_cli(["--version"], capsys)
     assert code == 0 and so.strip() == f"fricctl {__version__}"
+
+
+@pytest.mark.parametrize("text, warning", [
+    ("controller:\n  design: {model: viscous, smoothing: {sign: sigmoid}}\n",
+     "controller.design.smoothing: has no effect with design model viscous"),
+    ("plant: {friction: {model: none}}\ncontroller:\n  design: {model: augmented}\n",
+     "controller.design.model: augmented with friction model none is the nominal design"),
+    ("plant: {friction: {model: coulomb, sigma0: 5}}\n", "plant.friction.sigma0: has no effect with friction model coulomb"),
+    ("plant: {friction: {model: lugre}}\ncontroller:\n  design: {model: augmented, smoothing: {abs: sqrt, a: 5}}\n",
+     "controller.design.smoothing.a: has no effect on the augmented lugre design"),
+    ("compensator: {kind: aad, frequencies_hz: [1.0], harmonics: 2}\n",
+     "compensator.harmonics: has no effect: frequencies_hz skips the identification"),
+])
+def test_options_that_change_nothing_warn_and_strict_refuses_them(tmp_path, capsys, text, warning):
+    p = write(tmp_path, text)
+    code, so, se = run_cli(["validate", p], capsys)
+    assert code == 0 and f"fricctl: warning: {p}: {warning}" in se, se
+    code, so, se = run_cli(["validate", p, "--strict"], capsys)
+    assert code == 2 and se.startswith(f"fricctl: error: {p}: {warning}") and len(se.strip().splitlines()) == 1
+    code, so, se = run_cli(["run", p, "--strict", "-o", tmp_path / "r.h5"], capsys)
+    assert code == 2 and not (tmp_path / "r.h5").exists()
+
+
+def test_shipped_configs_change_nothing_silently(capsys):
+    for cfg in ALL_CONFIGS:
+        code, _, se = run_cli(["validate", "--strict", cfg], capsys)
+        assert code == 0 and "warning" not in se, (cfg, se)

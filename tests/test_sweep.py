@@ -401,3 +401,15 @@ def test_grid_sweep_ends_with_a_summary_table(tmp_path):
     assert "∫u² dt [N² s]" in table[0] and "limit cycle p [m]" in table[0]
     assert table[2].startswith("controller LQR") and " 2/2 " in table[2]
     assert table[3].startswith("controller NOC")
+
+
+def test_sweep_options_that_change_nothing_warn_and_strict_refuses(tmp_path):
+    from conftest import invoke
+
+    p = tmp_path / "s.yaml"
+    p.write_text("name: s\nbase_config:\n  controller: {design: {model: viscous}}\n"
+                 "axes:\n  controller.design.smoothing.a: [1, 10]\n")
+    res = invoke("sweep", p, "--dry-run", "-o", tmp_path / "s.h5")
+    assert res.rc == 0 and "warning" in res.err and "controller.design.smoothing: has no effect" in res.err
+    res = invoke("validate", p, "--strict")
+    assert res.rc == 2 and "[--strict" in res.err

@@ -75,13 +75,15 @@ def run(
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="result file (default results/<name>.h5)"),
     set_: List[str] = typer.Option([], "--set", help="override a field: dotted.key=value (repeatable)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
+    strict: bool = typer.Option(False, "--strict", help="treat warnings (options that change nothing) as errors"),
 ):
     """Run one experiment and write an HDF5 result."""
+    from fricctl.cli.validate import warn
     from fricctl.experiment.config import load_config
     from fricctl.experiment.run import run_experiment
     from fricctl.io.store import write_run
 
-    cfg, _ = load_config(config, set_)
+    cfg, _ = load_config(config, set_, strict=strict, warn=warn)
     out = output or Path("results") / f"{cfg.name}.h5"
     check_output(out, config)
     try:

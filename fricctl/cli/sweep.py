@@ -33,6 +33,7 @@ def sweep(
     doa: Optional[str] = typer.Option(None, "--doa", help="study: THETA_AXIS[,OMEGA_AXIS] — domain of attraction"),
     max_points: Optional[int] = typer.Option(None, "--max-points", help="refuse grids larger than this (default 200000)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar; print only the output path"),
+    strict: bool = typer.Option(False, "--strict", help="treat warnings (options that change nothing) as errors"),
     dry_run: bool = typer.Option(False, "--dry-run", help="resolve and check every point, print the grid size, the "
                                  "engine and a time estimate; run nothing"),
 ):
@@ -60,6 +61,9 @@ def sweep(
     if max_points is not None and max_points < 1:
         raise UserError("--max-points must be at least 1")
     sw = load_sweep(config, axes_cli=axis, zip_cli=zip_, set_cli=set_, study_cli=study, max_points=max_points)
+    from fricctl.cli.validate import check_sweep_options
+
+    check_sweep_options(sw, strict)
     out = output or Path("results") / f"{sw.name}.h5"
     if dry_run:
         for line in dry_run_lines(sw, engine, out):

@@ -18,7 +18,23 @@ def is_sweep_file(data: dict) -> bool:
     return isinstance(data, dict) and bool({"axes", "base", "base_config"} & set(data))
 
 
-def check_sweep(path: Path, set_: list) -> str:
+def warn(line: str) -> None:
+    """One warning line on stderr."""
+    typer.echo(f"fricctl: warning: {line}", err=True)
+
+
+def check_sweep_options(sw, strict: bool) -> None:
+    """Warn about options of a sweep's base (with the first value of every axis) that change nothing."""
+    from fricctl.experiment.config import set_dotted, validate
+    from fricctl.experiment.config.loading import check_ineffective
+
+    data = sw.base
+    for ax in sw.axes:
+        data = _linked(set_dotted(data, ax.name, ax.values[0]), sw.link, ax.name, ax.values[0])
+    check_ineffective(validate(data, sw.source), data, sw.source, strict, warn)
+
+
+def check_sweep(path: Path, set_: list, strict: bool = False) -> str:
     """Validate a sweep file: its keys, axes and study, each axis value on the base (errors name the
     axis's line), then every point of grids up to :data:`FULL_CHECK_POINTS`; the one-line summary."""
     from fricctl.experiment.config import read_yaml, set_dotted, validate
@@ -26,6 +42,7 @@ def check_sweep(path: Path, set_: list) -> str:
     from fricctl.sweep.spec import locator
 
     sw = load_sweep(path, set_cli=set_)
+    check_sweep_options(sw, strict)
     at = locator(str(path), read_yaml(path)[1])
     for dim in sw.dims:  # one dimension (an axis or a zip group) at a time, the others at the base value
         for j in range(len(dim[0])):
@@ -66,7 +83,7 @@ def validate(
 
     data, _ = read_yaml(config)
     if is_sweep_file(data):
-        typer.echo(check_sweep(config, set_))
+        typer.echo(check_sweep(config, set_, strict))
         return
-    cfg, _ = load_config(config, set_)
+    cfg, _ = load_config(config, set_, strict=strict, warn=warn)
     typer.echo(f"{config}: ok ({cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {cfg.controller.kind})")

@@ -213,8 +213,13 @@ def _check_design(cfg: Config, source: str) -> None:
             )
 
 
-def load_config(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, dict]:
-    """Load, override (``--set``) and validate a YAML config. Returns (config, raw mapping)."""
+def load_config(path: str | Path, overrides: list[str] | None = None, strict: bool = False,
+                warn=None) -> tuple[Config, dict]:
+    """Load, override (``--set``) and validate a YAML config. Returns (config, raw mapping).
+
+    Options that change nothing (:func:`~fricctl.experiment.config.noop.ineffective_options`) go to
+    ``warn`` (one line each, ``file: field: why``); with ``strict`` the first is a ConfigError.
+    """
     data, text = read_yaml(path)
     for expr in overrides or []:
         try:
@@ -227,7 +232,23 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> tuple[C
         text = None  # line numbers refer to the file, not the overridden mapping
     if "name" not in data:
         data = {**data, "name": Path(path).stem}
-    return validate(data, str(path), text), data
+    cfg = validate(data, str(path), text)
+    check_ineffective(cfg, data, str(path), strict, warn)
+    return cfg, data
+
+
+def check_ineffective(cfg: Config, raw: dict, source: str, strict: bool = False, warn=None) -> list[str]:
+    """Warn (``warn(line)``) about the options of ``raw`` that change nothing; ``strict``: raise on the first."""
+    from fricctl.experiment.config.noop import ineffective_options
+
+    found = [f"{source}: {w}" for w in ineffective_options(cfg, raw)]
+    if found and strict:
+        more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
+        raise ConfigError(f"{found[0]}{more} [--strict: options that change nothing are errors]")
+    for w in found:
+        if warn is not None:
+            warn(w)
+    return found
 
 
 def resolved_yaml(cfg: Config) -> str:

@@ -1,0 +1,88 @@
+"""Options that change nothing: fields a config gives explicitly whose value cannot affect the run.
+
+A valid config may still hold a setting the chosen models ignore (smoothing under a viscous design
+model, an augmented design on a plant without friction, LuGre parameters for Coulomb friction, …).
+:func:`ineffective_options` names each one; the CLI prints them as warnings, and ``--strict``
+makes them errors.
+"""
+
+from __future__ import annotations
+
+from fricctl.experiment.config.models import Config
+
+__all__ = ["ineffective_options", "USED_FRICTION_FIELDS"]
+
+#: Friction fields each model reads (docs/physics.md § Friction); the others change nothing.
+USED_FRICTION_FIELDS = {
+    "none": set(),
+    "viscous": {"F_v"},
+    "coulomb": {"F_c", "F_v", "smooth_plant"},
+    "exponential": {"F_c", "F_s", "v_s", "F_v", "smooth_plant"},
+    "lugre": {"F_c", "F_s", "v_s", "F_v", "sigma0", "sigma1", "smooth_plant"},
+}
+#: Smoothing fields each friction model's force uses: the sign (memoryless models), |v| (LuGre).
+_USED_SMOOTHING = {"coulomb": {"sign", "a"}, "exponential": {"sign", "a"}, "lugre": {"abs", "eps"}}
+
+
+def _given(raw, *path) -> bool:
+    cur = raw
+    for k in path:
+        if not isinstance(cur, dict) or k not in cur:
+            return False
+        cur = cur[k]
+    return True
+
+
+def _keys(raw, *path) -> list:
+    cur = raw
+    for k in path:
+        cur = cur.get(k) if isinstance(cur, dict) else None
+    return list(cur) if isinstance(cur, dict) else []
+
+
+def ineffective_options(cfg: Config, raw: dict) -> list[str]:
+    """``field: why it changes nothing`` for every explicitly given field ``raw`` holds that ``cfg`` ignores."""
+    out = []
+    fr = cfg.plant.friction
+    model = fr.model
+    for k in _keys(raw, "plant", "friction"):
+        if k != "model" and k not in USED_FRICTION_FIELDS.get(model, set()):
+            out.append(f"plant.friction.{k}: has no effect with friction model {model}")
+    if fr.smooth_plant is not None and model in _USED_SMOOTHING:
+        for k in _keys(raw, "plant", "friction", "smooth_plant"):
+            if k not in _USED_SMOOTHING[model]:
+                out.append(f"plant.friction.smooth_plant.{k}: has no effect on {model} friction "
+                           f"(it uses only {', '.join(sorted(_USED_SMOOTHING[model]))})")
+    c = cfg.controller
+    if c.kind in ("lqr", "noc") and cfg.plant.kind == "cartpole":
+        d = c.design
+        if d.model != "augmented":
+            for k in ("smoothing", "z_source", "observer_gain"):
+                if _given(raw, "controller", "design", k):
+                    out.append(f"controller.design.{k}: has no effect with design model {d.model} "
+                               "(only an augmented design model is smoothed or has z)")
+        else:
+            if model in ("none", "viscous"):
+                same = "nominal" if model == "none" else "viscous"
+                out.append(f"controller.design.model: augmented with friction model {model} is the {same} design "
+                           "(there is nothing to smooth)")
+            used = _USED_SMOOTHING.get(model, set())
+            for k in _keys(raw, "controller", "design", "smoothing"):
+                if used and k not in used:
+                    out.append(f"controller.design.smoothing.{k}: has no effect on the augmented {model} design "
+                               f"(it uses only {', '.join(sorted(used))})")
+            if model != "lugre":
+                for k in ("z_source", "observer_gain"):
+                    if _given(raw, "controller", "design", k):
+                        out.append(f"controller.design.{k}: has no effect: only an augmented LuGre design has z")
+        if _given(raw, "controller", "q_z") and not (d.model == "augmented" and model == "lugre"):
+            out.append("controller.q_z: has no effect: only an augmented LuGre design has z")
+    comp = cfg.compensator
+    if comp.kind == "aad":
+        if comp.frequencies_hz is not None:
+            for k in ("harmonics", "power_threshold", "id_t_final", "id_window"):
+                if _given(raw, "compensator", k):
+                    out.append(f"compensator.{k}: has no effect: frequencies_hz skips the identification")
+        elif comp.harmonics > 0 and _given(raw, "compensator", "power_threshold"):
+            out.append("compensator.power_threshold: has no effect unless harmonics = 0 (automatic)")
+    return out
