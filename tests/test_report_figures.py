@@ -128,7 +128,7 @@ def test_block_plant_run_is_drawn(block_run, tmp_path, drawn):
 
 def _long_run_with_transient(path, name="fig7_long"):
     """60 s, a 90 N transient in the first 0.6 s, then a small limit cycle (like fig7)."""
-    t = np.linspace(0.0, 60.0, 30001)
+    t = np.linspace(0.0, 60.0, 6001)
     decay = np.exp(-8 * t)
     u = 90 * decay * np.cos(30 * t) + 0.5 * np.sin(2 * t)
     th = 0.25 * decay * np.cos(30 * t) + 1e-4 * np.sin(2 * t)
