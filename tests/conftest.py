@@ -66,7 +66,9 @@ _TOOL_CACHES = ("__pycache__", ".pytest_cache", ".hypothesis", ".egg-info", ".be
 
 
 def _checkout_status(root) -> set | None:
-    """Paths of ``git status --porcelain --ignored`` (untracked and ignored included), None outside git."""
+    """New paths of ``git status --porcelain --ignored`` (untracked ``??`` and ignored ``!!``), None outside git.
+
+    Modified tracked files are left out: a developer may edit while the suite runs."""
     import subprocess
 
     try:
@@ -74,7 +76,7 @@ def _checkout_status(root) -> set | None:
                              capture_output=True, text=True, timeout=60, check=True).stdout
     except (OSError, subprocess.SubprocessError):
         return None
-    return {ln[3:] for ln in out.splitlines() if not any(c in ln for c in _TOOL_CACHES)}
+    return {ln[3:] for ln in out.splitlines() if ln[:2] in ("??", "!!") and not any(c in ln for c in _TOOL_CACHES)}
 
 
 def _checkout_root():

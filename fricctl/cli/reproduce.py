@@ -99,8 +99,14 @@ def reproduce(
     quick: bool = typer.Option(False, "--quick", help="short horizons and coarse sweep grids (a few minutes)"),
     configs: Path = typer.Option(None, "--configs", help="configs folder (default ./configs, else the package's)"),
     only: str = typer.Option(None, "--only", help="run only configs whose result name matches this regex"),
+    style: str = typer.Option("notebook", "--style", help="figure style of the report: notebook or paper"),
+    figsize: str = typer.Option(None, "--figsize", help="figure width in inches, W or WxH"),
+    format_: str = typer.Option("svg", "--format", help="file per figure besides the PNG: svg, pdf or png"),
 ):
     """Run the configs that mirror the seed's experiments, then write the report."""
+    from fricctl.report.figures.base import FigureStyle
+
+    fig_style = FigureStyle.from_options(style, figsize, format_)
     from fricctl.experiment.config import ConfigError, load_config
     from fricctl.experiment.run import run_experiment
     from fricctl.io.store import write_run
@@ -226,7 +232,7 @@ def reproduce(
     inputs = [d for d in (runs_dir, sweeps_dir) if d.is_dir()]
     typer.echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
     build_report(inputs, out, title="fricctl reproduce: the seed's experiments" + (" (quick)" if quick else ""),
-                 notes=notes, failures=failures, strict=False, echo=typer.echo, claims=True)
+                 notes=notes, failures=failures, strict=False, echo=typer.echo, claims=True, style=fig_style)
     if failures:
         typer.echo(f"{len(failures)} config(s) failed; see 'Configs that failed' in {out / 'report.md'}")
 

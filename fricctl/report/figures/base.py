@@ -66,6 +66,24 @@ class FigureStyle:
             if v is not None and not (0.5 <= v <= 50):
                 raise ValueError(f"figure size {v:g} in: expected 0.5 to 50 inches")
 
+    @classmethod
+    def from_options(cls, style: str = "notebook", figsize: str | None = None, fmt: str = "svg") -> "FigureStyle":
+        """From the CLI's ``--style``, ``--figsize W[xH]`` and ``--format``; a bad value is a one-line UserError."""
+        from fricctl.errors import UserError
+
+        width = height = None
+        if figsize:
+            w, _, h = figsize.lower().replace(",", "x").partition("x")
+            try:
+                width, height = float(w), (float(h) if h else None)
+            except ValueError:
+                raise UserError(f"--figsize {figsize}: expected W or WxH in inches (e.g. 3.5 or 7x4)") from None
+        try:
+            return cls(style=style, width=width, max_height=height, format=fmt)
+        except ValueError as exc:
+            option = "--style" if "style" in str(exc) else "--format" if "format" in str(exc) else "--figsize"
+            raise UserError(f"{option}: {exc}") from None
+
     def size(self, w: float, h: float) -> tuple[float, float]:
         """A figure's size (inches) under this style: the default ``(w, h)`` scaled, aspect kept."""
         k = self.width / w if self.width else STYLES[self.style][2]
