@@ -10,6 +10,8 @@ import pytest
 from fricctl.cli import main
 
 CONFIGS = sorted(p for p in Path("configs").rglob("*.yaml") if "sweeps" not in p.parts)
+#: every file under configs/, sweep files included: each must pass `fricctl validate`
+ALL_CONFIGS = sorted(Path("configs").rglob("*.yaml"))
 
 
 def _golden_module():
@@ -67,10 +69,15 @@ def test_run_writes_complete_result(tmp_path, capsys):
     assert not list(out.parent.glob("*.tmp-*"))
 
 
-@pytest.mark.parametrize("cfg", CONFIGS, ids=lambda p: str(p))
+@pytest.mark.parametrize("cfg", ALL_CONFIGS, ids=lambda p: str(p))
 def test_every_shipped_config_validates(cfg, capsys):
     code, so, se = run_cli(["validate", cfg], capsys)
     assert code == 0, se
+    assert so.strip().startswith(f"{cfg}: ok")
+
+
+def test_every_shipped_sweep_is_among_the_validated():
+    assert any("sweeps" in p.parts for p in ALL_CONFIGS)
 
 
 def test_schema_is_json(capsys):
@@ -206,3 +213,50 @@ def test_duplicate_key_is_refused_with_line(tmp_path, capsys):
     code, _, se = run_cli(["validate", p], capsys)
     assert code == 2 and f"{p}:3" in se and "duplicate key 'controller'" in se and "line 1" in se
     assert se.count("\n") == 1
+
+
+@pytest.mark.parametrize("text, expect", [
+    ("plant: {frictoin: {model: lugre}}\n", "plant.frictoin: unknown key (did you mean 'friction'?)"),
+    ("compensator: {kind: aad, harmonic: 3}\n", "compensator.harmonic: unknown key (did you mean 'harmonics'?)"),
+    ("simulaton: {t_final: 1}\n", "simulaton: unknown key (did you mean 'simulation'?)"),
+    ("controller: {kind: nco}\n", "(did you mean 'noc'?)"),
+    ("plant: {friction: {model: lugr}}\n", "(did you mean 'lugre'?)"),
+    ("plant: {kind: block, mas: 1}\n", "plant.mas: unknown key (did you mean 'mass'?)"),
+])
+def test_misspelt_key_or_kind_gets_a_suggestion(tmp_path, capsys, text, expect):
+    code, _, se = run_cli(["validate", write(tmp_path, text)], capsys)
+    assert code == 2 and expect in se, se
+
+
+def test_version(capsys):
+    from fricctl import __version__
+
+    code, so, _ = run_cli(["--version"], capsys)
+    assert code == 0 and so.strip() == f"fricctl {__version__}"
+
+
+@pytest.mark.parametrize("text, warning", [
+    ("controller:\n  design: {model: viscous, smoothing: {sign: sigmoid}}\n",
+     "controller.design.smoothing: has no effect with design model viscous"),
+    ("plant: {friction: {model: none}}\ncontroller:\n  design: {model: augmented}\n",
+     "controller.design.model: augmented with friction model none is the nominal design"),
+    ("plant: {friction: {model: coulomb, sigma0: 5}}\n", "plant.friction.sigma0: has no effect with friction model coulomb"),
+    ("plant: {friction: {model: lugre}}\ncontroller:\n  design: {model: augmented, smoothing: {abs: sqrt, a: 5}}\n",
+     "controller.design.smoothing.a: has no effect on the augmented lugre design"),
+    ("compensator: {kind: aad, frequencies_hz: [1.0], harmonics: 2}\n",
+     "compensator.harmonics: has no effect: frequencies_hz skips the identification"),
+])
+def test_options_that_change_nothing_warn_and_strict_refuses_them(tmp_path, capsys, text, warning):
+    p = write(tmp_path, text)
+    code, so, se = run_cli(["validate", p], capsys)
+    assert code == 0 and f"fricctl: warning: {p}: {warning}" in se, se
+    code, so, se = run_cli(["validate", p, "--strict"], capsys)
+    assert code == 2 and se.startswith(f"fricctl: error: {p}: {warning}") and len(se.strip().splitlines()) == 1
+    code, so, se = run_cli(["run", p, "--strict", "-o", tmp_path / "r.h5"], capsys)
+    assert code == 2 and not (tmp_path / "r.h5").exists()
+
+
+def test_shipped_configs_change_nothing_silently(capsys):
+    for cfg in ALL_CONFIGS:
+        code, _, se = run_cli(["validate", "--strict", cfg], capsys)
+        assert code == 0 and "warning" not in se, (cfg, se)

@@ -351,3 +351,65 @@ def test_absurd_grid_is_refused_before_resolution(tmp_path):
     assert load_sweep(p, max_points=10**8).shape == (10000, 10000)  # allowed when asked for (not resolved here)
     with pytest.raises(SweepError, match="at most 1e\\+07 per axis"):
         parse_axis_values("linspace(0, 1, 1e9)", "x")
+
+
+@pytest.mark.parametrize("text, expect", [
+    ("name: s\nbase_config:\n  plant: {M: -1}\naxes:\n  plant.m: [1, 2]\n", "s.yaml:3: base_config.plant.M: "),
+    ("name: s\nbase_config: {}\naxes:\n  plant.m: [1, 2]\nstudy:\n  kind: convergance\n",
+     "s.yaml:6: study.kind: 'convergance' is not convergence, doa, robustness or grid (did you mean 'convergence'?)"),
+    ("name: s\nbase_config: {}\naxis:\n  plant.m: [1, 2]\n", "s.yaml:3: axis: unknown sweep key (did you mean 'axes'?)"),
+    ("name: s\nbase_config: {}\naxes:\n  plant.M: [1]\n  plant.m: [1, -2]\n",
+     "s.yaml:5: axes: plant.m=-2: plant.m: Input should be greater than 0"),
+    ("name: s\nbase_config: {}\naxes:\n  plant.m: [1, 2]\nlink: {plant.M: plant.mm}\n",
+     "s.yaml:5: link.plant.M: plant.mm is not an axis (did you mean 'plant.m'?)"),
+    ("name: s\nbase_config: {}\naxes:\n  plant.m: [1, 2]\nbatch:\n  chunks: 3\n",
+     "s.yaml:6: batch.chunks: unknown key (did you mean 'chunk'?)"),
+])
+def test_validate_sweep_file_errors_name_the_line(tmp_path, text, expect):
+    from conftest import invoke
+
+    (tmp_path / "s.yaml").write_text(text)
+    res = invoke("validate", tmp_path / "s.yaml")
+    assert res.rc == 2 and expect in res.err, res.err
+    assert len(res.err.strip().splitlines()) == 1
+
+
+def test_dry_run_prints_size_engine_and_estimate_and_runs_nothing(tmp_path):
+    from conftest import invoke
+
+    out = tmp_path / "d.h5"
+    res = invoke("sweep", "configs/sweeps/robust_mass.yaml", "--dry-run", "-o", out)
+    assert res.rc == 0, res.err
+    lines = res.out.strip().splitlines()
+    assert lines[0].startswith("sweep robust_mass: 100 points (5 plant.M × 5 plant.m × 2 controller.kind × 2 "
+                               "compensator.kind)")
+    assert "50 batched with" in lines[1] and "50 one by one (scipy)" in lines[1]  # AAD points are not batchable
+    assert "expected time ≈" in lines[2] and "nothing was run" in lines[2]
+    assert not list(tmp_path.iterdir())
+    res = invoke("sweep", "configs/sweeps/robust_mass.yaml", "--dry-run", "--engine", "scipy", "-o", out)
+    assert "100 one by one (scipy)" in res.out
+
+
+def test_grid_sweep_ends_with_a_summary_table(tmp_path):
+    from conftest import invoke
+
+    res = invoke("sweep", "configs/paper/fig1_lqr.yaml", "--axis", "plant.initial.theta=[0.1,0.3]",
+                 "--axis", "controller.kind=[lqr,noc]", "--set", "simulation.t_final=1", "-o", tmp_path / "g.h5")
+    assert res.rc == 0, res.err
+    table = res.out.split("success 4\n", 1)[1].splitlines()
+    assert table[0].startswith("points") and "stabilised" in table[0]
+    assert "∫u² dt [N² s]" in table[0] and "limit cycle p [m]" in table[0]
+    assert table[2].startswith("controller LQR") and " 2/2 " in table[2]
+    assert table[3].startswith("controller NOC")
+
+
+def test_sweep_options_that_change_nothing_warn_and_strict_refuses(tmp_path):
+    from conftest import invoke
+
+    p = tmp_path / "s.yaml"
+    p.write_text("name: s\nbase_config:\n  controller: {design: {model: viscous}}\n"
+                 "axes:\n  controller.design.smoothing.a: [1, 10]\n")
+    res = invoke("sweep", p, "--dry-run", "-o", tmp_path / "s.h5")
+    assert res.rc == 0 and "warning" in res.err and "controller.design.smoothing: has no effect" in res.err
+    res = invoke("validate", p, "--strict")
+    assert res.rc == 2 and "[--strict" in res.err

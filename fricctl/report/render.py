@@ -16,9 +16,12 @@ from fricctl.analysis.claims import evaluate_claims
 from fricctl.errors import ResultFileError
 from fricctl.report.collect import Collection, collect
 from fricctl.report.figures.aad import plot_aad
+from fricctl.report.figures.base import FigureStyle, figure_style
+from fricctl.report.figures.block import plot_block
 from fricctl.report.figures.sweeps import plot_sweep, sweep_incomplete
 from fricctl.report.figures.timeseries import claim_figures, plot_error_energy, plot_timeseries
-from fricctl.report.tables import DESCRIPTION_COLUMNS, html_table, md_table, summary_rows, text_table, write_csv
+from fricctl.report.tables import (DESCRIPTION_COLUMNS, core_rows, html_table, md_table, summary_rows, text_table,
+                                   write_csv)
 
 __all__ = ["Report", "build_report", "report_json"]
 
@@ -53,7 +56,7 @@ def _groups(runs) -> dict:
 
 def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list | None = None,
                  failures: list | None = None, strict: bool = True, collection: Collection | None = None,
-                 echo=None) -> Report:
+                 echo=None, claims: bool | None = None, style: FigureStyle | None = None) -> Report:
     """Read results and write tables, figures, ``report.md`` and ``report.html`` into ``out_dir``.
 
     Parameters
@@ -74,6 +77,11 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
         Already loaded results (skips reading ``paths``).
     echo : callable, optional
         Receives the terminal output (tables); default: nothing printed.
+    claims : bool, optional
+        Show the claims of the seed (table, claims.csv): True always (``fricctl reproduce``), False never,
+        None (default) only when the inputs hold runs a claim is decided on.
+    style : FigureStyle, optional
+        Style, size and file format of the figures (default: notebook style, PNG + SVG).
 
     Returns
     -------
@@ -90,40 +98,31 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
     write_csv(out_dir / "summary.csv", keys, runs)
     (out_dir / "summary.md").write_text(md_table(headers, rows) + "\n", encoding="utf-8")
 
-    claims = evaluate_claims(runs, col.sweeps, failed=[str(c) for c, _ in (failures or [])])
-    claim_headers = ["claim", "seed statement", "verdict", "deciding numbers", "criterion"]
-    claim_rows = [[c.key, c.statement, c.verdict, c.evidence, c.criterion] for c in claims]
-    with open(out_dir / "claims.csv", "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(claim_headers)
-        w.writerows(claim_rows)
+    claims_all = evaluate_claims(runs, col.sweeps, failed=[str(c) for c, _ in (failures or [])])
+    if claims is None:
+        claims = any(not c.verdict.startswith("not evaluated") for c in claims_all)
+    claims = claims_all if claims else []
+    claim_headers = ["claim", "seed statement", "verdict", "deciding numbers", "cost", "criterion"]
+    claim_rows = [[c.key, c.statement, c.verdict, c.evidence, c.cost or "–", c.criterion] for c in claims]
+    if claims:
+        with open(out_dir / "claims.csv", "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(claim_headers)
+            w.writerows(claim_rows)
 
-    figures: list = []
-    for g, rs in _groups(runs).items():
-        for fn in (plot_timeseries, plot_error_energy):
-            f = fn(g, rs, fig_dir)
-            if f:
-                figures.append(f)
-    figures.extend(claim_figures(runs, fig_dir))
-    for r in runs:
-        f = plot_aad(r, fig_dir)
-        if f:
-            figures.append(f)
-    for sw in col.sweeps:
-        try:
-            figures.extend(plot_sweep(sw, fig_dir))
-        except (KeyError, ValueError, TypeError, IndexError) as exc:
-            col.skipped.append((sw.path, f"sweep figure failed ({type(exc).__name__}: {exc})"))
+    with figure_style(style or FigureStyle()):
+        figures = _figures(col, fig_dir)
 
     blocks = _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figures, notes or [],
                      failures or [])
     (out_dir / "report.md").write_text(_render_md(blocks), encoding="utf-8")
     (out_dir / "report.html").write_text(_render_html(title, blocks), encoding="utf-8")
     if echo is not None:
-        echo("Claims of the seed")
-        echo(text_table(["claim", "verdict", "deciding numbers"], [[c.key, c.verdict, c.evidence] for c in claims],
-                        max_width=110))
-        echo("")
+        if claims:
+            echo("Claims of the seed")
+            echo(text_table(["claim", "verdict", "deciding numbers"], [[c.key, c.verdict, c.evidence] for c in claims],
+                            max_width=110))
+            echo("")
         nd = len(DESCRIPTION_COLUMNS)
         echo("Summary: runs")
         echo(text_table(headers[:nd], [r[:nd] for r in rows]))
@@ -133,10 +132,33 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
         for p, why in col.skipped:
             echo(f"skipped {p}: {why}")
         echo(f"written {out_dir / 'report.md'}, {out_dir / 'report.html'}, {len(figures)} figures in {fig_dir}")
+    files = {"md": out_dir / "report.md", "html": out_dir / "report.html", "csv": out_dir / "summary.csv",
+             "summary_md": out_dir / "summary.md"}
+    if claims:
+        files["claims_csv"] = out_dir / "claims.csv"
     return Report(out_dir=out_dir, collection=col, figures=figures, claims=claims, summary_headers=headers,
-                  summary_rows=rows, files={"md": out_dir / "report.md", "html": out_dir / "report.html",
-                                            "csv": out_dir / "summary.csv", "summary_md": out_dir / "summary.md",
-                                            "claims_csv": out_dir / "claims.csv"})
+                  summary_rows=rows, files=files)
+
+
+def _figures(col: Collection, fig_dir: Path) -> list:
+    """Every figure of the report: per group of runs, per claim comparison, per AAD run, per sweep."""
+    figures: list = []
+    for g, rs in _groups(col.runs).items():
+        for fn in (plot_timeseries, plot_error_energy, plot_block):
+            f = fn(g, rs, fig_dir)
+            if f:
+                figures.append(f)
+    figures.extend(claim_figures(col.runs, fig_dir))
+    for r in col.runs:
+        f = plot_aad(r, fig_dir)
+        if f:
+            figures.append(f)
+    for sw in col.sweeps:
+        try:
+            figures.extend(plot_sweep(sw, fig_dir))
+        except (KeyError, ValueError, TypeError, IndexError) as exc:
+            col.skipped.append((sw.path, f"sweep figure failed ({type(exc).__name__}: {exc})"))
+    return figures
 
 
 def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figures, notes, failures):
@@ -148,10 +170,12 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
                                                         else "") + "."))
     for n in notes:
         b.append(("p", n))
-    b.append(("h2", "Claims of the seed"))
-    b.append(("p", "For each claim: whether the results given support it, and the number that decides it. "
-                   "'not evaluated' means the inputs needed are missing from this report's files."))
-    b.append(("table", claim_headers, claim_rows))
+    if claims:
+        b.append(("h2", "Claims of the seed"))
+        b.append(("p", "For each claim: whether the results given support it, the number that decides it, and "
+                       "what the deciding runs spend (control energy ∫u² dt, peak force |u|). 'not evaluated' "
+                       "means the inputs needed are missing from this report's files."))
+        b.append(("table", claim_headers, claim_rows))
     if failures:
         b.append(("h2", "Configs that failed"))
         b.append(("table", ["config", "error"], [[str(c), str(e)] for c, e in failures]))
@@ -159,12 +183,12 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
         b.append(("h2", "Files skipped"))
         b.append(("table", ["file", "reason"], [[str(p), str(w)] for p, w in col.skipped]))
     b.append(("h2", "Summary of runs"))
-    b.append(("p", "One row per run. Metrics as defined in docs/physics.md § Metrics: energy of the error signal "
-                   "∫(p_ref−p)² dt and ∫θ² dt, cost J over the horizon, control energy ∫u² dt, steady-state "
-                   "error (mean of p_ref − p over the tail), limit-cycle half peak-to-peak amplitude of p and θ "
-                   "and dominant frequency over the tail, and 'stabilized'. Also in summary.csv."))
+    b.append(("p", "One row per run: what ran, whether it was stabilised, the energy of the position error "
+                   "∫(p_ref−p)² dt, the control energy ∫u² dt and the limit-cycle half peak-to-peak amplitude of p "
+                   "over the tail (docs/physics.md § Metrics). Every metric (∫θ² dt, cost J, steady-state error, "
+                   "limit-cycle frequency, …) is in summary.csv and summary.md."))
     if rows:
-        b.append(("table", headers, rows))
+        b.append(("table", *core_rows(col.runs)))
     else:
         b.append(("p", "No run files were given."))
     if col.sweeps:
@@ -181,8 +205,8 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
 
 
 def _md_figure(f, i) -> str:
-    return (f"![Figure {i}: {f.name}](figures/{f.png.name})\n\n"
-            f"*Figure {i}.* {f.caption} (vector: [figures/{f.svg.name}](figures/{f.svg.name}))\n")
+    vec = f" (vector: [figures/{f.vector.name}](figures/{f.vector.name}))" if f.vector is not None else ""
+    return f"![Figure {i}: {f.name}](figures/{f.png.name})\n\n*Figure {i}.* {f.caption}{vec}\n"
 
 
 def _html_figure(f, i) -> str:

@@ -14,6 +14,7 @@ from pydantic import ValidationError
 from fricctl.errors import ConfigError
 from fricctl.experiment.config.models import Config
 from fricctl.experiment.config.plant import CartPolePlant
+from fricctl.experiment.config.suggest import allowed_keys, did_you_mean, literal_choices
 
 
 def _field_path(loc) -> list:
@@ -38,7 +39,7 @@ def _union_tags() -> set[str]:
 _UNION_TAGS = _union_tags()
 
 
-def _line_of(node, path: list) -> int | None:
+def line_of(node, path: list) -> int | None:
     """Line (1-based) of the YAML node at ``path`` in a composed document, if it exists."""
     line = None
     for key in path:
@@ -58,31 +59,40 @@ def _line_of(node, path: list) -> int | None:
     return line
 
 
-def format_validation_error(exc: ValidationError, source: str, text: str | None = None) -> str:
-    """One line: ``source:LINE: field.path: problem`` for the first error (+ count of others)."""
+def format_validation_error(exc: ValidationError, source: str, text: str | None = None, prefix: tuple = ()) -> str:
+    """One line: ``source:LINE: field.path: problem`` for the first error (+ count of others).
+
+    ``prefix`` is where the config sits inside the YAML document ``text`` (a sweep's ``("base_config",)``):
+    the line is looked up there and the field path shown from the document's top.
+    """
     errs = exc.errors(include_url=False)
     e = errs[0]
-    loc = _loc(e) or "(top level)"
+    pre = "".join(f"{p}." for p in prefix)
+    loc = pre + (_loc(e) or "(top level)")
     msg = e["msg"].removeprefix("Value error, ")
+    ctx = e.get("ctx") or {}
     if e["type"] == "extra_forbidden":
-        msg = "unknown key (check the spelling; see `fricctl schema`)"
+        hint = did_you_mean(e["loc"][-1], allowed_keys(Config, e["loc"]))
+        msg = f"unknown key{hint or ' (check the spelling; see `fricctl schema`)'}"
     if e["type"] == "union_tag_invalid":
-        ctx = e.get("ctx") or {}
-        msg = f"kind {ctx.get('tag')!r} is not one of {ctx.get('expected_tags', '')}"
+        msg = (f"kind {ctx.get('tag')!r} is not one of {ctx.get('expected_tags', '')}"
+               + did_you_mean(ctx.get("tag"), literal_choices(ctx.get("expected_tags", ""))))
+    if e["type"] == "literal_error" and isinstance(e.get("input"), str):
+        msg += did_you_mean(e["input"], literal_choices(ctx.get("expected", "")))
     where = source
     if text is not None:
         try:
             node = yaml.compose(text)
-            path = _field_path(e["loc"])
-            ln = _line_of(node, path) if node is not None else None
+            path = [*prefix, *_field_path(e["loc"])]
+            ln = line_of(node, path) if node is not None else None
             if ln:
                 where = f"{source}:{ln}"
         except yaml.YAMLError:
             pass
-    others = [(_loc(x) or "(top level)") for x in errs[1:]]
+    others = [pre + (_loc(x) or "(top level)") for x in errs[1:]]
     more = f" (also invalid: {', '.join(others[:5])}{', …' if len(others) > 5 else ''})" if others else ""
     if not _loc(e):  # a cross-section check: its message starts with the field it is about
-        return f"{where}: {msg}{more}"
+        return f"{where}: {pre}{msg}{more}"
     return f"{where}: {loc}: {msg}{more}"
 
 
@@ -173,12 +183,12 @@ def read_yaml(path: str | Path) -> tuple[dict, str]:
     return data, text
 
 
-def validate(data: dict, source: str = "<config>", text: str | None = None) -> Config:
-    """Validate a mapping into a :class:`Config` (ConfigError on failure)."""
+def validate(data: dict, source: str = "<config>", text: str | None = None, prefix: tuple = ()) -> Config:
+    """Validate a mapping into a :class:`Config` (ConfigError on failure); ``prefix``: see :func:`format_validation_error`."""
     try:
         cfg = Config.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, source, text)) from None
+        raise ConfigError(format_validation_error(exc, source, text, prefix)) from None
     except (RecursionError, OverflowError, TypeError, ValueError) as exc:
         raise ConfigError(f"{source}: invalid config ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
     _check_design(cfg, source)
@@ -203,8 +213,13 @@ def _check_design(cfg: Config, source: str) -> None:
             )
 
 
-def load_config(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, dict]:
-    """Load, override (``--set``) and validate a YAML config. Returns (config, raw mapping)."""
+def load_config(path: str | Path, overrides: list[str] | None = None, strict: bool = False,
+                warn=None) -> tuple[Config, dict]:
+    """Load, override (``--set``) and validate a YAML config. Returns (config, raw mapping).
+
+    Options that change nothing (:func:`~fricctl.experiment.config.noop.ineffective_options`) go to
+    ``warn`` (one line each, ``file: field: why``); with ``strict`` the first is a ConfigError.
+    """
     data, text = read_yaml(path)
     for expr in overrides or []:
         try:
@@ -217,7 +232,23 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> tuple[C
         text = None  # line numbers refer to the file, not the overridden mapping
     if "name" not in data:
         data = {**data, "name": Path(path).stem}
-    return validate(data, str(path), text), data
+    cfg = validate(data, str(path), text)
+    check_ineffective(cfg, data, str(path), strict, warn)
+    return cfg, data
+
+
+def check_ineffective(cfg: Config, raw: dict, source: str, strict: bool = False, warn=None) -> list[str]:
+    """Warn (``warn(line)``) about the options of ``raw`` that change nothing; ``strict``: raise on the first."""
+    from fricctl.experiment.config.noop import ineffective_options
+
+    found = [f"{source}: {w}" for w in ineffective_options(cfg, raw)]
+    if found and strict:
+        more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
+        raise ConfigError(f"{found[0]}{more} [--strict: options that change nothing are errors]")
+    for w in found:
+        if warn is not None:
+            warn(w)
+    return found
 
 
 def resolved_yaml(cfg: Config) -> str:
