@@ -91,7 +91,7 @@ def dry_run_lines(sw, engine: str | None, out: Path) -> list:
 
     from fricctl.cli.reproduce import _fmt_s, _sweep_estimate
     from fricctl.errors import NotBatchable
-    from fricctl.sim.batch import batch_key
+    from fricctl.experiment.batching import batch_key
     from fricctl.sweep import resolve
     from fricctl.sweep.worker import engine_choice
 

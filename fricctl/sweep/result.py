@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import json
+import re
 import sys
 import tempfile
 from dataclasses import dataclass, field
@@ -188,7 +189,8 @@ def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None
         except FricctlError as exc:
             if shown is None:
                 raise
-            raise type(exc)(str(exc).replace(str(path), shown)) from None
+            # a mapping has no lines: drop the line numbers of the temporary YAML it was written to
+            raise type(exc)(re.sub(re.escape(str(path)) + r"(:\d+)?", shown, str(exc))) from None
     try:
         outcome = run_sweep(sw, out, opts, echo=echo)
     except SweepInterrupted as exc:
