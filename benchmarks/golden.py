@@ -144,8 +144,10 @@ def _flat(prefix, v, out):
         out[prefix] = v
 
 
-def compare(golden: dict, new: dict, rtol: float) -> list[str]:
+def compare(golden: dict, new: dict, rtol: float, added: list | None = None) -> list[str]:
+    """Differences of ``new`` from ``golden``; entries only ``new`` has are appended to ``added``."""
     diffs = []
+    added = [] if added is None else added
     for run in sorted(set(golden) | set(new)):
         if run not in new:
             diffs.append(f"{run}: missing from the new results")
@@ -162,8 +164,8 @@ def compare(golden: dict, new: dict, rtol: float) -> list[str]:
             if k not in n:
                 diffs.append(f"{run}: {k} missing")
                 continue
-            if k not in g:
-                diffs.append(f"{run}: {k} new")
+            if k not in g:  # a number the golden run did not store: reported, not a difference
+                added.append(f"{run}: {k}")
                 continue
             a, b = g[k], n[k]
             if isinstance(a, list) and a and isinstance(a[0], str) or isinstance(a, str) or isinstance(b, str):
@@ -213,9 +215,13 @@ def main(argv=None) -> int:
         print(f"recorded {len(numbers)} result files, {sum(len(v) for v in numbers.values())} entries -> {a.file}")
         return 0
     golden = load(a.file)
-    diffs = compare(golden, numbers, a.rtol)
+    added: list = []
+    diffs = compare(golden, numbers, a.rtol, added)
     for d in diffs:
         print(d)
+    if added:
+        cols = sorted({k.split(": ", 1)[1] for k in added})
+        print(f"{len(added)} entries are new (not in the golden run, not compared): {', '.join(cols[:12])}")
     print(f"{len(numbers)} result files compared against {a.file}: {len(diffs)} difference(s) (rtol {a.rtol:g})")
     return 1 if diffs else 0
 
