@@ -183,6 +183,7 @@ class BatchLoop:
             raise ValueError("rows of a batch must share batch_key (structure)")
         c0 = cfgs[0]
         self.cfgs = cfgs
+        self.max_events = int(min(c.simulation.max_events for c in cfgs))
         self.B = len(cfgs)
         self.model = c0.plant.friction.model
         fps = [c.plant.friction.to_params() for c in cfgs]

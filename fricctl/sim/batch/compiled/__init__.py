@@ -1,0 +1,114 @@
+"""Compiled (numba) batch engine: adaptive Dormand–Prince 5(4) per row, rows in parallel threads.
+
+See :mod:`fricctl.sim.batch` for the method. The package:
+
+* :mod:`.tableau` — the Dormand–Prince coefficients (A, B, C, E, P as scipy's ``RK45``);
+* :mod:`.dopri` — stage sums, error norm, step-size factor, continuous extension, bound crossing;
+* :mod:`.field` — the row's closed-loop vector field (control law of :mod:`fricctl.control.law`,
+  smooth or stick/slip friction), the physics taken as first-class compiled functions;
+* :mod:`.stepper`, :mod:`.events`, :mod:`.stickslip` — one step, event location (Illinois), modes;
+* :mod:`.engine` — the row integrator and the parallel loop over rows;
+* :mod:`.codegen` — the generated physics (sympy → source in the cache folder);
+* :mod:`.outcomes` — outcome codes → run status and message.
+
+This module is the glue from a :class:`fricctl.sim.batch.BatchLoop` to the kernel; numba is only
+imported when a batch runs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fricctl.control.law import monomial_table
+from fricctl.errors import NotBatchable
+from fricctl.sim.batch.compiled.outcomes import SUCCESS, outcome
+
+
+def numba_available() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:  # pragma: no cover
+        return False
+    return True
+
+
+def _policy_table(policy, nd: int):
+    """Monomial table (exponents (M, n) int, coefficients (M,)) of a NOC policy, checked against
+    ``policy(x)`` at random states (NotBatchable if they differ)."""
+    exps, coef = monomial_table(policy)
+    if exps.shape[1] != nd:
+        raise NotBatchable(f"NOC policy has {exps.shape[1]} states, expected {nd}")
+    x = np.random.default_rng(1).uniform(-0.3, 0.3, (8, nd))
+    mine = (np.prod(x[:, None, :] ** exps[None], axis=2) @ coef)
+    ref = np.asarray(policy(x), float).reshape(8, -1)[:, 0]
+    if not np.allclose(mine, ref, rtol=1e-9, atol=1e-12):
+        raise NotBatchable("NOC policy table does not reproduce policy(x)")
+    return exps, coef
+
+
+def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_events):
+    """Run the kernel on a batch; returns the per-row arrays and the (status, message) lists."""
+    from fricctl.sim.batch.compiled import codegen
+    from fricctl.sim.batch.compiled.engine import integrate
+
+    R = loop.rows
+    B, n = loop.B, loop.n
+    smooth = loop.smoothing
+    a, eps = (0.0, 0.0) if hard else (float(smooth.a), float(smooth.eps))
+    cols = [R.cp.M, R.cp.m, R.cp.l, R.cp.J, R.cp.g, R.cp.b_p, R.fp.F_c, R.fp.F_s, R.fp.v_s, R.fp.F_v,
+            R.fp.sigma0, R.fp.sigma1, np.full(B, a), np.full(B, eps), R.p_ref, R.k_obs]
+    P = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(c, float), (B,)) for c in cols], axis=1))
+    X0 = np.ascontiguousarray(loop.initial_state().T)
+    nd = loop.n_design
+    if loop.ctrl_kind == "none":
+        ctrl, K = 0, np.zeros((B, 1))
+    elif loop.policy is not None:
+        ctrl, K = 2, np.zeros((B, nd))
+    else:
+        ctrl, K = 1, np.ascontiguousarray(R.K.T, dtype=float)
+    if ctrl == 2:
+        exps, coef = _policy_table(loop.policy, nd)
+    else:
+        exps, coef = np.zeros((1, max(nd, 1)), np.int64), np.zeros(1)
+    observer = bool(loop.observer) and not hard
+    deriv, accel, level = codegen.physics(loop.model, smooth, observer, hard)
+    out_x = np.full((B, n_save, n), np.nan)
+    out_u = np.full((B, n_save), np.nan)
+    out_st = np.zeros((B, n_save), np.bool_)
+    code = np.zeros(B, np.int64)
+    t_end = np.zeros(B)
+    x_end = np.zeros((B, n))
+    n_steps = np.zeros(B, np.int64)
+    n_sw = np.zeros(B, np.int64)
+    c = np.ascontiguousarray
+    integrate(deriv, accel, level, hard, X0, P, K, c(R.u_max, dtype=float), c(R.theta_bound, dtype=float),
+              c(R.pos_bound, dtype=float), float(rtol), float(atol), float(hmax), float(dts), int(n_save),
+              int(max_steps), int(max_events), int(ctrl), int(max(nd, 1)), 5 if observer else 4, c(exps),
+              c(coef, dtype=float), out_x, out_u, out_st, code, t_end, x_end, n_steps, n_sw)
+    statuses, messages = [], []
+    for b in range(B):
+        st, msg = outcome(code[b], t=t_end[b], theta_bound=R.theta_bound[b], pos_bound=R.pos_bound[b],
+                          max_steps=max_steps, max_events=max_events)
+        if code[b] == SUCCESS:
+            t_end[b] = T
+        statuses.append(st)
+        messages.append(msg)
+    return out_x, out_u, out_st, statuses, messages, t_end, x_end, n_steps, n_sw
+
+
+def _run_batch_numba(loop, dts: float, n_save: int, T: float, rtol: float, atol: float, hmax: float,
+                     max_steps: int = 2_000_000):
+    """Smooth friction, compiled. Returns (x, u, statuses, messages, t_end, x_end, n_steps)."""
+    out_x, out_u, _, statuses, messages, t_end, x_end, n_steps, _ = _run(
+        loop, False, dts, n_save, T, rtol, atol, hmax, max_steps, 0)
+    return out_x, out_u, statuses, messages, t_end, x_end, n_steps
+
+
+def _run_batch_numba_hard(loop, dts: float, n_save: int, T: float, rtol: float, atol: float, hmax: float,
+                          max_steps: int = 2_000_000):
+    """Hard friction, compiled: per row DP5 between events, events located by the Illinois method.
+    Returns (x, u, stuck, statuses, messages, t_end, x_end, n_steps, n_switches)."""
+    return _run(loop, True, dts, n_save, T, rtol, atol, hmax, max_steps, int(loop.max_events))
+
+
+__all__ = ["numba_available", "_run_batch_numba", "_run_batch_numba_hard"]

@@ -1,0 +1,136 @@
+r"""The compiled physics, generated: vector field / accelerations / slip level from sympy.
+
+The functions of fricctl.physics.plant and fricctl.physics.friction are evaluated over sympy symbols
+(parameters symbolic too), reduced by common-subexpression elimination and printed as Python
+source; nothing is re-typed here. The source goes to ``~/.cache/fricctl/kernels/k_<hash>.py``
+(``$FRICCTL_CACHE``) and is imported from there so that numba's on-disk cache compiles each
+structure once per machine. Only these generated functions live in the cache folder; the
+integrator that calls them is :mod:`fricctl.sim.batch.compiled.engine`.
+
+* smooth friction: ``deriv(x, u, P, out)``, :math:`\dot x = f(x, u)` with state
+  ``[p, θ, v, ω (, z) (, ẑ)]`` (ẑ: LuGre observer :math:`\dot{\hat z} = \dot z(v, \hat z) - k (p - p_{ref})`);
+* hard friction: ``accel(θ, ω, u, F, P, out)`` = :math:`(\ddot p, \ddot\theta)` and
+  ``level(v, P)`` = L(v).
+
+P is the row's parameter vector in the order of :data:`PARAM_NAMES`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import os
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import fricctl.physics.friction as fr
+from fricctl.errors import NotBatchable
+from fricctl.physics.plant import CartPoleParams, cartpole_accel
+
+PARAM_NAMES = ("M", "m", "l", "J", "g", "b_p", "F_c", "F_s", "v_s", "F_v", "sigma0", "sigma1",
+               "a_p", "eps_p", "p_ref", "k_obs")
+
+_HEADER = "import math\nimport numba\nimport numpy as np\nfrom fricctl.sim.batch.compiled.field import {sigs}\n\n"
+_LOADED: dict = {}
+
+
+def _symbols():
+    import sympy as sp
+
+    S = {n: sp.Symbol(f"P_{n}", real=True) for n in PARAM_NAMES}
+    cp = CartPoleParams(M=S["M"], m=S["m"], l=S["l"], J=S["J"], g=S["g"], b_p=S["b_p"])
+    return S, cp
+
+
+def _function(head: str, sig: str, exprs, outputs, S) -> list[str]:
+    """Lines of one jitted function: unpack P, the CSE temporaries, then ``outputs`` (format strings
+    of the reduced expressions)."""
+    import sympy as sp
+    from sympy.printing.pycode import pycode
+
+    repl, red = sp.cse([sp.sympify(e) for e in exprs], symbols=sp.numbered_symbols("c_"))
+    lines = [f"@numba.njit({sig}, cache=True)", head]
+    lines += [f"    P_{n} = P[{i}]" for i, n in enumerate(PARAM_NAMES)]
+    lines += [f"    {a} = {pycode(e)}" for a, e in repl]
+    lines += [o.format(*[pycode(e) for e in red]) for o in outputs]
+    return lines + ["", ""]
+
+
+def deriv_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
+    """Python source of ``deriv(x, u, P, out)`` for a smooth-friction cart-pole loop."""
+    import sympy as sp
+
+    S, cp = _symbols()
+    p, th, v, om, z, zh, u = sp.symbols("x_p x_th x_v x_om x_z x_zh u_in", real=True)
+    sm = replace(smoothing, a=S["a_p"] if smoothing.sign != "exact" else smoothing.a,
+                 eps=S["eps_p"] if smoothing.abs != "exact" else smoothing.eps)
+    fp = fr.FrictionParams(model=model, F_c=S["F_c"], F_s=S["F_s"], v_s=S["v_s"], F_v=S["F_v"],
+                           sigma0=S["sigma0"], sigma1=S["sigma1"], smoothing=sm)
+    if fp.is_set_valued:
+        raise NotBatchable("set-valued friction has no smooth vector field")
+    F = fr.friction_force(v, z, fp, fr.SYMPY) if model != "none" else sp.Integer(0)
+    pdd, thdd = cartpole_accel(th, om, u, F, cp, fr.SYMPY)
+    exprs = [v, om, pdd, thdd]
+    if model == "lugre":
+        exprs.append(fr.lugre_zdot(v, z, fp, fr.SYMPY))
+    if observer:
+        exprs.append(fr.lugre_zdot(v, zh, fp, fr.SYMPY) - S["k_obs"] * (p - S["p_ref"]))
+    xs = ["x_p", "x_th", "x_v", "x_om"] + (["x_z"] if model == "lugre" else []) + (["x_zh"] if observer else [])
+    head = "def deriv(x, u_in, P, out):\n" + "\n".join(f"    {name} = x[{i}]" for i, name in enumerate(xs))
+    outputs = [f"    out[{i}] = {{{i}}}" for i in range(len(exprs))]
+    return _HEADER.format(sigs="DERIV_SIG") + "\n".join(_function(head, "DERIV_SIG", exprs, outputs, S))
+
+
+def hard_source(model: str) -> str:
+    """Python source of ``accel(th, om, u, F, P, out)`` and ``level(v, P)`` (hard friction), from
+    fricctl.physics.plant.cartpole_accel and fricctl.physics.friction.stribeck_level over sympy."""
+    import sympy as sp
+
+    S, cp = _symbols()
+    th, om, u, F, v = sp.symbols("x_th x_om u_in F_in x_v", real=True)
+    fp = fr.FrictionParams(model=model, F_c=S["F_c"], F_s=S["F_s"], v_s=S["v_s"], F_v=S["F_v"],
+                           sigma0=S["sigma0"], sigma1=S["sigma1"])
+    pdd, thdd = cartpole_accel(th, om, u, F, cp, fr.SYMPY)
+    lines = _function("def accel(x_th, x_om, u_in, F_in, P, out):", "ACCEL_SIG", [pdd, thdd],
+                      ["    out[0] = {0}", "    out[1] = {1}"], S)
+    lines += _function("def level(x_v, P):", "LEVEL_SIG", [fr.stribeck_level(v, fp, fr.SYMPY)],
+                       ["    return {0}"], S)
+    return _HEADER.format(sigs="ACCEL_SIG, LEVEL_SIG") + "\n".join(lines)
+
+
+def kernel_dir() -> Path:
+    """Folder of the generated modules: ``$FRICCTL_CACHE/kernels`` (default ``~/.cache/fricctl``)."""
+    d = Path(os.environ.get("FRICCTL_CACHE", Path.home() / ".cache" / "fricctl")) / "kernels"
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def load(src: str):
+    """Import generated source as a module of :func:`kernel_dir` (written once, by content hash)."""
+    digest = hashlib.sha256(src.encode()).hexdigest()[:16]
+    path = kernel_dir() / f"k_{digest}.py"
+    if not path.exists():
+        tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+        tmp.write_text(src)
+        os.replace(tmp, path)
+    # numba's cache must be able to re-import the module by name, so the folder goes on sys.path
+    if str(path.parent) not in sys.path:
+        sys.path.append(str(path.parent))
+    return importlib.import_module(path.stem)
+
+
+def physics(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool):
+    """Compiled ``(deriv, accel, level)`` of one structure; the slots the structure does not use are
+    the placeholders of :mod:`fricctl.sim.batch.compiled.field`."""
+    key = (model, smoothing, observer, hard)
+    if key not in _LOADED:
+        from fricctl.sim.batch.compiled import field
+
+        if hard:
+            mod = load(hard_source(model))
+            _LOADED[key] = (field.no_deriv, mod.accel, mod.level)
+        else:
+            mod = load(deriv_source(model, smoothing, observer))
+            _LOADED[key] = (mod.deriv, field.no_accel, field.no_level)
+    return _LOADED[key]

@@ -1,0 +1,152 @@
+r"""The compiled row integrator: adaptive Dormand–Prince 5(4), save grid, bounds, stick/slip events.
+
+Each row b is integrated on its own (rows in parallel threads, ``numba.prange``):
+
+* steps of :func:`~fricctl.sim.batch.compiled.stepper.dp5_step`, accepted when the RMS error norm
+  is ≤ 1, next step :math:`h \cdot \min(5, \max(0.2, 0.9\,err^{-1/5}))`, at most ``hmax``; the last
+  step ends exactly on :math:`t_{final}`; a non-finite step is retried at h/4;
+* save points inside an accepted step come from the continuous extension;
+* a divergence bound (|θ| ≥ θ_b or |p| ≥ p_b) crossed inside a step stops the row there (bisection
+  on the extension);
+* hard friction (``hard``): the mode's event (:mod:`~fricctl.sim.batch.compiled.stickslip`) is
+  checked at the end of each accepted step, located by
+  :func:`~fricctl.sim.batch.compiled.events.locate`, and the row restarts at the event in the mode
+  re-resolved there.
+
+The outcome of each row is an integer code (:data:`~fricctl.sim.batch.compiled.outcomes.OUTCOMES`).
+The vector field enters as first-class functions (:mod:`~fricctl.sim.batch.compiled.field`), so
+:func:`integrate` is compiled once per machine for every structure.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba import types
+
+from fricctl.sim.batch.compiled import dopri
+from fricctl.sim.batch.compiled.events import locate
+from fricctl.sim.batch.compiled.field import ACCEL_T, DERIV_T, LEVEL_T, I_PREF, control, rhs
+from fricctl.sim.batch.compiled.outcomes import (BOUND_P, BOUND_THETA, EVENT_BUDGET, NONFINITE, STEP_BUDGET,
+                                                 SUCCESS, UNDERFLOW)
+from fricctl.sim.batch.compiled.stepper import dp5_step, fill_save
+from fricctl.sim.batch.compiled.stickslip import crossed, event_fn, resolve, switch
+
+
+@numba.njit(cache=True)
+def integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+                  max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
+                  n_steps, n_sw):
+    n = X0.shape[1]
+    x = X0[b].copy()
+    Kst = dopri.workspace(n)
+    Ke = dopri.workspace(n)
+    xn = np.empty(n)
+    xt = np.empty(n)
+    xe = np.empty(n)
+    acc = np.empty(2)
+    law = (ctrl, K[b], nd, zi, exps, coef, umax[b], P[b, I_PREF], np.empty(max(nd, 1)))
+    vf = (deriv, accel, level, hard, law, P[b])
+    mode = resolve(vf, x, acc) if hard else 1
+    for i in range(n):
+        out_x[b, 0, i] = x[i]
+    out_u[b, 0] = control(law, x)
+    out_st[b, 0] = mode == 0
+    rhs(vf, mode, x, acc, Kst[0])
+    st = SUCCESS
+    t = 0.0
+    h = min(hmax, 1e-3)
+    steps = 0
+    sw = 0
+    j = 1
+    t_fin = (n_save - 1) * dts
+    while j < n_save:
+        last = False
+        hh = h
+        if t + hh >= t_fin - 1e-12 * dts:
+            hh = t_fin - t
+            last = True
+        err = dp5_step(vf, mode, x, Kst, hh, xt, xn, acc, rtol, atol)
+        steps += 1
+        if steps > max_steps:
+            st = STEP_BUDGET
+            break
+        if not np.isfinite(err) or not dopri.all_finite(xn):
+            if hh < 1e-10:
+                st = NONFINITE
+                t = t + hh
+                x[:] = xn
+                break
+            h = 0.25 * hh
+            continue
+        if err > 1.0:
+            h = hh * dopri.step_factor(err)
+            if h < 1e-12:
+                st = UNDERFLOW
+                break
+            continue
+        if hard:
+            g1 = event_fn(vf, mode, xn, acc)
+            if crossed(mode, g1):
+                g0 = event_fn(vf, mode, x, acc)
+                Ke[0] = Kst[0]
+                tau = locate(vf, mode, x, hh, g0, g1, Ke, xt, xe, acc, rtol, atol)
+                j = fill_save(vf, mode, b, x, Ke, tau, t, t + tau, j, dts, n_save, xt, out_x, out_u, out_st)
+                t = t + tau
+                x[:] = xe
+                new = switch(vf, mode, x, acc)
+                if new != mode:
+                    sw += 1
+                mode = new
+                rhs(vf, mode, x, acc, Kst[0])
+                if sw > max_events:
+                    st = EVENT_BUDGET
+                    break
+                continue
+        t_new = t_fin if last else t + hh
+        fc = dopri.first_crossing(x, Kst, hh, thb[b], pb[b], xt)
+        if fc <= 1.0:  # a divergence bound is crossed inside the step: stop there
+            t_new = t + fc * hh
+            dopri.dense(x, Kst, hh, fc, xn)
+            st = BOUND_THETA if abs(xn[1]) >= thb[b] else BOUND_P
+        j = fill_save(vf, mode, b, x, Kst, hh, t, t_new, j, dts, n_save, xt, out_x, out_u, out_st)
+        t = t_new
+        x[:] = xn
+        Kst[0] = Kst[Kst.shape[0] - 1]
+        if st != SUCCESS:
+            break
+        if not last or hh >= h:
+            h = min(hmax, hh * dopri.step_factor(err))
+    status[b] = st
+    t_end[b] = t
+    n_steps[b] = steps
+    n_sw[b] = sw
+    x_end[b] = x
+
+
+def _arr(dtype, ndim):
+    return types.Array(dtype, ndim, "C")
+
+
+_F1, _F2, _F3, _I1, _I2 = (_arr(types.float64, 1), _arr(types.float64, 2), _arr(types.float64, 3),
+                           _arr(types.int64, 1), _arr(types.int64, 2))
+_F, _I = types.float64, types.int64
+#: Signature of :func:`integrate` (explicit, so that the first-class function arguments are
+#: typed by their signatures, not by identity, and the cache entry serves every structure).
+SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, types.boolean, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I,
+                       _I, _I, _I, _I, _I, _I2, _F1, _F3, _F2, _arr(types.boolean, 2), _I1, _F1, _F2, _I1, _I1)
+
+
+@numba.njit(SIGNATURE, parallel=True, cache=True)
+def integrate(deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
+              max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
+    """Integrate every row of X0 (B, n) on the save grid j·dts, j < n_save (see the module docstring).
+
+    Per row: parameters P (B, 16), gains K (B, nd), saturation umax, bounds thb, pb. Control law
+    ``ctrl`` (0 none, 1 LQR, 2 polynomial with exps, coef), design size nd, index zi of the fed-back z.
+    Outputs (written in place): samples out_x (B, n_save, n), out_u, out_st (stuck flags), outcome
+    code, time and state reached, attempted steps and mode switches per row."""
+    for b in numba.prange(X0.shape[0]):
+        integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+                      max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
+                      n_steps, n_sw)

@@ -1,0 +1,125 @@
+r"""Closed-loop vector field of one row, compiled: control law, smooth field, stick/slip field.
+
+The physics comes in as first-class compiled functions (numba ``FunctionType`` values), generated
+from fricctl.physics.plant / fricctl.physics.friction by :mod:`fricctl.sim.batch.compiled.codegen`:
+
+* ``deriv(x, u, P, out)``: :math:`\dot x = f(x, u)` of a smooth-friction loop;
+* ``accel(θ, ω, u, F, P, out)``: :math:`(\ddot p, \ddot\theta)` for a given friction force F;
+* ``level(v, P)``: the slip friction level L(v) (F_c, or the Stribeck curve).
+
+The control law is :mod:`fricctl.control.law`, compiled from the same functions. ``law`` is the
+tuple ``(ctrl, K, n_design, z_index, exps, coef, u_max, p_ref, xd)``: ctrl 0 none, 1 LQR
+:math:`u = K x_d`, 2 polynomial (NOC) :math:`u = \sum_k c_k \prod_i x_{d,i}^{e_{ki}}`; ``xd`` is
+scratch for the design state. A row's whole problem is the tuple
+``vf = (deriv, accel, level, hard, law, P)`` (P: the row's parameters, codegen.PARAM_NAMES).
+
+Hard friction (docs/physics.md § Friction) has a mode s ∈ {−1, 0, +1}: slip with
+:math:`F = s\,L(v) + F_v v`, or stick with v ≡ 0 and the holding force
+:math:`F_{st} = a_0/(a_0 - a_1)`.
+"""
+
+from __future__ import annotations
+
+import numba
+from numba import types
+
+from fricctl.control import law as _law
+
+#: Index of the viscous coefficient F_v and the position reference in the parameter row P
+#: (the order of codegen.PARAM_NAMES).
+I_FV = 9
+I_PREF = 14
+
+_A1 = types.Array(types.float64, 1, "C")
+#: Signatures of the generated functions (every structure has the same ones, so the integrator
+#: is compiled once and takes them as first-class function arguments).
+DERIV_SIG = types.void(_A1, types.float64, _A1, _A1)
+ACCEL_SIG = types.void(types.float64, types.float64, types.float64, types.float64, _A1, _A1)
+LEVEL_SIG = types.float64(types.float64, _A1)
+DERIV_T = types.FunctionType(DERIV_SIG)
+ACCEL_T = types.FunctionType(ACCEL_SIG)
+LEVEL_T = types.FunctionType(LEVEL_SIG)
+
+_design_state = numba.njit(cache=True)(_law.design_state)
+_linear = numba.njit(cache=True)(_law.linear_law)
+_polynomial = numba.njit(cache=True)(_law.polynomial_law)
+_saturate = numba.njit(cache=True)(_law.saturate)
+_holding = numba.njit(cache=True)(_law.holding_force)
+
+
+@numba.njit(DERIV_SIG, cache=True)
+def no_deriv(x, u, P, out):
+    """Placeholder for the smooth field of a hard-friction loop (never called)."""
+    out[:] = 0.0
+
+
+@numba.njit(ACCEL_SIG, cache=True)
+def no_accel(th, om, u, F, P, out):
+    """Placeholder for the accelerations of a smooth-friction loop (never called)."""
+    out[:] = 0.0
+
+
+@numba.njit(LEVEL_SIG, cache=True)
+def no_level(v, P):
+    """Placeholder for the slip level of a smooth-friction loop (never called)."""
+    return 0.0
+
+
+@numba.njit(cache=True)
+def control(law, x):
+    r"""Saturated state feedback :math:`u = \mathrm{sat}(\pi(x_d))` of the full state x."""
+    ctrl, K, nd, zi, exps, coef, umax, p_ref, xd = law
+    if ctrl == 0:
+        return 0.0
+    _design_state(x, p_ref, nd, zi, xd)
+    if ctrl == 1:
+        u = _linear(K, xd)
+    else:
+        u = _polynomial(exps, coef, xd)
+    return _saturate(u, umax)
+
+
+@numba.njit(cache=True)
+def stick_force(vf, x, acc):
+    r"""Holding force and control at a stuck state (x[2] must be 0): :math:`F_{st} = a_0/(a_0 - a_1)`,
+    :math:`a_0, a_1 = \ddot p` at F = 0, 1."""
+    accel, law, P = vf[1], vf[4], vf[5]
+    u = control(law, x)
+    accel(x[1], x[3], u, 0.0, P, acc)
+    a0 = acc[0]
+    accel(x[1], x[3], u, 1.0, P, acc)
+    return _holding(a0, acc[0]), u
+
+
+@numba.njit(cache=True)
+def rhs(vf, mode, x, acc, out):
+    r"""out = ẋ. Smooth: ``deriv(x, u(x))``. Hard: slip (mode ±1) with F = s L(v) + F_v v, or
+    stick (mode 0) with ṗ = v̇ = 0 and F = F_st (the control sees v = 0)."""
+    deriv, accel, level, hard, law, P = vf
+    if not hard:
+        deriv(x, control(law, x), P, out)
+        return
+    if mode == 0:
+        v0 = x[2]
+        x[2] = 0.0
+        Fst, u = stick_force(vf, x, acc)
+        accel(x[1], x[3], u, Fst, P, acc)
+        x[2] = v0
+        out[0] = 0.0
+        out[1] = x[3]
+        out[2] = 0.0
+        out[3] = acc[1]
+    else:
+        u = control(law, x)
+        F = mode * level(x[2], P) + P[I_FV] * x[2]
+        accel(x[1], x[3], u, F, P, acc)
+        out[0] = x[2]
+        out[1] = x[3]
+        out[2] = acc[0]
+        out[3] = acc[1]
+
+
+@numba.njit(cache=True)
+def breakaway(vf):
+    """Break-away force :math:`F_{break} = L(0)` (F_c, or F_s for the Stribeck curve)."""
+    return vf[2](0.0, vf[5])
