@@ -24,12 +24,12 @@ OMEGA2 = 4.0  # θ'' = −4 θ: the second oscillator of the test state
 
 
 @numba.njit(field.DERIV_SIG)
-def _oscillators(x, u, P, out):
+def _oscillators(x, u, P, K, s):
     # p'' = −p, θ'' = −4 θ (state p, θ, v, ω)
-    out[0] = x[2]
-    out[1] = x[3]
-    out[2] = -x[0]
-    out[3] = -OMEGA2 * x[1]
+    K[s, 0] = x[2]
+    K[s, 1] = x[3]
+    K[s, 2] = -x[0]
+    K[s, 3] = -OMEGA2 * x[1]
 
 
 def _oscillators_exact(t, x0=(1.0, 0.5, 0.0, 1.0)):
@@ -43,12 +43,12 @@ G = 9.81
 
 
 @numba.njit(field.DERIV_SIG)
-def _falling(x, u, P, out):
+def _falling(x, u, P, K, s):
     # p'' = −g
-    out[0] = x[2]
-    out[1] = x[3]
-    out[2] = -G
-    out[3] = 0.0
+    K[s, 0] = x[2]
+    K[s, 1] = x[3]
+    K[s, 2] = -G
+    K[s, 3] = 0.0
 
 
 L_SLIP = 2.0
@@ -80,12 +80,12 @@ def _fixed_steps(x0, T, N):
     x = np.array(x0, float)
     K, xt, xn, acc = dopri.workspace(4), np.empty(4), np.empty(4), np.empty(2)
     h = T / N
-    field.rhs(vf, 1, x, acc, K[0])
+    field.rhs(vf, 1, x, acc, K, 0)
     dense_err = 0.0
     for k in range(N):
         dp5_step(vf, 1, x, K, h, xt, xn, acc, 1e-6, 1e-9)
         for th in (0.3, 0.7):
-            dopri.dense(x, K, h, th, xt)
+            dopri.dense(x, K, h, th, np.empty(7), xt)
             dense_err = max(dense_err, np.max(np.abs(xt - _oscillators_exact((k + th) * h, x0))))
         x[:] = xn
         K[0] = K[6]
@@ -127,7 +127,7 @@ def test_error_estimate_is_that_of_the_embedded_fourth_order_solution():
     vf = _vf()
     x = np.array([1.0, 0.5, 0.0, 1.0])
     K, xt, xn, acc = dopri.workspace(4), np.empty(4), np.empty(4), np.empty(2)
-    field.rhs(vf, 1, x, acc, K[0])
+    field.rhs(vf, 1, x, acc, K, 0)
     est, true = [], []
     for h in (0.2, 0.1, 0.05):
         est.append(dp5_step(vf, 1, x, K, h, xt, xn, acc, 0.0, 1.0))  # atol 1: the RMS of e
@@ -142,11 +142,11 @@ def test_dense_output_ends_of_the_step():
     vf = _vf()
     x = np.array([1.0, 0.5, 0.0, 1.0])
     K, xt, xn, acc = dopri.workspace(4), np.empty(4), np.empty(4), np.empty(2)
-    field.rhs(vf, 1, x, acc, K[0])
+    field.rhs(vf, 1, x, acc, K, 0)
     dp5_step(vf, 1, x, K, 0.1, xt, xn, acc, 1e-6, 1e-9)
-    dopri.dense(x, K, 0.1, 0.0, xt)
+    dopri.dense(x, K, 0.1, 0.0, np.empty(7), xt)
     np.testing.assert_array_equal(xt, x)
-    dopri.dense(x, K, 0.1, 1.0, xt)
+    dopri.dense(x, K, 0.1, 1.0, np.empty(7), xt)
     np.testing.assert_allclose(xt, xn, rtol=0, atol=1e-15)
 
 
@@ -158,7 +158,7 @@ def test_step_rejection_and_controller():
     vf = _vf()
     x = np.array([1.0, 0.5, 0.0, 1.0])
     K, xt, xn, acc = dopri.workspace(4), np.empty(4), np.empty(4), np.empty(2)
-    field.rhs(vf, 1, x, acc, K[0])
+    field.rhs(vf, 1, x, acc, K, 0)
     h, tries, atol = 1.0, 0, 1e-10
     while True:
         err = dp5_step(vf, 1, x, K, h, xt, xn, acc, 0.0, atol)

@@ -48,12 +48,14 @@ def _drop_stale_cache() -> None:
     sources = sorted(here.glob("*.py")) + [Path(_law_module.__file__)]
     digest = hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()
     try:
-        from numba.core.caching import _CacheImpl
+        from numba.core import caching
+
+        impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")  # name of numba ≥ 0.61 / older
 
         def probe():  # numba's locators read only the first line number of the function
             pass
 
-        for cls in _CacheImpl._locator_classes:
+        for cls in impl._locator_classes:
             loc = cls.from_function(probe, str(here / "engine.py"))
             if loc is not None:
                 break

@@ -7,7 +7,7 @@ source; nothing is re-typed here. The source goes to ``~/.cache/fricctl/kernels/
 structure once per machine. Only these generated functions live in the cache folder; the
 integrator that calls them is :mod:`fricctl.sim.batch.compiled.engine`.
 
-* smooth friction: ``deriv(x, u, P, out)``, :math:`\dot x = f(x, u)` with state
+* smooth friction: ``deriv(x, u, P, K, s)``, :math:`\dot x = f(x, u)` written to row s of K with state
   ``[p, θ, v, ω (, z) (, ẑ)]`` (ẑ: LuGre observer :math:`\dot{\hat z} = \dot z(v, \hat z) - k (p - p_{ref})`);
 * hard friction: ``accel(θ, ω, u, F, P, out)`` = :math:`(\ddot p, \ddot\theta)` and
   ``level(v, P)`` = L(v).
@@ -58,7 +58,7 @@ def _function(head: str, sig: str, exprs, outputs, S) -> list[str]:
 
 
 def deriv_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
-    """Python source of ``deriv(x, u, P, out)`` for a smooth-friction cart-pole loop."""
+    """Python source of ``deriv(x, u, P, K, s)`` (ẋ into K[s]) for a smooth-friction cart-pole loop."""
     import sympy as sp
 
     S, cp = _symbols()
@@ -77,8 +77,8 @@ def deriv_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
     if observer:
         exprs.append(fr.lugre_zdot(v, zh, fp, fr.SYMPY) - S["k_obs"] * (p - S["p_ref"]))
     xs = ["x_p", "x_th", "x_v", "x_om"] + (["x_z"] if model == "lugre" else []) + (["x_zh"] if observer else [])
-    head = "def deriv(x, u_in, P, out):\n" + "\n".join(f"    {name} = x[{i}]" for i, name in enumerate(xs))
-    outputs = [f"    out[{i}] = {{{i}}}" for i in range(len(exprs))]
+    head = "def deriv(x, u_in, P, K, s):\n" + "\n".join(f"    {name} = x[{i}]" for i, name in enumerate(xs))
+    outputs = [f"    K[s, {i}] = {{{i}}}" for i in range(len(exprs))]
     return _HEADER.format(sigs="DERIV_SIG") + "\n".join(_function(head, "DERIV_SIG", exprs, outputs, S))
 
 

@@ -28,7 +28,7 @@ MIN_FACTOR = 0.2
 MAX_FACTOR = 5.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def stage_point(x, K, h, s, out):
     r"""Argument of stage s: :math:`x + h \sum_{j<s} A_{sj} k_j`."""
     for i in range(x.shape[0]):
@@ -40,7 +40,7 @@ def stage_point(x, K, h, s, out):
         out[i] = x[i] + h * acc
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def solution(x, K, h, out):
     r"""Fifth-order solution :math:`x_{n+1} = x + h \sum_s B_s k_s`."""
     for i in range(x.shape[0]):
@@ -50,7 +50,7 @@ def solution(x, K, h, out):
         out[i] = x[i] + h * acc
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def error_norm(x, xn, K, h, rtol, atol):
     r"""RMS of the scaled error estimate: :math:`\sqrt{\frac1n \sum_i (e_i / s_i)^2}` with
     :math:`e = h \sum_s E_s k_s` and :math:`s_i = atol + rtol \max(|x_i|, |x_{n+1,i}|)`."""
@@ -76,36 +76,37 @@ def step_factor(err):
     return min(MAX_FACTOR, max(MIN_FACTOR, SAFETY * err ** -0.2))
 
 
-@numba.njit(cache=True)
-def dense(x, K, h, th, out):
-    r"""Continuous extension :math:`x(t + \vartheta h) = x + h \sum_s k_s \sum_{q=1}^4 P_{sq} \vartheta^q`."""
+@numba.njit(cache=True, inline="always")
+def dense(x, K, h, th, bw, out):
+    r"""Continuous extension :math:`x(t + \vartheta h) = x + h \sum_s b_s(\vartheta) k_s`,
+    :math:`b_s(\vartheta) = \sum_{q=1}^4 P_{sq} \vartheta^q` (``bw``: scratch of length 7 for the b_s)."""
     t1 = th
     t2 = th * th
     t3 = t2 * th
     t4 = t3 * th
+    for j in _P_STAGES:  # the ϑ¹ term only exists for k_0
+        bw[j] = P[j, 0] * t1 + P[j, 1] * t2 + P[j, 2] * t3 + P[j, 3] * t4 if j == 0 else \
+            P[j, 1] * t2 + P[j, 2] * t3 + P[j, 3] * t4
     for i in range(x.shape[0]):
         acc = 0.0
         for j in _P_STAGES:
-            # b_j(ϑ) = Σ_q P[j, q] ϑ^q; the ϑ¹ term only exists for k_0
-            b = P[j, 0] * t1 + P[j, 1] * t2 + P[j, 2] * t3 + P[j, 3] * t4 if j == 0 else \
-                P[j, 1] * t2 + P[j, 2] * t3 + P[j, 3] * t4
-            acc += b * K[j, i]
+            acc += bw[j] * K[j, i]
         out[i] = x[i] + h * acc
 
 
 @numba.njit(cache=True)
-def first_crossing(x, K, h, thb, pb, tmp):
+def first_crossing(x, K, h, thb, pb, bw, tmp):
     r"""Fraction ϑ ∈ (0, 1] of the step where :math:`|\theta| = \theta_b` or :math:`|p| = p_b` first.
 
     Bisection (50 halvings) on the continuous extension; 2.0 when neither bound is reached at the
     end of the step."""
-    dense(x, K, h, 1.0, tmp)
+    dense(x, K, h, 1.0, bw, tmp)
     if abs(tmp[1]) < thb and abs(tmp[0]) < pb:
         return 2.0
     lo, hi = 0.0, 1.0
     for it in range(50):
         mid = 0.5 * (lo + hi)
-        dense(x, K, h, mid, tmp)
+        dense(x, K, h, mid, bw, tmp)
         if abs(tmp[1]) >= thb or abs(tmp[0]) >= pb:
             hi = mid
         else:

@@ -37,6 +37,7 @@ from fricctl.sim.batch.compiled.stickslip import crossed, event_fn, resolve, swi
 def integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                   max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
                   n_steps, n_sw):
+    numba.literally(hard)  # compiled once per kind: the other kind's branches are pruned
     n = X0.shape[1]
     x = X0[b].copy()
     Kst = dopri.workspace(n)
@@ -45,6 +46,7 @@ def integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, a
     xt = np.empty(n)
     xe = np.empty(n)
     acc = np.empty(2)
+    bw = np.empty(Kst.shape[0])
     law = (ctrl, K[b], nd, zi, exps, coef, umax[b], P[b, I_PREF], np.empty(max(nd, 1)))
     vf = (deriv, accel, level, hard, law, P[b])
     mode = resolve(vf, x, acc) if hard else 1
@@ -52,7 +54,7 @@ def integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, a
         out_x[b, 0, i] = x[i]
     out_u[b, 0] = control(law, x)
     out_st[b, 0] = mode == 0
-    rhs(vf, mode, x, acc, Kst[0])
+    rhs(vf, mode, x, acc, Kst, 0)
     st = SUCCESS
     t = 0.0
     h = min(hmax, 1e-3)
@@ -89,30 +91,33 @@ def integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, a
             g1 = event_fn(vf, mode, xn, acc)
             if crossed(mode, g1):
                 g0 = event_fn(vf, mode, x, acc)
-                Ke[0] = Kst[0]
+                for i in range(n):
+                    Ke[0, i] = Kst[0, i]
                 tau = locate(vf, mode, x, hh, g0, g1, Ke, xt, xe, acc, rtol, atol)
-                j = fill_save(vf, mode, b, x, Ke, tau, t, t + tau, j, dts, n_save, xt, out_x, out_u, out_st)
+                j = fill_save(vf, mode, b, x, Ke, tau, t, t + tau, j, dts, n_save, bw, xt, out_x, out_u, out_st)
                 t = t + tau
                 x[:] = xe
                 new = switch(vf, mode, x, acc)
                 if new != mode:
                     sw += 1
                 mode = new
-                rhs(vf, mode, x, acc, Kst[0])
+                rhs(vf, mode, x, acc, Kst, 0)
                 if sw > max_events:
                     st = EVENT_BUDGET
                     break
                 continue
         t_new = t_fin if last else t + hh
-        fc = dopri.first_crossing(x, Kst, hh, thb[b], pb[b], xt)
+        fc = dopri.first_crossing(x, Kst, hh, thb[b], pb[b], bw, xt)
         if fc <= 1.0:  # a divergence bound is crossed inside the step: stop there
             t_new = t + fc * hh
-            dopri.dense(x, Kst, hh, fc, xn)
+            dopri.dense(x, Kst, hh, fc, bw, xn)
             st = BOUND_THETA if abs(xn[1]) >= thb[b] else BOUND_P
-        j = fill_save(vf, mode, b, x, Kst, hh, t, t_new, j, dts, n_save, xt, out_x, out_u, out_st)
+        j = fill_save(vf, mode, b, x, Kst, hh, t, t_new, j, dts, n_save, bw, xt, out_x, out_u, out_st)
         t = t_new
-        x[:] = xn
-        Kst[0] = Kst[Kst.shape[0] - 1]
+        for i in range(n):
+            x[i] = xn[i]
+        for i in range(n):
+            Kst[0, i] = Kst[Kst.shape[0] - 1, i]
         if st != SUCCESS:
             break
         if not last or hh >= h:
@@ -131,22 +136,36 @@ def _arr(dtype, ndim):
 _F1, _F2, _F3, _I1, _I2 = (_arr(types.float64, 1), _arr(types.float64, 2), _arr(types.float64, 3),
                            _arr(types.int64, 1), _arr(types.int64, 2))
 _F, _I = types.float64, types.int64
-#: Signature of :func:`integrate` (explicit, so that the first-class function arguments are
+#: Signature of the two entry points (explicit, so that the first-class function arguments are
 #: typed by their signatures, not by identity, and the cache entry serves every structure).
-SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, types.boolean, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I,
+SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I,
                        _I, _I, _I, _I, _I, _I2, _F1, _F3, _F2, _arr(types.boolean, 2), _I1, _F1, _F2, _I1, _I1)
 
 
 @numba.njit(SIGNATURE, parallel=True, cache=True)
-def integrate(deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
-              max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
-    """Integrate every row of X0 (B, n) on the save grid j·dts, j < n_save (see the module docstring).
-
-    Per row: parameters P (B, 16), gains K (B, nd), saturation umax, bounds thb, pb. Control law
-    ``ctrl`` (0 none, 1 LQR, 2 polynomial with exps, coef), design size nd, index zi of the fed-back z.
-    Outputs (written in place): samples out_x (B, n_save, n), out_u, out_st (stuck flags), outcome
-    code, time and state reached, attempted steps and mode switches per row."""
+def integrate_smooth(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
+                     max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
     for b in numba.prange(X0.shape[0]):
-        integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+        integrate_row(b, deriv, accel, level, False, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                       max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
                       n_steps, n_sw)
+
+
+@numba.njit(SIGNATURE, parallel=True, cache=True)
+def integrate_hard(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
+                   max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
+    for b in numba.prange(X0.shape[0]):
+        integrate_row(b, deriv, accel, level, True, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+                      max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
+                      n_steps, n_sw)
+
+
+def integrate(deriv, accel, level, hard, *args):
+    """Integrate every row of X0 (B, n) on the save grid j·dts, j < n_save (see the module docstring).
+
+    ``args``: X0, parameters P (B, 16), gains K (B, nd), saturation umax, bounds thb, pb, rtol, atol,
+    hmax, dts, n_save, max_steps, max_events, control law ``ctrl`` (0 none, 1 LQR, 2 polynomial with
+    exps, coef), design size nd, index zi of the fed-back z, then the outputs (written in place):
+    samples out_x (B, n_save, n), out_u, out_st (stuck flags), outcome code, time and state reached,
+    attempted steps and mode switches per row. ``hard`` picks the stick/slip kernel."""
+    (integrate_hard if hard else integrate_smooth)(deriv, accel, level, *args)

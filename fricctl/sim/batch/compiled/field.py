@@ -3,7 +3,8 @@ r"""Closed-loop vector field of one row, compiled: control law, smooth field, st
 The physics comes in as first-class compiled functions (numba ``FunctionType`` values), generated
 from fricctl.physics.plant / fricctl.physics.friction by :mod:`fricctl.sim.batch.compiled.codegen`:
 
-* ``deriv(x, u, P, out)``: :math:`\dot x = f(x, u)` of a smooth-friction loop;
+* ``deriv(x, u, P, K, s)``: :math:`\dot x = f(x, u)` of a smooth-friction loop, into row s of K
+  (the stage array: writing a row in place costs no array view per call);
 * ``accel(θ, ω, u, F, P, out)``: :math:`(\ddot p, \ddot\theta)` for a given friction force F;
 * ``level(v, P)``: the slip friction level L(v) (F_c, or the Stribeck curve).
 
@@ -31,9 +32,10 @@ I_FV = 9
 I_PREF = 14
 
 _A1 = types.Array(types.float64, 1, "C")
+_A2 = types.Array(types.float64, 2, "C")
 #: Signatures of the generated functions (every structure has the same ones, so the integrator
 #: is compiled once and takes them as first-class function arguments).
-DERIV_SIG = types.void(_A1, types.float64, _A1, _A1)
+DERIV_SIG = types.void(_A1, types.float64, _A1, _A2, types.int64)
 ACCEL_SIG = types.void(types.float64, types.float64, types.float64, types.float64, _A1, _A1)
 LEVEL_SIG = types.float64(types.float64, _A1)
 DERIV_T = types.FunctionType(DERIV_SIG)
@@ -48,9 +50,9 @@ _holding = numba.njit(cache=True)(_law.holding_force)
 
 
 @numba.njit(DERIV_SIG, cache=True)
-def no_deriv(x, u, P, out):
+def no_deriv(x, u, P, K, s):
     """Placeholder for the smooth field of a hard-friction loop (never called)."""
-    out[:] = 0.0
+    K[s, 0] = 0.0
 
 
 @numba.njit(ACCEL_SIG, cache=True)
@@ -65,7 +67,7 @@ def no_level(v, P):
     return 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def control(law, x):
     r"""Saturated state feedback :math:`u = \mathrm{sat}(\pi(x_d))` of the full state x."""
     ctrl, K, nd, zi, exps, coef, umax, p_ref, xd = law
@@ -79,7 +81,7 @@ def control(law, x):
     return _saturate(u, umax)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def stick_force(vf, x, acc):
     r"""Holding force and control at a stuck state (x[2] must be 0): :math:`F_{st} = a_0/(a_0 - a_1)`,
     :math:`a_0, a_1 = \ddot p` at F = 0, 1."""
@@ -91,13 +93,13 @@ def stick_force(vf, x, acc):
     return _holding(a0, acc[0]), u
 
 
-@numba.njit(cache=True)
-def rhs(vf, mode, x, acc, out):
-    r"""out = ẋ. Smooth: ``deriv(x, u(x))``. Hard: slip (mode ±1) with F = s L(v) + F_v v, or
+@numba.njit(cache=True, inline="always")
+def rhs(vf, mode, x, acc, K, s):
+    r"""K[s] = ẋ. Smooth: ``deriv(x, u(x))``. Hard: slip (mode ±1) with F = s L(v) + F_v v, or
     stick (mode 0) with ṗ = v̇ = 0 and F = F_st (the control sees v = 0)."""
     deriv, accel, level, hard, law, P = vf
     if not hard:
-        deriv(x, control(law, x), P, out)
+        deriv(x, control(law, x), P, K, s)
         return
     if mode == 0:
         v0 = x[2]
@@ -105,18 +107,18 @@ def rhs(vf, mode, x, acc, out):
         Fst, u = stick_force(vf, x, acc)
         accel(x[1], x[3], u, Fst, P, acc)
         x[2] = v0
-        out[0] = 0.0
-        out[1] = x[3]
-        out[2] = 0.0
-        out[3] = acc[1]
+        K[s, 0] = 0.0
+        K[s, 1] = x[3]
+        K[s, 2] = 0.0
+        K[s, 3] = acc[1]
     else:
         u = control(law, x)
         F = mode * level(x[2], P) + P[I_FV] * x[2]
         accel(x[1], x[3], u, F, P, acc)
-        out[0] = x[2]
-        out[1] = x[3]
-        out[2] = acc[0]
-        out[3] = acc[1]
+        K[s, 0] = x[2]
+        K[s, 1] = x[3]
+        K[s, 2] = acc[0]
+        K[s, 3] = acc[1]
 
 
 @numba.njit(cache=True)

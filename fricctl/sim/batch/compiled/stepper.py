@@ -14,23 +14,23 @@ from fricctl.sim.batch.compiled import dopri
 from fricctl.sim.batch.compiled.field import control, rhs
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def dp5_step(vf, mode, x, K, h, xt, xn, acc, rtol, atol):
     """Step of length h from x (``K[0] = f(x)``): xn, stages K[1..6], return the error norm."""
     for s in range(1, K.shape[0] - 1):
         dopri.stage_point(x, K, h, s, xt)
-        rhs(vf, mode, xt, acc, K[s])
+        rhs(vf, mode, xt, acc, K, s)
     dopri.solution(x, K, h, xn)
-    rhs(vf, mode, xn, acc, K[K.shape[0] - 1])
+    rhs(vf, mode, xn, acc, K, K.shape[0] - 1)
     return dopri.error_norm(x, xn, K, h, rtol, atol)
 
 
 @numba.njit(cache=True)
-def fill_save(vf, mode, b, x, K, h, t, t_new, j, dts, n_save, tmp, out_x, out_u, out_st):
+def fill_save(vf, mode, b, x, K, h, t, t_new, j, dts, n_save, bw, tmp, out_x, out_u, out_st):
     """Save points j·dts ≤ t_new (+1e-12 dts) of the step [t, t + h] from the continuous
     extension: state, control and the stuck flag. Returns the next unfilled index j."""
     while j < n_save and j * dts <= t_new + 1e-12 * dts:
-        dopri.dense(x, K, h, (j * dts - t) / h, tmp)
+        dopri.dense(x, K, h, (j * dts - t) / h, bw, tmp)
         for i in range(x.shape[0]):
             out_x[b, j, i] = tmp[i]
         out_u[b, j] = control(vf[4], tmp)
