@@ -90,7 +90,7 @@ def _policy_table(policy, nd: int):
 
 def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_events):
     """Run the kernel on a batch; returns the per-row arrays and the (status, message) lists."""
-    from fricctl.sim.batch.compiled import codegen
+    import fricctl.sim.batch.compiled.codegen as codegen
 
     if not _STATE.get("checked"):
         _drop_stale_cache()

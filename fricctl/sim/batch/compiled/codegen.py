@@ -125,7 +125,7 @@ def physics(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool):
     the placeholders of :mod:`fricctl.sim.batch.compiled.field`."""
     key = (model, smoothing, observer, hard)
     if key not in _LOADED:
-        from fricctl.sim.batch.compiled import field
+        import fricctl.sim.batch.compiled.field as field
 
         if hard:
             mod = load(hard_source(model))

@@ -24,7 +24,7 @@ import numba
 import numpy as np
 from numba import types
 
-from fricctl.sim.batch.compiled import dopri
+import fricctl.sim.batch.compiled.dopri as dopri
 from fricctl.sim.batch.compiled.events import locate
 from fricctl.sim.batch.compiled.field import ACCEL_T, DERIV_T, LEVEL_T, I_PREF, control, rhs
 from fricctl.sim.batch.compiled.outcomes import (BOUND_P, BOUND_THETA, EVENT_BUDGET, NONFINITE, STEP_BUDGET,

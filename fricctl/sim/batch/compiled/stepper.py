@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numba
 
-from fricctl.sim.batch.compiled import dopri
+import fricctl.sim.batch.compiled.dopri as dopri
 from fricctl.sim.batch.compiled.field import control, rhs
 
 
