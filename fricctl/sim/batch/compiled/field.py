@@ -42,11 +42,13 @@ DERIV_T = types.FunctionType(DERIV_SIG)
 ACCEL_T = types.FunctionType(ACCEL_SIG)
 LEVEL_T = types.FunctionType(LEVEL_SIG)
 
-_design_state = numba.njit(cache=True)(_law.design_state)
-_linear = numba.njit(cache=True)(_law.linear_law)
-_polynomial = numba.njit(cache=True)(_law.polynomial_law)
-_saturate = numba.njit(cache=True)(_law.saturate)
-_holding = numba.njit(cache=True)(_law.holding_force)
+# inlined into the integrator: as separate functions their array arguments and returns cost
+# reference counting on every call (about a fifth of the run time of a LuGre row)
+_design_state = numba.njit(cache=True, inline="always")(_law.design_state)
+_linear = numba.njit(cache=True, inline="always")(_law.linear_law)
+_polynomial = numba.njit(cache=True, inline="always")(_law.polynomial_law)
+_saturate = numba.njit(cache=True, inline="always")(_law.saturate)
+_holding = numba.njit(cache=True, inline="always")(_law.holding_force)
 
 
 @numba.njit(DERIV_SIG, cache=True)
