@@ -127,14 +127,6 @@ class BatchLoop:
         #: stick/slip switch budget of the batch: the smallest of its problems'
         self.max_events = int(min(p.solver.max_events for p in problems))
 
-    @property
-    def cfgs(self) -> list:
-        """Transition only: the compiled glue of the previous layout reads ``cfgs[i].simulation.max_events``;
-        it reads :attr:`max_events` once fricctl.sim.batch.compiled is updated, and this goes."""
-        from types import SimpleNamespace
-
-        return [SimpleNamespace(simulation=SimpleNamespace(max_events=self.max_events))]
-
     def initial_state(self) -> np.ndarray:
         """(n, B): each problem's X(0) = [plant x0 | controller state (ẑ = 0)]."""
         return np.stack([p.initial_state() for p in self.problems], axis=1)
