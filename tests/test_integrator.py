@@ -14,11 +14,10 @@ import pytest
 
 numba = pytest.importorskip("numba")
 
-from fricctl.sim.batch.compiled import dopri, tableau  # noqa: E402
-from fricctl.sim.batch.compiled import field  # noqa: E402
-from fricctl.sim.batch.compiled.engine import integrate  # noqa: E402
-from fricctl.sim.batch.compiled.outcomes import BOUND_P, SUCCESS  # noqa: E402
-from fricctl.sim.batch.compiled.stepper import dp5_step  # noqa: E402
+from fricctl.sim.batch.compiled import dopri, field, tableau
+from fricctl.sim.batch.compiled.engine import integrate
+from fricctl.sim.batch.compiled.outcomes import BOUND_P, SUCCESS
+from fricctl.sim.batch.compiled.stepper import dp5_step
 
 OMEGA2 = 4.0  # θ'' = −4 θ: the second oscillator of the test state
 
@@ -173,7 +172,7 @@ def test_step_rejection_and_controller():
 
 def _run(deriv, accel, level, hard, x0, T, dts, rtol=1e-9, atol=1e-12, pb=np.inf, hmax=0.1):
     B, n = 1, len(x0)
-    n_save = int(round(T / dts)) + 1
+    n_save = round(T / dts) + 1
     out_x = np.full((B, n_save, n), np.nan)
     out_u = np.full((B, n_save), np.nan)
     out_st = np.zeros((B, n_save), np.bool_)
@@ -183,8 +182,8 @@ def _run(deriv, accel, level, hard, x0, T, dts, rtol=1e-9, atol=1e-12, pb=np.inf
               np.full(B, np.inf), np.full(B, np.inf), np.full(B, pb), rtol, atol, hmax, dts, n_save, 100000, 100,
               0, 1, 4, np.zeros((1, 1), np.int64), np.zeros(1), out_x, out_u, out_st, code, t_end, x_end,
               n_steps, n_sw)
-    return dict(x=out_x[0], stuck=out_st[0], code=int(code[0]), t_end=float(t_end[0]), x_end=x_end[0],
-                n_steps=int(n_steps[0]), n_sw=int(n_sw[0]), t=np.arange(n_save) * dts)
+    return {"x": out_x[0], "stuck": out_st[0], "code": int(code[0]), "t_end": float(t_end[0]), "x_end": x_end[0],
+            "n_steps": int(n_steps[0]), "n_sw": int(n_sw[0]), "t": np.arange(n_save) * dts}
 
 
 def test_adaptive_run_meets_the_tolerance_and_steps_scale_as_tol_to_the_minus_one_fifth():

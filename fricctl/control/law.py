@@ -126,4 +126,4 @@ def monomial_table(policy):
     return exps, coef
 
 
-__all__ = ["design_state", "linear_law", "polynomial_law", "saturate", "holding_force", "monomial_table"]
+__all__ = ["design_state", "holding_force", "linear_law", "monomial_table", "polynomial_law", "saturate"]

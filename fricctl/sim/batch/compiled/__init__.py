@@ -27,7 +27,6 @@ from fricctl.control.law import monomial_table
 from fricctl.errors import NotBatchable
 from fricctl.sim.batch.compiled.outcomes import SUCCESS, outcome
 
-
 _STATE: dict = {}
 
 
@@ -50,7 +49,7 @@ def _drop_stale_cache() -> None:
     try:
         from numba.core import caching
 
-        impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")  # name of numba ≥ 0.61 / older
+        impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # numba ≥ 0.61 / older
 
         def probe():  # numba's locators read only the first line number of the function
             pass
@@ -90,7 +89,7 @@ def _policy_table(policy, nd: int):
 
 def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_events):
     """Run the kernel on a batch; returns the per-row arrays and the (status, message) lists."""
-    import fricctl.sim.batch.compiled.codegen as codegen
+    import fricctl.sim.batch.compiled.codegen as codegen  # noqa: PLR0402 (not through the package: no cycle)
 
     if not _STATE.get("checked"):
         _drop_stale_cache()
@@ -157,4 +156,4 @@ def _run_batch_numba_hard(loop, dts: float, n_save: int, T: float, rtol: float, 
     return _run(loop, True, dts, n_save, T, rtol, atol, hmax, max_steps, int(loop.max_events))
 
 
-__all__ = ["numba_available", "_run_batch_numba", "_run_batch_numba_hard"]
+__all__ = ["_run_batch_numba", "_run_batch_numba_hard", "numba_available"]

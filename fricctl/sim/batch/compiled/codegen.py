@@ -125,7 +125,7 @@ def physics(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool):
     the placeholders of :mod:`fricctl.sim.batch.compiled.field`."""
     key = (model, smoothing, observer, hard)
     if key not in _LOADED:
-        import fricctl.sim.batch.compiled.field as field
+        import fricctl.sim.batch.compiled.field as field  # noqa: PLR0402 (not through the package: no cycle)
 
         if hard:
             mod = load(hard_source(model))

@@ -24,11 +24,25 @@ import numba
 import numpy as np
 from numba import types
 
-import fricctl.sim.batch.compiled.dopri as dopri
+import fricctl.sim.batch.compiled.dopri as dopri  # noqa: PLR0402 (not through the package: no cycle)
 from fricctl.sim.batch.compiled.events import locate
-from fricctl.sim.batch.compiled.field import ACCEL_T, DERIV_T, LEVEL_T, I_PREF, control, rhs
-from fricctl.sim.batch.compiled.outcomes import (BOUND_P, BOUND_THETA, EVENT_BUDGET, NONFINITE, STEP_BUDGET,
-                                                 SUCCESS, UNDERFLOW)
+from fricctl.sim.batch.compiled.field import (
+    ACCEL_T,
+    DERIV_T,
+    I_PREF,
+    LEVEL_T,
+    control,
+    rhs,
+)
+from fricctl.sim.batch.compiled.outcomes import (
+    BOUND_P,
+    BOUND_THETA,
+    EVENT_BUDGET,
+    NONFINITE,
+    STEP_BUDGET,
+    SUCCESS,
+    UNDERFLOW,
+)
 from fricctl.sim.batch.compiled.stepper import dp5_step, fill_save
 from fricctl.sim.batch.compiled.stickslip import crossed, event_fn, resolve, switch
 
@@ -136,13 +150,14 @@ def _arr(dtype, ndim):
 _F1, _F2, _F3, _I1, _I2 = (_arr(types.float64, 1), _arr(types.float64, 2), _arr(types.float64, 3),
                            _arr(types.int64, 1), _arr(types.int64, 2))
 _F, _I = types.float64, types.int64
-#: Signature of the two entry points (explicit, so that the first-class function arguments are
-#: typed by their signatures, not by identity, and the cache entry serves every structure).
+#: Signature of the two entry points. They are compiled for it explicitly (:func:`kernel`), so that
+#: the first-class function arguments are typed by their signatures, not by identity, and the one
+#: cache entry serves every structure.
 SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I,
                        _I, _I, _I, _I, _I, _I2, _F1, _F3, _F2, _arr(types.boolean, 2), _I1, _F1, _F2, _I1, _I1)
 
 
-@numba.njit(SIGNATURE, parallel=True, cache=True)
+@numba.njit(parallel=True, cache=True)
 def integrate_smooth(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
                      max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
     for b in numba.prange(X0.shape[0]):
@@ -151,13 +166,22 @@ def integrate_smooth(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, h
                       n_steps, n_sw)
 
 
-@numba.njit(SIGNATURE, parallel=True, cache=True)
+@numba.njit(parallel=True, cache=True)
 def integrate_hard(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
                    max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
     for b in numba.prange(X0.shape[0]):
         integrate_row(b, deriv, accel, level, True, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                       max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
                       n_steps, n_sw)
+
+
+def kernel(hard: bool):
+    """The entry point of one kind, compiled (or loaded from numba's cache) on first use only."""
+    k = integrate_hard if hard else integrate_smooth
+    if not k.overloads:
+        k.compile(SIGNATURE)
+        k.disable_compile()  # a call with other argument types must not compile a second version
+    return k
 
 
 def integrate(deriv, accel, level, hard, *args):
@@ -168,4 +192,4 @@ def integrate(deriv, accel, level, hard, *args):
     exps, coef), design size nd, index zi of the fed-back z, then the outputs (written in place):
     samples out_x (B, n_save, n), out_u, out_st (stuck flags), outcome code, time and state reached,
     attempted steps and mode switches per row. ``hard`` picks the stick/slip kernel."""
-    (integrate_hard if hard else integrate_smooth)(deriv, accel, level, *args)
+    kernel(hard)(deriv, accel, level, *args)

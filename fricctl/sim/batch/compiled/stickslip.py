@@ -24,7 +24,7 @@ def event_fn(vf, mode, x, acc):
         return mode * x[2]
     v0 = x[2]
     x[2] = 0.0
-    Fst, u = stick_force(vf, x, acc)
+    Fst, _u = stick_force(vf, x, acc)
     x[2] = v0
     return abs(Fst) - breakaway(vf)
 
@@ -42,7 +42,7 @@ def resolve(vf, x, acc):
         return 1
     if x[2] < 0.0:
         return -1
-    Fst, u = stick_force(vf, x, acc)
+    Fst, _u = stick_force(vf, x, acc)
     if abs(Fst) <= breakaway(vf):
         return 0
     return 1 if Fst > 0 else -1
@@ -57,6 +57,6 @@ def switch(vf, mode, x, acc):
     x[2] = 0.0
     new = resolve(vf, x, acc)
     if mode == 0 and new == 0:
-        Fst, u = stick_force(vf, x, acc)
+        Fst, _u = stick_force(vf, x, acc)
         new = 1 if Fst > 0 else -1
     return new
