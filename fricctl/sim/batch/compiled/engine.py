@@ -20,9 +20,12 @@ The vector field enters as first-class functions (:mod:`~fricctl.sim.batch.compi
 
 from __future__ import annotations
 
+import warnings
+
 import numba
 import numpy as np
 from numba import types
+from numba.core.errors import NumbaExperimentalFeatureWarning
 
 import fricctl.sim.batch.compiled.dopri as dopri  # noqa: PLR0402 (not through the package: no cycle)
 from fricctl.sim.batch.compiled.events import locate
@@ -179,7 +182,9 @@ def kernel(hard: bool):
     """The entry point of one kind, compiled (or loaded from numba's cache) on first use only."""
     k = integrate_hard if hard else integrate_smooth
     if not k.overloads:
-        k.compile(SIGNATURE)
+        with warnings.catch_warnings():  # numba calls first-class function types "experimental"
+            warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+            k.compile(SIGNATURE)
         k.disable_compile()  # a call with other argument types must not compile a second version
     return k
 
