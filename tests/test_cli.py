@@ -260,3 +260,17 @@ def test_shipped_configs_change_nothing_silently(capsys):
     for cfg in ALL_CONFIGS:
         code, _, se = run_cli(["validate", "--strict", cfg], capsys)
         assert code == 0 and "warning" not in se, (cfg, se)
+
+
+def test_a_bad_override_is_blamed_on_the_set_not_the_file(capsys):
+    code, so, se = run_cli(["run", "configs/lqr_lugre.yaml", "--set", "simulation.t_finl=5"], capsys)
+    assert code == 2 and "--set simulation.t_finl: unknown key (did you mean 't_final'?)" in se
+    code, so, se = run_cli(["validate", "configs/lqr_lugre.yaml"], capsys)
+    assert code == 0
+
+
+def test_a_key_of_another_kind_says_which_kind_has_it(tmp_path, capsys):
+    p = write(tmp_path, "controller: {kind: lqr, order: 5}\n")
+    code, so, se = run_cli(["validate", p], capsys)
+    assert code == 2 and "controller.order: unknown key for kind 'lqr' (it is a field of kind 'noc')" in se
+    assert len(se.strip().splitlines()) == 1

@@ -57,7 +57,7 @@ def describe(ctrl: Controller) -> dict:
         "saturation": "none" if ctrl.u_max is None else f"|u| <= {ctrl.u_max!r} N",
         "sample_rate_hz": None,
         "sampling": SAMPLING,
-        "gains": {"K": ctrl.K[0], "K_unit": [f"N/{u}" if u else "N" for u in ctrl.units]},
+        "gains": {"K": ctrl.K[0], "K_unit": [_gain_unit(u) for u in ctrl.units]},
         "P": ctrl.P, "Q": ctrl.Q, "R": ctrl.R, "A": ctrl.A, "B": ctrl.B,
         "closed_loop_eigenvalues": ctrl.eigenvalues,
         "polynomial": [{"degree": d, "exponents": e, "coefficients": c} for d, (e, c) in sorted(ctrl.u_terms.items())],
@@ -73,3 +73,13 @@ def to_json(ctrl: Controller) -> bytes:
 
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "describe", "to_json"]
+
+
+def _gain_unit(state_unit: str) -> str:
+    """Unit of the gain on a state of unit ``state_unit``: N per that unit, written without a
+    double slash (N/(m/s) is N·s/m)."""
+    if not state_unit:
+        return "N"
+    num, _, den = state_unit.partition("/")
+    return f"N·{den}/{num}" if den else f"N/{num}"
+

@@ -14,7 +14,7 @@ from pydantic import ValidationError
 from fricctl.errors import ConfigError
 from fricctl.experiment.config.models import Config
 from fricctl.experiment.config.plant import CartPolePlant
-from fricctl.experiment.config.suggest import allowed_keys, did_you_mean, literal_choices
+from fricctl.experiment.config.suggest import allowed_keys, did_you_mean, kinds_with_key, literal_choices
 
 
 def _field_path(loc) -> list:
@@ -73,7 +73,11 @@ def format_validation_error(exc: ValidationError, source: str, text: str | None 
     ctx = e.get("ctx") or {}
     if e["type"] == "extra_forbidden":
         hint = did_you_mean(e["loc"][-1], allowed_keys(Config, e["loc"]))
-        msg = f"unknown key{hint or ' (check the spelling; see `fricctl schema`)'}"
+        others = kinds_with_key(Config, e["loc"])
+        if others and not hint:
+            msg = f"unknown key for kind {e['loc'][-2]!r} (it is a field of kind {' or '.join(map(repr, others))})"
+        else:
+            msg = f"unknown key{hint or ' (check the spelling; see `fricctl schema`)'}"
     if e["type"] == "union_tag_invalid":
         msg = (f"kind {ctx.get('tag')!r} is not one of {ctx.get('expected_tags', '')}"
                + did_you_mean(ctx.get("tag"), literal_choices(ctx.get("expected_tags", ""))))
@@ -232,7 +236,16 @@ def load_config(path: str | Path, overrides: list[str] | None = None, strict: bo
         text = None  # line numbers refer to the file, not the overridden mapping
     if "name" not in data:
         data = {**data, "name": Path(path).stem}
-    cfg = validate(data, str(path), text)
+    try:
+        cfg = validate(data, str(path), text)
+    except ConfigError as exc:  # a field an override set: blame the --set, not the file
+        msg = str(exc)
+        for expr in reversed(overrides or []):
+            key = expr.split("=", 1)[0].strip()
+            head = f"{path}: {key}"
+            if msg.startswith(head) and msg[len(head):len(head) + 1] in (":", "."):
+                raise ConfigError(f"{path}: --set {key}{msg[len(head):]}") from None
+        raise
     check_ineffective(cfg, data, str(path), strict, warn)
     return cfg, data
 

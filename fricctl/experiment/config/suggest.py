@@ -47,6 +47,23 @@ def allowed_keys(root: type[BaseModel], loc) -> list:
     return keys
 
 
+def kinds_with_key(root: type[BaseModel], loc) -> list:
+    """The other ``kind`` values of the union at ``loc`` whose model has the key ``loc[-1]``.
+
+    ``controller: {kind: lqr, order: 5}`` fails as an unknown key at ``('controller', 'lqr', 'order')``;
+    ``order`` is a field of kind ``noc``, which is worth saying instead of "check the spelling".
+    """
+    loc = list(loc)
+    if len(loc) < 3:
+        return []
+    parent, tag, key = loc[:-2], loc[-2], loc[-1]
+    models = [root]
+    for part in parent:
+        models = [n for m in models if part in m.model_fields for n in _models_of(m.model_fields[part].annotation)]
+    return [m.model_fields["kind"].default for m in models
+            if "kind" in m.model_fields and m.model_fields["kind"].default != tag and key in m.model_fields]
+
+
 def literal_choices(expected: str) -> list:
     """The quoted choices of a pydantic ``literal_error``'s ``expected`` text ("'a', 'b' or 'c'")."""
     return re.findall(r"'([^']*)'", expected or "")
