@@ -58,8 +58,8 @@ _ALL = [
     Metric("final_position", "final position p", "m", "p(T)[m]", "cart position at the end of the run"),
     Metric("max_abs_position", "max |p|", "m", "max|p|[m]", "largest cart excursion"),
     Metric("max_abs_theta", "max |θ|", "rad", "max|θ|[rad]", "largest pole angle"),
-    Metric("dev_p", "max_t |p − p_ref(t)|", "m", "dev_p[m]", "deviation from the study's reference trajectory"),
-    Metric("dev_theta", "max_t |θ − θ_ref(t)|", "rad", "dev_θ[rad]",
+    Metric("dev_p", "max_t |p − p*| (p*: reference run)", "m", "dev_p[m]", "deviation from the study's reference trajectory"),
+    Metric("dev_theta", "max_t |θ − θ*| (θ*: reference run)", "rad", "dev_θ[rad]",
            "deviation of θ from the study's reference trajectory"),
     Metric("wall_time", "wall time", "s", "wall[s]", "computing time of the point"),
 ]
