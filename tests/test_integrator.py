@@ -220,3 +220,24 @@ def test_slip_end_is_located_to_1e_10_and_the_row_sticks():
     p_stop = v0 * ts - L_SLIP * (ts**2 / 2 + ts**4 / 12)
     assert abs(r["x_end"][0] - p_stop) < 1e-12 and r["x_end"][2] == 0.0
     np.testing.assert_array_equal(r["stuck"], r["t"] > ts)
+
+
+def test_compiled_cache_is_keyed_by_the_content_of_the_sources(tmp_path, monkeypatch):
+    """numba's cache of this package lives in $FRICCTL_CACHE/numba/<digest of the sources>: the same code
+    in another clone or venv shares it, an edit of any module (or of control/law.py) gets a new folder."""
+    from numba.core import caching
+
+    from fricctl.sim.batch.compiled import cache
+
+    monkeypatch.setenv("FRICCTL_CACHE", str(tmp_path))
+    locator = cache._locator_class(caching)
+    loc = locator.from_function(dopri.step_factor.py_func, dopri.__file__)
+    assert loc.get_cache_path() == str(tmp_path / "numba" / cache.source_digest())
+    assert loc.get_source_stamp() == cache.source_digest()
+
+    def outside():
+        pass
+
+    assert locator.from_function(outside, __file__) is None  # other code keeps numba's own locators
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+    assert impl._locator_classes[0] is locator

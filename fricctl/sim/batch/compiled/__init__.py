@@ -17,17 +17,11 @@ imported when a batch runs.
 
 from __future__ import annotations
 
-import hashlib
-from pathlib import Path
-
 import numpy as np
 
-import fricctl.control.law as _law_module
 from fricctl.control.law import monomial_table
 from fricctl.errors import NotBatchable
 from fricctl.sim.batch.compiled.outcomes import SUCCESS, outcome
-
-_STATE: dict = {}
 
 
 def numba_available() -> bool:
@@ -36,41 +30,6 @@ def numba_available() -> bool:
     except ImportError:  # pragma: no cover
         return False
     return True
-
-
-def _drop_stale_cache() -> None:
-    """Delete numba's cache of this package when any of its sources (or fricctl.control.law) changed.
-
-    numba checks a cached function against its own file only, not against the modules it calls, so
-    an edit of e.g. field.py would otherwise leave engine.integrate compiled with the old field."""
-    here = Path(__file__).parent
-    sources = sorted(here.glob("*.py")) + [Path(_law_module.__file__)]
-    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()
-    try:
-        from numba.core import caching
-
-        impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # numba ≥ 0.61 / older
-
-        def probe():  # numba's locators read only the first line number of the function
-            pass
-
-        for cls in impl._locator_classes:
-            loc = cls.from_function(probe, str(here / "engine.py"))
-            if loc is not None:
-                break
-        else:
-            return
-        cache = Path(loc.get_cache_path())
-        stamp = cache / "fricctl-compiled.sha256"
-        if stamp.exists() and stamp.read_text() == digest:
-            return
-        names = {p.stem for p in sources}
-        for f in cache.glob("*.nb[ic]"):
-            if f.name.split(".", 1)[0] in names:
-                f.unlink(missing_ok=True)
-        stamp.write_text(digest)
-    except (ImportError, AttributeError, OSError):  # another numba layout: rely on numba's own check
-        return
 
 
 def _policy_table(policy, nd: int):
@@ -90,10 +49,6 @@ def _policy_table(policy, nd: int):
 def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_events):
     """Run the kernel on a batch; returns the per-row arrays and the (status, message) lists."""
     import fricctl.sim.batch.compiled.codegen as codegen  # noqa: PLR0402 (not through the package: no cycle)
-
-    if not _STATE.get("checked"):
-        _drop_stale_cache()
-        _STATE["checked"] = True
     from fricctl.sim.batch.compiled.engine import integrate
 
     R = loop.rows

@@ -14,6 +14,7 @@ import math
 import numba
 import numpy as np
 
+import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 from fricctl.sim.batch.compiled.tableau import N_STAGES, A, B, E, P
 
 # Stages that enter each sum (the zero entries of B, E and P are left out, as the written-out

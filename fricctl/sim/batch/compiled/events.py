@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numba
 
+import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 from fricctl.sim.batch.compiled.stepper import dp5_step
 from fricctl.sim.batch.compiled.stickslip import crossed, event_fn
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import numba
 from numba import types
 
+import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 from fricctl.control import law as _law
 
 #: Index of the viscous coefficient F_v and the position reference in the parameter row P

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numba
 
+import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 import fricctl.sim.batch.compiled.dopri as dopri  # noqa: PLR0402 (not through the package: no cycle)
 from fricctl.sim.batch.compiled.field import control, rhs
 

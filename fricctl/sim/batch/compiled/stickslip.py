@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numba
 
+import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 from fricctl.sim.batch.compiled.field import breakaway, stick_force
 
 
