@@ -194,7 +194,8 @@ def test_sweep_equals_the_cli_sweep_and_loads_back(cli, tmp_path):
     assert isinstance(fricctl.load(tmp_path / "api.h5"), fricctl.Sweep)
     fig = sw.plot("ise_position", "theta")
     lines = fig.get_axes()[0].get_lines()
-    assert len(lines) == 2 and sorted(ln.get_label() for ln in lines) == ["controller=lqr", "controller=noc"]
+    assert len(lines) == 2 and sorted(ln.get_label() for ln in lines) == ["controller LQR", "controller NOC"]
+    assert fig.get_axes()[0].get_xlabel() == "initial pole angle θ0 [rad]"  # registry names, no dotted keys
     with pytest.raises(UserError, match="no axis 'nope'"):
         sw.plot("ise_position", "nope")
     # the same call again resumes: nothing is recomputed

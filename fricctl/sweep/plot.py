@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fricctl.analysis.registry import label
+from fricctl.analysis.registry import field_label, label, series_label
 from fricctl.errors import UserError
 
 
@@ -69,7 +69,7 @@ def plot_sweep_table(sw, metric: str, x: str | None = None, *, by: str | None = 
         grid = df.assign(_m=vals).pivot_table(index=y, columns=x, values="_m", aggfunc="mean")
         mesh = ax.pcolormesh(grid.columns.to_numpy(), grid.index.to_numpy(), grid.to_numpy(), shading="auto")
         fig.colorbar(mesh, ax=ax, label=label(metric))
-        ax.set_ylabel(y)
+        ax.set_ylabel(field_label(y))
     else:
         others = ([a for a in axes if a != x and a in df and df[a].nunique() > 1] if by is None
                   else [_column(sw, by, "axis")])
@@ -77,7 +77,7 @@ def plot_sweep_table(sw, metric: str, x: str | None = None, *, by: str | None = 
         for key, g in groups:
             g = g.sort_values(x)
             key = key if isinstance(key, tuple) else (key,)
-            name = ", ".join(f"{_short(o)}={k}" for o, k in zip(others, key))
+            name = series_label(others, key)
             ax.plot(g[x], g["_m"], marker="o", ms=3, label=name or None)
         if others:
             ax.legend(fontsize="small")
@@ -91,7 +91,7 @@ def plot_sweep_table(sw, metric: str, x: str | None = None, *, by: str | None = 
         logx = bool(_numeric(xs) and (xs > 0).all() and xs.max() / xs.min() >= 100)
     if logx:
         ax.set_xscale("log")
-    ax.set_xlabel(x)
+    ax.set_xlabel(field_label(x))
     ax.set_title(f"{sw.name} ({sw.kind})")
     ax.grid(True, alpha=0.3)
     return fig
