@@ -123,6 +123,8 @@ def test_json_and_mat_read_back(name, runs, cli, tmp_path):
     names = ["p", "theta", "v", "omega", "z"][: K.shape[1]]
     assert doc["state"]["names"] == names and doc["state"]["units"][:2] == ["m", "rad"]
     assert doc["state"]["definition"][0] == "p - p_ref" and doc["p_ref"] == res.config.metrics.p_ref
+    P = res.config.plant.to_params()  # the numbers the design used, the defaulted inertia J included
+    assert doc["design"]["parameters"]["J"] == pytest.approx(P.J, rel=1e-15) and P.J > 0
     assert doc["sample_rate_hz"] is None and "continuous-time" in doc["sampling"]
     assert "u = K x_d" in doc["sign_convention"] and "python-control" in doc["sign_convention"]
     assert doc["design"]["model"] == res.config.controller.design.model

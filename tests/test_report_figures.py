@@ -292,3 +292,9 @@ def test_bad_figure_options_are_one_line_errors(tmp_path, capsys, argv, problem)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and problem in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_a_report_of_sweeps_alone_prints_no_empty_run_tables(grid_sweep, tmp_path, cli):
+    r = cli("report", grid_sweep, "-o", tmp_path / "rep")
+    assert r.rc == 0, r.err
+    assert "Summary: runs" not in r.out and "no run files among the inputs (1 sweep file(s))" in r.out

@@ -10,7 +10,6 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from fricctl.version import __version__
 from fricctl.analysis import registry
 from fricctl.analysis.claims import evaluate_claims
 from fricctl.errors import ResultFileError
@@ -19,9 +18,21 @@ from fricctl.report.figures.aad import plot_aad
 from fricctl.report.figures.base import FigureStyle, figure_style
 from fricctl.report.figures.block import plot_block
 from fricctl.report.figures.sweeps import plot_sweep, sweep_incomplete
-from fricctl.report.figures.timeseries import claim_figures, plot_error_energy, plot_timeseries
-from fricctl.report.tables import (DESCRIPTION_COLUMNS, core_rows, html_table, md_table, summary_rows, text_table,
-                                   write_csv)
+from fricctl.report.figures.timeseries import (
+    claim_figures,
+    plot_error_energy,
+    plot_timeseries,
+)
+from fricctl.report.tables import (
+    DESCRIPTION_COLUMNS,
+    core_rows,
+    html_table,
+    md_table,
+    summary_rows,
+    text_table,
+    write_csv,
+)
+from fricctl.version import __version__
 
 __all__ = ["Report", "build_report", "report_json"]
 
@@ -124,11 +135,14 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
                             max_width=110))
             echo("")
         nd = len(DESCRIPTION_COLUMNS)
-        echo("Summary: runs")
-        echo(text_table(headers[:nd], [r[:nd] for r in rows]))
-        echo("")
-        echo("Summary: metrics (docs/physics.md § Metrics; units and full headers in summary.md)")
-        echo(text_table(["run"] + [registry.header(k) for k in keys[nd:]], [[r[0]] + r[nd:] for r in rows]))
+        if rows:  # only sweeps given: their tables are in the report, no run table to print
+            echo("Summary: runs")
+            echo(text_table(headers[:nd], [r[:nd] for r in rows]))
+            echo("")
+            echo("Summary: metrics (docs/physics.md § Metrics; units and full headers in summary.md)")
+            echo(text_table(["run"] + [registry.header(k) for k in keys[nd:]], [[r[0]] + r[nd:] for r in rows]))
+        else:
+            echo(f"no run files among the inputs ({len(col.sweeps)} sweep file(s)): no run summary")
         for p, why in col.skipped:
             echo(f"skipped {p}: {why}")
         echo(f"written {out_dir / 'report.md'}, {out_dir / 'report.html'}, {len(figures)} figures in {fig_dir}")
