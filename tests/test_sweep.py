@@ -413,3 +413,28 @@ def test_sweep_options_that_change_nothing_warn_and_strict_refuses(tmp_path):
     assert res.rc == 0 and "warning" in res.err and "controller.design.smoothing: has no effect" in res.err
     res = invoke("validate", p, "--strict")
     assert res.rc == 2 and "[--strict" in res.err
+
+
+def test_a_second_sweep_on_the_same_output_is_refused_and_the_first_completes(tmp_path, cli):
+    """Two `fricctl sweep` on one output: the second gets one line (exit 2) and touches nothing; the first
+    finishes with every point. (Before, the second rewrote the first's complete result with pending points.)"""
+    axes = {"plant.initial.theta": {"linspace": [0.02, 0.2, 8]}}
+    base = {**BASE, "plant": {**BASE["plant"], "friction": {"model": "lugre"}},
+            "simulation": {"t_final": 4.0, "dt_save": 0.01}}
+    p = write_sweep(tmp_path, axes, base=base, name="two")
+    out = tmp_path / "two.h5"
+    args = ["sweep", str(p), "-o", str(out), "--engine", "scipy", "--chunk", "1"]
+    proc = _cli(args)
+    lock = Path(str(out) + ".lock")
+    t0 = time.time()
+    while time.time() - t0 < 120 and not lock.exists() and proc.poll() is None:
+        time.sleep(0.02)
+    if proc.poll() is not None:
+        pytest.skip("the first sweep ended before the second could start")
+    r = cli(*args)
+    assert r.rc == 2 and f"another fricctl process (pid {proc.pid}) is writing it" in r.err
+    assert len(r.err.strip().splitlines()) == 1
+    assert proc.wait(timeout=300) == 0, proc.stderr.read()
+    df = load_table(out)
+    assert len(df) == 8 and set(df["status"]) == {"success"}
+    assert not lock.exists()  # released by the first

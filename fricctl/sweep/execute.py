@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fricctl.errors import Interrupted, SweepError
+from fricctl.io.lock import exclusive
 from fricctl.sim.status import FAILURES, Status
 from fricctl.sweep.grid import code_fingerprint, resolve
 from fricctl.sweep.journal import Journal
@@ -96,12 +97,21 @@ def _done_before(out: Path, grid, fp: str, journal: Journal) -> tuple[dict, list
 
 
 def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOptions(), echo=None) -> SweepOutcome:
-    """Resolve, (resume,) execute and write a sweep; see the module docstring."""
-    echo = echo or (lambda s: print(s, file=sys.stderr))
-    t_start = time.perf_counter()
+    """Resolve, (resume,) execute and write a sweep; see the module docstring.
+
+    One process at a time writes ``out`` (``<out>.lock``, :func:`fricctl.io.lock.exclusive`): a second
+    sweep on the same output is refused with one line instead of corrupting the first one's result.
+    """
     out = Path(out)
     if out.exists() and out.is_dir():
         raise SweepError(f"{out}: output path is a directory")
+    with exclusive(out):
+        return _run_sweep(sweep, out, options, echo)
+
+
+def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo) -> SweepOutcome:
+    echo = echo or (lambda s: print(s, file=sys.stderr))
+    t_start = time.perf_counter()
     engine = engine_choice(options.engine or sweep.batch.get("engine"), "--engine" if options.engine else "batch.engine")
     grid = resolve(sweep)
     fp = code_fingerprint()
