@@ -217,14 +217,18 @@ def _cli(args, **kw):
                             text=True, env=env, **kw)
 
 
-def test_resume_after_sigkill_loses_and_recomputes_nothing(tmp_path):
-    # 10 single-run (scipy) points of ~0.1-0.5 s each, one per chunk
-    axes = {"plant.initial.theta": {"linspace": [0.02, 0.2, 10]}}
+def _slow_scipy_sweep(tmp_path, name: str, n: int):
+    """A sweep of n single-run (scipy) LuGre points of ~0.1-0.5 s each, one per chunk: (file, output, CLI args)."""
+    axes = {"plant.initial.theta": {"linspace": [0.02, 0.2, n]}}
     base = {**BASE, "plant": {**BASE["plant"], "friction": {"model": "lugre"}},
             "simulation": {"t_final": 4.0, "dt_save": 0.01}}
-    p = write_sweep(tmp_path, axes, base=base, name="kill")
-    out = tmp_path / "kill.h5"
-    args = ["sweep", str(p), "-o", str(out), "--engine", "scipy", "--chunk", "1"]
+    p = write_sweep(tmp_path, axes, base=base, name=name)
+    out = tmp_path / f"{name}.h5"
+    return p, out, ["sweep", str(p), "-o", str(out), "--engine", "scipy", "--chunk", "1"]
+
+
+def test_resume_after_sigkill_loses_and_recomputes_nothing(tmp_path):
+    p, out, args = _slow_scipy_sweep(tmp_path, "kill", 10)
     proc = _cli(args)
     jdir = Path(str(out) + ".journal")
     t0 = time.time()
@@ -418,12 +422,7 @@ def test_sweep_options_that_change_nothing_warn_and_strict_refuses(tmp_path):
 def test_a_second_sweep_on_the_same_output_is_refused_and_the_first_completes(tmp_path, cli):
     """Two `fricctl sweep` on one output: the second gets one line (exit 2) and touches nothing; the first
     finishes with every point. (Before, the second rewrote the first's complete result with pending points.)"""
-    axes = {"plant.initial.theta": {"linspace": [0.02, 0.2, 8]}}
-    base = {**BASE, "plant": {**BASE["plant"], "friction": {"model": "lugre"}},
-            "simulation": {"t_final": 4.0, "dt_save": 0.01}}
-    p = write_sweep(tmp_path, axes, base=base, name="two")
-    out = tmp_path / "two.h5"
-    args = ["sweep", str(p), "-o", str(out), "--engine", "scipy", "--chunk", "1"]
+    _, out, args = _slow_scipy_sweep(tmp_path, "two", 8)
     proc = _cli(args)
     lock = Path(str(out) + ".lock")
     t0 = time.time()

@@ -21,6 +21,7 @@ import hashlib
 import importlib
 import os
 import sys
+import threading
 from dataclasses import replace
 from pathlib import Path
 
@@ -33,6 +34,7 @@ PARAM_NAMES = ("M", "m", "l", "J", "g", "b_p", "F_c", "F_s", "v_s", "F_v", "sigm
 
 _HEADER = "import math\nimport numba\nimport numpy as np\nfrom fricctl.sim.batch.compiled.field import {sigs}\n\n"
 _LOADED: dict = {}
+_LOAD_LOCK = threading.Lock()
 
 
 def _symbols():
@@ -124,6 +126,11 @@ def physics(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool):
     """Compiled ``(deriv, accel, level)`` of one structure; the slots the structure does not use are
     the placeholders of :mod:`fricctl.sim.batch.compiled.field`."""
     key = (model, smoothing, observer, hard)
+    with _LOAD_LOCK:  # chunks may run in threads: one import of a generated module at a time
+        return _physics(key, model, smoothing, observer, hard)
+
+
+def _physics(key, model, smoothing, observer, hard):
     if key not in _LOADED:
         import fricctl.sim.batch.compiled.field as field  # noqa: PLR0402 (not through the package: no cycle)
 

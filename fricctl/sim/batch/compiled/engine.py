@@ -20,6 +20,7 @@ The vector field enters as first-class functions (:mod:`~fricctl.sim.batch.compi
 
 from __future__ import annotations
 
+import threading
 import warnings
 
 import numba
@@ -179,14 +180,21 @@ def integrate_hard(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, hma
                       n_steps, n_sw)
 
 
+#: Serialises the first use of an entry point: sweeps run chunks in threads (Dask local-threads), and a
+#: call racing the explicit compile would make numba compile a second version typed by the functions'
+#: identity (physics inlined: results that differ in the last digits from the cached version).
+_KERNEL_LOCK = threading.Lock()
+
+
 def kernel(hard: bool):
     """The entry point of one kind, compiled (or loaded from numba's cache) on first use only."""
     k = integrate_hard if hard else integrate_smooth
-    if not k.overloads:
-        with warnings.catch_warnings():  # numba calls first-class function types "experimental"
-            warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
-            k.compile(SIGNATURE)
-        k.disable_compile()  # a call with other argument types must not compile a second version
+    with _KERNEL_LOCK:
+        if not k.overloads:
+            with warnings.catch_warnings():  # numba calls first-class function types "experimental"
+                warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+                k.compile(SIGNATURE)
+            k.disable_compile()  # a call with other argument types must not compile a second version
     return k
 
 
