@@ -17,6 +17,7 @@ base_config:
 axes:
   plant.friction.model: [coulomb, exponential, lugre]
   plant.initial.theta: [0.2325, 0.3488]
+  rig: [ideal, quanser_ip02]
   compensator:
     - {kind: none}
     - {kind: model_feedforward, estimate: {scale: 0.7}}

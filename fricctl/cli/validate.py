@@ -30,7 +30,8 @@ def check_sweep_options(sw, strict: bool) -> None:
 
     data = sw.base
     for ax in sw.axes:
-        data = _linked(set_dotted(data, ax.name, ax.values[0]), sw.link, ax.name, ax.values[0])
+        data = _linked(set_dotted(data, ax.name, ax.values[0], what=f"{sw.source}: axes."), sw.link, ax.name,
+                       ax.values[0])
     check_ineffective(validate(data, sw.source), data, sw.source, strict, warn)
 
 
@@ -48,7 +49,7 @@ def check_sweep(path: Path, set_: list, strict: bool = False) -> str:
         for j in range(len(dim[0])):
             data = sw.base
             for ax in dim:
-                data = set_dotted(data, ax.name, ax.values[j])
+                data = set_dotted(data, ax.name, ax.values[j], what=f"{at('axes', ax.name)}: axes.")
                 data = _linked(data, sw.link, ax.name, ax.values[j])
             label = ", ".join(f"{ax.name}={ax.values[j]!r}" for ax in dim)
             validate(data, f"{at('axes', dim[0].name)}: axes: {label}")

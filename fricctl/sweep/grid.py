@@ -88,7 +88,7 @@ def point_config(sweep: SweepDef, i: int):
     vals = point_values(sweep, i)
     data = sweep.base
     for name, v in vals.items():
-        data = set_dotted(data, name, v)
+        data = set_dotted(data, name, v, what=f"{sweep.source}: axes.")
     for tgt, axn in sweep.link.items():
         data = set_dotted(data, tgt, vals[axn])
     label = ", ".join(f"{k}={v}" for k, v in vals.items())

@@ -105,6 +105,9 @@ _FN = re.compile(r"^\s*(linspace|logspace|range)\s*\((.*)\)\s*$")
 def get_dotted(data: dict, dotted: str):
     cur = data
     for k in dotted.split("."):
+        if isinstance(cur, list) and k.isdigit() and int(k) < len(cur):  # a list entry: compensator.1.gain
+            cur = cur[int(k)]
+            continue
         if not isinstance(cur, dict) or k not in cur:
             return None
         cur = cur[k]

@@ -107,22 +107,40 @@ def format_validation_error(exc: ValidationError, source: str, text: str | None 
     return f"{where}: {loc}: {msg}{more}"
 
 
-def set_dotted(data: dict, dotted: str, value: Any) -> dict:
-    """Return a copy of ``data`` with ``a.b.c = value`` (intermediate mappings created)."""
+def set_dotted(data: dict, dotted: str, value: Any, what: str = "--set ") -> dict:
+    """Return a copy of ``data`` with ``a.b.c = value`` (intermediate mappings created).
+
+    A whole-number key indexes a list: ``compensator.1.gain`` is the ``gain`` of the second entry of a
+    compensator stack; an index outside the list is a one-line ConfigError. ``what`` names the
+    override in the message (``--set ``, or a sweep's ``file: axes.``).
+    """
     out = copy.deepcopy(data)
     keys = dotted.split(".")
     if not all(keys):
-        raise ConfigError(f"--set {dotted}: empty key in dotted path")
+        raise ConfigError(f"{what}{dotted}: empty key in dotted path")
     cur = out
-    for k in keys[:-1]:
-        nxt = cur.get(k)
+    for depth, k in enumerate(keys):
+        last = depth == len(keys) - 1
+        if isinstance(cur, list):
+            at = ".".join(keys[:depth])
+            if not k.isdigit():
+                raise ConfigError(f"{what}{dotted}: '{at}' is a list of {len(cur)} entries; give an index "
+                                  f"0–{len(cur) - 1} before '{k}'" if cur else f"{what}{dotted}: '{at}' is an empty list")
+            i = int(k)
+            if i >= len(cur):
+                raise ConfigError(f"{what}{dotted}: index {i} is out of range: '{at}' has {len(cur)} "
+                                  f"entr{'y' if len(cur) == 1 else 'ies'} (0–{len(cur) - 1})")
+            k = i
+        if last:
+            cur[k] = value
+            break
+        nxt = cur[k] if isinstance(cur, list) else cur.get(k)
         if nxt is None:
             nxt = {}
             cur[k] = nxt
-        if not isinstance(nxt, dict):
-            raise ConfigError(f"--set {dotted}: '{k}' is not a mapping")
+        if not isinstance(nxt, (dict, list)):
+            raise ConfigError(f"{what}{dotted}: '{keys[depth]}' is not a mapping")
         cur = nxt
-    cur[keys[-1]] = value
     return out
 
 
