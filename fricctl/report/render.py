@@ -17,6 +17,7 @@ from fricctl.report.collect import Collection, collect
 from fricctl.report.figures.aad import plot_aad
 from fricctl.report.figures.base import FigureStyle, figure_style
 from fricctl.report.figures.block import plot_block
+from fricctl.report.compensators import compensator_ranking, terminal_ranking
 from fricctl.report.figures.pareto import plot_pareto
 from fricctl.report.figures.identify import fit_rows, plot_fit_document
 from fricctl.report.figures.sweeps import plot_sweep, sweep_incomplete
@@ -27,7 +28,6 @@ from fricctl.report.figures.timeseries import (
 )
 from fricctl.report.tables import (
     DESCRIPTION_COLUMNS,
-    compensator_ranking,
     core_rows,
     html_table,
     md_table,
@@ -145,12 +145,18 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
         nd = len(DESCRIPTION_COLUMNS)
         if rows:  # only sweeps given: their tables are in the report, no run table to print
             echo("Summary: runs")
-            echo(text_table(headers[:nd], [r[:nd] for r in rows]))
+            echo(text_table(headers[:nd], [r[:nd] for r in rows], max_width=None))  # labels whole (stacks)
             echo("")
             echo("Summary: metrics (docs/physics.md § Metrics; units and full headers in summary.md)")
             echo(text_table(["run"] + [registry.header(k) for k in keys[nd:]], [[r[0]] + r[nd:] for r in rows]))
         else:
             echo(f"no run files among the inputs ({len(col.sweeps)} sweep file(s)): no run summary")
+        for sw in col.sweeps:
+            for rig, fric, rh, rr in compensator_ranking(sw.table, sw.rig):
+                echo("")
+                echo(f"Compensator ranking, {sw.name}: rig {rig}, friction {fric} (medians over the points that ran "
+                     "to the end; every column in report.md)")
+                echo(text_table(*terminal_ranking(rh, rr), max_width=None))
         for p, why in col.skipped:
             echo(f"skipped {p}: {why}")
         echo(f"written {out_dir / 'report.md'}, {out_dir / 'report.html'}, {len(figures)} figures in {fig_dir}")
@@ -231,15 +237,19 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
         b.append(("table", ["sweep", "kind", "points", "complete", "file"],
                   [[s.name, s.sweep_kind, str(len(s.table)), sweep_incomplete(s) or "yes", str(s.path)]
                    for s in col.sweeps]))
-    ranked = [(sw, r) for sw in col.sweeps for r in compensator_ranking(sw.table)]
+    ranked = [(sw, r) for sw in col.sweeps for r in compensator_ranking(sw.table, sw.rig)]
     if ranked:
         b.append(("h2", "Compensator ranking"))
-        b.append(("p", "Per friction model, one row per compensator, ranked by the median residual (limit cycle "
-                       "+ |steady-state error|, m); every metric as the median and the worst case over the sweep's "
-                       "other axes (parameter mismatch, θ0). Stabilised: points stabilised / points. A time to stay "
-                       "within 1 cm that never comes counts as inf (docs/compensators.md)."))
-        for sw, (fric, headers, rows) in ranked:
-            b.append(("h3", f"{sw.name}: friction {fric}"))
+        b.append(("p", "Per rig and friction model, one row per compensator setting, ranked by the fraction of its "
+                       "points not stabilised, then by the median residual (limit cycle + |steady-state error|, m). "
+                       "Every metric is the median and the worst case over the sweep's other axes (parameter "
+                       "mismatch, θ0), taken over the points that ran to the end (status success). Stabilised: "
+                       "points stabilised / points. Ended early: points stopped before t_final (end stop, "
+                       "divergence, event budget, solver failure), with their statuses; they count as not "
+                       "stabilised and are left out of the medians. A time to stay within 1 cm that never comes "
+                       "counts as inf (docs/compensators.md)."))
+        for sw, (rig, fric, headers, rows) in ranked:
+            b.append(("h3", f"{sw.name}: rig {rig}, friction {fric}"))
             b.append(("table", headers, rows))
     if col.fits:
         b.append(("h2", "Identification results"))

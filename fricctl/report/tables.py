@@ -183,11 +183,11 @@ def html_table(headers, rows) -> str:
     return "\n".join(out)
 
 
-def text_table(headers, rows, max_width: int = 28) -> str:
-    """Plain fixed-width table for the terminal."""
+def text_table(headers, rows, max_width: int | None = 28) -> str:
+    """Plain fixed-width table for the terminal; cells longer than ``max_width`` are cut (None: never)."""
     def cut(s):
         s = str(s)
-        return s if len(s) <= max_width else s[: max_width - 1] + "…"
+        return s if max_width is None or len(s) <= max_width else s[: max_width - 1] + "…"
 
     hs = [cut(h) for h in headers]
     rs = [[cut(c) for c in row] for row in rows]
@@ -196,81 +196,3 @@ def text_table(headers, rows, max_width: int = 28) -> str:
     out = [line, "  ".join("-" * x for x in w)]
     out += ["  ".join(c.ljust(w[i]) for i, c in enumerate(r)) for r in rs]
     return "\n".join(out)
-
-
-# --------------------------------------------------------------------------- compensator benchmark
-
-#: the compensator benchmark's columns: (metric key, aggregate) — median and worst over mismatch and θ0
-RANKING_METRICS = ["residual", "lc_amplitude", "steady_state_error", "ise_position", "control_energy", "peak_force",
-                   "settle_time_1cm", "max_abs_position"]
-
-
-def compensator_label(value) -> tuple[str, float]:
-    """(label, mismatch scale) of a compensator axis value (a mapping, a list of them, or its JSON text).
-
-    The label names the kinds (``integral + lugre_observer``; the AAD with any robust option as
-    ``aad robust``); the mismatch is the ``estimate.scale`` of the model-based entry (1 if none).
-    """
-    import json
-
-    if isinstance(value, str):
-        try:
-            value = json.loads(value)
-        except ValueError:
-            return value, 1.0
-    items = value if isinstance(value, list) else [value]
-    names, scale = [], 1.0
-    for c in items:
-        if not isinstance(c, dict):
-            continue
-        kind = str(c.get("kind", "none"))
-        if kind == "aad" and any(c.get(k) for k in ("sigma", "dead_zone", "sign_regressor")):
-            kind = "aad robust"
-        names.append(kind)
-        est = c.get("estimate") or {}
-        if isinstance(est, dict) and est.get("scale") is not None:
-            scale = float(est["scale"])
-    names = [n for n in names if n != "none"] or ["none"]
-    return " + ".join(names), scale
-
-
-def _worst(key, vals):
-    # worst = largest, except steady-state error: largest magnitude
-    vals = np.abs(vals) if key == "steady_state_error" else vals
-    return float(np.nanmax(vals)) if np.isfinite(vals).any() else float("nan")
-
-
-def compensator_ranking(df) -> list:
-    """Ranking tables of a compensator benchmark sweep: ``[(friction model, headers, rows), …]``.
-
-    One table per friction model (column ``plant.friction.model``), one row per compensator (the
-    ``compensator`` axis), ranked by the median residual (lc_amplitude + |steady_state_error|); every
-    metric as median and worst case over the other axes (mismatch, θ0). A settling time that never
-    comes (inf; NaN in older tables) counts as the worst. Empty when the table has no ``compensator`` axis.
-    """
-    if df is None or "compensator" not in df or "residual" not in df:
-        return []
-    fcol = "plant.friction.model" if "plant.friction.model" in df else None
-    labels = [compensator_label(v)[0] for v in df["compensator"]]
-    df = df.assign(_label=labels)
-    out = []
-    for fric, sub in (df.groupby(fcol, sort=False) if fcol else [("all", df)]):
-        rows = []
-        for lab, g in sub.groupby("_label", sort=False):
-            cells = [lab, f"{int(g['stabilized'].astype(bool).sum())}/{len(g)}"]
-            med_res = float(np.nanmedian(g["residual"].astype(float)))
-            for key in RANKING_METRICS:
-                vals = g[key].astype(float).to_numpy() if key in g else np.full(len(g), np.nan)
-                if key == "settle_time_1cm":
-                    vals = np.where(np.isfinite(vals), vals, np.inf)
-                med = np.median(np.abs(vals) if key == "steady_state_error" else vals)
-                cells += [fmt(float(med), "{:.3g}"), fmt(_worst(key, vals) if key != "settle_time_1cm"
-                                                         else float(np.max(vals)), "{:.3g}")]
-            rows.append((med_res, cells))
-        rows.sort(key=lambda r: (not np.isfinite(r[0]), r[0]))
-        headers = ["rank", "compensator", "stabilised"]
-        for key in RANKING_METRICS:
-            lab = registry.label(key)
-            headers += [f"{lab} median", "worst"]
-        out.append((str(fric), headers, [[str(i)] + c for i, (_, c) in enumerate(rows, 1)]))
-    return out

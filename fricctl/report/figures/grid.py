@@ -17,6 +17,7 @@ from fricctl.analysis import registry
 from fricctl.report.collect import SweepData
 from fricctl.report.figures.base import FigureOut, new_figure, safe_name, save
 from fricctl.report.figures.columns import pick_col, series_label, valid_rows, axis_columns
+from fricctl.report.figures.labels import wrap
 
 __all__ = ["plot_grid", "GRID_METRICS"]
 
@@ -47,7 +48,7 @@ def plot_grid(sw: SweepData, fig_dir: Path) -> FigureOut | None:
         a = ax[i, 0]
         if x is None:  # categories only: one bar per combination
             groups = _groups(df, cats)
-            labels = [series_label(k, cats) for k, _ in groups]
+            labels = [wrap(series_label(k, cats), 40) for k, _ in groups]
             vals = [float(sub[m].astype(float).mean()) for _, sub in groups]
             bad = [not bool(ok[sub.index].all()) for _, sub in groups]
             a.bar(range(len(vals)), vals, color=["C3" if b else "C0" for b in bad])
@@ -56,7 +57,7 @@ def plot_grid(sw: SweepData, fig_dir: Path) -> FigureOut | None:
             for j, (key, sub) in enumerate(_groups(df, cats)):
                 sub = sub.sort_values(x)
                 xs, ys, good = sub[x].astype(float).values, sub[m].astype(float).values, ok[sub.index].values
-                lab = series_label(key, cats) if cats else registry.metric(m).name
+                lab = wrap(series_label(key, cats), 60) if cats else registry.metric(m).name
                 a.plot(xs[good], ys[good], marker="osv^"[j % 4], lw=1.2, color=f"C{j}", label=lab)
                 if (~good).any():
                     a.scatter(xs[~good], np.full((~good).sum(), 0.04), marker="x", color="C3", s=40, zorder=5,

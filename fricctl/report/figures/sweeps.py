@@ -13,6 +13,8 @@ from fricctl.report.collect import SweepData
 from fricctl.report.figures.base import FigureOut, new_figure, safe_name, save
 from fricctl.report.figures.columns import (NOT_RUN, axis_columns, label_cols, numeric_cols, pick_col,  # noqa: F401
                                             series_label, valid_rows)
+from fricctl.report.compensators import is_benchmark
+from fricctl.report.figures.compensators import plot_compensator_grid
 from fricctl.report.figures.grid import plot_grid
 from fricctl.report.figures.rig_rate import plot_rate_resolution
 
@@ -42,6 +44,8 @@ def plot_sweep(sw: SweepData, fig_dir: Path) -> list:
         out = [f for f in [plot_robustness(sw, fig_dir)] if f]
     elif "convergence" in kind:
         out = [f for f in [plot_convergence(sw, fig_dir)] if f]
+    elif is_benchmark(df):  # a compensator benchmark: one row per setting (the Pareto figure is drawn beside it)
+        out = [f for f in [plot_compensator_grid(sw, fig_dir)] if f]
     else:  # a grid: drawn against its own axes (a rig study also against its sample rate)
         out = [f for f in [plot_grid(sw, fig_dir), plot_rate_resolution(sw, fig_dir)] if f]
     inc = sweep_incomplete(sw)
