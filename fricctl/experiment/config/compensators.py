@@ -85,7 +85,8 @@ class IntegralCompensator(_Model):
     kind: Literal["integral"] = described("integral", "compensator type")
     q_i: PositiveFloat = described(10.0, "weight of ξ = ∫(p − p_ref) dt in the LQI cost", "1/(m² s²)")
     anti_windup: bool = described(True, "stop integrating while the actuator is saturated (conditional "
-                                  "integration; needs controller.u_max)")
+                                  "integration at controller.u_max; without u_max it changes nothing, and "
+                                  "giving it then warns)")
 
 
 class DitherCompensator(_Model):

@@ -177,9 +177,6 @@ class Config(_Model):
             if c.kind == "integral" and self.controller.kind != "lqr":
                 raise ValueError(f"{where}: integral needs an lqr controller (the LQI design augments the LQR; "
                                  "a NOC with integral state is not implemented)")
-            if c.kind == "integral" and c.anti_windup and getattr(self.controller, "u_max", None) is None \
-                    and "anti_windup" in c.model_fields_set:
-                raise ValueError(f"{where}.anti_windup: needs controller.u_max (nothing saturates without it)")
             if c.kind in CANCELLING and self.controller.kind in ("lqr", "noc") \
                     and self.controller.design.model == "augmented":
                 raise ValueError(f"{where}: {c.kind} with an augmented design would cancel the friction the design "

@@ -116,4 +116,9 @@ def ineffective_options(cfg: Config, raw: dict) -> list[str]:
                 out.append(f"{where}.v_eps: has no effect without sign_regressor")
         if comp.kind == "model_feedforward" and not comp.breakaway_assist and _given(raw_c, "compensator", "u_eps"):
             out.append(f"{where}.u_eps: has no effect without breakaway_assist")
+        if comp.kind == "integral" and comp.anti_windup and _given(raw_c, "compensator", "anti_windup") \
+                and getattr(c, "u_max", None) is None:
+            motor = " (the motor's V_max is not watched)" if cfg.rig.motor.enabled else ""
+            out.append(f"{where}.anti_windup: has no effect without controller.u_max: nothing saturates the "
+                       f"controller's force{motor}")
     return out
