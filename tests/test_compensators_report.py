@@ -104,7 +104,7 @@ def test_points_that_ended_early_are_counted_not_ranked():
     df = _early_table()
     df.loc[df["compensator"].str.contains("dither"), "status"] = "diverged"
     (_, _, _, rows), = compensator_ranking(df)
-    assert rows[-1][1] == "dither" and rows[-1][2] == "0/3" and rows[-1][i] == "nan"
+    assert rows[-1][1] == "dither" and rows[-1][2] == "0/3" and rows[-1][i] == "–"
 
 
 def test_ranking_per_rig_from_the_rig_axis():
@@ -113,6 +113,9 @@ def test_ranking_per_rig_from_the_rig_axis():
     tables = compensator_ranking(pd.concat([a, b], ignore_index=True))
     assert [t[:2] for t in tables] == [("ideal", "coulomb"), ("ideal", "lugre"), ("quanser_ip02", "coulomb"),
                                        ("quanser_ip02", "lugre")]
+    # rig by rig even when the rig axis varies fastest in the table
+    mixed = pd.concat([a, b]).sort_index(kind="stable").reset_index(drop=True)
+    assert [t[:2] for t in compensator_ranking(mixed)] == [t[:2] for t in tables]
     i = tables[0][2].index("residual lc + |sse| [m] median")
     assert float(tables[2][3][0][i]) == 10 * float(tables[0][3][0][i])
     # a rig given as a mapping names its preset and the fields beside it

@@ -114,13 +114,17 @@ def labelled(df, rig: str = "ideal"):
 
 
 def panels(df):
-    """``[((rig, friction model), sub-table), …]`` of a :func:`labelled` table, in table order."""
+    """``[((rig, friction model), sub-table), …]`` of a :func:`labelled` table: rig by rig, the friction
+    models within each in table order."""
     fcol = "plant.friction.model" if "plant.friction.model" in df else None
-    keys = ["_rig"] + ([fcol] if fcol else [])
+    rigs = list(dict.fromkeys(df["_rig"]))
+    frics = list(dict.fromkeys(df[fcol].astype(str))) if fcol else ["all"]
     out = []
-    for key, sub in df.groupby(keys, sort=False):
-        key = key if isinstance(key, tuple) else (key,)
-        out.append(((str(key[0]), str(key[1]) if fcol else "all"), sub))
+    for rg in rigs:
+        for fric in frics:
+            sub = df[(df["_rig"] == rg).to_numpy() & ((df[fcol].astype(str) == fric).to_numpy() if fcol else True)]
+            if len(sub):
+                out.append(((str(rg), fric), sub))
     return out
 
 
@@ -142,14 +146,16 @@ def ended_early_text(g) -> str:
 def _worst(key, vals):
     # worst = largest, except steady-state error: largest magnitude; a settling time that never comes: inf
     vals = np.abs(vals) if key == "steady_state_error" else vals
+    if not vals.size:
+        return None
     if key == "settle_time_1cm":
-        return float(np.max(vals)) if vals.size else float("nan")
+        return float(np.max(vals))
     return float(np.nanmax(vals)) if np.isfinite(vals).any() else float("nan")
 
 
 def _median(key, vals):
     if not vals.size:
-        return float("nan")
+        return None  # no point ran to the end: shown as –
     return float(np.median(np.abs(vals) if key == "steady_state_error" else vals))
 
 
@@ -174,11 +180,12 @@ def compensator_ranking(df, rig: str = "ideal") -> list:
             n_bad = not_stabilised(g)
             cells = [lab, f"{len(g) - n_bad}/{len(g)}", ended_early_text(g)]
             med_res = _median("residual", ran["residual"].astype(float).to_numpy())
+            med_res = float("nan") if med_res is None else med_res
             for key in RANKING_METRICS:
                 vals = ran[key].astype(float).to_numpy() if key in ran else np.full(len(ran), np.nan)
                 if key == "settle_time_1cm":
                     vals = np.where(np.isfinite(vals), vals, np.inf)
-                cells += [fmt(_median(key, vals), "{:.3g}"), fmt(_worst(key, vals), "{:.3g}")]
+                cells += [fmt(_median(key, vals), "{:.3g}"), fmt(_worst(key, vals), "{:.3g}")]  # None: –
             rows.append(((n_bad / len(g), not np.isfinite(med_res), med_res if np.isfinite(med_res) else 0.0), cells))
         rows.sort(key=lambda r: r[0])
         headers = ["rank", "compensator", "stabilised", "ended early"]

@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.ticker import NullFormatter
 
 from fricctl.analysis import registry
 from fricctl.report.compensators import is_benchmark, labelled, panels
@@ -57,11 +58,14 @@ def plot_compensator_grid(sw, fig_dir: Path) -> FigureOut | None:
                 handles.append(h)
                 names.append(f"θ0 = {th:.4g} rad" if th is not None else "points")
         ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())  # decade labels only: minor ones overlap on a short range
         ax.set_title(f"rig {rig}, friction {fric}", fontsize=9)
         ax.set_xlabel(registry.label("residual"), fontsize=8)
         ax.grid(True, which="both", axis="x", alpha=0.3)
-    axes[0][0].set_yticks(range(len(settings)), [wrap(s, 38) for s in settings], fontsize=6.5)
+    axes[0][0].set_yticks(range(len(settings)), [wrap(s, 38) for s in settings])
     axes[0][0].invert_yaxis()
+    for r in range(nrow):
+        axes[r][0].tick_params(axis="y", labelsize=6.5)
     for j in range(len(groups), nrow * ncol):
         axes[j // ncol][j % ncol].set_visible(False)
     bad = ax.scatter([], [], marker="x", color="C3", s=22)

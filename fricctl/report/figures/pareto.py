@@ -60,11 +60,9 @@ def plot_pareto(sw, fig_dir: Path) -> FigureOut | None:
         for x, y in pts:  # ring the non-dominated points (among the compensators that stabilised every point)
             if not any((a <= x and b <= y) and (a, b) != (x, y) for a, b in pts):
                 ax.scatter([x], [y], s=140, facecolors="none", edgecolors="k", lw=0.8, zorder=2)
-        if missing:
-            ax.text(0.02, 0.02, wrap("no point ran to the end: " + ", ".join(missing), 45), fontsize=6,
-                    transform=ax.transAxes, va="bottom", color="C3")
         ax.set_yscale("log")
-        ax.set_title(f"rig {rig}, friction {fric}", fontsize=9)
+        note = "\n" + wrap("no point ran to the end: " + ", ".join(missing), 50) if missing else ""
+        ax.set_title(f"rig {rig}, friction {fric}{note}", fontsize=9)
         ax.set_xlabel(registry.label("control_energy"), fontsize=8)
         ax.set_ylabel(registry.label("residual"), fontsize=8)
         ax.grid(True, which="both", alpha=0.3)
