@@ -11,11 +11,17 @@ exception in the run) is recorded in the report and does not stop the others.
 configs directly under ``configs/rig/`` whose preset it is, written as ``rig_<stem>.h5``; the rig sweeps
 under ``configs/rig/sweeps/`` are not run) or ``all`` (both). The report evaluates the claims per rig.
 
+The compensator benchmarks (sweeps under ``configs/benchmarks/`` with a ``compensator`` axis, written
+as ``DIR/sweeps/benchmark_<stem>.h5``) run too, their ``rig`` axis cut to the ``--rig`` choice (``all``:
+every rig of the axis); the report ranks them per rig and friction model.
+
 ``--quick`` coarsens the sweep grids (``QUICK_AXIS_POINTS`` values per numeric axis,
 ``QUICK_DOA_POINTS`` for domain-of-attraction grids) and caps single-run horizons at
 ``QUICK_T_FINAL`` s with samples at least every ``QUICK_DT_SAVE`` s (the paper configs are within
 both, so their runs and hence the run-based claims are identical to the full run); it finishes in
-a few minutes.
+a few minutes. A benchmark keeps every compensator and friction model but only its exact-parameter
+settings (no ``estimate.scale`` ≠ 1) and its largest θ0 (:func:`quick_benchmark`), at its full
+horizon: each quick point is a point of the full benchmark (same key, same numbers).
 """
 
 from __future__ import annotations
@@ -44,6 +50,9 @@ _SWEEP_RATE_SMOOTH = 0.00015
 _SWEEP_RATE_HARD = 0.0001
 _SWEEP_RATE_NOC = 0.0002
 _SWEEP_RATE_AAD = 0.2
+#: a compensator benchmark: points run one by one on scipy (continuous compensators do not batch yet);
+#: measured 420 s for 90 points × 20 s on the shared box (0.23 s per point and simulated second)
+_SWEEP_RATE_BENCH = 0.25
 
 #: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model,
 #: plus a design cost for NOC (measured on the 2-core reference box; the printed ETA is refined as runs finish)
@@ -149,7 +158,7 @@ def reproduce(
         except re.error as exc:
             raise UserError(f"--only {only!r}: invalid regex ({exc})") from None
         items = [it for it in items if rx.search(it[1])]
-    sweep_items = _discover_sweeps(root) if rig in ("ideal", "all") else []
+    sweep_items = (_discover_sweeps(root) if rig in ("ideal", "all") else []) + _discover_benchmarks(root)
     if only:
         sweep_items = [it for it in sweep_items if rx.search(it[1])]
     if not items and not sweep_items:
@@ -183,7 +192,9 @@ def reproduce(
     sweep_defs, sweep_est = [], 0.0
     for path, stem in sweep_items:
         try:
-            sd = _load_sweep_def(path, quick)
+            sd = _load_sweep_def(path, quick, rig)
+            if sd is None:  # a benchmark without a point on the chosen rig
+                continue
             npts = math.prod(sd.shape)
             sweep_defs.append((path, stem, sd, npts))
             sweep_est += _sweep_estimate(sd, npts)
@@ -261,6 +272,10 @@ def reproduce(
     if quick and sweep_defs:
         notes.append(f"Quick mode: numeric sweep axes cut to at most {QUICK_AXIS_POINTS} values "
                      f"({QUICK_DOA_POINTS} for domain-of-attraction grids), endpoints kept.")
+    if quick and any(_is_benchmark(sd) for _, _, sd, _ in sweep_defs):
+        notes.append("Quick mode: the compensator benchmark runs every compensator and friction model with exact "
+                     "parameters only, from its largest θ0, at its full horizon (each point is one of the full "
+                     "benchmark's); the mismatch columns (worst case) need the full run.")
     inputs = [d for d in (runs_dir, sweeps_dir) if d.is_dir()]
     typer.echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
     build_report(inputs, out, title="fricctl reproduce: the seed's experiments" + (" (quick)" if quick else ""),
@@ -298,6 +313,60 @@ def _discover_sweeps(root: Path) -> list:
     return [(p, "_".join(p.relative_to(d).with_suffix("").parts)) for p in sorted(d.rglob("*.yaml"))]
 
 
+def _discover_benchmarks(root: Path) -> list:
+    """(path, ``benchmark_<stem>``) of the sweep files directly under ``root/benchmarks`` with a compensator axis."""
+    from fricctl.experiment.config import read_yaml
+
+    d = root / "benchmarks"
+    out = []
+    for p in sorted(d.glob("*.yaml")) if d.is_dir() else []:
+        try:
+            data, _ = read_yaml(p)
+        except Exception:  # noqa: BLE001 - an unreadable file is the validator's to report
+            continue
+        if "compensator" in (data.get("axes") or {}):
+            out.append((p, f"benchmark_{p.stem}"))
+    return out
+
+
+def _is_benchmark(sd) -> bool:
+    return any(ax.name == "compensator" for ax in getattr(sd, "axes", []))
+
+
+def _exact(value) -> bool:
+    """Whether a compensator axis value (a mapping or a stack) assumes the exact parameters (scale 1)."""
+    items = value if isinstance(value, list) else [value]
+    return all(float(((c.get("estimate") or {}).get("scale", 1.0)) if isinstance(c, dict) else 1.0) == 1.0
+               for c in items)
+
+
+def quick_benchmark(sd):
+    """A compensator benchmark for ``--quick``: the exact-parameter compensator settings only (every kind and
+    stack is kept) and the largest initial angle; friction models, rigs and the horizon unchanged."""
+    for ax in sd.axes:
+        if ax.name == "compensator":
+            ax.values = [v for v in ax.values if _exact(v)] or ax.values[:1]
+        elif ax.name == "plant.initial.theta" and ax.values:
+            ax.values = [max(ax.values, key=lambda v: abs(float(v)))]
+    return sd
+
+
+def _rig_name(value) -> str:
+    return str(value.get("preset", "ideal")) if isinstance(value, dict) else str(value)
+
+
+def _for_rig(sd, rig: str):
+    """The benchmark with its ``rig`` axis cut to ``--rig`` (``all``: unchanged); None when no point is left.
+    A benchmark without a rig axis runs on its base's rig, for ``--rig ideal`` and ``all``."""
+    if rig == "all":
+        return sd
+    for ax in sd.axes:
+        if ax.name == "rig":
+            ax.values = [v for v in ax.values if _rig_name(v) == rig]
+            return sd if ax.values else None
+    return sd if rig == "ideal" else None
+
+
 def _coarsen(values: list, n: int) -> list:
     """At most ``n`` values of a numeric axis, endpoints kept (non-numeric axes untouched)."""
     if len(values) <= n or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
@@ -308,11 +377,15 @@ def _coarsen(values: list, n: int) -> list:
     return [values[i] for i in idx]
 
 
-def _load_sweep_def(path: Path, quick: bool):
-    """The sweep definition, its numeric axes coarsened under --quick."""
+def _load_sweep_def(path: Path, quick: bool, rig: str = "ideal"):
+    """The sweep definition, its numeric axes coarsened under --quick; a benchmark cut to ``rig`` and, under
+    --quick, to :func:`quick_benchmark` (None: no point on that rig)."""
     from fricctl.sweep import load_sweep
 
     sd = load_sweep(path)
+    if _is_benchmark(sd):
+        sd = _for_rig(sd, rig)
+        return quick_benchmark(sd) if quick and sd is not None else sd
     if quick:
         n = QUICK_DOA_POINTS if (getattr(sd, "study", None) or {}).get("kind") == "doa" else QUICK_AXIS_POINTS
         for ax in sd.axes:
@@ -346,6 +419,8 @@ def _sweep_estimate(sd, npts: int) -> float:
     f_aad = _axis_fraction(sd, "compensator.kind", "aad", (base.get("compensator") or {}).get("kind", "none"))
     rate = _SWEEP_RATE_HARD if hard else (1 - f_noc) * _SWEEP_RATE_SMOOTH + f_noc * _SWEEP_RATE_NOC
     rate += f_aad * _SWEEP_RATE_AAD
+    if _is_benchmark(sd):
+        rate = _SWEEP_RATE_BENCH
     return 5.0 + rate * npts * T
 
 
