@@ -1,12 +1,13 @@
 name: compensators
 description: >
   Compensator benchmark (issue 12, docs/compensators.md): every compensator beside the seed's AAD on the
-  Coulomb, exponential (Stribeck) and LuGre cart-pole, LQR on the viscous design, from two initial angles;
+  Coulomb, exponential (Stribeck) and LuGre cart-pole, LQR on the viscous design, from two initial angles,
+  on the ideal rig and on the Quanser IP02 preset (500 Hz, encoders, motor with its 10 V limit, end stops);
   the model-based ones exact and with their friction levels and sigma0/sigma1 scaled by 0.7 and 1.3
-  (estimate.scale). Scipy engine (the batched engine does not take compensators yet): run with
-  `fricctl sweep configs/benchmarks/compensators.yaml -o results/compensators.h5 -j 2`, then
-  `fricctl report results/compensators.h5` for the ranking tables and the Pareto figure.
-  Rig axis (ideal vs IP02 preset): not included, the rig issue had not landed when this was written.
+  (estimate.scale). Run with `fricctl sweep configs/benchmarks/compensators.yaml -o results/compensators.h5
+  -j 2`, then `fricctl report results/compensators.h5` for the ranking tables per rig and friction model,
+  the grid and the Pareto figure. `fricctl reproduce` runs it too (rig axis cut to --rig; --quick: exact
+  parameters from the largest angle). The ideal-rig points keep the keys they had without the rig axis.
 base_config:
   plant:
     kind: cartpole
