@@ -427,8 +427,12 @@ def _sweep_estimate(sd, npts: int) -> float:
 def _run_sweep(sd, out: Path, echo) -> str:
     """Run one sweep definition through :func:`fricctl.sweep.run_sweep`; returns a one-line summary."""
     from fricctl.sweep import SweepOptions, run_sweep
+    from fricctl.sweep.execute import usable_cpus
 
-    outcome = run_sweep(sd, out, SweepOptions(progress=True), echo=echo)
+    # a benchmark's points run one by one on scipy (seconds each): a pool of every core pays for its start-up
+    # even at a few dozen points (the default pools only grids of 1000 points or more)
+    workers = usable_cpus() if _is_benchmark(sd) else None
+    outcome = run_sweep(sd, out, SweepOptions(progress=True, workers=workers), echo=echo)
     if not out.exists():
         raise RuntimeError(f"sweep wrote no file at {out}")
     counts = ", ".join(f"{k} {v}" for k, v in sorted(getattr(outcome, "counts", {}).items()))
