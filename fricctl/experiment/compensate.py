@@ -68,7 +68,8 @@ def _adaptive_coulomb(cfg, comp, ctrl, info):
     if cfg.plant.friction.model == "none" and comp.F_v is None:
         F_v = 0.0
     return AdaptiveCoulomb(gain=comp.gain, v_eps=comp.v_eps, F_v=float(F_v), accel=plant_acceleration(cfg),
-                           Fc0=comp.Fc0, v0=_initial_velocity(cfg), vel_index=_vel_index(cfg))
+                           Fc0=comp.Fc0, v0=_initial_velocity(cfg), vel_index=_vel_index(cfg),
+                           params=design_params(cfg) if cfg.plant.kind == "cartpole" else None)
 
 
 def _integral(cfg, comp, ctrl, info):

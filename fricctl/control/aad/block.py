@@ -6,11 +6,12 @@ See the package docstring (:mod:`fricctl.control.aad`) and docs/physics.md § AA
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Callable
 
 import numpy as np
 
 import fricctl.physics.friction as fr
+import fricctl.control.aad.law as law  # noqa: PLR0402 (not through the package: no cycle)
+from fricctl.control.aad.law import DesignFriction
 from fricctl.errors import DesignError
 from fricctl.physics.plant import CartPoleParams
 
@@ -18,25 +19,24 @@ ORACLE_LABEL = "oracle (idealised: reads the simulator's friction force)"
 OBSERVER_LABEL = "observer"
 
 
-def design_friction(info, plant_friction: fr.FrictionParams, smoothing: fr.Smoothing) -> Callable[[float], float]:
+def design_friction(info, plant_friction: fr.FrictionParams, smoothing: fr.Smoothing) -> DesignFriction:
     """F_design(v): the friction force the controller's design model already contains.
 
     0 for ``nominal`` (or a frictionless plant), F_v v for ``viscous``, the smoothed static model
     for an ``augmented`` Coulomb/Stribeck design. Augmented LuGre is refused (DesignError): its
-    friction depends on the design model's z state, not on measured signals alone.
+    friction depends on the design model's z state, not on measured signals alone. The result is a
+    :class:`fricctl.control.aad.law.DesignFriction` (callable on v, over numpy or sympy).
     """
     dm = info.design_model
     kind = dm.kind if dm is not None else "nominal"
     if kind == "nominal" or plant_friction.model == "none":
-        return lambda v: 0.0
+        return DesignFriction("zero")
     if kind == "viscous" or plant_friction.model == "viscous":
-        Fv = plant_friction.F_v
-        return lambda v: Fv * v
+        return DesignFriction("viscous", plant_friction)
     if plant_friction.model == "lugre":
         raise DesignError("compensator: aad is not supported with an augmented LuGre design (its friction "
                          "depends on the design model's z state); use controller.design.model viscous or nominal")
-    p = replace(plant_friction, smoothing=fr.Smoothing(sign=smoothing.sign, a=smoothing.a))
-    return lambda v: float(fr.static_friction(v, p))
+    return DesignFriction("static", replace(plant_friction, smoothing=fr.Smoothing(sign=smoothing.sign, a=smoothing.a)))
 
 
 @dataclass
@@ -68,7 +68,7 @@ class AADBlock:
     source: str
     bandwidth: float
     params: CartPoleParams
-    f_design: Callable[[float], float]
+    f_design: DesignFriction
     P0: float = 0.0
     theta0: np.ndarray | None = None
     bias: str = "none"
@@ -152,65 +152,33 @@ class AADBlock:
 
     def sign_of(self, v):
         """s(v) = tanh(v / v_eps), the sign-type regressor."""
-        return np.tanh(v / self.v_eps)
+        return law.sign_of(v, self)
 
-    # -- signals
+    # -- signals (fricctl.control.aad.law: one definition for the scipy and the compiled engine)
     def regressor(self, t: float) -> np.ndarray:
         """ψ(t) = [sin ω_1 t, cos ω_1 t, …]."""
-        wt = self.omegas * t
-        return np.column_stack([np.sin(wt), np.cos(wt)]).reshape(-1)
+        return law.regressor(t, self)
 
     def filtered_regressor(self, t: float) -> np.ndarray:
         """ψ_f(t): ψ through the observer's low-pass in steady state (= ψ for the oracle)."""
-        wt = self.omegas * t + self._phase
-        return (self._gain[:, None] * np.column_stack([np.sin(wt), np.cos(wt)])).reshape(-1)
+        return law.filtered_regressor(t, self)
 
     def momentum(self, xp: np.ndarray) -> float:
         """P = (M+m) v + m l ω cos θ (design parameters)."""
-        p = self.params
-        return (p.M + p.m) * xp[2] + p.m * p.l * xp[3] * np.cos(xp[1])
+        return law.momentum(xp, self.params)
 
     def observer_output(self, xp, xs) -> float:
         """r = λ (P̂ − P), the low-passed disturbance estimate."""
-        return self.bandwidth * (xs[-1] - self.momentum(xp))
+        return law.observer_output(xp, xs, self)
 
     def output(self, t, xp, xs) -> float:
-        """d̂ = θᵀψ (+ b with ``bias='cancel'``), added to the control."""
-        out = float(xs[: self.n_theta] @ self.regressor(t)) if self.n_theta else 0.0
-        if self.bias == "cancel":
-            out += float(xs[self.n_theta])
-        if self.n_sign:
-            out += float(xs[self.n_theta + self.n_bias] * self.sign_of(xp[2]))
-        return out
+        """d̂ = θᵀψ (+ b with ``bias='cancel'``), added to the control (:func:`fricctl.control.aad.law.aad_force`)."""
+        return law.aad_force(t, xp, xs, self)
 
     def derivative(self, t, xp, xs, u, F) -> np.ndarray:
-        """[θ̇, (ḃ), (ḃ_s), (ṡ_f), P̂̇]: θ̇ = Γ (ε φ − σ θ), ε = (y − θᵀφ)/(1 + φᵀφ), φ = [ψ_f (, 1) (, s_f)];
-        P̂̇ = u − F_design(v) − r; ṡ_f = λ (s(v) − s_f) (observer: the regressor through r's low-pass).
-
-        With a dead zone δ0 the normalised error ε m (m² = 1 + φᵀφ) is replaced by ε m − sat_δ0(ε m)."""
-        out = np.empty(self.n_states)
-        r = self.observer_output(xp, xs)
-        out[-1] = u - self.f_design(xp[2]) - r
-        n = self.n_params
-        if self.n_filter:
-            out[n] = self.bandwidth * (self.sign_of(xp[2]) - xs[n])
-        if n:
-            y = r if self.source == "observer" else F - self.f_design(xp[2])
-            phi = self.filtered_regressor(t)
-            if self.n_bias:
-                phi = np.append(phi, 1.0)
-            if self.n_sign:
-                phi = np.append(phi, xs[n] if self.n_filter else self.sign_of(xp[2]))
-            th = xs[:n]
-            eps = (y - th @ phi) / (1.0 + phi @ phi)
-            if self.dead_zone > 0:
-                m = np.sqrt(1.0 + phi @ phi)
-                en = eps * m
-                eps = (en - np.clip(en, -self.dead_zone, self.dead_zone)) / m
-            out[:n] = self.gamma * eps * phi
-            if self.sigma > 0:
-                out[:n] -= self.gamma * self.sigma * th
-        return out
+        """[θ̇, (ḃ), (ḃ_s), (ṡ_f), P̂̇] (:func:`fricctl.control.aad.law.aad_rates`): θ̇ = Γ (ε φ − σ θ),
+        ε = (y − θᵀφ)/(1 + φᵀφ), φ = [ψ_f (, 1) (, s_f)]; P̂̇ = u − F_design(v) − r; ṡ_f = λ (s(v) − s_f)."""
+        return law.aad_rates(t, xp, xs, u, F, self)
 
     def amplitudes_phases(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A_j = √(α_j1² + α_j2²), φ_j = atan2(α_j2, α_j1) for θ of shape (..., 2N)."""

@@ -45,9 +45,14 @@ def coulomb_estimate(v, z, k, v_eps, ops=fr.NUMPY):
     return z - k * smooth_abs_shifted(v, v_eps, ops)
 
 
+def coulomb_force(v, z, k, v_eps, ops=fr.NUMPY):
+    """û = F̂_c s(v), the block's output (N)."""
+    return coulomb_estimate(v, z, k, v_eps, ops) * smooth_sign_sqrt(v, v_eps, ops)
+
+
 def model_friction(v, z, k, v_eps, F_v, ops=fr.NUMPY):
     """F̂ = F̂_c s(v) + F_v v: the friction the estimator's acceleration model assumes (N)."""
-    return coulomb_estimate(v, z, k, v_eps, ops) * smooth_sign_sqrt(v, v_eps, ops) + F_v * v
+    return coulomb_force(v, z, k, v_eps, ops) + F_v * v
 
 
 def adaptive_rate(v, a_model, k, v_eps, ops=fr.NUMPY):
@@ -83,6 +88,9 @@ class AdaptiveCoulomb:
     Fc0: float = 0.0
     v0: float = 0.0
     vel_index: int = 2
+    #: the design parameters ``accel`` uses (cart-pole: CartPoleParams; the compiled engine evaluates
+    #: fricctl.physics.plant.cartpole_accel with them), None if not known
+    params: object | None = None
     name = "adaptive_coulomb"
     n_states = 1
     state_names: tuple = ("fp_z",)
@@ -96,7 +104,7 @@ class AdaptiveCoulomb:
 
     def output(self, t, xp, xs) -> float:
         v = xp[self.vel_index]
-        return float(coulomb_estimate(v, xs[0], self.gain, self.v_eps) * smooth_sign_sqrt(v, self.v_eps))
+        return float(coulomb_force(v, xs[0], self.gain, self.v_eps))
 
     def derivative(self, t, xp, xs, u, F) -> np.ndarray:
         v = xp[self.vel_index]
@@ -104,5 +112,5 @@ class AdaptiveCoulomb:
         return np.array([adaptive_rate(v, a, self.gain, self.v_eps)])
 
 
-__all__ = ["AdaptiveCoulomb", "coulomb_estimate", "model_friction", "adaptive_rate", "smooth_abs_shifted",
+__all__ = ["AdaptiveCoulomb", "coulomb_estimate", "coulomb_force", "model_friction", "adaptive_rate", "smooth_abs_shifted",
            "smooth_sign_sqrt"]

@@ -22,12 +22,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import fricctl.physics.friction as fr
+from fricctl.control.compensators.ops import where
 
-def integral_rate(e, u, u_max, K_i, anti_windup: bool):
-    """ξ̇ = e, or 0 while saturated and K_i e · u > 0 (conditional integration)."""
-    if anti_windup and u_max is not None and abs(u) >= u_max * (1 - 1e-12) and K_i * e * u > 0:
-        return 0.0
-    return e
+
+def integral_force(xi, K_i):
+    """u_i = K_i ξ (N), the block's output."""
+    return K_i * xi
+
+
+def integral_rate(e, u, u_max, K_i, anti_windup: bool, ops=fr.NUMPY):
+    """ξ̇ = e, or 0 while saturated and K_i e · u > 0 (conditional integration; u_max None or ∞: never)."""
+    if not anti_windup or u_max is None:
+        return e
+    return where((abs(u) >= u_max * (1 - 1e-12)) & (K_i * e * u > 0), 0.0, e, ops)
 
 
 @dataclass
@@ -59,11 +67,11 @@ class IntegralAction:
         return np.zeros(1)
 
     def output(self, t, xp, xs) -> float:
-        return float(self.K_i * xs[0])
+        return float(integral_force(xs[0], self.K_i))
 
     def derivative(self, t, xp, xs, u, F) -> np.ndarray:
         e = xp[self.pos_index] - self.p_ref
         return np.array([integral_rate(e, u, self.u_max, self.K_i, self.anti_windup)])
 
 
-__all__ = ["IntegralAction", "integral_rate"]
+__all__ = ["IntegralAction", "integral_rate", "integral_force"]

@@ -52,7 +52,11 @@ def check_batchable(problem: Problem) -> None:
     if problem.plant.kind != "cartpole":
         raise NotBatchable("block plant")
     if problem.compensators:
-        raise NotBatchable("compensator " + ", ".join(getattr(c, "name", type(c).__name__) for c in problem.compensators))
+        if problem.sampled is not None:
+            raise NotBatchable("compensator in a sampled loop (run at the samples: fricctl.sim.sampled)")
+        from fricctl.sim.batch.compgen import structure
+
+        structure(problem)  # NotBatchable for a block the compiled engine does not know
     if problem.plant.disturbance is not None:
         raise NotBatchable("external disturbance")
     c = problem.controller
@@ -123,6 +127,12 @@ class BatchLoop:
         self.names = p0.state_names
         self.n = len(self.names)
         self.n_plant = len(p0.plant.state_names)
+        self.n_ctrl = c0.n_states if c0 is not None else 0
+        self.block_sizes = [b.n_states for b in p0.compensators]
+        from fricctl.sim.batch.compgen import layout
+
+        #: the compensators' generated part (fricctl.sim.batch.compgen.CompLayout), None without any
+        self.comp = layout(problems)
         self.horizon = p0.horizon
         self.max_step = MAX_STEP if p0.solver.max_step is None else p0.solver.max_step
         #: stick/slip switch budget of the batch: the smallest of its problems'

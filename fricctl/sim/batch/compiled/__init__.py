@@ -57,8 +57,22 @@ def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_even
     a, eps = (0.0, 0.0) if hard else (float(smooth.a), float(smooth.eps))
     cols = [R.cp.M, R.cp.m, R.cp.l, R.cp.J, R.cp.g, R.cp.b_p, R.fp.F_c, R.fp.F_s, R.fp.v_s, R.fp.F_v,
             R.fp.sigma0, R.fp.sigma1, np.full(B, a), np.full(B, eps), R.p_ref, R.k_obs]
-    P = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(c, float), (B,)) for c in cols], axis=1))
-    X0 = np.ascontiguousarray(loop.initial_state().T)
+    P = np.stack([np.broadcast_to(np.asarray(c, float), (B,)) for c in cols], axis=1)
+    X0 = loop.initial_state().T
+    cl = getattr(loop, "comp", None)  # the compensators (fricctl.sim.batch.compgen), None: none
+    umax = R.u_max
+    comp = None
+    if cl is not None:
+        from fricctl.sim.batch import compgen
+
+        comp = compgen.compiled(cl, loop.model, smooth, hard, loop.n_plant, loop.n_ctrl, loop.block_sizes)
+        P = np.hstack([P, cl.values])  # u_max, then the blocks' numbers
+        umax = np.full(B, np.inf)  # the law's demand unsaturated: u = sat(u_c + u_s) at P[I_UMAX]
+        if cl.time:  # t as the last state
+            X0 = np.hstack([X0, np.zeros((B, 1))])
+            n = n + 1
+    P = np.ascontiguousarray(P)
+    X0 = np.ascontiguousarray(X0)
     nd = loop.n_design
     if loop.ctrl_kind == "none":
         ctrl, K = 0, np.zeros((B, 1))
@@ -83,10 +97,12 @@ def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_even
     n_steps = np.zeros(B, np.int64)
     n_sw = np.zeros(B, np.int64)
     c = np.ascontiguousarray
-    integrate(deriv, accel, level, hard, X0, P, K, c(R.u_max, dtype=float), c(R.theta_bound, dtype=float),
+    integrate(deriv, accel, level, hard, X0, P, K, c(umax, dtype=float), c(R.theta_bound, dtype=float),
               c(R.pos_bound, dtype=float), float(rtol), float(atol), float(hmax), float(dts), int(n_save),
               int(max_steps), int(max_events), int(ctrl), int(max(nd, 1)), 5 if observer else 4, c(exps),
-              c(coef, dtype=float), out_x, out_u, out_st, code, t_end, x_end, n_steps, n_sw)
+              c(coef, dtype=float), out_x, out_u, out_st, code, t_end, x_end, n_steps, n_sw, comp=comp)
+    if n != loop.n:  # the time state is not part of the result
+        out_x, x_end = out_x[:, :, :loop.n], x_end[:, :loop.n]
     statuses, messages = [], []
     for b in range(B):
         st, msg = outcome(code[b], t=t_end[b], theta_bound=R.theta_bound[b], pos_bound=R.pos_bound[b],

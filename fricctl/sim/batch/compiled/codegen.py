@@ -59,16 +59,22 @@ def _function(head: str, sig: str, exprs, outputs, S) -> list[str]:
     return lines + ["", ""]
 
 
+def plant_friction(model: str, smoothing: fr.Smoothing, S: dict) -> fr.FrictionParams:
+    """The plant's friction with the row's parameters as the symbols S (the smoothing's a and ε too,
+    where they are used)."""
+    sm = replace(smoothing, a=S["a_p"] if smoothing.sign != "exact" else smoothing.a,
+                 eps=S["eps_p"] if smoothing.abs != "exact" else smoothing.eps)
+    return fr.FrictionParams(model=model, F_c=S["F_c"], F_s=S["F_s"], v_s=S["v_s"], F_v=S["F_v"],
+                             sigma0=S["sigma0"], sigma1=S["sigma1"], smoothing=sm)
+
+
 def deriv_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
     """Python source of ``deriv(x, u, P, K, s)`` (ẋ into K[s]) for a smooth-friction cart-pole loop."""
     import sympy as sp
 
     S, cp = _symbols()
     p, th, v, om, z, zh, u = sp.symbols("x_p x_th x_v x_om x_z x_zh u_in", real=True)
-    sm = replace(smoothing, a=S["a_p"] if smoothing.sign != "exact" else smoothing.a,
-                 eps=S["eps_p"] if smoothing.abs != "exact" else smoothing.eps)
-    fp = fr.FrictionParams(model=model, F_c=S["F_c"], F_s=S["F_s"], v_s=S["v_s"], F_v=S["F_v"],
-                           sigma0=S["sigma0"], sigma1=S["sigma1"], smoothing=sm)
+    fp = plant_friction(model, smoothing, S)
     if fp.is_set_valued:
         raise NotBatchable("set-valued friction has no smooth vector field")
     F = fr.friction_force(v, z, fp, fr.SYMPY) if model != "none" else sp.Integer(0)

@@ -33,6 +33,7 @@ import fricctl.sim.batch.compiled.dopri as dopri  # noqa: PLR0402 (not through t
 from fricctl.sim.batch.compiled.events import locate
 from fricctl.sim.batch.compiled.field import (
     ACCEL_T,
+    COMP_T,
     DERIV_T,
     I_PREF,
     LEVEL_T,
@@ -53,7 +54,7 @@ from fricctl.sim.batch.compiled.stickslip import crossed, event_fn, resolve, swi
 
 
 @numba.njit(cache=True)
-def integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+def integrate_row(b, deriv, accel, level, comp, hard, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                   max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
                   n_steps, n_sw):
     numba.literally(hard)  # compiled once per kind: the other kind's branches are pruned
@@ -67,11 +68,11 @@ def integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, a
     acc = np.empty(2)
     bw = np.empty(Kst.shape[0])
     law = (ctrl, K[b], nd, zi, exps, coef, umax[b], P[b, I_PREF], np.empty(max(nd, 1)))
-    vf = (deriv, accel, level, hard, law, P[b])
+    vf = (deriv, accel, level, hard, law, P[b], comp, np.empty((1, 1)))
     mode = resolve(vf, x, acc) if hard else 1
     for i in range(n):
         out_x[b, 0, i] = x[i]
-    out_u[b, 0] = control(law, x)
+    out_u[b, 0] = control(vf, x)
     out_st[b, 0] = mode == 0
     rhs(vf, mode, x, acc, Kst, 0)
     st = SUCCESS
@@ -158,24 +159,24 @@ _F, _I = types.float64, types.int64
 #: Signature of the two entry points. They are compiled for it explicitly (:func:`kernel`), so that
 #: the first-class function arguments are typed by their signatures, not by identity, and the one
 #: cache entry serves every structure.
-SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I,
+SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, COMP_T, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I,
                        _I, _I, _I, _I, _I, _I2, _F1, _F3, _F2, _arr(types.boolean, 2), _I1, _F1, _F2, _I1, _I1)
 
 
 @numba.njit(parallel=True, cache=True)
-def integrate_smooth(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
+def integrate_smooth(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
                      max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
     for b in numba.prange(X0.shape[0]):
-        integrate_row(b, deriv, accel, level, False, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+        integrate_row(b, deriv, accel, level, comp, False, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                       max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
                       n_steps, n_sw)
 
 
 @numba.njit(parallel=True, cache=True)
-def integrate_hard(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
+def integrate_hard(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
                    max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
     for b in numba.prange(X0.shape[0]):
-        integrate_row(b, deriv, accel, level, True, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+        integrate_row(b, deriv, accel, level, comp, True, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                       max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
                       n_steps, n_sw)
 
@@ -198,12 +199,15 @@ def kernel(hard: bool):
     return k
 
 
-def integrate(deriv, accel, level, hard, *args):
+def integrate(deriv, accel, level, hard, *args, comp=None):
     """Integrate every row of X0 (B, n) on the save grid j·dts, j < n_save (see the module docstring).
 
     ``args``: X0, parameters P (B, 16), gains K (B, nd), saturation umax, bounds thb, pb, rtol, atol,
     hmax, dts, n_save, max_steps, max_events, control law ``ctrl`` (0 none, 1 LQR, 2 polynomial with
     exps, coef), design size nd, index zi of the fed-back z, then the outputs (written in place):
     samples out_x (B, n_save, n), out_u, out_st (stuck flags), outcome code, time and state reached,
-    attempted steps and mode switches per row. ``hard`` picks the stick/slip kernel."""
-    kernel(hard)(deriv, accel, level, *args)
+    attempted steps and mode switches per row. ``hard`` picks the stick/slip kernel. ``comp``: the
+    compensators' generated function (:mod:`fricctl.sim.batch.compgen`; None: the placeholder)."""
+    if comp is None:
+        from fricctl.sim.batch.compiled.field import no_comp as comp
+    kernel(hard)(deriv, accel, level, comp, *args)

@@ -8,12 +8,19 @@ from fricctl.physics.plant / fricctl.physics.friction by :mod:`fricctl.sim.batch
 * ``accel(θ, ω, u, F, P, out)``: :math:`(\ddot p, \ddot\theta)` for a given friction force F;
 * ``level(v, P)``: the slip friction level L(v) (F_c, or the Stribeck curve).
 
+* ``comp(x, u_c, u, F, P, K, s)``: the compensator blocks (:mod:`fricctl.sim.batch.compgen`, generated
+  from the blocks' own laws): with s < 0 it returns their force :math:`u_s(x, u_c)`; with s ≥ 0 it
+  writes their state rates (and ṫ = 1 of the time state) into row s of K, given the applied force u
+  and the friction force F (smooth friction: F is computed from x inside). The applied force is then
+  :math:`u = \mathrm{sat}(u_c + u_s)` (saturation at P[I_UMAX]; the law's own limit is ∞ then).
+
 The control law is :mod:`fricctl.control.law`, compiled from the same functions. ``law`` is the
 tuple ``(ctrl, K, n_design, z_index, exps, coef, u_max, p_ref, xd)``: ctrl 0 none, 1 LQR
 :math:`u = K x_d`, 2 polynomial (NOC) :math:`u = \sum_k c_k \prod_i x_{d,i}^{e_{ki}}`, 3 held
 :math:`u = K_0 + K_1 v` (the command of a sampled-data loop between two samples, :mod:`fricctl.sim.sampled`); ``xd`` is
 scratch for the design state. A row's whole problem is the tuple
-``vf = (deriv, accel, level, hard, law, P)`` (P: the row's parameters, codegen.PARAM_NAMES).
+``vf = (deriv, accel, level, hard, law, P, comp, scratch)`` (P: the row's parameters, codegen.PARAM_NAMES,
+then with compensators u_max and the blocks' parameters; scratch: a (1, 1) array).
 
 Hard friction (docs/physics.md § Friction) has a mode s ∈ {−1, 0, +1}: slip with
 :math:`F = s\,L(v) + F_v v`, or stick with v ≡ 0 and the holding force
@@ -32,6 +39,9 @@ from fricctl.control import law as _law
 #: (the order of codegen.PARAM_NAMES).
 I_FV = 9
 I_PREF = 14
+#: Length of the plant/controller part of P; a longer row carries compensators, u_max at I_UMAX first.
+N_BASE = 16
+I_UMAX = 16
 
 _A1 = types.Array(types.float64, 1, "C")
 _A2 = types.Array(types.float64, 2, "C")
@@ -40,7 +50,9 @@ _A2 = types.Array(types.float64, 2, "C")
 DERIV_SIG = types.void(_A1, types.float64, _A1, _A2, types.int64)
 ACCEL_SIG = types.void(types.float64, types.float64, types.float64, types.float64, _A1, _A1)
 LEVEL_SIG = types.float64(types.float64, _A1)
+COMP_SIG = types.float64(_A1, types.float64, types.float64, types.float64, _A1, _A2, types.int64)
 DERIV_T = types.FunctionType(DERIV_SIG)
+COMP_T = types.FunctionType(COMP_SIG)
 ACCEL_T = types.FunctionType(ACCEL_SIG)
 LEVEL_T = types.FunctionType(LEVEL_SIG)
 
@@ -71,8 +83,14 @@ def no_level(v, P):
     return 0.0
 
 
+@numba.njit(COMP_SIG, cache=True)
+def no_comp(x, uc, u, F, P, K, s):
+    """Placeholder for the compensators of a loop without any (never called)."""
+    return 0.0
+
+
 @numba.njit(cache=True, inline="always")
-def control(law, x):
+def law_control(law, x):
     r"""Saturated state feedback :math:`u = \mathrm{sat}(\pi(x_d))` of the full state x."""
     ctrl, K, nd, zi, exps, coef, umax, p_ref, xd = law
     if ctrl == 0:
@@ -88,11 +106,22 @@ def control(law, x):
 
 
 @numba.njit(cache=True, inline="always")
+def control(vf, x):
+    r"""Applied force: the law's :math:`\mathrm{sat}(\pi(x_d))`, or with compensators
+    :math:`\mathrm{sat}(u_c + u_s(x, u_c))` (:math:`u_c` the law's unsaturated demand)."""
+    u = law_control(vf[4], x)
+    P = vf[5]
+    if P.shape[0] == N_BASE:
+        return u
+    return _saturate(u + vf[6](x, u, 0.0, 0.0, P, vf[7], -1), P[I_UMAX])
+
+
+@numba.njit(cache=True, inline="always")
 def stick_force(vf, x, acc):
     r"""Holding force and control at a stuck state (x[2] must be 0): :math:`F_{st} = a_0/(a_0 - a_1)`,
     :math:`a_0, a_1 = \ddot p` at F = 0, 1."""
-    accel, law, P = vf[1], vf[4], vf[5]
-    u = control(law, x)
+    accel, P = vf[1], vf[5]
+    u = control(vf, x)
     accel(x[1], x[3], u, 0.0, P, acc)
     a0 = acc[0]
     accel(x[1], x[3], u, 1.0, P, acc)
@@ -103,24 +132,31 @@ def stick_force(vf, x, acc):
 def rhs(vf, mode, x, acc, K, s):
     r"""K[s] = ẋ. Smooth: ``deriv(x, u(x))``. Hard: slip (mode ±1) with F = s L(v) + F_v v, or
     stick (mode 0) with ṗ = v̇ = 0 and F = F_st (the control sees v = 0)."""
-    deriv, accel, level, hard, law, P = vf
+    deriv, accel, level, hard, P, comp = vf[0], vf[1], vf[2], vf[3], vf[5], vf[6]
     if not hard:
-        deriv(x, control(law, x), P, K, s)
+        u = control(vf, x)
+        deriv(x, u, P, K, s)
+        if P.shape[0] != N_BASE:  # the compensators' rates (F from x)
+            comp(x, 0.0, u, 0.0, P, K, s)
         return
     if mode == 0:
         v0 = x[2]
         x[2] = 0.0
         Fst, u = stick_force(vf, x, acc)
         accel(x[1], x[3], u, Fst, P, acc)
+        if P.shape[0] != N_BASE:  # the compensators see v = 0 and the holding force, as in the scipy engine
+            comp(x, 0.0, u, Fst, P, K, s)
         x[2] = v0
         K[s, 0] = 0.0
         K[s, 1] = x[3]
         K[s, 2] = 0.0
         K[s, 3] = acc[1]
     else:
-        u = control(law, x)
+        u = control(vf, x)
         F = mode * level(x[2], P) + P[I_FV] * x[2]
         accel(x[1], x[3], u, F, P, acc)
+        if P.shape[0] != N_BASE:
+            comp(x, 0.0, u, F, P, K, s)
         K[s, 0] = x[2]
         K[s, 1] = x[3]
         K[s, 2] = acc[0]

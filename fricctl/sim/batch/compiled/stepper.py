@@ -34,7 +34,7 @@ def fill_save(vf, mode, b, x, K, h, t, t_new, j, dts, n_save, bw, tmp, out_x, ou
         dopri.dense(x, K, h, (j * dts - t) / h, bw, tmp)
         for i in range(x.shape[0]):
             out_x[b, j, i] = tmp[i]
-        out_u[b, j] = control(vf[4], tmp)
+        out_u[b, j] = control(vf, tmp)
         out_st[b, j] = mode == 0
         j += 1
     return j
