@@ -13,6 +13,7 @@ metrics and the printed before/after table.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -55,11 +56,8 @@ def make_block(cfg, info, omegas, gamma, source=None, bias="none", comp=None, ro
                     sign_regressor=comp.sign_regressor and robust, v_eps=comp.v_eps)
 
 
-def _simulate(cfg, ctrl, block, t_final, disturbance, stack=None):
-    blocks = (block,) if not stack else tuple(block if b is None else b for b in stack)
-    problem = build_problem(cfg, ctrl, blocks, t_final=t_final, disturbance=disturbance)
-    sim = simulate(problem) if problem.sampled is None else simulate_sampled(problem)  # both runs sampled
-    return problem, sim, np.column_stack([sim.u, sim.u_controller, sim.u_compensator]).reshape(-1, 3)
+def _simulate(problem):
+    return simulate(problem) if problem.sampled is None else simulate_sampled(problem)  # both runs sampled
 
 
 def _signals(problem, sim, block: AADBlock, disturbance):
@@ -156,42 +154,60 @@ def oscillation_warning(comp, before: dict, id_status: str) -> str:
             "worse (compensator.require_oscillation: true refuses instead)")
 
 
-def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None = None, *, comp=None, stack=None):
-    """Identification run, then the compensated run (called by ``experiments.run_experiment``).
+@dataclass
+class AADProtocol:
+    """The two-run protocol of one config between its steps (:func:`start`, :func:`adapt`, :func:`finish`):
+    what the identification run gave and what the compensated run is built from."""
 
-    Parameters
-    ----------
-    cfg : Config
-        With ``compensator.kind == "aad"``.
-    ctrl, info :
-        Controller block and ControllerInfo from ``experiments.build_controller``.
-    disturbance : callable, optional
-        External force d_ext(t) added to the friction force (tests; not reachable from a config).
-    comp : AADCompensator, optional
-        The AAD's config (default: the run's ``aad`` compensator).
-    stack : list, optional
-        The other compensator blocks of the run in order, None where the AAD goes
-        (:func:`fricctl.experiment.compensate.build_blocks`); they run in both runs.
+    cfg: object
+    ctrl: object
+    info: object
+    comp: object
+    stack: list | None
+    disturbance: Callable[[float], float] | None
+    mon: AADBlock
+    T: float
+    T_id: float
+    win: tuple
+    t_wall: float
+    state: dict = field(default_factory=dict)
 
-    Returns
-    -------
-    problem, sim, U, extra
-        The compensated problem, its SimResult and control samples, and ``{"aad": {...}}`` with
-        datasets, attrs, metrics (``before_*``/``after_*``) and the printed before/after table.
-    """
+
+def controls(sim) -> np.ndarray:
+    """(n_t, 3) u, u_controller, u_compensator of a run (NaN parts where the engine does not split u)."""
+    if sim.u_controller.size == sim.u.size and sim.u_compensator.size == sim.u.size:
+        return np.column_stack([sim.u, sim.u_controller, sim.u_compensator]).reshape(-1, 3)
+    nan = np.full(sim.u.size, np.nan)
+    return np.column_stack([sim.u, nan, nan]).reshape(-1, 3)
+
+
+def start(cfg, ctrl, info, disturbance=None, *, comp=None, stack=None) -> tuple[AADProtocol, object]:
+    """Step 1: the protocol and the identification run's problem (the loop without compensation: the
+    momentum observer runs, θ is empty; the other blocks of the stack run too)."""
     comp = comp if comp is not None else aad_config(cfg)
     t_wall = time.perf_counter()
     mon = make_block(cfg, info, [], [], comp=comp, robust=False)
     T = cfg.simulation.t_final
     T_id = comp.id_t_final or T
-
     win = tuple(comp.id_window) if comp.id_window else (0.5 * T_id, T_id)
     if not (win[0] < win[1] <= T_id + 1e-9):
         raise DesignError(f"compensator.id_window: [{win[0]:g}, {win[1]:g}] must satisfy t0 < t1 ≤ the identification "
                           f"run length {T_id:g} s")
-    # ---- 1. identification run: same loop, no compensation (observer only, θ empty)
-    id_problem, id_sim, id_U = _simulate(cfg, ctrl, mon, T_id, disturbance, stack)
-    r_id, d_id, _, _, _ = _signals(id_problem, id_sim, mon, disturbance)
+    run = AADProtocol(cfg, ctrl, info, comp, stack, disturbance, mon, T, T_id, win, t_wall)
+    return run, _problem(run, mon, T_id)
+
+
+def _problem(run: AADProtocol, block, t_final):
+    stack = run.stack
+    blocks = (block,) if not stack else tuple(block if b is None else b for b in stack)
+    return build_problem(run.cfg, run.ctrl, blocks, t_final=t_final, disturbance=run.disturbance)
+
+
+def adapt(run: AADProtocol, id_problem, id_sim, id_U):
+    """Step 2: identify the frequencies from the identification run (its problem, SimResult and controls)
+    and return the compensated run's problem (DesignError under ``require_oscillation`` without one)."""
+    cfg, comp, info, mon, win = run.cfg, run.comp, run.info, run.mon, run.win
+    r_id, d_id, _, _, _ = _signals(id_problem, id_sim, mon, run.disturbance)
     y_id = r_id if comp.source == "observer" else d_id
     ident = None
     id_status = "ok"
@@ -226,12 +242,55 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
     warning = oscillation_warning(comp, before, id_status)
     if warning and comp.require_oscillation:
         raise DesignError(f"compensator.require_oscillation: {warning.split('; compensating')[0]}")
-
-    # ---- 2. compensated run
     block = make_block(cfg, info, omegas, g, bias=bias, comp=comp)
+    run.state = dict(id_sim=id_sim, id_U=id_U, y_id=y_id, d_id=d_id, ident=ident, id_status=id_status, f_hz=f_hz,
+                     omegas=omegas, before=before, warning=warning, block=block)
+    return _problem(run, block, run.T)
+
+
+def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None = None, *, comp=None, stack=None):
+    """Identification run, then the compensated run (called by ``experiments.run_experiment``), on the
+    scipy engine (the batched engine runs the same steps over many configs: :mod:`fricctl.experiment.batching`).
+
+    Parameters
+    ----------
+    cfg : Config
+        With ``compensator.kind == "aad"``.
+    ctrl, info :
+        Controller block and ControllerInfo from ``experiments.build_controller``.
+    disturbance : callable, optional
+        External force d_ext(t) added to the friction force (tests; not reachable from a config).
+    comp : AADCompensator, optional
+        The AAD's config (default: the run's ``aad`` compensator).
+    stack : list, optional
+        The other compensator blocks of the run in order, None where the AAD goes
+        (:func:`fricctl.experiment.compensate.build_blocks`); they run in both runs.
+
+    Returns
+    -------
+    problem, sim, U, extra
+        The compensated problem, its SimResult and control samples, and ``{"aad": {...}}`` with
+        datasets, attrs, metrics (``before_*``/``after_*``) and the printed before/after table.
+    """
+    run, id_problem = start(cfg, ctrl, info, disturbance, comp=comp, stack=stack)
+    id_sim = _simulate(id_problem)
+    problem = adapt(run, id_problem, id_sim, controls(id_sim))
+    sim = _simulate(problem)
+    U = controls(sim)
+    return problem, sim, U, finish(run, problem, sim, U)
+
+
+def finish(run: AADProtocol, problem, sim, U) -> dict:
+    """Step 3: the ``{"aad": {...}}`` group of the compensated run (datasets, attrs, metrics, table)."""
+    cfg, comp, info = run.cfg, run.comp, run.info
+    st = run.state
+    id_sim, id_U, y_id, d_id, ident = st["id_sim"], st["id_U"], st["y_id"], st["d_id"], st["ident"]
+    id_status, f_hz, omegas, before, warning, block = (st["id_status"], st["f_hz"], st["omegas"], st["before"],
+                                                       st["warning"], st["block"])
+    bias = comp.bias
+    t_wall, win, T_id = run.t_wall, run.win, run.T_id
     g = block.gamma
-    problem, sim, U = _simulate(cfg, ctrl, block, T, disturbance, stack)
-    r, d_true, d_hat, theta, b_t = _signals(problem, sim, block, disturbance)
+    r, d_true, d_hat, theta, b_t = _signals(problem, sim, block, run.disturbance)
     A, phi = block.amplitudes_phases(theta)
 
     after = metrics_for(cfg, sim, U[:, 0] if U.size else np.zeros(0), info)
@@ -316,8 +375,8 @@ def run_with_aad(cfg, ctrl, info, disturbance: Callable[[float], float] | None =
     extra = {"aad": {"datasets": datasets, "attrs": attrs, "metrics": metrics, "table": table}}
     if warning:
         extra["aad"]["warning"] = warning
-    return problem, sim, U, extra
+    return extra
 
 
 
-__all__ = ["run_with_aad", "make_block", "aad_config", "oscillation_warning", "before_after_table", "tail_oscillation"]
+__all__ = ["run_with_aad", "AADProtocol", "start", "adapt", "finish", "controls", "make_block", "aad_config", "oscillation_warning", "before_after_table", "tail_oscillation"]

@@ -15,12 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import fricctl.experiment.aad as aad_protocol  # noqa: PLR0402
 from fricctl.errors import NotBatchable
 from fricctl.experiment.compensate import build_blocks
 from fricctl.experiment.build import ControllerInfo, build_problem, controller_block, design_controller
 from fricctl.experiment.config import CartPolePlant, Config
 from fricctl.experiment.measure import metrics_for
-from fricctl.sim.batch import BatchResult, run_batch
+from fricctl.sim.batch import BatchResult, compgen, run_batch
+from fricctl.sim.problem import structure_key
 from fricctl.sim.result import SimResult
 from fricctl.sim.sampled.driver import run_sampled
 
@@ -42,17 +44,19 @@ def batch_key(cfg: Config) -> tuple:
     The key holds the structure (friction model and plant smoothing, controller kind and design
     state size, z source, time grid). Numeric parameters (masses, friction levels, gains,
     initial states, bounds) may differ from row to row. A NOC policy is shared by the batch, so
-    NOC rows also key on their design. Compensators batch in a sampled loop only (their blocks run at
-    the sample instants, one per row, :mod:`fricctl.sim.sampled.compensation`), keyed on their kinds;
-    the AAD (two runs) never.
+    NOC rows also key on their design. Compensators key on their kinds: in a continuous loop the
+    compiled engine integrates them (:mod:`fricctl.sim.batch.compgen`; :func:`run_batch_metrics` splits a
+    chunk by the blocks' finer structure), the AAD as two batched passes (identification, then the
+    adaptive run); in a sampled loop their blocks run at the sample instants, one per row
+    (:mod:`fricctl.sim.sampled.compensation`), the AAD there never.
     """
     if not isinstance(cfg.plant, CartPolePlant):
         raise NotBatchable("block plant")
     if cfg.simulation.roundoff_check == "on":  # the check re-runs the point: the single-run path does that
         raise NotBatchable("simulation.roundoff_check: on")
     kinds = tuple(c.kind for c in cfg.compensators)
-    if kinds and (not cfg.rig.sampled or "aad" in kinds):  # sampled: the blocks run at the samples, per row
-        raise NotBatchable("compensator " + " + ".join(kinds))
+    if kinds and cfg.rig.sampled and "aad" in kinds:  # sampled: the blocks run at the samples, per row
+        raise NotBatchable("compensator " + " + ".join(kinds) + " in a sampled loop")
     c = cfg.controller
     if c.kind not in ("lqr", "noc", "none"):
         raise NotBatchable(f"controller {c.kind}")
@@ -70,8 +74,8 @@ def batch_key(cfg: Config) -> tuple:
     if cfg.rig.sampled:  # the sampled loop's structure: rate, estimator, motor, command, delay
         r = cfg.rig
         key = key + (r.sampling.rate_hz, r.sensors.velocity, r.motor.enabled, r.motor.command, r.sampling.delay_samples)
-        if kinds:
-            key = key + kinds
+    if kinds:
+        key = key + kinds
     return key
 
 
@@ -101,23 +105,64 @@ def run_batch_metrics(cfgs: list[Config], engine: str = "auto", **kw) -> tuple[l
     """Integrate configs sharing :func:`batch_key` as one batch and compute each row's metrics.
 
     The compiled engine chooses its steps from ``rtol``/``atol`` (``**kw``, passed to
-    :func:`fricctl.sim.batch.run_batch` with ``engine``).
+    :func:`fricctl.sim.batch.run_batch` with ``engine``). Rows whose compensators differ in structure
+    (e.g. a feedforward with and without the break-away assist) run as separate batches; with the AAD
+    the identification runs are one batched pass and the adaptive runs another (:mod:`fricctl.experiment.aad`).
     """
     infos = [design_for(c) if c.controller.kind in ("lqr", "noc") else ControllerInfo(c.controller.kind) for c in cfgs]
-    problems = []
-    for c, i in zip(cfgs, infos):
-        ctrl = controller_block(c, i)
-        problems.append(build_problem(c, ctrl, build_blocks(c, ctrl, i) if c.compensators else ()))
+    ctrls = [controller_block(c, i) for c, i in zip(cfgs, infos)]
+    stacks = [build_blocks(c, ctrl, i) if c.compensators else [] for c, ctrl, i in zip(cfgs, ctrls, infos)]
+    if any(c.kind == "aad" for c in cfgs[0].compensators):
+        return _run_aad(cfgs, infos, ctrls, stacks, engine, **kw)
+    problems = [build_problem(c, ctrl, st) for c, ctrl, st in zip(cfgs, ctrls, stacks)]
     if problems[0].sampled is not None:  # one compiled call per sample interval for all rows
         sims, res = _run_sampled(problems, **kw)
     else:
-        res = run_batch(problems, engine=engine, **kw)
-        sims = [res.sim_result(b) for b in range(len(problems))]
+        sims, res = _run_grouped(problems, engine, **kw)
     out = []
     for b, (cfg, info) in enumerate(zip(cfgs, infos)):
         sim = sims[b]
         out.append(BatchRun(sim, sim.u, metrics_for(cfg, sim, np.nan_to_num(sim.u), info)))
     return out, res
+
+
+def _run_grouped(problems, engine: str, **kw):
+    """The problems through :func:`fricctl.sim.batch.run_batch`, one batch per compiled structure
+    (:func:`fricctl.sim.problem.structure_key` and the compensators' :func:`fricctl.sim.batch.compgen.structure`).
+    Returns (SimResults in order, the BatchResult of a single batch or a :class:`SampledBatch` of the total time)."""
+    groups: dict = {}
+    for i, p in enumerate(problems):
+        groups.setdefault((structure_key(p), compgen.structure(p)), []).append(i)
+    if len(groups) == 1:
+        res = run_batch(problems, engine=engine, **kw)
+        return [res.sim_result(b) for b in range(len(problems))], res
+    t0 = time.perf_counter()
+    sims: list = [None] * len(problems)
+    for idx in groups.values():
+        res = run_batch([problems[i] for i in idx], engine=engine, **kw)
+        for k, i in enumerate(idx):
+            sims[i] = res.sim_result(k)
+    return sims, SampledBatch(time.perf_counter() - t0, engine="numba")
+
+
+def _run_aad(cfgs, infos, ctrls, stacks, engine: str, **kw):
+    """The AAD protocol over a batch: the identification runs batched, each row's identification, the
+    adaptive runs batched (grouped by their number of frequencies and regressors), each row's result."""
+    t0 = time.perf_counter()
+    started = [aad_protocol.start(c, ctrl, i, comp=aad_protocol.aad_config(c), stack=st)
+               for c, ctrl, i, st in zip(cfgs, ctrls, infos, stacks)]
+    id_problems = [p for _, p in started]
+    id_sims, _ = _run_grouped(id_problems, engine, **kw)
+    problems = [aad_protocol.adapt(run, p, s, aad_protocol.controls(s)) for (run, p), s in zip(started, id_sims)]
+    sims, _ = _run_grouped(problems, engine, **kw)
+    out = []
+    for (run, _), cfg, info, pb, sim in zip(started, cfgs, infos, problems, sims):
+        U = aad_protocol.controls(sim)
+        extra = aad_protocol.finish(run, pb, sim, U)
+        met = metrics_for(cfg, sim, np.nan_to_num(sim.u), info)
+        met.update(extra["aad"]["metrics"])
+        out.append(BatchRun(sim, sim.u, met))
+    return out, SampledBatch(time.perf_counter() - t0, engine="numba")
 
 
 @dataclass

@@ -34,7 +34,8 @@ import numpy as np
 import fricctl.physics.friction as fr
 from fricctl.control.feedback import StateFeedback
 from fricctl.errors import NotBatchable, UserError
-from fricctl.physics.plant import CartPoleParams
+from fricctl.control.law import holding_force
+from fricctl.physics.plant import CartPoleParams, cartpole_accel
 from fricctl.sim.problem import Problem, structure_key
 from fricctl.sim.sampled.hold import HeldCommand
 from fricctl.sim.result import SimResult
@@ -179,11 +180,32 @@ class BatchResult:
             xx = np.vstack([xx, self.x_end[b][None]])
             ss = np.append(ss, False)
             uu = np.append(uu, uu[-1] if uu.size else 0.0)
-        return SimResult(t=tt, x=xx, friction=np.full(tt.size, np.nan), stuck=ss, status=st,
+        fric = np.full(tt.size, np.nan)
+        if self.loop is not None and self.loop.comp is not None:  # an oracle compensator's F, as the scipy engine stores it
+            fric = friction_samples(self.loop.problems[b], xx, uu, ss)
+        return SimResult(t=tt, x=xx, friction=fric, stuck=ss, status=st,
                          message=self.message[b], t_end=float(self.t_end[b]), n_steps=int(self.n_steps[b]),
                          n_switches=int(self.n_switches[b]), wall_time=self.wall_time / max(len(self.status), 1),
                          options=dict(self.options), names=self.names, u=uu, x_end=self.x_end[b].copy(),
                          info=dict(self.info[b]) if self.info else {})
+
+
+def friction_samples(problem: Problem, x: np.ndarray, u: np.ndarray, stuck: np.ndarray) -> np.ndarray:
+    """The friction force at saved samples (n_t,): the plant's law at x (smooth), s L(v) + F_v v with
+    s = sign(v) while slipping, the holding force F_st = a₀/(a₀ − a₁) (:func:`fricctl.control.law.holding_force`)
+    while stuck (hard friction), as the scipy engine records it."""
+    fp = problem.plant.friction
+    v = x[:, 2]
+    if not fp.is_set_valued:
+        return np.broadcast_to(np.asarray(fr.friction_force(v, x[:, 4] if fp.has_state else 0.0, fp), float),
+                               v.shape).copy()
+    F = np.sign(v) * fr.stribeck_level(v, fp) + fp.F_v * v
+    if stuck.any():
+        xs, us = x[stuck], u[stuck]
+        a0 = cartpole_accel(xs[:, 1], xs[:, 3], us, 0.0, problem.plant.params)[0]
+        a1 = cartpole_accel(xs[:, 1], xs[:, 3], us, 1.0, problem.plant.params)[0]
+        F[stuck] = holding_force(a0, a1)
+    return F
 
 
 def run_batch(problems: list[Problem], *, engine: str = "auto", rtol: float = 1e-7, atol: float = 1e-9
@@ -242,7 +264,7 @@ def simulate_batch(problems: list[Problem], **kw) -> list[SimResult]:
     return [res.sim_result(b) for b in range(res.loop.B)]
 
 
-__all__ = ["BatchLoop", "BatchResult", "run_batch", "simulate_batch", "check_batchable", "NotBatchable",
+__all__ = ["BatchLoop", "BatchResult", "run_batch", "simulate_batch", "check_batchable", "NotBatchable", "friction_samples",
            "numba_available", "MAX_STEP", "ENGINES"]
 
 
