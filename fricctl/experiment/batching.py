@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -99,6 +99,7 @@ class BatchRun:
     sim: SimResult
     u: np.ndarray
     metrics: dict
+    extra: dict = field(default_factory=dict)  # e.g. the AAD's "aad" group, as RunResult.extra
 
 
 def run_batch_metrics(cfgs: list[Config], engine: str = "auto", **kw) -> tuple[list[BatchRun], BatchResult]:
@@ -161,7 +162,7 @@ def _run_aad(cfgs, infos, ctrls, stacks, engine: str, **kw):
         extra = aad_protocol.finish(run, pb, sim, U)
         met = metrics_for(cfg, sim, np.nan_to_num(sim.u), info)
         met.update(extra["aad"]["metrics"])
-        out.append(BatchRun(sim, sim.u, met))
+        out.append(BatchRun(sim, sim.u, met, extra))
     return out, SampledBatch(time.perf_counter() - t0, engine="numba")
 
 
