@@ -133,9 +133,12 @@ def test_batch_key_groups_structure():
     a, b = _cfg("lugre", theta=0.1), _cfg("lugre", theta=0.3)
     assert batch_key(a) == batch_key(b)
     assert batch_key(a) != batch_key(_cfg("coulomb"))
+    # compensators batch in a continuous loop (the AAD as two batched passes), keyed on their kinds
     aad = validate(set_dotted(BASE, "compensator", {"kind": "aad"}))
-    with pytest.raises(NotBatchable):
-        batch_key(aad)
+    assert batch_key(aad) != batch_key(validate(BASE)) != batch_key(validate(set_dotted(BASE, "compensator",
+                                                                                     {"kind": "integral"})))
+    with pytest.raises(NotBatchable):  # in a sampled loop the AAD runs one point at a time
+        batch_key(validate(set_dotted(set_dotted(BASE, "compensator", {"kind": "aad"}), "rig.sampling.rate_hz", 500.0)))
 
 
 @pytest.mark.parametrize("model", ["lugre", "coulomb"])

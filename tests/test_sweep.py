@@ -399,7 +399,7 @@ def test_dry_run_prints_size_engine_and_estimate_and_runs_nothing(tmp_path):
     lines = res.out.strip().splitlines()
     assert lines[0].startswith("sweep robust_mass: 100 points (5 plant.M × 5 plant.m × 2 controller.kind × 2 "
                                "compensator.kind)")
-    assert "50 batched with" in lines[1] and "50 one by one (scipy)" in lines[1]  # AAD points are not batchable
+    assert "100 batched with" in lines[1]  # the AAD points too (two batched passes)
     assert "expected time ≈" in lines[2] and "nothing was run" in lines[2]
     assert not list(tmp_path.iterdir())
     res = invoke("sweep", "configs/sweeps/robust_mass.yaml", "--dry-run", "--engine", "scipy", "-o", out)

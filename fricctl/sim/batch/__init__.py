@@ -139,6 +139,12 @@ class BatchLoop:
         #: stick/slip switch budget of the batch: the smallest of its problems'
         self.max_events = int(min(p.solver.max_events for p in problems))
 
+    def comp_function(self, hard: bool):
+        """The compensators' compiled ``comp`` (:func:`fricctl.sim.batch.compgen.compiled`) of this batch."""
+        from fricctl.sim.batch.compgen import compiled
+
+        return compiled(self.comp, self.model, self.smoothing, hard, self.n_plant, self.n_ctrl, self.block_sizes)
+
     def initial_state(self) -> np.ndarray:
         """(n, B): each problem's X(0) = [plant x0 | controller state (ẑ = 0)]."""
         return np.stack([p.initial_state() for p in self.problems], axis=1)

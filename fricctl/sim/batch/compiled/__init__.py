@@ -63,9 +63,7 @@ def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_even
     umax = R.u_max
     comp = None
     if cl is not None:
-        from fricctl.sim.batch import compgen
-
-        comp = compgen.compiled(cl, loop.model, smooth, hard, loop.n_plant, loop.n_ctrl, loop.block_sizes)
+        comp = loop.comp_function(hard)
         P = np.hstack([P, cl.values])  # u_max, then the blocks' numbers
         umax = np.full(B, np.inf)  # the law's demand unsaturated: u = sat(u_c + u_s) at P[I_UMAX]
         if cl.time:  # t as the last state
