@@ -56,12 +56,24 @@ def _ranking(df) -> dict:
     return {fric: [(r[1], r[3]) for r in rows] for fric, _h, rows in compensator_ranking(df)}
 
 
+def _tiers(rows) -> list:
+    """The ranking as consecutive groups of equal (printed) median residual: ties in any order."""
+    out: list = []
+    for lab, res in rows:
+        if out and out[-1][0] == res:
+            out[-1][1].add(lab)
+        else:
+            out.append((res, {lab}))
+    return [frozenset(g) for _, g in out]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-j", "--workers", type=int, default=2)
     ap.add_argument("--skip-scipy", action="store_true", help="batched runs only (no ratio)")
     a = ap.parse_args()
     sys.path.insert(0, str(ROOT))
+    from fricctl.report.tables import compensator_label
     from fricctl.sweep import load_table
 
     runs = [("batched (rtol 1e-7, default)", []), ("batched (rtol 1e-8)", ["--rtol", "1e-8", "--atol", "1e-10"])]
@@ -94,7 +106,8 @@ def main() -> None:
         for i in range(max(len(c) for c in cols)):
             print(f"  {i + 1:<5}" + "".join(f"{(c[i][0] + ' ' + c[i][1]) if i < len(c) else '':<46}" for c in cols))
         same = all([r[0] for r in c] == [r[0] for r in cols[-1]] for c in cols)
-        print(f"  orders {'agree' if same else 'DIFFER'}")
+        tied = all(_tiers(c) == _tiers(cols[-1]) for c in cols)
+        print(f"  orders {'agree' if same else ('agree up to ties (equal residuals)' if tied else 'DIFFER')}")
 
     if ref:
         sp = tables["scipy (rtol 1e-8)"].set_index("index")
@@ -106,6 +119,14 @@ def main() -> None:
                 i = int(d.idxmax()) if np.isfinite(d).any() else -1
                 print(f"  {k:<20} {np.nanmax(d):.3g}  (point {i}: {sp.loc[i, k]:.4g} scipy, {bt.loc[i, k]:.4g} batched)"
                       if i >= 0 else f"  {k:<20} n/a")
+            print("  per compensator: max |Δ residual| [m], statuses batched / scipy")
+            labels = [compensator_label(v)[0] for v in sp["compensator"]]
+            d = np.abs(bt["residual"].astype(float) - sp["residual"].astype(float)).to_numpy()
+            for lab in dict.fromkeys(labels):
+                m = np.array([x == lab for x in labels])
+                sb, ss = bt["status"].to_numpy()[m], sp["status"].to_numpy()[m]
+                cnt = lambda a: ", ".join(f"{k} {v}" for k, v in zip(*np.unique(a, return_counts=True)))  # noqa: E731
+                print(f"    {lab:<28} {np.nanmax(d[m]):9.3g}   {cnt(sb)} / {cnt(ss)}")
             flips = np.flatnonzero(bt["stabilized"].astype(bool).to_numpy() != sp["stabilized"].astype(bool).to_numpy())
             print(f"  stabilised flag differs at {len(flips)} points {list(sp.index[flips])}")
 
