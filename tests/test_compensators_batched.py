@@ -159,3 +159,21 @@ def test_a_sweep_over_compensators_runs_on_the_batched_engine(tmp_path):
     assert len(df) == 16
     assert all(str(e).startswith("batch-") for e in df["engine"]), list(df["engine"])
     assert set(df["status"]) <= {"success"}
+
+
+def test_require_oscillation_refuses_only_its_own_row_of_a_batch():
+    """A Stribeck rig does not oscillate: with require_oscillation the single run raises DesignError; in a
+    batch that row is recorded as design_error and the other rows run."""
+    from fricctl.errors import DesignError
+    from fricctl.sim.status import Status
+
+    base = {"plant": {"friction": {"model": "exponential"}}, "controller": {"kind": "lqr"},
+            "simulation": {"t_final": 20.0}}
+    refuse = validate(set_dotted(base, "compensator", {"kind": "aad", "require_oscillation": True}))
+    keep = validate(set_dotted(base, "compensator", {"kind": "aad"}))
+    with pytest.raises(DesignError, match="require_oscillation"):
+        run_experiment(refuse)
+    runs, _ = run_batch_metrics([refuse, keep])
+    assert runs[0].sim.status is Status.DESIGN_ERROR and "require_oscillation" in runs[0].sim.message
+    assert runs[0].metrics == {"stabilized": False}
+    assert runs[1].sim.status is Status.SUCCESS and "warning" in runs[1].extra["aad"]["attrs"]

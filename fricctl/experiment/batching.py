@@ -11,12 +11,12 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 import fricctl.experiment.aad as aad_protocol  # noqa: PLR0402
-from fricctl.errors import NotBatchable
+from fricctl.errors import DesignError, NotBatchable
 from fricctl.experiment.compensate import build_blocks
 from fricctl.experiment.build import ControllerInfo, build_problem, controller_block, design_controller
 from fricctl.experiment.config import CartPolePlant, Config
@@ -24,6 +24,7 @@ from fricctl.experiment.measure import metrics_for
 from fricctl.sim.batch import BatchResult, compgen, run_batch
 from fricctl.sim.problem import structure_key
 from fricctl.sim.result import SimResult
+from fricctl.sim.status import Status
 from fricctl.sim.sampled.driver import run_sampled
 
 
@@ -154,10 +155,20 @@ def _run_aad(cfgs, infos, ctrls, stacks, engine: str, **kw):
                for c, ctrl, i, st in zip(cfgs, ctrls, infos, stacks)]
     id_problems = [p for _, p in started]
     id_sims, _ = _run_grouped(id_problems, engine, **kw)
-    problems = [aad_protocol.adapt(run, p, s, aad_protocol.controls(s)) for (run, p), s in zip(started, id_sims)]
-    sims, _ = _run_grouped(problems, engine, **kw)
+    problems, refused = [], {}
+    for i, ((run, p), s) in enumerate(zip(started, id_sims)):
+        try:
+            problems.append(aad_protocol.adapt(run, p, s, aad_protocol.controls(s)))
+        except DesignError as exc:  # require_oscillation: this point is refused, as on the single-run path
+            refused[i] = replace(s, status=Status.DESIGN_ERROR, message=str(exc))
+    sims = iter(_run_grouped(problems, engine, **kw)[0] if problems else [])
+    pbs = iter(problems)
     out = []
-    for (run, _), cfg, info, pb, sim in zip(started, cfgs, infos, problems, sims):
+    for i, ((run, _), cfg, info) in enumerate(zip(started, cfgs, infos)):
+        if i in refused:
+            out.append(BatchRun(refused[i], refused[i].u, {"stabilized": False}))
+            continue
+        pb, sim = next(pbs), next(sims)
         U = aad_protocol.controls(sim)
         extra = aad_protocol.finish(run, pb, sim, U)
         met = metrics_for(cfg, sim, np.nan_to_num(sim.u), info)
