@@ -58,63 +58,128 @@ def dominant_frequency(t, y) -> tuple[float, np.ndarray, np.ndarray]:
 
 def compute_metrics(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, ball_theta=0.2,
                     ball_p=1.0, converged_tol=0.01, reached_end=True, kind="cartpole") -> dict:
-    """Metrics of one trajectory (see module docstring). X has columns [p, θ, v, ω, ...]."""
+    """Metrics of one trajectory (see module docstring). X has columns [p, θ, v, ω, ...].
+
+    Samples with a non-finite p or θ are dropped first; the rest is :func:`compute_metrics_batch`
+    of one row."""
     t = np.asarray(t, dtype=float)
     X = np.asarray(X, dtype=float)
     u = np.asarray(u, dtype=float)
     ok = np.all(np.isfinite(X[:, :2]), axis=1)
     t, X, u = t[ok], X[ok], u[ok]
-    out: dict = {}
     if t.size < 2:
         return {"stabilized": False, "converged": False, "n_samples": int(t.size)}
-    e = p_ref - X[:, 0]
-    out["ise_position"] = trapz(e**2, t)
-    out["control_energy"] = trapz(np.nan_to_num(u) ** 2, t)
+    return compute_metrics_batch(t, X[None], u[None], Q=Q, R=R, p_ref=p_ref, tail_fraction=tail_fraction,
+                                 ball_theta=ball_theta, ball_p=ball_p, converged_tol=converged_tol,
+                                 reached_end=np.array([reached_end]), kind=kind)[0]
+
+
+def _trapz_rows(y, t):
+    """Trapezoidal rule Σ Δt (y_k + y_{k+1}) / 2 of each row of y (B, T), each a 1-D numpy ``trapezoid``
+    (numpy sums a 1-D array pairwise; a reduction along an axis of a 2-D one may sum in another order)."""
+    return np.array([np.trapezoid(r, t) for r in y])
+
+
+def _mean_rows(y):
+    """Mean of each row of y (B, T), each a 1-D numpy mean (see :func:`_trapz_rows`)."""
+    return np.array([r.mean() for r in y])
+
+
+def _frequencies(t, Y, amp) -> list:
+    """:func:`dominant_frequency` of each row of Y (B, n) on the grid t, 0 where ``amp`` ≤ the floor."""
+    if t.size < 8:
+        return [0.0] * Y.shape[0]
+    f, mag = hann_spectrum(t, Y, dt=float(np.median(np.diff(t))))
+    if mag.shape[-1] < 3:
+        return [0.0] * Y.shape[0]
+    k = np.argmax(mag[:, 1:], axis=-1) + 1  # strongest non-DC bin of each row
+    df = f[1] - f[0]
+    return [float(parabolic_peak(mag[b], int(k[b]), local_max=False) * df) if amp[b] > LC_AMPLITUDE_FLOOR else 0.0
+            for b in range(Y.shape[0])]
+
+
+def compute_metrics_batch(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, ball_theta=0.2,
+                          ball_p=1.0, converged_tol=0.01, reached_end=None, kind="cartpole") -> list[dict]:
+    """Metrics (see module docstring) of B trajectories on one time grid, computed over the batch.
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,), T ≥ 2
+        The grid, shared by the rows (every sample finite: a row that stopped early goes through
+        :func:`compute_metrics`).
+    X : ndarray, shape (B, T, n)
+        Columns [p, θ, v, ω, ...].
+    u : ndarray, shape (B, T)
+    Q : ndarray (≥ 4, ≥ 4), optional; R : float or 1×1, optional
+        Cost weights shared by the rows (identity and 1 when not given).
+    reached_end : ndarray of bool, shape (B,)
+        The run reached t_final (True for every row when not given).
+
+    Every reduction runs along the time axis of one row at a time (the same pairwise sums, FFT and
+    comparisons as a single row), so row b equals :func:`compute_metrics` of that row exactly.
+    """
+    t = np.asarray(t, dtype=float)
+    X = np.asarray(X, dtype=float)
+    u = np.asarray(u, dtype=float)
+    B = X.shape[0]
+    reached_end = np.ones(B, bool) if reached_end is None else np.asarray(reached_end, bool)
+    p = np.ascontiguousarray(X[:, :, 0])
+    e = p_ref - p
+    cols: dict = {}
+    cols["ise_position"] = _trapz_rows(e**2, t)
+    cols["control_energy"] = _trapz_rows(np.nan_to_num(u) ** 2, t)
     horizon = t[-1] - t[0]
     tail = t >= t[-1] - tail_fraction * horizon
-    pt = X[tail, 0]
-    out["steady_state_error"] = float(np.mean(p_ref - pt))
-    out["lc_amplitude"] = float(0.5 * (pt.max() - pt.min()))
-    f, _, _ = dominant_frequency(t[tail], pt)
-    out["lc_frequency_hz"] = f if out["lc_amplitude"] > LC_AMPLITUDE_FLOOR else 0.0
-    out["final_position"] = float(X[-1, 0])
-    out["max_abs_position"] = float(np.max(np.abs(X[:, 0])))
-    out["peak_force"] = float(np.max(np.abs(np.nan_to_num(u)))) if u.size else 0.0
-    # time after which |p − p_ref| stays within 1 cm (inf if it is outside at the end)
-    far = np.flatnonzero(np.abs(e) > SETTLE_BAND)
-    out["settle_time_1cm"] = float(t[0]) if far.size == 0 else (float(t[far[-1] + 1]) if far[-1] + 1 < t.size
-                                                                 else float("inf"))
-    out["residual"] = out["lc_amplitude"] + abs(out["steady_state_error"])
+    tt = t[tail]
+    pt = p[:, tail]
+    cols["steady_state_error"] = _mean_rows(p_ref - pt)
+    lc = 0.5 * (pt.max(axis=-1) - pt.min(axis=-1))
+    cols["lc_amplitude"] = lc
+    cols["lc_frequency_hz"] = _frequencies(tt, pt, lc)
+    cols["final_position"] = p[:, -1]
+    cols["max_abs_position"] = np.max(np.abs(p), axis=-1)
+    cols["peak_force"] = np.max(np.abs(np.nan_to_num(u)), axis=-1) if u.shape[-1] else np.zeros(B)
+    # time after which |p − p_ref| stays within SETTLE_BAND (inf if it is outside at the end)
+    far = np.abs(e) > SETTLE_BAND
+    last = far.shape[-1] - 1 - np.argmax(far[:, ::-1], axis=-1)  # last sample outside the band
+    settle = np.where(last + 1 < t.size, t[np.minimum(last + 1, t.size - 1)], np.inf)
+    cols["settle_time_1cm"] = np.where(far.any(axis=-1), settle, t[0])
+    cols["residual"] = lc + np.abs(cols["steady_state_error"])
     if kind == "cartpole":
-        th = X[:, 1]
-        out["ise_angle"] = trapz(th**2, t)
-        tht = th[tail]
-        out["lc_amplitude_theta"] = float(0.5 * (tht.max() - tht.min()))
-        ft, _, _ = dominant_frequency(t[tail], tht)
-        out["lc_frequency_theta_hz"] = ft if out["lc_amplitude_theta"] > LC_AMPLITUDE_FLOOR else 0.0
-        out["max_abs_theta"] = float(np.max(np.abs(th)))
-        xd = X[:, :4].copy()
-        xd[:, 0] -= p_ref
+        th = np.ascontiguousarray(X[:, :, 1])
+        cols["ise_angle"] = _trapz_rows(th**2, t)
+        tht = th[:, tail]
+        lct = 0.5 * (tht.max(axis=-1) - tht.min(axis=-1))
+        cols["lc_amplitude_theta"] = lct
+        cols["lc_frequency_theta_hz"] = _frequencies(tt, tht, lct)
+        cols["max_abs_theta"] = np.max(np.abs(th), axis=-1)
+        xd = X[:, :, :4].copy()
+        xd[:, :, 0] -= p_ref
         Qm = np.eye(4) if Q is None else np.asarray(Q)[:4, :4]
         Rm = 1.0 if R is None else float(np.asarray(R).reshape(-1)[0])
-        integrand = np.einsum("ti,ij,tj->t", xd, Qm, xd) + Rm * u**2
-        out["cost"] = trapz(integrand, t)
+        cost = np.empty(B)
+        for b in range(B):  # x_dᵀ Q x_d + R u² per sample, the same einsum as one row
+            integrand = np.einsum("ti,ij,tj->t", xd[b], Qm, xd[b]) + Rm * u[b] ** 2
+            cost[b] = np.trapezoid(integrand, t)
+        cols["cost"] = cost
         # growth check: amplitude in the second half of the tail vs the first
         idx = np.flatnonzero(tail)
         h = idx.size // 2
-        a1 = np.ptp(th[idx[:h]]) if h > 1 else 0.0
-        a2 = np.ptp(th[idx[h:]]) if idx.size - h > 1 else 0.0
+        a1 = np.ptp(th[:, idx[:h]], axis=-1) if h > 1 else np.zeros(B)
+        a2 = np.ptp(th[:, idx[h:]], axis=-1) if idx.size - h > 1 else np.zeros(B)
         # slow divergence that has not reached the bound yet; irregular stick-slip hunting well
         # inside the ball is not growth
-        growing = a2 > 1.5 * a1 + 1e-3 and a2 > ball_theta
-        out["stabilized"] = bool(
-            reached_end and np.max(np.abs(tht)) <= ball_theta and np.max(np.abs(pt - p_ref)) <= ball_p and not growing
-        )
-        out["converged"] = bool(
-            out["stabilized"] and np.max(np.abs(tht)) <= converged_tol and np.max(np.abs(pt - p_ref)) <= converged_tol
-        )
+        growing = (a2 > 1.5 * a1 + 1e-3) & (a2 > ball_theta)
+        th_tail = np.max(np.abs(tht), axis=-1)
+        p_tail = np.max(np.abs(pt - p_ref), axis=-1)
+        stab = reached_end & (th_tail <= ball_theta) & (p_tail <= ball_p) & ~growing
+        cols["stabilized"] = stab
+        cols["converged"] = stab & (th_tail <= converged_tol) & (p_tail <= converged_tol)
     else:  # block: no pole to hold; "converged" = at rest at the reference over the tail
-        out["stabilized"] = bool(reached_end)
-        out["converged"] = bool(reached_end and np.max(np.abs(pt - p_ref)) <= converged_tol
-                                and np.max(np.abs(X[tail, 1])) <= converged_tol)
-    return out
+        cols["stabilized"] = reached_end.copy()
+        cols["converged"] = reached_end & (np.max(np.abs(pt - p_ref), axis=-1) <= converged_tol) \
+            & (np.max(np.abs(X[:, tail, 1]), axis=-1) <= converged_tol)
+    names = list(cols)
+    flags = ("stabilized", "converged")
+    conv = [(n, bool if n in flags else float, cols[n]) for n in names]
+    return [{n: typ(v[b]) for n, typ, v in conv} for b in range(B)]

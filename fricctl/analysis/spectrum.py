@@ -23,15 +23,19 @@ def hann_spectrum(t: np.ndarray, y: np.ndarray, dt: float | None = None) -> tupl
 
     ``|Y_k| = 2 |Σ_n w_n (y_n − ȳ) e^{−2πi k n/N}| / Σ_n w_n``, so a sinusoid of amplitude A on a
     bin has peak A (and ≥ 0.85 A anywhere between bins). ``dt``: the sample spacing, by default
-    (t_N − t_1)/(N − 1). Returns (frequencies in Hz, |Y|).
+    (t_N − t_1)/(N − 1). ``y`` may hold several signals along its first axes (the transform runs along
+    the last one, each row as on its own). Returns (frequencies in Hz, |Y|).
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     if dt is None:
         dt = (t[-1] - t[0]) / (t.size - 1)
-    w = np.hanning(y.size)
-    Y = np.fft.rfft((y - y.mean()) * w)
-    return np.fft.rfftfreq(y.size, dt), 2.0 * np.abs(Y) / w.sum()
+    n = y.shape[-1]
+    w = np.hanning(n)
+    # the mean of each row on its own (a 1-D pairwise sum: an axis reduction may sum in another order)
+    mean = y.mean() if y.ndim == 1 else np.array([r.mean() for r in y.reshape(-1, n)]).reshape(*y.shape[:-1], 1)
+    Y = np.fft.rfft((y - mean) * w)
+    return np.fft.rfftfreq(n, dt), 2.0 * np.abs(Y) / w.sum()
 
 
 def pick_peaks(mag: np.ndarray, n: int, power_threshold: float = 0.05) -> np.ndarray:

@@ -19,7 +19,7 @@ from fricctl.errors import NotBatchable
 from fricctl.experiment.compensate import build_blocks
 from fricctl.experiment.build import ControllerInfo, build_problem, controller_block, design_controller
 from fricctl.experiment.config import CartPolePlant, Config
-from fricctl.experiment.measure import metrics_for
+from fricctl.experiment.measure import metrics_for_rows
 from fricctl.sim.batch import BatchResult, run_batch
 from fricctl.sim.result import SimResult
 from fricctl.sim.sampled.driver import run_sampled
@@ -113,11 +113,9 @@ def run_batch_metrics(cfgs: list[Config], engine: str = "auto", **kw) -> tuple[l
     else:
         res = run_batch(problems, engine=engine, **kw)
         sims = [res.sim_result(b) for b in range(len(problems))]
-    out = []
-    for b, (cfg, info) in enumerate(zip(cfgs, infos)):
-        sim = sims[b]
-        out.append(BatchRun(sim, sim.u, metrics_for(cfg, sim, np.nan_to_num(sim.u), info)))
-    return out, res
+    us = [np.nan_to_num(sim.u) for sim in sims]
+    mets = metrics_for_rows(cfgs, sims, us, infos)  # over the batch, equal to metrics_for row by row
+    return [BatchRun(sim, sim.u, met) for sim, met in zip(sims, mets)], res
 
 
 @dataclass
