@@ -54,3 +54,14 @@ def test_single_row_with_a_stopped_run_drops_its_nan_samples():
     m = compute_metrics(t, X[0], u[0], reached_end=False)
     ref = compute_metrics_batch(t[:1500], X[:, :1500], u[:, :1500], reached_end=np.array([False]))[0]
     assert _same(m, ref) and m["stabilized"] is False
+
+
+def test_quadratic_form_rounds_as_einsum():
+    from fricctl.analysis.metrics import quadratic_form
+
+    rng = np.random.default_rng(3)
+    for full in (False, True):
+        xd = rng.standard_normal((3001, 4)) * 10.0 ** rng.uniform(-4, 2, 4)
+        Q = rng.standard_normal((4, 4))
+        Q = Q @ Q.T if full else np.diag(rng.uniform(0.0, 100.0, 4))
+        assert np.array_equal(quadratic_form(xd.T.copy(), Q), np.einsum("ti,ij,tj->t", xd, Q, xd))

@@ -75,9 +75,22 @@ def compute_metrics(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, b
 
 
 def _trapz_rows(y, t):
-    """Trapezoidal rule Σ Δt (y_k + y_{k+1}) / 2 of each row of y (B, T), each a 1-D numpy ``trapezoid``
-    (numpy sums a 1-D array pairwise; a reduction along an axis of a 2-D one may sum in another order)."""
-    return np.array([np.trapezoid(r, t) for r in y])
+    """Trapezoidal rule Σ Δt (y_k + y_{k+1}) / 2 of each row of y (B, T): numpy's ``trapezoid`` terms over
+    the batch, summed row by row (numpy sums a 1-D array pairwise; a reduction along an axis of a 2-D
+    array may sum in another order, which would change the last digits)."""
+    z = np.diff(t) * (y[:, 1:] + y[:, :-1]) / 2.0
+    return np.array([r.sum() for r in z])
+
+
+def quadratic_form(xs, Q):
+    r""":math:`x_d^T Q x_d` per sample, xs component-major (4, ...):
+    :math:`\sum_i \sum_j (x_i Q_{ij}) x_j` accumulated in this order, which is the order (and so the
+    rounding) of ``np.einsum("ti,ij,tj->t", xd, Q, xd)`` over samples xd (T, 4)."""
+    acc = np.zeros(xs.shape[1:])
+    for i in range(Q.shape[0]):
+        for j in range(Q.shape[1]):
+            acc += xs[i] * Q[i, j] * xs[j]
+    return acc
 
 
 def _mean_rows(y):
@@ -153,15 +166,11 @@ def compute_metrics_batch(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0
         cols["lc_amplitude_theta"] = lct
         cols["lc_frequency_theta_hz"] = _frequencies(tt, tht, lct)
         cols["max_abs_theta"] = np.max(np.abs(th), axis=-1)
-        xd = X[:, :, :4].copy()
-        xd[:, :, 0] -= p_ref
+        xs = np.moveaxis(X[:, :, :4], -1, 0).copy()  # (4, B, T): contiguous components
+        xs[0] -= p_ref
         Qm = np.eye(4) if Q is None else np.asarray(Q)[:4, :4]
         Rm = 1.0 if R is None else float(np.asarray(R).reshape(-1)[0])
-        cost = np.empty(B)
-        for b in range(B):  # x_dᵀ Q x_d + R u² per sample, the same einsum as one row
-            integrand = np.einsum("ti,ij,tj->t", xd[b], Qm, xd[b]) + Rm * u[b] ** 2
-            cost[b] = np.trapezoid(integrand, t)
-        cols["cost"] = cost
+        cols["cost"] = _trapz_rows(quadratic_form(xs, Qm) + Rm * u**2, t)
         # growth check: amplitude in the second half of the tail vs the first
         idx = np.flatnonzero(tail)
         h = idx.size // 2
