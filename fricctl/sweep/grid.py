@@ -15,7 +15,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from fricctl.experiment.config import set_dotted, validate
+from fricctl.experiment.config import Config, set_dotted, validate
+from fricctl.experiment.config.loading import _check_design
 from fricctl.sweep.spec import SweepDef
 
 
@@ -30,14 +31,23 @@ _IDEAL_RIG = _ideal_rig()
 
 def point_key(cfg) -> str:
     """SHA-256 (hex, 32 chars) of a resolved config, without name/description."""
-    d = cfg.model_dump(mode="json")
-    d.pop("name", None)
-    d.pop("description", None)
+    return _key_of_dump(cfg.model_dump(mode="json"))
+
+
+def _key_of_dump(d: dict) -> str:
+    """:func:`point_key` of a config's ``model_dump(mode="json")``."""
+    return hashlib.sha256(_json(_key_dict(d)).encode()).hexdigest()[:32]
+
+
+def _key_dict(d: dict) -> dict:
+    """What a point's key hashes: the dump without name and description and without the default sections
+    older files did not have (``d`` itself is not modified)."""
+    d = {k: v for k, v in d.items() if k not in ("name", "description")}
     if d.get("rig") == _IDEAL_RIG:  # the ideal rig (the default) keeps the keys of files written before it
         d.pop("rig")
     if d.get("simulation", {}).get("roundoff_check") == "auto":  # the default keeps the keys of older files
-        d["simulation"].pop("roundoff_check")
-    return hashlib.sha256(json.dumps(d, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:32]
+        d["simulation"] = {k: v for k, v in d["simulation"].items() if k != "roundoff_check"}
+    return d
 
 
 #: Grids up to this size keep their validated configs in memory (about 5 kB a point); larger ones
@@ -85,14 +95,160 @@ def _combo(sweep: SweepDef, i: int) -> tuple:
 
 def point_config(sweep: SweepDef, i: int):
     """Point i resolved: the base with its axis (and linked) values set, validated (ConfigError names it)."""
-    vals = point_values(sweep, i)
-    data = sweep.base
-    for name, v in vals.items():
-        data = set_dotted(data, name, v)
-    for tgt, axn in sweep.link.items():
-        data = set_dotted(data, tgt, vals[axn])
-    label = ", ".join(f"{k}={v}" for k, v in vals.items())
-    return validate(data, f"{sweep.source}: point {i} ({label})")
+    return _resolver(sweep).config(i)
+
+
+def _point_data(sweep: SweepDef, vals: dict) -> dict:
+    """The raw mapping of a point: the base with its axis and linked values set.
+
+    Only the mappings on the set paths are copied (the others are the base's own, shared by every point:
+    validation does not modify its input); a path through a non-mapping goes to
+    :func:`~fricctl.experiment.config.set_dotted`, which names the problem."""
+    items = list(vals.items()) + [(tgt, vals[axn]) for tgt, axn in sweep.link.items()]
+    out = dict(sweep.base)
+    fresh = {id(out)}  # the mappings copied for this point (set in place)
+    for name, v in items:
+        keys = name.split(".")
+        cur = out
+        for k in keys[:-1]:
+            nxt = cur.get(k)
+            if nxt is None or not isinstance(nxt, dict) or not k:
+                data = sweep.base
+                for n2, v2 in items:
+                    data = set_dotted(data, n2, v2)
+                return data
+            if id(nxt) not in fresh:
+                nxt = dict(nxt)
+                fresh.add(id(nxt))
+                cur[k] = nxt
+            cur = nxt
+        if not keys[-1]:
+            return set_dotted(sweep.base, name, v)
+        cur[keys[-1]] = v
+    return out
+
+
+#: Points of a grid validated in full (not through the template) to check the template against: the
+#: first, the last and every CHECK_EVERY-th.
+CHECK_EVERY = 997
+
+
+class _Resolver:
+    r"""Validates the points of one sweep, most of them against a template.
+
+    The points of a sweep differ only on the fields its axes (and links) set. The first point is
+    validated in full; for every other one, each mapping of the raw point that is off those paths is
+    replaced by the already validated section of the first point (pydantic takes a validated model
+    as it is), so only the sections on the paths are validated again, with every validator of the
+    models on the path (their field and cross-section checks run on the point's own values). A
+    point's key dumps only those sections again. Sections whose raw form a model's "before"
+    validator rewrites from other sections (``rig``, whose preset sets plant defaults) are always
+    validated in full.
+
+    The template is checked against a full validation (config dump and key equal) on the first,
+    the last and every :data:`CHECK_EVERY`-th point; a difference, or a point the template refuses,
+    switches the sweep to full validation (an invalid point's error is the full validation's).
+    """
+
+    def __init__(self, sweep: SweepDef):
+        self.sweep = sweep
+        self.label = sweep.source
+        self.paths: dict = {}
+        for name in [ax.name for d in sweep.dims for ax in d] + list(sweep.link):
+            node = self.paths  # a tree of the set paths: mapping → its keys on a path; None: set whole
+            *inner, leaf = name.split(".")
+            for k in inner:
+                if k in node and node[k] is None:
+                    break
+                node = node.setdefault(k, {})
+            else:
+                node[leaf] = None
+        self.template = None  # (first point's config, its json dump); False: validate every point in full
+        self.texts = None  # the template's sections as the JSON text of its key
+        self.n = math.prod(len(d[0]) for d in sweep.dims) if sweep.dims else 1
+
+    def _full(self, i: int, data: dict):
+        vals = point_values(self.sweep, i)
+        label = ", ".join(f"{k}={v}" for k, v in vals.items())
+        return validate(data, f"{self.sweep.source}: point {i} ({label})")
+
+    def config(self, i: int):
+        data = _point_data(self.sweep, point_values(self.sweep, i))
+        if self.template is None:
+            cfg = self._full(i, data)
+            self.template = (cfg, cfg.model_dump(mode="json"))
+            return cfg
+        if self.template is False:
+            return self._full(i, data)
+        try:
+            cfg = Config.model_validate(_substitute(data, self.template[0], self.paths))
+            _check_design(cfg, self.label)
+        except Exception:  # noqa: BLE001 - the full validation gives the point's error (or disagrees)
+            cfg = None
+        if cfg is None or i == self.n - 1 or i % CHECK_EVERY == 0:
+            ref = self._full(i, data)
+            if cfg is None or cfg.model_dump(mode="json") != ref.model_dump(mode="json") or \
+                    self.key(cfg) != point_key(ref):
+                self.template = False
+            return ref
+        return cfg
+
+    def key(self, cfg) -> str:
+        """:func:`point_key` of a config of this sweep: the JSON text of the sections off the paths is the
+        template's (the same objects), the sections on them are dumped again."""
+        if not self.template:
+            return point_key(cfg)
+        t_cfg, t_dump = self.template
+        if self.texts is None:
+            self.texts = {k: _json(v) for k, v in _key_dict(t_dump).items()}
+        d = {}
+        for k in t_dump:
+            v = getattr(cfg, k, None)
+            if k in self.paths or v is not getattr(t_cfg, k, None):
+                d[k] = v.model_dump(mode="json") if hasattr(v, "model_dump") else _json_value(v, t_dump[k])
+        kd = _key_dict({**t_dump, **d})
+        texts = {k: self.texts[k] if k not in d and k in self.texts else _json(v) for k, v in kd.items()}
+        # = json.dumps(kd, sort_keys=True, separators=(",", ":")), item by item
+        text = "{" + ",".join(f"{json.dumps(k)}:{texts[k]}" for k in sorted(texts)) + "}"
+        return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _json(v) -> str:
+    return json.dumps(v, sort_keys=True, separators=(",", ":"))
+
+
+def _json_value(v, like):
+    """A top-level value dumped as ``model_dump(mode="json")`` dumps it (lists and tuples of models)."""
+    if isinstance(v, (list, tuple)):
+        return [x.model_dump(mode="json") if hasattr(x, "model_dump") else x for x in v]
+    return v if not hasattr(like, "__len__") or isinstance(like, str) else like
+
+
+def _substitute(raw: dict, model, paths: dict) -> dict:
+    """``raw`` with each mapping off ``paths`` replaced by the validated section of ``model``."""
+    out = dict(raw)
+    for k, v in raw.items():
+        sub = getattr(model, k, None)
+        if not isinstance(v, dict) or not hasattr(sub, "model_dump") or k == "rig":
+            continue
+        if k in paths:
+            if paths[k] is not None:
+                out[k] = _substitute(v, sub, paths[k])
+        else:
+            out[k] = sub
+    return out
+
+
+_RESOLVERS: dict = {}
+
+
+def _resolver(sweep: SweepDef) -> _Resolver:
+    r = _RESOLVERS.get(id(sweep))
+    if r is None or r.sweep is not sweep:
+        if len(_RESOLVERS) > 16:
+            _RESOLVERS.clear()
+        r = _RESOLVERS[id(sweep)] = _Resolver(sweep)
+    return r
 
 
 @dataclass
@@ -153,12 +309,13 @@ def resolve(sweep: SweepDef, only=None) -> Grid:
     kept = [None] * n if keep else None
     groups = array("i", [-1]) * n
     bkeys: dict = {}
+    res = _resolver(sweep)
     for i in idx:
         cfg = point_config(sweep, i)
         if only is None:
-            keys.append(point_key(cfg))
+            keys.append(res.key(cfg))
         else:
-            keys[i] = point_key(cfg)
+            keys[i] = res.key(cfg)
         if keep:
             kept[i] = cfg
         try:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
@@ -25,6 +26,25 @@ def _matrix(value, n: int | None, name: str) -> np.ndarray:
     if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
         raise ValueError(f"{name} must be a scalar, a diagonal list or a square matrix")
     return arr
+
+
+def _hashable(v):
+    """A (nested) list as nested tuples."""
+    return tuple(_hashable(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+
+@functools.lru_cache(maxsize=256)
+def _check_weights(Q, R) -> None:
+    """ValueError unless Q is 4×4 symmetric positive semidefinite and R a positive scalar (memoised on the
+    values: a sweep validates the same weights at every point)."""
+    Q = _matrix(Q, None, "Q")
+    if Q.shape != (4, 4):
+        raise ValueError(f"Q must be 4×4 over [p, θ, v, ω] (got {Q.shape[0]}×{Q.shape[1]}); weight z with q_z")
+    if not np.allclose(Q, Q.T) or np.linalg.eigvalsh(Q).min() < -1e-12:
+        raise ValueError("Q must be symmetric positive semidefinite")
+    R = _matrix(R, None, "R")
+    if R.shape != (1, 1) or not np.allclose(R, R.T) or np.linalg.eigvalsh(R).min() <= 0:
+        raise ValueError("R must be a positive scalar (one input)")
 
 
 class DesignConfig(_Model):
@@ -76,14 +96,7 @@ class _FeedbackController(_Model):
 
     @model_validator(mode="after")
     def _weights(self):
-        Q = _matrix(self.Q, None, "Q")
-        if Q.shape != (4, 4):
-            raise ValueError(f"Q must be 4×4 over [p, θ, v, ω] (got {Q.shape[0]}×{Q.shape[1]}); weight z with q_z")
-        if not np.allclose(Q, Q.T) or np.linalg.eigvalsh(Q).min() < -1e-12:
-            raise ValueError("Q must be symmetric positive semidefinite")
-        R = _matrix(self.R, None, "R")
-        if R.shape != (1, 1) or not np.allclose(R, R.T) or np.linalg.eigvalsh(R).min() <= 0:
-            raise ValueError("R must be a positive scalar (one input)")
+        _check_weights(_hashable(self.Q), _hashable(self.R))
         return self
 
     def Q_matrix(self, n: int) -> np.ndarray:
