@@ -17,10 +17,6 @@ import numpy as np
 import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 from fricctl.sim.batch.compiled.tableau import N_STAGES, A, B, E, P
 
-# The helpers called once per step are inlined (``inline="always"``): a call passes its arrays by
-# reference-counted structs, which cost more than these few flops. Inlining keeps every operation and
-# its order (no fast-math), so the numbers are those of the calls.
-
 # Stages that enter each sum (the zero entries of B, E and P are left out, as the written-out
 # formulas leave them out; the sums then add the same terms in the same order).
 _B_STAGES = np.flatnonzero(B)
@@ -71,7 +67,7 @@ def error_norm(x, xn, K, h, rtol, atol):
     return math.sqrt(err / n)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def step_factor(err):
     r"""Next step over this one: :math:`\min(5, \max(0.2, 0.9\, err^{-1/5}))` (5 when err = 0).
 
@@ -99,7 +95,7 @@ def dense(x, K, h, th, bw, out):
         out[i] = x[i] + h * acc
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def first_crossing(x, K, h, thb, pb, bw, tmp):
     r"""Fraction ϑ ∈ (0, 1] of the step where :math:`|\theta| = \theta_b` or :math:`|p| = p_b` first.
 
@@ -119,7 +115,7 @@ def first_crossing(x, K, h, thb, pb, bw, tmp):
     return hi
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def all_finite(x):
     """True when no component of x is NaN or infinite."""
     for i in range(x.shape[0]):

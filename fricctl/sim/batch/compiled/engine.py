@@ -162,7 +162,7 @@ SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, _F2, _F2, _F2, _F1, _F1, _F1, 
                        _I, _I, _I, _I, _I, _I2, _F1, _F3, _F2, _arr(types.boolean, 2), _I1, _F1, _F2, _I1, _I1)
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@numba.njit(parallel=True, cache=True)
 def integrate_smooth(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
                      max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
     for b in numba.prange(X0.shape[0]):
@@ -171,7 +171,7 @@ def integrate_smooth(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, h
                       n_steps, n_sw)
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@numba.njit(parallel=True, cache=True)
 def integrate_hard(deriv, accel, level, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
                    max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
     for b in numba.prange(X0.shape[0]):

@@ -26,8 +26,7 @@ def dp5_step(vf, mode, x, K, h, xt, xn, acc, rtol, atol):
     return dopri.error_norm(x, xn, K, h, rtol, atol)
 
 
-# inlined: as a call, its array and tuple arguments cost reference counting on every step
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def fill_save(vf, mode, b, x, K, h, t, t_new, j, dts, n_save, bw, tmp, out_x, out_u, out_st):
     """Save points j·dts ≤ t_new (+1e-12 dts) of the step [t, t + h] from the continuous
     extension: state, control and the stuck flag. Returns the next unfilled index j."""
