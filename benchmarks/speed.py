@@ -21,6 +21,19 @@ Rows of the table:
   in one process; the ratio is per-point time of the scipy loop over per-point time of the default
   batched command (``batched same points`` gives the batched whole-process time of the sub-grid too).
 
+* ``rtol 1e-4`` / ``rtol 1e-3``: looser batch tolerances (``--rtol/--atol``), with the number of
+  cells whose stabilised flag differs from the rtol 1e-7 map (the best flags are the fastest run
+  whose map equals the rtol 1e-7 map up to the default's own differing cells);
+* ``baseline``: with ``--baseline DIR`` (a checkout of another commit, e.g. main), the default
+  command run with that tree first on PYTHONPATH, in the same run (the ratio is printed).
+
+Memory of a 10⁶-point sweep (``--mem-n 1000``, 0 to skip) is measured, not extrapolated: a
+``mem-n × mem-n`` grid of the same study with a 0.1 s horizon (``simulation.t_final: 0.1``), no
+trajectories, run by the default command; the peak resident memory of the parent and of each pool
+worker is the ``VmHWM`` of each process of the sweep's process group, read from ``/proc`` every 0.2 s
+while it runs. That sweep is then SIGKILLed after 4 journalled chunks and resumed (the resume's wall
+time, and its own peaks).
+
 A default sweep is SIGKILLed (with its pool) after 4 journalled chunks; the same command resumes it
 (its wall time and the "resuming" line are printed), and a rerun of the complete file measures the
 fixed cost of a resume (nothing left to run).
@@ -53,9 +66,9 @@ BASE = ROOT / "configs" / "lqr_lugre.yaml"
 CLI = "import sys; sys.argv[0] = 'fricctl'; from fricctl.cli import main; main()"
 
 
-def sweep_yaml(path: Path, thetas, omegas, rtol=1e-5, atol=1e-7) -> Path:
+def sweep_yaml(path: Path, thetas, omegas, rtol=1e-5, atol=1e-7, t_final=20.0) -> Path:
     """The resized doa_lugre study (LQR only) over the given θ0 and ω0 values."""
-    d = {"name": path.stem, "base": str(BASE), "set": {"simulation.t_final": 20, "simulation.dt_save": 0.01},
+    d = {"name": path.stem, "base": str(BASE), "set": {"simulation.t_final": t_final, "simulation.dt_save": 0.01},
          "axes": {"plant.initial.theta": {"values": [float(v) for v in thetas]},
                   "plant.initial.omega": {"values": [float(v) for v in omegas]}},
          "study": {"kind": "doa", "theta": "plant.initial.theta", "omega": "plant.initial.omega"},
@@ -64,9 +77,78 @@ def sweep_yaml(path: Path, thetas, omegas, rtol=1e-5, atol=1e-7) -> Path:
     return path
 
 
-def run_cli(args: list[str]) -> tuple[float, float]:
+def _env(tree: Path = ROOT) -> dict:
+    return dict(os.environ, PYTHONPATH=str(tree) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+def _hwm_kb(pid: int) -> int:
+    """Peak resident set (VmHWM, kB) of a live process, 0 if gone."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def _group(pgid: int) -> list[int]:
+    """Live processes of a process group."""
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                if os.getpgid(int(d)) == pgid:
+                    out.append(int(d))
+            except OSError:
+                pass
+    return out
+
+
+def run_tree(args: list[str], kill_after_chunks: int | None = None, out: Path | None = None):
+    """One ``fricctl`` process in its own process group, its members' peak RSS polled from /proc.
+
+    Returns (wall s, parent peak MB, largest worker peak MB, killed, stderr). With ``kill_after_chunks``, the
+    group is SIGKILLed once ``<out>.journal`` holds that many chunks."""
+    import signal
+    import threading
+
+    t0 = time.perf_counter()
+    p = subprocess.Popen([sys.executable, "-c", CLI, *args], env=_env(), stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, start_new_session=True)
+    peaks: dict = {}
+    stop = threading.Event()
+
+    def poll():
+        while not stop.is_set():
+            for pid in _group(p.pid):
+                peaks[pid] = max(peaks.get(pid, 0), _hwm_kb(pid))
+            stop.wait(0.2)
+
+    th = threading.Thread(target=poll, daemon=True)
+    th.start()
+    killed = False
+    if kill_after_chunks is not None:
+        jdir = Path(f"{out}.journal")
+        while p.poll() is None and len(list(jdir.glob("chunk-*.npz"))) < kill_after_chunks:
+            time.sleep(0.05)
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            killed = True
+    _, err = p.communicate()
+    wall = time.perf_counter() - t0
+    stop.set()
+    th.join()
+    if p.returncode != 0 and not killed:
+        raise SystemExit(f"fricctl {' '.join(args)} failed ({p.returncode}): {err.decode()[-400:]}")
+    parent = peaks.pop(p.pid, 0) / 1024.0
+    return wall, parent, max(peaks.values(), default=0) / 1024.0, killed, err.decode()
+
+
+def run_cli(args: list[str], tree: Path = ROOT) -> tuple[float, float]:
     """One ``fricctl`` process: (wall time s, peak RSS MB of the process tree's largest member)."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = _env(tree)
     t0 = time.perf_counter()
     with tempfile.TemporaryFile() as err:
         p = subprocess.Popen([sys.executable, "-c", CLI, *args], env=env, stdout=subprocess.DEVNULL, stderr=err)
@@ -91,7 +173,8 @@ def kill_and_resume(spec: Path, out: Path, after_chunks: int = 4) -> tuple[float
     jdir = Path(f"{out}.journal")
     while p.poll() is None and len(list(jdir.glob("chunk-*.npz"))) < after_chunks:
         time.sleep(0.05)
-    os.killpg(p.pid, signal.SIGKILL)
+    if p.poll() is None:
+        os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     t0 = time.perf_counter()
     r = subprocess.run(args[:-1], env=env, capture_output=True, text=True)
@@ -129,10 +212,28 @@ def steps_per_trajectory(spec: Path, n_sample: int, rtol: float, atol: float) ->
     return steps, 6 * steps + 1, ms
 
 
+def memory_sweep(td: Path, n: int) -> dict:
+    """The n × n map at 0.1 s per point through the default command (peaks of parent and workers), then
+    the same sweep SIGKILLed after 4 chunks and resumed."""
+    spec = sweep_yaml(td / "mem.yaml", np.linspace(-1.2, 1.2, n), np.linspace(-4.0, 4.0, n), t_final=0.1)
+    out = td / "mem.h5"
+    wall, parent, worker, *_ = run_tree(["sweep", str(spec), "-o", str(out), "-q", "--force"])
+    killed_out = td / "mem_killed.h5"
+    t_kill, *_ = run_tree(["sweep", str(spec), "-o", str(killed_out), "-q", "--force"], kill_after_chunks=4,
+                          out=killed_out)
+    resume, r_parent, r_worker, _, err = run_tree(["sweep", str(spec), "-o", str(killed_out)])
+    line = next((ln for ln in err.splitlines() if ln.startswith("resuming")), "(nothing kept)")
+    return {"n": n * n, "wall": wall, "parent": parent, "worker": worker, "t_kill": t_kill, "resume": resume,
+            "line": line, "r_parent": r_parent, "r_worker": r_worker}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=100, help="the map is n × n (default 100)")
     ap.add_argument("--scipy-points", type=int, default=25, help="points of the scipy loop (a square sub-grid)")
+    ap.add_argument("--mem-n", type=int, default=1000, help="memory sweep: mem-n × mem-n points, 0.1 s each (0: skip)")
+    ap.add_argument("--baseline", type=Path, default=None,
+                    help="a checkout of another commit (e.g. main): its default command is timed in the same run")
     a = ap.parse_args()
     n = a.n
     th = np.linspace(-1.2, 1.2, n)
@@ -147,7 +248,10 @@ def main():
         full = sweep_yaml(td / "doa.yaml", th, om)
         tight = sweep_yaml(td / "doa_tight.yaml", th, om, rtol=1e-7, atol=1e-9)
         small = sweep_yaml(td / "doa_sub.yaml", th[sub], om[sub])
+        loose = {r: sweep_yaml(td / f"doa_{r:g}.yaml", th, om, rtol=r, atol=r * 1e-2) for r in (1e-4, 1e-3)}
         run_cli(["sweep", str(small), "-o", str(td / "warm.h5"), "-q", "-j", "1"])  # kernels into the cache
+        if a.baseline is not None:
+            run_cli(["sweep", str(small), "-o", str(td / "warm_b.h5"), "-q", "-j", "1"], tree=a.baseline)
         run_cli(["sweep", str(small), "-o", str(td / "warm2.h5"), "-q", "-j", "1", "--engine", "scipy"])
 
         def timed(label, spec, out, *extra):
@@ -155,31 +259,47 @@ def main():
             rows.append([label, spec, out, wall, rss, " ".join(extra) or "(none)"])
             return wall
 
+        if a.baseline is not None:
+            wall, rss = run_cli(["sweep", str(full), "-o", str(td / "baseline.h5"), "-q", "--force"], tree=a.baseline)
+            rows.append([f"baseline {a.baseline.name} (default)", full, "baseline.h5", wall, rss, "(none)"])
         t_default = timed("default", full, "default.h5")
         timed("-j 1 (threads)", full, "threads.h5", "-j", "1")
         timed(f"-j {cores} (processes)", full, "procs.h5", "-j", str(cores))
         timed(f"-j {cores} --chunk 2000", full, "procs_big.h5", "-j", str(cores), "--chunk", "2000")
         timed("rtol 1e-7 (default command)", tight, "tight.h5")
+        for r, spec in loose.items():
+            timed(f"rtol {r:g}", spec, f"loose_{r:g}.h5")
         t_bsub = timed(f"batched same {len(sub) ** 2} points", small, "sub_batched.h5")
         t_scipy = timed(f"scipy loop, {len(sub) ** 2} points", small, "sub_scipy.h5", "--engine", "scipy", "-j", "1")
         t_resume, resumed, t_rerun = kill_and_resume(full, td / "killed.h5")
         ref = stabilised(td / "default.h5")
-        diffs = {r[0]: int((stabilised(td / r[2]) != ref).sum()) for r in rows if r[1] == full or r[1] == tight}
+        ref7 = stabilised(td / "tight.h5")
+        maps = [r for r in rows if r[1] == full or r[1] == tight or r[1] in loose.values()]
+        diffs = {r[0]: int((stabilised(td / r[2]) != ref).sum()) for r in maps}
+        diffs7 = {r[0]: int((stabilised(td / r[2]) != ref7).sum()) for r in maps}
+        mem = memory_sweep(td, a.mem_n) if a.mem_n else None
         steps5, fev5, ms5 = steps_per_trajectory(full, 1000, 1e-5, 1e-7)
         steps7, fev7, ms7 = steps_per_trajectory(full, 1000, 1e-7, 1e-9)
     load1 = os.getloadavg()
     N, ns = n * n, len(sub) ** 2
     per_batched = t_default / N
     per_scipy = t_scipy / ns
-    best = min((r for r in rows if r[1] == full), key=lambda r: r[3])
+    d7 = diffs7.get("default", 0)
+    best = min((r for r in rows if (r[1] == full or r[1] in loose.values()) and not r[0].startswith("baseline")
+                and diffs7.get(r[0], 0) <= d7), key=lambda r: r[3])
     print(f"# fricctl sweep, {n} × {n} LuGre DOA (LQR, 20 s, dt_save 0.01), {cores} cores, "
           f"load average before {load0[0]:.2f} / after {load1[0]:.2f}")
-    print(f"{'run':34s} {'flags':28s} {'wall s':>8s} {'ms/point':>9s} {'peak RSS MB':>12s} {'cells ≠ default':>16s}")
+    print(f"{'run':34s} {'flags':28s} {'wall s':>8s} {'ms/point':>9s} {'peak RSS MB':>12s} {'cells ≠ default':>16s} "
+          f"{'≠ rtol 1e-7':>12s}")
     for label, spec, _out, wall, rss, flags in rows:
-        npts = N if spec in (full, tight) else ns
-        d = diffs.get(label, "")
-        print(f"{label:34s} {flags:28s} {wall:8.2f} {wall / npts * 1e3:9.3f} {rss:12.0f} {str(d):>16s}")
-    print(f"best flags: {best[5]} ({best[3]:.2f} s; default {t_default:.2f} s)")
+        npts = ns if spec == small else N
+        print(f"{label:34s} {flags:28s} {wall:8.2f} {wall / npts * 1e3:9.3f} {rss:12.0f} "
+              f"{str(diffs.get(label, '')):>16s} {str(diffs7.get(label, '')):>12s}")
+    if a.baseline is not None:
+        tb = next(r[3] for r in rows if r[0].startswith("baseline"))
+        print(f"default command vs baseline {a.baseline}: {tb:.2f} s / {t_default:.2f} s = {tb / t_default:.2f}×")
+    print(f"best flags (fastest map with no more cells ≠ rtol 1e-7 than the default): {best[5]} ({best[3]:.2f} s, "
+          f"{diffs7.get(best[0])} cells ≠ rtol 1e-7; default {t_default:.2f} s)")
     print(f"stabilised cells at rtol 1e-5: {int(ref.sum())} of {N}; differing from rtol 1e-7: "
           f"{diffs.get('rtol 1e-7 (default command)')}")
     print(f"batched (default, whole process) vs scipy loop per point: {per_scipy * 1e3:.1f} ms / "
@@ -187,6 +307,11 @@ def main():
           f"processes: {t_scipy:.2f} s / {t_bsub:.2f} s = {t_scipy / t_bsub:.1f}×")
     print(f"resume after SIGKILL (default command again): {t_resume:.2f} s, {resumed}; rerun of the complete "
           f"file (nothing to run): {t_rerun:.2f} s")
+    if mem is not None:
+        print(f"memory, {mem['n']} points (0.1 s each, no trajectories, default command): wall {mem['wall']:.1f} s, "
+              f"peak RSS parent {mem['parent']:.0f} MB, largest worker {mem['worker']:.0f} MB; SIGKILLed after 4 chunks "
+              f"at {mem['t_kill']:.1f} s, resumed in {mem['resume']:.1f} s ({mem['line']}; peaks parent "
+              f"{mem['r_parent']:.0f} MB, worker {mem['r_worker']:.0f} MB)")
     print(f"steps per trajectory (attempted, mean of 1000 points): rtol 1e-5 {steps5:.0f} ({fev5:.0f} f-evals, "
           f"kernel {ms5:.3f} ms/row on one thread), rtol 1e-7 {steps7:.0f} ({fev7:.0f} f-evals, {ms7:.3f} ms/row)")
 

@@ -13,6 +13,8 @@ import math
 
 import numba
 import numpy as np
+from numba import types
+from numba.extending import intrinsic
 
 import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 from fricctl.sim.batch.compiled.tableau import N_STAGES, A, B, E, P
@@ -124,7 +126,32 @@ def all_finite(x):
     return True
 
 
-@numba.njit(cache=True)
-def workspace(n):
-    """Stage array K (7, n) for one step."""
-    return np.empty((N_STAGES, n))
+@intrinsic
+def _data(typingctx, arr):
+    """Pointer to the first element of a C-contiguous array."""
+    sig = types.CPointer(arr.dtype)(arr)
+
+    def codegen(context, builder, signature, args):
+        return context.make_array(signature.args[0])(context, builder, args[0]).data
+
+    return sig, codegen
+
+
+@numba.njit(cache=True, inline="always")
+def unowned(a):
+    """The C-contiguous array ``a`` seen without its reference count (``numba.carray`` over its data).
+
+    An array passed to a compiled function that is not inlined (the generated vector field, called 7
+    times a step) is reference counted on every call: an atomic increment and decrement per array,
+    which cost more than the field itself. A view has no count (no memory owner): the caller keeps
+    ``a`` alive while the view is used. The memory, and so every number, is that of ``a``."""
+    return numba.carray(_data(a), a.shape)
+
+
+@numba.njit(cache=True, inline="always")
+def carve(buf, o, shape):
+    """An unowned view (:func:`unowned`) of ``prod(shape)`` elements of the 1-D ``buf`` from offset o, of ``shape``."""
+    k = 1
+    for d in shape:
+        k *= d
+    return numba.carray(_data(buf[o:o + k]), shape)

@@ -49,6 +49,7 @@ from fricctl.sim.batch.compiled.outcomes import (
     UNDERFLOW,
 )
 from fricctl.sim.batch.compiled.stepper import dp5_step, fill_save
+from fricctl.sim.batch.compiled.tableau import N_STAGES
 from fricctl.sim.batch.compiled.stickslip import crossed, event_fn, resolve, switch
 
 
@@ -58,16 +59,24 @@ def integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, a
                   n_steps, n_sw):
     numba.literally(hard)  # compiled once per kind: the other kind's branches are pruned
     n = X0.shape[1]
-    x = X0[b].copy()
-    Kst = dopri.workspace(n)
-    Ke = dopri.workspace(n)
-    xn = np.empty(n)
-    xt = np.empty(n)
-    xe = np.empty(n)
-    acc = np.empty(2)
-    bw = np.empty(Kst.shape[0])
-    law = (ctrl, K[b], nd, zi, exps, coef, umax[b], P[b, I_PREF], np.empty(max(nd, 1)))
-    vf = (deriv, accel, level, hard, law, P[b])
+    ns, nx = N_STAGES, max(nd, 1)
+    # the row's scratch arrays in one buffer, and every array the steps pass on seen without its reference
+    # count (dopri.unowned: no atomic increment/decrement per call of the field; buf lives to the end)
+    buf = np.empty(4 * n + 2 + ns + nx + 2 * ns * n)
+    x = dopri.carve(buf, 0, (n,))
+    xn = dopri.carve(buf, n, (n,))
+    xt = dopri.carve(buf, 2 * n, (n,))
+    xe = dopri.carve(buf, 3 * n, (n,))
+    acc = dopri.carve(buf, 4 * n, (2,))
+    bw = dopri.carve(buf, 4 * n + 2, (ns,))
+    xd = dopri.carve(buf, 4 * n + 2 + ns, (nx,))
+    Kst = dopri.carve(buf, 4 * n + 2 + ns + nx, (ns, n))
+    Ke = dopri.carve(buf, 4 * n + 2 + ns + nx + ns * n, (ns, n))
+    out_x, out_u, out_st = dopri.unowned(out_x), dopri.unowned(out_u), dopri.unowned(out_st)
+    for i in range(n):
+        x[i] = X0[b, i]
+    law = (ctrl, dopri.unowned(K[b]), nd, zi, dopri.unowned(exps), dopri.unowned(coef), umax[b], P[b, I_PREF], xd)
+    vf = (deriv, accel, level, hard, law, dopri.unowned(P[b]))
     mode = resolve(vf, x, acc) if hard else 1
     for i in range(n):
         out_x[b, 0, i] = x[i]
@@ -145,7 +154,7 @@ def integrate_row(b, deriv, accel, level, hard, X0, P, K, umax, thb, pb, rtol, a
     t_end[b] = t
     n_steps[b] = steps
     n_sw[b] = sw
-    x_end[b] = x
+    x_end[b] = buf[:n]  # = x; the last use of buf, which owns the views
 
 
 def _arr(dtype, ndim):
