@@ -109,15 +109,16 @@ def _group(pgid: int) -> list[int]:
 def run_tree(args: list[str], kill_after_chunks: int | None = None, out: Path | None = None):
     """One ``fricctl`` process in its own process group, its members' peak RSS polled from /proc.
 
-    Returns (wall s, parent peak MB, largest worker peak MB, killed, stderr). With ``kill_after_chunks``, the
-    group is SIGKILLed once ``<out>.journal`` holds that many chunks."""
+    Returns (wall s, parent peak MB, largest worker peak MB, killed, [(s, stderr line)]). With
+    ``kill_after_chunks``, the group is SIGKILLed once ``<out>.journal`` holds that many chunks."""
     import signal
     import threading
 
     t0 = time.perf_counter()
     p = subprocess.Popen([sys.executable, "-c", CLI, *args], env=_env(), stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, start_new_session=True)
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
     peaks: dict = {}
+    lines: list = []
     stop = threading.Event()
 
     def poll():
@@ -126,24 +127,30 @@ def run_tree(args: list[str], kill_after_chunks: int | None = None, out: Path | 
                 peaks[pid] = max(peaks.get(pid, 0), _hwm_kb(pid))
             stop.wait(0.2)
 
-    th = threading.Thread(target=poll, daemon=True)
-    th.start()
+    def read():
+        for ln in p.stderr:
+            lines.append((time.perf_counter() - t0, ln.rstrip()))
+
+    threads = [threading.Thread(target=poll, daemon=True), threading.Thread(target=read, daemon=True)]
+    for th in threads:
+        th.start()
     killed = False
     if kill_after_chunks is not None:
         jdir = Path(f"{out}.journal")
         while p.poll() is None and len(list(jdir.glob("chunk-*.npz"))) < kill_after_chunks:
-            time.sleep(0.05)
+            time.sleep(0.1)
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
             killed = True
-    _, err = p.communicate()
+    p.wait()
     wall = time.perf_counter() - t0
     stop.set()
-    th.join()
+    for th in threads:
+        th.join()
     if p.returncode != 0 and not killed:
-        raise SystemExit(f"fricctl {' '.join(args)} failed ({p.returncode}): {err.decode()[-400:]}")
+        raise SystemExit(f"fricctl {' '.join(args)} failed ({p.returncode}): {lines[-3:]}")
     parent = peaks.pop(p.pid, 0) / 1024.0
-    return wall, parent, max(peaks.values(), default=0) / 1024.0, killed, err.decode()
+    return wall, parent, max(peaks.values(), default=0) / 1024.0, killed, lines
 
 
 def run_cli(args: list[str], tree: Path = ROOT) -> tuple[float, float]:
@@ -213,18 +220,21 @@ def steps_per_trajectory(spec: Path, n_sample: int, rtol: float, atol: float) ->
 
 
 def memory_sweep(td: Path, n: int) -> dict:
-    """The n × n map at 0.1 s per point through the default command (peaks of parent and workers), then
-    the same sweep SIGKILLed after 4 chunks and resumed."""
+    """The n × n map at 0.1 s per point through the default command (peaks of parent and workers); then
+    the same sweep SIGKILLed after 4 journalled chunks and resumed by the same command, the resume
+    SIGKILLed in turn once it has journalled 2 more chunks (its fixed cost is the time to its
+    "resuming" line, printed before it runs anything)."""
     spec = sweep_yaml(td / "mem.yaml", np.linspace(-1.2, 1.2, n), np.linspace(-4.0, 4.0, n), t_final=0.1)
-    out = td / "mem.h5"
-    wall, parent, worker, *_ = run_tree(["sweep", str(spec), "-o", str(out), "-q", "--force"])
+    wall, parent, worker, *_ = run_tree(["sweep", str(spec), "-o", str(td / "mem.h5"), "-q", "--force"])
     killed_out = td / "mem_killed.h5"
     t_kill, *_ = run_tree(["sweep", str(spec), "-o", str(killed_out), "-q", "--force"], kill_after_chunks=4,
                           out=killed_out)
-    resume, r_parent, r_worker, _, err = run_tree(["sweep", str(spec), "-o", str(killed_out)])
-    line = next((ln for ln in err.splitlines() if ln.startswith("resuming")), "(nothing kept)")
-    return {"n": n * n, "wall": wall, "parent": parent, "worker": worker, "t_kill": t_kill, "resume": resume,
-            "line": line, "r_parent": r_parent, "r_worker": r_worker}
+    t_res, r_parent, r_worker, _, lines = run_tree(["sweep", str(spec), "-o", str(killed_out)],
+                                                   kill_after_chunks=6, out=killed_out)
+    t_line, line = next(((t, ln[ln.index("resuming"):]) for t, ln in lines if "resuming" in ln),
+                        (float("nan"), "(nothing kept)"))
+    return {"n": n * n, "wall": wall, "parent": parent, "worker": worker, "t_kill": t_kill, "resume": t_line,
+            "line": line, "t_res": t_res, "r_parent": r_parent, "r_worker": r_worker}
 
 
 def main():
@@ -310,8 +320,9 @@ def main():
     if mem is not None:
         print(f"memory, {mem['n']} points (0.1 s each, no trajectories, default command): wall {mem['wall']:.1f} s, "
               f"peak RSS parent {mem['parent']:.0f} MB, largest worker {mem['worker']:.0f} MB; SIGKILLed after 4 chunks "
-              f"at {mem['t_kill']:.1f} s, resumed in {mem['resume']:.1f} s ({mem['line']}; peaks parent "
-              f"{mem['r_parent']:.0f} MB, worker {mem['r_worker']:.0f} MB)")
+              f"at {mem['t_kill']:.1f} s; the same command resumes: '{mem['line']}' after {mem['resume']:.1f} s "
+              f"(its fixed cost), 2 more chunks by {mem['t_res']:.1f} s (peaks parent {mem['r_parent']:.0f} MB, "
+              f"worker {mem['r_worker']:.0f} MB)")
     print(f"steps per trajectory (attempted, mean of 1000 points): rtol 1e-5 {steps5:.0f} ({fev5:.0f} f-evals, "
           f"kernel {ms5:.3f} ms/row on one thread), rtol 1e-7 {steps7:.0f} ({fev7:.0f} f-evals, {ms7:.3f} ms/row)")
 

@@ -115,6 +115,28 @@ def test_resume_validates_only_the_points_still_to_run(tmp_path, monkeypatch):
     _same_tables(load_table(out), load_table(fresh))
 
 
+def test_a_large_resume_takes_its_keys_and_batch_groups_from_the_file(tmp_path, monkeypatch):
+    """More pending points than a grid keeps: nothing is resolved in the parent (the file's keys and batch
+    groups are what resolving would give), and the finished table equals a fresh run's."""
+    sw = _sweep(tmp_path)
+    out = tmp_path / "big.h5"
+    real = _broken_after(monkeypatch, 1)
+    with pytest.raises(SweepError, match="2 of 6 points are kept"):
+        run_sweep(sw, out, SweepOptions(progress=False, chunk=2))
+    with h5py.File(out, "r") as f:
+        assert f["batch_group"][()].tolist() == [0] * 6  # one structure: one batch group
+    monkeypatch.setattr(S, "_execute", real)
+    monkeypatch.setattr(S, "KEEP_CONFIGS", 3)
+    resolved = []
+    real_resolve = S.resolve
+    monkeypatch.setattr(S, "resolve", lambda *a, **k: resolved.append(a) or real_resolve(*a, **k))
+    o = run_sweep(sw, out, SweepOptions(progress=False, chunk=2))
+    assert o.complete and o.n_kept == 2 and o.n_run == 4 and resolved == []
+    fresh = tmp_path / "fresh.h5"
+    run_sweep(sw, fresh, SweepOptions(progress=False, chunk=2))
+    _same_tables(load_table(out), load_table(fresh))
+
+
 def test_a_full_disk_during_a_file_write_loses_no_finished_point(tmp_path, monkeypatch):
     sw = _sweep(tmp_path)
     out = tmp_path / "full.h5"

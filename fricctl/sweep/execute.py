@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+from array import array
 import os
 import sys
 import time
@@ -33,7 +34,7 @@ from fricctl.errors import Interrupted, SweepError, UserError
 from fricctl.io.lock import exclusive
 from fricctl.sim.status import FAILURES, Status
 from fricctl.sweep.stream import FileRows, file_state, finish, stream_chunk, stream_create
-from fricctl.sweep.grid import code_fingerprint, definition_key, resolve
+from fricctl.sweep.grid import KEEP_CONFIGS, Grid, code_fingerprint, definition_key, resolve
 from fricctl.sweep.journal import Journal
 from fricctl.sweep.progress import Progress
 from fricctl.sweep.spec import SweepDef
@@ -168,6 +169,10 @@ def _resume_fast(sweep: SweepDef, out: Path, fp: str, dk: str, journal: Journal,
         if st is None:
             return None
     todo = np.flatnonzero(~st["done"]).tolist()
+    if len(todo) > KEEP_CONFIGS and st["groups"] is not None and len(st["groups"]) == len(st["keys"]):
+        # the definition and the code are those of the file: its keys and batch groups are what resolving
+        # would compute, and so many points would not be kept anyway (their workers resolve them)
+        return Grid(sweep, st["keys"], None, array("i", st["groups"].tolist())), st["done"]
     grid = resolve(sweep, only=todo)
     if any(grid.keys[i] != st["keys"][i] for i in todo):
         return None

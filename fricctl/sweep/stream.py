@@ -84,6 +84,8 @@ def create(out: Path, grid: Grid, fingerprint: str, definition: str, traj_sample
             f.attrs["parameter"] = sw.study["axis"]
             f.attrs["reference"] = json.dumps(sw.study.get("reference", "max"))
         f.create_dataset("config", data=base_text, dtype=h5py.string_dtype())
+        if grid.groups is not None and len(grid.groups) == N:  # a resume cuts its chunks without resolving
+            f.create_dataset("batch_group", data=np.asarray(grid.groups, dtype=np.int32))
         f.create_dataset("sweep_config", data=sweep_text, dtype=h5py.string_dtype())
         ga = f.create_group("axes")
         for d_i, dim in enumerate(sw.dims):
@@ -226,7 +228,9 @@ def _append(out: Path, result: dict, seq: int) -> None:
 
 
 def state(out: Path) -> dict | None:
-    """What a resume needs from a streamed file: attrs, point keys, done mask, trajectories present.
+    """What a resume needs from a streamed file: attrs, point keys, done mask, trajectories present, and
+    each point's batch group (``batch_group``: the index of its batch key in the grid; ``None`` in files
+    written before it).
 
     ``None`` when the file is missing, unreadable or not a streamed sweep file."""
     if not out.exists():
@@ -240,9 +244,10 @@ def state(out: Path) -> dict | None:
             keys = [k.decode() if isinstance(k, bytes) else str(k) for k in t["key"][()]]
             done = np.array([s not in (PENDING, PENDING.encode()) for s in t["status"][()]], bool)
             traj = "trajectories" in f
+            groups = f["batch_group"][()] if "batch_group" in f else None
     except Exception:  # noqa: BLE001 - a damaged or foreign file: the sweep starts it again (journal kept)
         return None
-    return {"attrs": attrs, "keys": keys, "done": done, "trajectories": traj}
+    return {"attrs": attrs, "keys": keys, "done": done, "trajectories": traj, "groups": groups}
 
 
 class FileRows:
