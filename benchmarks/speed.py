@@ -21,7 +21,7 @@ Rows of the table:
   in one process; the ratio is per-point time of the scipy loop over per-point time of the default
   batched command (``batched same points`` gives the batched whole-process time of the sub-grid too).
 
-* ``rtol 1e-4`` / ``rtol 1e-3``: looser batch tolerances (``--rtol/--atol``), with the number of
+* ``rtol 1e-4`` / ``rtol 1e-3``: looser batch tolerances (``--rtol R --atol R/100``), with the number of
   cells whose stabilised flag differs from the rtol 1e-7 map (the best flags are the fastest run
   whose map equals the rtol 1e-7 map up to the default's own differing cells);
 * ``baseline``: with ``--baseline DIR`` (a checkout of another commit, e.g. main), the default
@@ -63,7 +63,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = ROOT / "configs" / "lqr_lugre.yaml"
-CLI = "import sys; sys.argv[0] = 'fricctl'; from fricctl.cli import main; main()"
+CLI = "import sys; sys.argv[0] = 'fricctl'; from fricctl.cli import main; sys.exit(main())"
 
 
 def sweep_yaml(path: Path, thetas, omegas, rtol=1e-5, atol=1e-7, t_final=20.0) -> Path:
@@ -72,7 +72,7 @@ def sweep_yaml(path: Path, thetas, omegas, rtol=1e-5, atol=1e-7, t_final=20.0) -
          "axes": {"plant.initial.theta": {"values": [float(v) for v in thetas]},
                   "plant.initial.omega": {"values": [float(v) for v in omegas]}},
          "study": {"kind": "doa", "theta": "plant.initial.theta", "omega": "plant.initial.omega"},
-         "batch": {"chunk": 1000, "rtol": rtol, "atol": atol}}
+         "batch": {"chunk": 1000, "rtol": rtol, "atol": atol, "max_points": max(200_000, len(thetas) * len(omegas))}}
     path.write_text(yaml.safe_dump(d, sort_keys=False))
     return path
 
@@ -258,7 +258,6 @@ def main():
         full = sweep_yaml(td / "doa.yaml", th, om)
         tight = sweep_yaml(td / "doa_tight.yaml", th, om, rtol=1e-7, atol=1e-9)
         small = sweep_yaml(td / "doa_sub.yaml", th[sub], om[sub])
-        loose = {r: sweep_yaml(td / f"doa_{r:g}.yaml", th, om, rtol=r, atol=r * 1e-2) for r in (1e-4, 1e-3)}
         run_cli(["sweep", str(small), "-o", str(td / "warm.h5"), "-q", "-j", "1"])  # kernels into the cache
         if a.baseline is not None:
             run_cli(["sweep", str(small), "-o", str(td / "warm_b.h5"), "-q", "-j", "1"], tree=a.baseline)
@@ -277,14 +276,14 @@ def main():
         timed(f"-j {cores} (processes)", full, "procs.h5", "-j", str(cores))
         timed(f"-j {cores} --chunk 2000", full, "procs_big.h5", "-j", str(cores), "--chunk", "2000")
         timed("rtol 1e-7 (default command)", tight, "tight.h5")
-        for r, spec in loose.items():
-            timed(f"rtol {r:g}", spec, f"loose_{r:g}.h5")
+        for r in (1e-4, 1e-3):
+            timed(f"rtol {r:g}", full, f"loose_{r:g}.h5", "--rtol", f"{r:g}", "--atol", f"{r * 1e-2:g}")
         t_bsub = timed(f"batched same {len(sub) ** 2} points", small, "sub_batched.h5")
         t_scipy = timed(f"scipy loop, {len(sub) ** 2} points", small, "sub_scipy.h5", "--engine", "scipy", "-j", "1")
         t_resume, resumed, t_rerun = kill_and_resume(full, td / "killed.h5")
         ref = stabilised(td / "default.h5")
         ref7 = stabilised(td / "tight.h5")
-        maps = [r for r in rows if r[1] == full or r[1] == tight or r[1] in loose.values()]
+        maps = [r for r in rows if r[1] == full or r[1] == tight]
         diffs = {r[0]: int((stabilised(td / r[2]) != ref).sum()) for r in maps}
         diffs7 = {r[0]: int((stabilised(td / r[2]) != ref7).sum()) for r in maps}
         mem = memory_sweep(td, a.mem_n) if a.mem_n else None
@@ -295,7 +294,7 @@ def main():
     per_batched = t_default / N
     per_scipy = t_scipy / ns
     d7 = diffs7.get("default", 0)
-    best = min((r for r in rows if (r[1] == full or r[1] in loose.values()) and not r[0].startswith("baseline")
+    best = min((r for r in rows if r[1] == full and not r[0].startswith("baseline")
                 and diffs7.get(r[0], 0) <= d7), key=lambda r: r[3])
     print(f"# fricctl sweep, {n} × {n} LuGre DOA (LQR, 20 s, dt_save 0.01), {cores} cores, "
           f"load average before {load0[0]:.2f} / after {load1[0]:.2f}")
