@@ -126,6 +126,12 @@ def all_finite(x):
     return True
 
 
+@numba.njit(cache=True)
+def workspace(n):
+    """Stage array K (7, n) for one step."""
+    return np.empty((N_STAGES, n))
+
+
 @intrinsic
 def _data(typingctx, arr):
     """Pointer to the first element of a C-contiguous array."""

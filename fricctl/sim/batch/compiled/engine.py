@@ -49,8 +49,8 @@ from fricctl.sim.batch.compiled.outcomes import (
     UNDERFLOW,
 )
 from fricctl.sim.batch.compiled.stepper import dp5_step, fill_save
-from fricctl.sim.batch.compiled.tableau import N_STAGES
 from fricctl.sim.batch.compiled.stickslip import crossed, event_fn, resolve, switch
+from fricctl.sim.batch.compiled.tableau import N_STAGES
 
 
 @numba.njit(cache=True)
