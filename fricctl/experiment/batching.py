@@ -20,7 +20,7 @@ from fricctl.errors import DesignError, NotBatchable
 from fricctl.experiment.compensate import build_blocks
 from fricctl.experiment.build import ControllerInfo, build_problem, controller_block, design_controller
 from fricctl.experiment.config import CartPolePlant, Config
-from fricctl.experiment.measure import metrics_for
+from fricctl.experiment.measure import metrics_for, metrics_for_rows
 from fricctl.sim.batch import BatchResult, compgen, run_batch
 from fricctl.sim.problem import structure_key
 from fricctl.sim.result import SimResult
@@ -121,11 +121,9 @@ def run_batch_metrics(cfgs: list[Config], engine: str = "auto", **kw) -> tuple[l
         sims, res = _run_sampled(problems, **kw)
     else:
         sims, res = _run_grouped(problems, engine, **kw)
-    out = []
-    for b, (cfg, info) in enumerate(zip(cfgs, infos)):
-        sim = sims[b]
-        out.append(BatchRun(sim, sim.u, metrics_for(cfg, sim, np.nan_to_num(sim.u), info)))
-    return out, res
+    us = [np.nan_to_num(sim.u) for sim in sims]
+    mets = metrics_for_rows(cfgs, sims, us, infos)  # over the batch, equal to metrics_for row by row
+    return [BatchRun(sim, sim.u, met) for sim, met in zip(sims, mets)], res
 
 
 def _run_grouped(problems, engine: str, **kw):
