@@ -228,8 +228,8 @@ def build_problem(cfg: Config, controller, compensators=(), *, t_final: float | 
         External force d_ext(t) on the contact, added to the friction force (tests).
     """
     s = cfg.simulation
-    plant = Plant(cfg.plant.kind, cfg.plant.to_params(), cfg.plant.friction.to_params(), plant_initial_state(cfg),
-                  disturbance)
+    kind = "cartpole" if isinstance(cfg.plant, CartPolePlant) else "block"  # cartpole_locked: a block of mass M + m
+    plant = Plant(kind, cfg.plant.to_params(), cfg.plant.friction.to_params(), plant_initial_state(cfg), disturbance)
     return Problem(
         plant=plant, controller=controller, compensators=tuple(compensators),
         actuator=Actuator(getattr(cfg.controller, "u_max", None)),

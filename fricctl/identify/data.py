@@ -182,6 +182,10 @@ def _read_run(path: Path) -> Data:
         mass = float(plant.get("M", 0)) + float(plant.get("m", 0))
         note = ("cart-pole run: the moving mass is M + m (the pendulum is treated as locked; "
                 "a swinging pendulum adds forces this fit does not model)")
+    elif plant.get("kind") == "cartpole_locked":
+        pos, vel = "x", "v"
+        mass = float(plant.get("M", 0)) + float(plant.get("m", 0))
+        note = "cart with the pendulum locked: the moving mass is M + m"
     else:
         pos, vel = "x", "v"
         mass = float(plant.get("mass", 1.0))

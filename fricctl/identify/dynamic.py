@@ -29,8 +29,10 @@ only), for many candidate (σ0, σ1) at once: a fixed-step classical Runge–Kut
 candidates (the plant and friction functions of :mod:`fricctl.physics`, so one definition), with
 substeps so that h·λ ≤ 0.25 for the fastest rate λ of the candidates. σ0, σ1 minimise
 Σ (p_sim − p)², with the static parameters fixed at the first step's values (two-step route:
-their uncertainty is propagated into σ0, σ1's covariance, linearised: :func:`_static_cov`). The fit
-runs in ln σ.
+their uncertainty is propagated into σ0, σ1's covariance, linearised:
+:func:`fricctl.identify.oecov.static_cov`). The fit runs in ln σ; its covariance is that of
+:mod:`fricctl.identify.oecov` (the residuals' HAC plus the encoder's and the force sensor's errors,
+which the residuals cannot show). The simulators are in :mod:`fricctl.identify.blocksim`.
 """
 
 from __future__ import annotations
@@ -38,10 +40,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.signal
 
-import fricctl.physics.friction as fr
 from fricctl.errors import UserError
+from fricctl.identify.blocksim import demean, filtered_u, lowpass, record_slices, simulate_lugre, simulate_static
 from fricctl.identify.data import Data, check_mass
 from fricctl.identify.lsq import fit_lsq
+from fricctl.identify.oecov import covariance, noise_sd, static_cov
 from fricctl.identify.result import ModelFit, Step, finish, map_step
 from fricctl.identify.uncertainty import mean_variance, summarize
 
@@ -50,7 +53,6 @@ V_FLOOR = 1e-3  # |v̂| above which a sample counts as sliding (m/s)
 T_MIN = 0.5  # shortest plateau (s)
 SMOOTH_S = 0.2  # moving average of v̂ for the steadiness test (s)
 DRIFT = 0.05  # largest relative change of v̂ across a plateau's steady half
-U_FILTER_HZ = 25.0  # low-pass of the measured u fed to the output-error simulation (Hz)
 MIN_PLATEAUS = 3  # a record with fewer plateaus is a pre-sliding / break-away record
 DERIVATIVE_METHOD = (f"Savitzky–Golay cubic, window {WINDOW_S * 1e3:g} ms (first and second derivative of p)")
 
@@ -131,117 +133,12 @@ def _longest_run(mask: np.ndarray) -> tuple[int, int]:
     return int(starts[k]), int(ends[k])
 
 
-# --------------------------------------------------------------------------- block simulation over candidates
-
-
-def _lugre_rhs(x, v, z, u, m, P):
-    zd = fr.lugre_zdot(v, z, P)
-    F = P.sigma0 * z + P.sigma1 * zd + P.F_v * v  # = fr.lugre_force, with ż computed once
-    return v, (u - F) / m, zd
-
-
-def simulate_lugre(t: np.ndarray, u: np.ndarray, mass: float, static: dict, sigma0, sigma1,
-                   x0: float = 0.0, vmax: float | None = None) -> np.ndarray:
-    """p(t) of the LuGre block for each candidate (σ0, σ1) (arrays of shape (K,)); returns (n_t, K).
-
-    ``u`` is the input (n_t,), or (n_t, K): one input per candidate.
-
-    Fixed-step RK4, u linear between samples; from rest with z = 0 (see the module docstring).
-    ``vmax`` bounds |v| for the step-size rule (default: the largest speed u could drive).
-    """
-    sigma0 = np.atleast_1d(np.asarray(sigma0, float))
-    sigma1 = np.atleast_1d(np.asarray(sigma1, float))
-    P = fr.FrictionParams(model="lugre", sigma0=sigma0, sigma1=sigma1, **static)
-    h_data = float(np.median(np.diff(t)))
-    # fastest rates: mechanical (σ1+σ2)/m and √(σ0/m); bristles |v| σ0 / F_c at the fastest speed a body
-    # driven by u could reach in the record (|u|max/F_v bounds it in sliding)
-    if vmax is None:
-        vmax = min(np.max(np.abs(u)) / max(np.min(static["F_v"]), 1e-9), np.max(np.abs(u)) * (t[-1] - t[0]) / mass)
-    lam = float(np.max((sigma1 + static["F_v"]) / mass + np.sqrt(sigma0 / mass)
-                       + vmax * sigma0 / np.maximum(static["F_c"], 1e-12)))
-    n_sub = max(1, int(np.ceil(h_data * lam / 0.25)))
-    K = sigma0.size
-    x = np.full(K, float(x0))
-    v = np.zeros(K)
-    z = np.zeros(K)
-    out = np.empty((t.size, K))
-    out[0] = x
-    for k in range(t.size - 1):
-        h = (t[k + 1] - t[k]) / n_sub
-        for j in range(n_sub):
-            f0 = j / n_sub
-            ua = u[k] + (u[k + 1] - u[k]) * f0
-            um = u[k] + (u[k + 1] - u[k]) * (f0 + 0.5 / n_sub)
-            ub = u[k] + (u[k + 1] - u[k]) * (f0 + 1.0 / n_sub)
-            k1 = _lugre_rhs(x, v, z, ua, mass, P)
-            k2 = _lugre_rhs(x + h / 2 * k1[0], v + h / 2 * k1[1], z + h / 2 * k1[2], um, mass, P)
-            k3 = _lugre_rhs(x + h / 2 * k2[0], v + h / 2 * k2[1], z + h / 2 * k2[2], um, mass, P)
-            k4 = _lugre_rhs(x + h * k3[0], v + h * k3[1], z + h * k3[2], ub, mass, P)
-            x = x + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            v = v + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            z = z + h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-        out[k + 1] = x
-    return out
-
-
-def simulate_static(t: np.ndarray, u: np.ndarray, mass: float, model: str, params: dict, x0: float = 0.0):
-    """p(t) of the block with a hard static model under the recorded u: the scipy event engine (stick/slip)."""
-    from fricctl.physics.plant import BlockParams
-    from fricctl.sim.problem import Horizon, Plant, Problem
-    from fricctl.sim.result import SolverOptions
-    from fricctl.sim.scipy_engine import simulate
-
-    names = ("F_c", "F_v") if model == "coulomb" else ("F_c", "F_s", "v_s", "F_v")
-    plant = Plant("block", BlockParams(mass=mass), fr.FrictionParams(model=model, **{k: params[k] for k in names}),
-                  np.array([x0, 0.0]))
-    dt = float(np.median(np.diff(t)))
-    prob = Problem(plant=plant, controller=_Recorded(t - t[0], u), horizon=Horizon(float(t[-1] - t[0]), dt),
-                   solver=SolverOptions(method="DOP853", rtol=1e-8, atol=1e-10, max_step=dt))
-    sim = simulate(prob)
-    return np.interp(t - t[0], sim.t, sim.x[:, 0])
-
-
-class _Recorded:
-    """Open-loop block replaying a recorded u(t) (linear between samples)."""
-
-    n_states, state_names, kind, label = 0, (), "recorded", "recorded"
-
-    def __init__(self, t, u):
-        self.t, self.u = t, u
-
-    def initial_state(self):
-        return np.zeros(0)
-
-    def output(self, t, xp, xc):
-        return float(np.interp(t, self.t, self.u))
-
-    def derivative(self, t, xp, xc, u):
-        return np.zeros(0)
-
-
 # --------------------------------------------------------------------------- the two-step route
 
 
 def _vmax(d: Data) -> float:
     """Speed bound of the step-size rule: twice the fastest measured speed, + 1 mm/s."""
     return 2 * float(np.max(np.abs(derivatives(d)[0]))) + 1e-3
-
-
-def _record_slices(records) -> list:
-    edges = np.cumsum([0] + [t.size for _, t, _, _ in records])
-    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
-
-
-def demean(R: np.ndarray, slices) -> np.ndarray:
-    """Residuals (n,) or (n, K) with each record's mean removed: its unknown starting position profiled out.
-
-    Friction does not depend on x and the block has no spring, so p_sim(x₀ + c) = p_sim(x₀) + c exactly:
-    the start p₀ is measured with the encoder's error (up to q/2), which would otherwise bias σ0.
-    """
-    R = np.array(R, float)
-    for sl in slices:
-        R[sl] -= R[sl].mean(axis=0)
-    return R
 
 
 def _oe_solve(records, mass, static, y, x0, lo, hi):
@@ -257,7 +154,7 @@ def _oe_solve(records, mass, static, y, x0, lo, hi):
                             for (_, t, u, p), vm in zip(records, vmaxes)])
         return np.where(np.isfinite(P), P, 1e3)  # a candidate the fixed step cannot follow: a huge residual
 
-    slices = _record_slices(records)
+    slices = record_slices(records)
 
     def both(phi):
         key = tuple(phi)
@@ -275,7 +172,7 @@ def _oe_solve(records, mass, static, y, x0, lo, hi):
     return r, resid, J
 
 
-def _oe_step(records, mass, static, n_boot, seed, static_cov=None) -> Step:
+def _oe_step(records, mass, static, n_boot, seed, C_s=None) -> Step:
     """σ0, σ1 of LuGre by output error on ``records`` [(Data, t, u, p)], static parameters fixed."""
     names = ["sigma0", "sigma1"]
     y = np.concatenate([p for *_, p in records])
@@ -285,10 +182,13 @@ def _oe_step(records, mass, static, n_boot, seed, static_cov=None) -> Step:
     lo, hi = x0 + np.log([1e-3, 1e-6]), x0 + np.log([1e3, 1e3])
     r, resid, Jphi = _oe_solve(records, mass, static, y, x0, lo, hi)
     theta = np.exp(r.x)
-    cov_in = _input_noise_cov(records, mass, static, r.x, Jphi, seed)
-    if static_cov is not None:
-        cov_in = cov_in + _static_cov(records, mass, static, static_cov, r.x, Jphi)
-    stats = summarize(resid, Jphi / theta, names, theta, hac=True, extra_cov=cov_in,
+    vmaxes = [_vmax(d) for d, *_ in records]
+    cov, shares = covariance(records, mass, static, r.x, resid, Jphi, vmaxes, seed)
+    if C_s is not None:
+        C_st = static_cov(records, mass, static, C_s, r.x, Jphi, vmaxes)
+        cov = cov + C_st
+        shares["static step"] = np.sqrt(np.diag(C_st)).tolist()
+    stats = summarize(resid, Jphi / theta, names, theta, cov=cov,
                       at_bound=[n for n, x, a, b in zip(names, r.x, lo, hi) if x - a < 1e-6 or b - x < 1e-6])
     if n_boot:
         stats.bootstrap = _oe_bootstrap(records, mass, static, y + resid, resid, r.x, lo, hi, n_boot, seed)
@@ -297,71 +197,7 @@ def _oe_step(records, mass, static, n_boot, seed, static_cov=None) -> Step:
            "record": np.concatenate([np.full(t.size, i) for i, (_, t, _, _) in enumerate(records)])}
     return Step("output error", "LuGre block simulated with the measured u (numpy RK4 over candidates); "
                 "residual p_sim − p", [str(d.path) for d, *_ in records], r, "m", fixed=dict(static), points=pts,
-                blocks=[(y.size, float(resid @ resid))])
-
-
-def _static_cov(records, mass, static, static_cov, phi, Jphi) -> np.ndarray:
-    """Covariance of (σ0, σ1) from the uncertainty of the fixed static parameters (two-step route), linearised.
-
-    D = ∂θ/∂θ_s = −θ̂ ⊙ J⁺ ∂p_sim/∂θ_s (central differences, one vectorised pass over the 8 perturbed
-    static sets); the added covariance is D C_s Dᵀ, C_s the static step's covariance (Murphy & Topel,
-    J. Business & Economic Statistics 3, 1985: the second step's covariance corrected for the first's).
-    """
-    names = ("F_c", "F_s", "v_s", "F_v")
-    C = np.nan_to_num(np.asarray(static_cov, float), nan=0.0, posinf=0.0)
-    theta = np.exp(phi)
-    base = np.array([static[n] for n in names])
-    h = 1e-4 * np.maximum(np.abs(base), 1e-9)
-    rows = np.array([base + sgn * h[i] * e for i, e in enumerate(np.eye(4)) for sgn in (1, -1)])  # (8, 4)
-    if rows[:, 0].min() <= 0 or np.any(rows[:, 1] < rows[:, 0]):
-        return np.zeros((2, 2))
-    arr = {n: rows[:, j] for j, n in enumerate(names)}
-    S = []
-    for (d, t, uf, p) in records:
-        vmax = _vmax(d)
-        P = simulate_lugre(t, uf, mass, arr, np.full(8, theta[0]), np.full(8, theta[1]), x0=p[0], vmax=vmax)
-        S.append(np.column_stack([(P[:, 2 * i] - P[:, 2 * i + 1]) / (2 * h[i]) for i in range(4)]))
-    D = -theta[:, None] * np.linalg.lstsq(Jphi, demean(np.concatenate(S), _record_slices(records)),
-                                          rcond=None)[0]  # (2, 4)
-    return D @ C @ D.T
-
-
-#: Noise draws of :func:`_input_noise_cov` (one vectorised simulation for all of them).
-N_INPUT_DRAWS = 40
-
-
-def _noise_sd(t: np.ndarray, u: np.ndarray, uf: np.ndarray) -> float:
-    """σ̂_u of white force noise: the RMS of u above the low-pass cutoff, scaled to the full band."""
-    fs = 1.0 / float(np.median(np.diff(t)))
-    frac = max(1 - 2 * U_FILTER_HZ / fs, 0.05)
-    return float(np.std(u - uf)) / np.sqrt(frac) if uf is not u else 0.0
-
-
-def _input_noise_cov(records, mass, static, phi, Jphi, seed) -> np.ndarray:
-    """Covariance of (σ0, σ1) from the force noise in the model's input (errors in variables), linearised.
-
-    K draws ε_k ~ N(0, σ̂_u²) of the input noise, low-passed like u, move the simulated positions by
-    Δp_k = p_sim(u_f + ε_k; θ̂) − p_sim(u_f; θ̂); the Gauss–Newton step Δφ_k = −J⁺ Δp_k is how much
-    the fit would move, Δθ_k = θ̂ ⊙ Δφ_k, and their sample covariance is added to the residuals'
-    covariance. The position residuals alone do not show this error: the fit absorbs it.
-    """
-    rng = np.random.default_rng(seed + 7919)
-    theta = np.exp(phi)
-    dps = []
-    for (d, t, uf, p) in records:
-        sd = _noise_sd(t, d["u"], uf)
-        if sd == 0.0:
-            return np.zeros((2, 2))
-        eps = np.column_stack([_lowpass(t, rng.normal(0, sd, t.size)) for _ in range(N_INPUT_DRAWS)])
-        U = np.column_stack([uf, uf[:, None] + eps])
-        vmax = _vmax(d)
-        P = simulate_lugre(t, U, mass, static, np.full(U.shape[1], theta[0]), np.full(U.shape[1], theta[1]),
-                           x0=p[0], vmax=vmax)
-        dps.append(P[:, 1:] - P[:, :1])
-    dP = demean(np.concatenate(dps), _record_slices(records))
-    dphi = -np.linalg.lstsq(Jphi, dP, rcond=None)[0]  # (2, K)
-    dth = theta[:, None] * dphi
-    return np.cov(dth)
+                blocks=[(y.size, float(resid @ resid))], uncertainty=shares)
 
 
 def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed) -> dict:
@@ -376,11 +212,11 @@ def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed)
     """
     rng = np.random.default_rng(seed)
     e = resid - resid.mean()
-    sd_u = [_noise_sd(t, d["u"], uf) for d, t, uf, _ in records]
+    sd_u = [noise_sd(t, d["u"], uf) for d, t, uf, _ in records]
     samples = []
     for _ in range(n_boot):
         ystar = yhat + rng.choice(e, size=e.size, replace=True)
-        recs = [(d, t, _lowpass(t, uf + rng.normal(0, su, uf.size)) if su > 0 else uf, p)
+        recs = [(d, t, lowpass(t, uf + rng.normal(0, su, uf.size)) if su > 0 else uf, p)
                 for (d, t, uf, p), su in zip(records, sd_u)]
         r, _, _ = _oe_solve(recs, mass, static, ystar, phi, lo, hi)
         samples.append(np.exp(r.x))
@@ -398,24 +234,6 @@ def _oe_start(records, mass, static) -> np.ndarray:
     s0 = num / den if den > 0 and num > 0 else 1e3
     s0 = float(np.clip(s0, 1.0, 1e8))
     return np.log([s0, 2 * np.sqrt(s0 * mass)])
-
-
-def filtered_u(d: Data) -> np.ndarray:
-    """The measured u low-passed for the output-error input: zero-phase Butterworth, order 4, ``U_FILTER_HZ``.
-
-    A force sensor's white noise fed to the model would bias σ0 (the noise jitters v, and |v| in
-    ż = v − |v| z / g(v) rectifies it into extra bristle slip); the experiments' forcing is far below
-    the cutoff. Records sampled slower than 4 × the cutoff are used unfiltered.
-    """
-    return _lowpass(d["t"], d["u"])
-
-
-def _lowpass(t: np.ndarray, u: np.ndarray) -> np.ndarray:
-    fs = 1.0 / float(np.median(np.diff(t)))
-    if fs < 4 * U_FILTER_HZ or u.size < 30:
-        return u
-    b, a = scipy.signal.butter(4, U_FILTER_HZ / (fs / 2))
-    return scipy.signal.filtfilt(b, a, u)
 
 
 def moving(d: Data, counts: int = 20) -> bool:
@@ -483,7 +301,7 @@ def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: i
         if m == "lugre":
             sst = st.fit.stats
             C_s = sst.corr * np.outer(sst.stderr, sst.stderr)
-            steps.append(_oe_step(records, mass, params, n_boot, seed, static_cov=C_s))
+            steps.append(_oe_step(records, mass, params, n_boot, seed, C_s=C_s))
             params.update(steps[-1].fit.stats.as_dict())
         elif records and model == "auto":  # the same records predicted by the hard model: the criteria compare like with like
             steps.append(_static_prediction_step(records, mass, m, params))
@@ -499,7 +317,7 @@ def _static_prediction_step(records, mass, model, params) -> Step:
 
     y = np.concatenate([p for *_, p in records])
     psim = np.concatenate([simulate_static(t, u, mass, model, params, x0=p[0]) for _, t, u, p in records])
-    resid = demean(psim - y, _record_slices(records))
+    resid = demean(psim - y, record_slices(records))
     psim = y + resid
     stats = summarize(resid, np.zeros((resid.size, 0)), [], [])
     r = LsqResult([], np.zeros(0), stats, 1, "prediction", True, 0.0)

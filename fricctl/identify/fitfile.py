@@ -54,6 +54,8 @@ def step_dict(step) -> dict:
     pts = _points(step.points)
     if pts:
         out["points"] = pts
+    if step.uncertainty:
+        out["uncertainty"] = {k: v for k, v in step.uncertainty.items()}
     if st.bootstrap:
         out["bootstrap"] = {"n": st.bootstrap["n"], "seed": st.bootstrap["seed"],
                             "method": st.bootstrap.get("kind", "residual bootstrap, percentile interval")}

@@ -23,6 +23,7 @@ class Step:
     fixed: dict = field(default_factory=dict)
     points: dict = field(default_factory=dict)
     blocks: list = field(default_factory=list)  # [(n_b, RSS_b)] for the information criteria
+    uncertainty: dict = field(default_factory=dict)  # the shares of the covariance (output error: oecov)
 
 
 @dataclass

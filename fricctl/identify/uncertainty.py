@@ -50,12 +50,15 @@ class FitStats:
 
 
 def summarize(resid: np.ndarray, J: np.ndarray, names, values, units: dict | None = None,
-              at_bound=(), hac: bool = False, extra_cov: np.ndarray | None = None) -> FitStats:
+              at_bound=(), hac: bool = False, extra_cov: np.ndarray | None = None,
+              cov: np.ndarray | None = None) -> FitStats:
     """Statistics of the fit whose residuals at the optimum are ``resid`` and Jacobian ``J`` (n × p).
 
     ``hac``: residuals correlated in time (a simulated record): the covariance is Newey–West's
     instead of s²(JᵀJ)⁻¹ (:func:`newey_west`). ``extra_cov`` (p × p, in the parameters' units) is
     added to the covariance: an error source the residuals do not show (noise in a model's input).
+    ``cov`` (p × p, the parameters' units): the covariance, computed by the caller, replaces both
+    (the output-error route: :mod:`fricctl.identify.oecov`); J still gives identifiability.
     """
     resid = np.asarray(resid, float)
     J = np.asarray(J, float)
@@ -67,6 +70,7 @@ def summarize(resid: np.ndarray, J: np.ndarray, names, values, units: dict | Non
         return FitStats(list(names), np.asarray(values, float), e, e, e, np.zeros((0, 0)), rss, n, n,
                         float(np.sqrt(rss / n)) if n else float("nan"), e)
     s2 = rss / dof
+    given = cov
     scale = np.linalg.norm(J, axis=0)
     scale[scale == 0] = 1.0
     Js = J / scale  # column-scaled: singular values independent of the parameters' units
@@ -81,6 +85,8 @@ def summarize(resid: np.ndarray, J: np.ndarray, names, values, units: dict | Non
         cov = newey_west(resid, Jpinv) / np.outer(scale, scale)
     if extra_cov is not None:
         cov = cov + np.asarray(extra_cov, float)
+    if given is not None:
+        cov = np.asarray(given, float)
     se = np.sqrt(np.clip(np.diag(cov), 0, None))
     # a flat direction: its parameters get an infinite standard error, not a pseudo-inverse's zero
     flat_params = set()
@@ -101,22 +107,31 @@ def summarize(resid: np.ndarray, J: np.ndarray, names, values, units: dict | Non
     return st
 
 
-def newey_west(resid: np.ndarray, Jpinv: np.ndarray) -> np.ndarray:
+def newey_west(resid: np.ndarray, Jpinv: np.ndarray, L: int | None = None) -> np.ndarray:
     """Heteroscedasticity- and autocorrelation-consistent covariance (Newey & West, Econometrica 55, 1987).
 
     With the score g_t = J_tᵀ r_t and A = (JᵀJ)⁻¹ (here ``Jpinv`` = A Jᵀ)::
 
         C = A (Γ₀ + Σ_{l=1}^{L} (1 − l/(L+1)) (Γ_l + Γ_lᵀ)) A,   Γ_l = Σ_t g_t g_{t+l}ᵀ
 
-    L is :func:`bandwidth`: the length over which the errors of a simulated record stay correlated.
+    L is :func:`bandwidth` unless given: the length over which the errors of a simulated record stay
+    correlated. ``resid`` (n,) gives one (p, p) matrix; (n, K) gives K of them, (K, p, p), each with
+    the same L (the cross-products by FFT, O(n log n) per pair of parameters).
     """
-    L = bandwidth(resid)
-    W = Jpinv * resid  # column t: A J_tᵀ r_t
-    C = W @ W.T
-    for lag in range(1, L + 1):
-        G = W[:, lag:] @ W[:, :-lag].T
-        C += (1 - lag / (L + 1)) * (G + G.T)
-    return C
+    R = np.asarray(resid, float)
+    one = R.ndim == 1
+    R = R[:, None] if one else R
+    n = R.shape[0]
+    if L is None:
+        L = bandwidth(R[:, 0])
+    L = int(min(L, n - 1))
+    W = Jpinv[None, :, :] * R.T[:, None, :]  # (K, p, n): column t of each is A J_tᵀ r_t
+    F = np.fft.rfft(W, 2 * n, axis=-1)
+    X = np.fft.irfft(np.conj(F[:, :, None, :]) * F[:, None, :, :], 2 * n, axis=-1)[..., :L + 1]  # Σ_t W_i,t W_j,t+l
+    w = 1 - np.arange(L + 1) / (L + 1)
+    G = np.einsum("kijl,l->kij", X[..., 1:], w[1:]) if L else np.zeros(X.shape[:3])
+    C = X[..., 0] + G + np.swapaxes(G, 1, 2)
+    return C[0] if one else C
 
 
 def _autocov(r: np.ndarray) -> np.ndarray:

@@ -48,6 +48,7 @@ from fricctl.experiment.config.plant import (
     CartPoleInitial,
     CartPolePlant,
     FrictionConfig,
+    LockedCartPlant,
     PlantConfig,
     SmoothingConfig,
 )
@@ -55,7 +56,7 @@ from fricctl.experiment.config.reference import config_reference_markdown, json_
 
 __all__ = [
     "AADCompensator", "BlockInitial", "BlockPlant", "CartPoleInitial", "CartPolePlant", "CompensatorConfig",
-    "Config", "ConfigError", "ControllerConfig", "DesignConfig", "FiniteFloat", "FrictionConfig",
+    "Config", "ConfigError", "ControllerConfig", "DesignConfig", "FiniteFloat", "FrictionConfig", "LockedCartPlant",
     "LQRController", "MAX_CONFIG_BYTES", "MetricsConfig", "NOCController", "NoCompensator", "NoController",
     "NonNegFloat", "OpenLoopController", "PlantConfig", "PositiveFloat", "SimulationConfig", "SmoothingConfig",
     "config_reference_markdown", "format_validation_error", "is_finite_number", "json_schema", "load_config",

@@ -70,7 +70,7 @@ class Config(_Model):
     name: str = described("experiment", "name of the run: the default result file results/<name>.h5 "
                           "(default: the config file's stem)")
     description: str = described("", "free text, stored with the result")
-    plant: PlantConfig = described(CartPolePlant(), "the plant and its friction, by kind (cartpole, block)")
+    plant: PlantConfig = described(CartPolePlant(), "the plant and its friction, by kind (cartpole, block, cartpole_locked)")
     controller: ControllerConfig = described(LQRController(), "the controller, by kind (lqr, noc, open_loop, velocity_pi, none)")
     compensator: CompensatorConfig = described(
         NoCompensator(), "an added compensator, by kind (none, aad, model_feedforward, lugre_observer, "
@@ -152,11 +152,12 @@ class Config(_Model):
 
     @model_validator(mode="after")
     def _consistency(self):
-        if isinstance(self.plant, BlockPlant) and self.controller.kind in ("lqr", "noc"):
-            raise ValueError("controller: the block plant takes only 'open_loop', 'velocity_pi' or 'none' controllers")
+        if not isinstance(self.plant, CartPolePlant) and self.controller.kind in ("lqr", "noc"):
+            raise ValueError(f"controller: the {self.plant.kind} plant takes only 'open_loop', 'velocity_pi' or 'none' "
+                             "controllers")
         if isinstance(self.plant, CartPolePlant) and self.controller.kind == "velocity_pi":
-            raise ValueError("controller: velocity_pi runs on the block plant only (the cart-pole's pendulum is "
-                             "not locked in this model)")
+            raise ValueError("controller: velocity_pi runs on the block plant or the cart with its pendulum locked "
+                             "(plant.kind: cartpole_locked), not on the swinging cart-pole")
         items = self.compensator if isinstance(self.compensator, (list, tuple)) else [self.compensator]
         kinds = [c.kind for c in items]
         if "none" in kinds and len(kinds) > 1:
@@ -170,7 +171,7 @@ class Config(_Model):
                              "most one of them")
         for i, c in enumerate(self.compensators):
             where = self._comp_path(i)
-            if c.kind in NEEDS_DESIGN and isinstance(self.plant, BlockPlant):
+            if c.kind in NEEDS_DESIGN and not isinstance(self.plant, CartPolePlant):
                 raise ValueError(f"{where}: {c.kind} needs the cart-pole (a designed lqr/noc controller)")
             if c.kind == "aad" and self.controller.kind not in ("lqr", "noc"):
                 raise ValueError(f"{where}: aad needs an lqr or noc controller")

@@ -139,4 +139,28 @@ class BlockPlant(_Model):
         return _build(BlockParams, self)
 
 
-PlantConfig = Annotated[Union[CartPolePlant, BlockPlant], Field(discriminator="kind")]
+class LockedCartPlant(_Model):
+    """The cart-pole's cart with the pendulum locked to it (identification experiments, docs/identify.md).
+
+    Clamped, the pendulum translates with the cart and cannot rotate: the plant is one body of mass
+    M + m on the track, (M + m) p̈ = u − F (the pendulum's length and inertia play no part). It runs as
+    the block plant of that mass (the same equations, state [x, v] (+ z)).
+    """
+
+    kind: Literal["cartpole_locked"] = described(
+        "cartpole_locked", "plant type: cartpole_locked (the cart with its pendulum locked: one mass M + m)")
+    M: PositiveFloat = described(_CP.M, "cart mass", "kg")
+    m: PositiveFloat = described(_CP.m, "pole mass, locked to the cart (it translates with it)", "kg")
+    friction: FrictionConfig = described(FrictionConfig(), "friction of the track on the cart")
+    initial: BlockInitial = described(BlockInitial(), "initial state (x: the cart position)")
+
+    @property
+    def mass(self) -> float:
+        """The moving mass M + m."""
+        return self.M + self.m
+
+    def to_params(self) -> BlockParams:
+        return BlockParams(mass=self.mass)
+
+
+PlantConfig = Annotated[Union[CartPolePlant, BlockPlant, LockedCartPlant], Field(discriminator="kind")]

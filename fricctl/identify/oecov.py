@@ -1,0 +1,181 @@
+"""Covariance of the output-error estimate θ = (σ0, σ1): what the residuals show, and what they cannot.
+
+The fit minimises Σ (p_sim(θ; u_f) − y)² over φ = ln θ, with u_f the low-passed measured force and y the
+measured position. Linearised at the optimum, with J = ∂r/∂φ and J⁺ = (JᵀJ)⁻¹Jᵀ, a measurement error Δp
+in the residuals moves the estimate by Δφ = −J⁺ Δp. Two measurement errors of a rig are known from the
+data themselves, and the residuals cannot show either of them fully:
+
+* **encoder quantisation** (:func:`resolution`): y = q round((p + δ)/q) − δ, with the counts' offset δ
+  unknown. Under a periodic forcing, p is periodic and so is the quantisation error e_q(t): the same
+  pattern repeats in every period, so the record holds the information of about one period, not of
+  all of them. The scores J_tᵀ r_t of a least-squares fit sum to zero at the optimum, so no lag window
+  of a residual-based (HAC) covariance can see an error that is correlated across the whole record:
+  measured over 50 replicates of the pre-sliding sine, the Newey–West standard error of σ1 was 0.070 %
+  against a scatter of 0.176 % from quantisation alone. Its share is drawn instead: e*_q(t) from the
+  estimated trajectory (:func:`trajectory`) at offsets δ* ~ U(0, q), C_q = Cov(J⁺ e*_q);
+* **force noise in the model's input** (errors in variables, :func:`noise_sd`): draws ε* ~ N(0, σ̂_u²),
+  low-passed like u, move the simulated positions by Δp*_in = p_sim(u_f + ε*) − p_sim(u_f); the fit
+  absorbs most of that (a change of amplitude looks like a change of σ0), so it is drawn too:
+  C_in = Cov(J⁺ Δp*_in).
+
+What else the residuals hold (a model error, noise the measurement model does not have) is left to the
+residual-based covariance, corrected for the share of the two known errors that it already counts::
+
+    C_φ = HAC_L(r) + C_q + C_in − E* HAC_L(r*),    r* = (I − J J⁺)(Δp*_in − e*_q)
+
+with HAC_L the Newey–West covariance at the lag window L chosen from r (:func:`~fricctl.identify.
+uncertainty.newey_west`) and r* the residual the fit would leave of each draw's error: when the two
+measurement errors are all there is, E HAC_L(r) = E* HAC_L(r*) and C_φ = C_q + C_in; otherwise the
+excess is the residuals' own evidence. C_φ is made positive semi-definite (negative eigenvalues of the
+sum, from Monte-Carlo noise, set to zero), and C_θ = θ̂θ̂ᵀ ⊙ C_φ. The static parameters' uncertainty is
+added by :func:`static_cov` (two-step route).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.signal
+
+from fricctl.identify.blocksim import U_FILTER_HZ, demean, lowpass, record_slices, simulate_lugre
+from fricctl.identify.uncertainty import bandwidth, newey_west
+
+#: Draws of the force noise (one vectorised simulation for all of them) and of the encoder offset (no simulation).
+N_INPUT_DRAWS = 100
+N_QUANT_DRAWS = 400
+
+
+def resolution(p: np.ndarray) -> float:
+    """The encoder step q if the positions lie on a lattice p = p₀ + q k (k integer), else 0.
+
+    q̂ starts from the smallest non-zero |Δp| and is refined by least squares over all steps
+    (Δp_i ≈ q k_i); the lattice holds if every p is within 1 % of a step of it (a CSV's printed digits
+    and float rounding are far below that; unquantised data miss it by half a step on average).
+    """
+    p = np.asarray(p, float)
+    dp = np.abs(np.diff(p))
+    dp = dp[dp > 1e-12 * max(float(np.max(np.abs(p))), 1e-300)]
+    if dp.size < 2:
+        return 0.0
+    q0 = float(np.min(dp))
+    k = np.round(dp / q0)
+    q = float(np.sum(k * dp) / np.sum(k * k))
+    off = (p - p[0]) / q
+    if np.max(np.abs(off - np.round(off))) > 0.01 or np.ptp(off) < 2:
+        return 0.0
+    return q
+
+
+def noise_sd(t: np.ndarray, u: np.ndarray, uf: np.ndarray) -> float:
+    """σ̂_u of white force noise: the RMS of u above the low-pass cutoff, scaled to the full band."""
+    fs = 1.0 / float(np.median(np.diff(t)))
+    frac = max(1 - 2 * U_FILTER_HZ / fs, 0.05)
+    return float(np.std(u - uf)) / np.sqrt(frac) if uf is not u else 0.0
+
+
+#: Cutoff of the residual's slow part, as a fraction of the sampling rate (see :func:`trajectory`).
+SLOW_FRACTION = 0.015
+
+
+def trajectory(psim: np.ndarray, resid: np.ndarray) -> np.ndarray:
+    """The positions the encoder quantised, estimated: p̃ = p_sim − LP(r), r = p_sim − y.
+
+    The quantisation pattern depends on p to a small fraction of q (a trajectory off by q/20 changes
+    the drawn σ1 share by < 5 %, by q/7 by up to 50 %, measured on the pre-sliding sine), and p_sim
+    is off by more: it is driven by the noisy u, whose share below the contact's slow pole (0.27 Hz
+    with Table 1) drifts it by ≈ 3 µm = q/7 against the body's true motion. That drift is the slow
+    part of the residual, so it is removed with it: LP a zero-phase Butterworth (order 2) at
+    f_c = ``SLOW_FRACTION`` f_s, which passes 2 f_c / f_s = 3 % of the (white, q²/12) quantisation
+    error, i.e. an error of q/20 in p̃.
+    """
+    if resid.size < 30:
+        return psim
+    b, a = scipy.signal.butter(2, SLOW_FRACTION * 2)  # f_c / (f_s / 2)
+    return psim - scipy.signal.filtfilt(b, a, resid)
+
+
+def quantisation_errors(psim: np.ndarray, q: float, rng, k: int) -> np.ndarray:
+    """k draws (n, k) of the encoder's error q round((p + δ)/q) − δ − p on the trajectory ``psim``."""
+    delta = rng.uniform(0.0, q, k)
+    x = psim[:, None] + delta[None, :]
+    return q * np.round(x / q) - x
+
+
+def input_responses(records, mass, static, theta, vmaxes, rng, k: int) -> np.ndarray:
+    """k draws (n, k) of Δp*_in = p_sim(u_f + lowpass(ε*)) − p_sim(u_f), ε* ~ N(0, σ̂_u²) white (see the module)."""
+    out = []
+    for (d, t, uf, p), vmax in zip(records, vmaxes):
+        sd = noise_sd(t, d["u"], uf)
+        if sd == 0.0:
+            out.append(np.zeros((t.size, k)))
+            continue
+        U = np.column_stack([uf, uf[:, None] + lowpass(t, rng.normal(0, sd, (t.size, k)))])
+        P = simulate_lugre(t, U, mass, static, np.full(k + 1, theta[0]), np.full(k + 1, theta[1]), x0=p[0], vmax=vmax)
+        out.append(P[:, 1:] - P[:, :1])
+    return np.concatenate(out)
+
+
+def _psd(C: np.ndarray) -> np.ndarray:
+    w, V = np.linalg.eigh((C + C.T) / 2)
+    return (V * np.clip(w, 0, None)) @ V.T
+
+
+def covariance(records, mass, static, phi, resid, Jphi, vmaxes, seed: int) -> tuple[np.ndarray, dict]:
+    """C_θ of (σ0, σ1) (see the module docstring) and the standard error of each share, {name: [se σ0, se σ1]}."""
+    rng = np.random.default_rng(seed + 7919)
+    theta = np.exp(phi)
+    slices = record_slices(records)
+    Jpinv = np.linalg.pinv(Jphi)  # (2, n)
+    y = np.concatenate([r[3] for r in records])
+    psim = y + resid
+    n = resid.size
+    E_q = np.zeros((n, N_QUANT_DRAWS))
+    qs = []
+    for sl, (d, *_rest) in zip(slices, records):
+        q = resolution(d["p"])
+        qs.append(q)
+        if q > 0:
+            E_q[sl] = quantisation_errors(trajectory(psim[sl], resid[sl]), q, rng, N_QUANT_DRAWS)
+    E_q = demean(E_q, slices)
+    dP = demean(input_responses(records, mass, static, theta, vmaxes, rng, N_INPUT_DRAWS), slices)
+    parts = {"quantisation": np.cov(Jpinv @ E_q), "input noise": np.cov(Jpinv @ dP)}
+    L = bandwidth(resid)
+    parts["residuals (HAC)"] = newey_west(resid, Jpinv, L)
+    k = min(N_INPUT_DRAWS, N_QUANT_DRAWS)
+    Rs = dP[:, :k] - E_q[:, :k]
+    Rs = Rs - Jphi @ (Jpinv @ Rs)  # the residual the fit leaves of each draw
+    parts["HAC of the known errors"] = -np.mean(newey_west(Rs, Jpinv, L), axis=0)
+    C = _psd(sum(parts.values()))
+    T = np.outer(theta, theta)
+    shares = {name: np.sqrt(np.abs(np.diag(c * T))).tolist() for name, c in parts.items()}
+    shares["encoder step (m)"] = qs
+    shares["lag window"] = int(L)
+    return C * T, shares
+
+
+def static_cov(records, mass, static, static_cov, phi, Jphi, vmaxes) -> np.ndarray:
+    """Covariance of (σ0, σ1) from the uncertainty of the fixed static parameters (two-step route), linearised.
+
+    D = ∂θ/∂θ_s = −θ̂ ⊙ J⁺ ∂p_sim/∂θ_s (central differences, one vectorised pass over the 8 perturbed
+    static sets); the added covariance is D C_s Dᵀ, C_s the static step's covariance (Murphy & Topel,
+    J. Business & Economic Statistics 3, 1985: the second step's covariance corrected for the first's).
+    """
+    names = ("F_c", "F_s", "v_s", "F_v")
+    C = np.nan_to_num(np.asarray(static_cov, float), nan=0.0, posinf=0.0)
+    theta = np.exp(phi)
+    base = np.array([static[n] for n in names])
+    h = 1e-4 * np.maximum(np.abs(base), 1e-9)
+    rows = np.array([base + sgn * h[i] * e for i, e in enumerate(np.eye(4)) for sgn in (1, -1)])  # (8, 4)
+    if rows[:, 0].min() <= 0 or np.any(rows[:, 1] < rows[:, 0]):
+        return np.zeros((2, 2))
+    arr = {n: rows[:, j] for j, n in enumerate(names)}
+    S = []
+    for (d, t, uf, p), vmax in zip(records, vmaxes):
+        P = simulate_lugre(t, uf, mass, arr, np.full(8, theta[0]), np.full(8, theta[1]), x0=p[0], vmax=vmax)
+        S.append(np.column_stack([(P[:, 2 * i] - P[:, 2 * i + 1]) / (2 * h[i]) for i in range(4)]))
+    D = -theta[:, None] * np.linalg.lstsq(Jphi, demean(np.concatenate(S), record_slices(records)),
+                                          rcond=None)[0]  # (2, 4)
+    return D @ C @ D.T
+
+
+__all__ = ["covariance", "static_cov", "resolution", "noise_sd", "quantisation_errors", "input_responses",
+           "N_INPUT_DRAWS", "N_QUANT_DRAWS"]
