@@ -102,21 +102,50 @@ def table_rows(ident, true: dict, label: str) -> list[str]:
     return rows
 
 
-def coverage(n_rep: int, model="exponential", true=None, sd=0.005) -> dict:
-    """Fraction of n_rep noisy maps whose 95 % interval covers each true parameter (static map route)."""
+def _summary(rows: list, true: dict) -> dict:
+    """Per parameter over the replicates: coverage of the 95 % intervals (and of the bootstrap ones), the
+    estimates' mean error and scatter, the mean standard error and the median half-width (relative)."""
+    out = {}
+    for n in rows[0]:
+        T = true[n]
+        v = np.array([r[n]["value"] for r in rows])
+        d = {"covered": float(np.mean([r[n]["lo"] <= T <= r[n]["hi"] for r in rows])),
+             "mean_err": float(np.mean(v) / T - 1), "sd": float(np.std(v, ddof=1) / abs(T)),
+             "mean_se": float(np.mean([r[n]["se"] for r in rows]) / abs(T)),
+             "half_width": float(np.median([(r[n]["hi"] - r[n]["lo"]) / 2 for r in rows]) / abs(T))}
+        if "boot" in rows[0][n]:
+            d["boot_covered"] = float(np.mean([r[n]["boot"][0] <= T <= r[n]["boot"][1] for r in rows]))
+            d["boot_half_width"] = float(np.median([(r[n]["boot"][1] - r[n]["boot"][0]) / 2 for r in rows]) / abs(T))
+        out[n] = d
+    return out
+
+
+def _row(st) -> dict:
+    out = {}
+    for i, n in enumerate(st.names):
+        out[n] = {"value": st.values[i], "lo": st.ci_low[i], "hi": st.ci_high[i], "se": st.stderr[i]}
+        if st.bootstrap and n in st.bootstrap:
+            out[n]["boot"] = st.bootstrap[n]
+    return out
+
+
+def coverage(n_rep: int, model="exponential", true=None, sd=0.005, n_boot: int = 0) -> dict:
+    """Coverage of the static map route over n_rep noisy maps: {parameter: fraction covered} (see :func:`_summary`
+    for ``full=True`` numbers: :func:`coverage_map`)."""
+    return {n: d["covered"] for n, d in coverage_map(n_rep, model, true, sd, n_boot).items()}
+
+
+def coverage_map(n_rep: int, model="exponential", true=None, sd=0.005, n_boot: int = 0) -> dict:
+    """:func:`_summary` of n_rep noisy maps (24 points, σ_F = ``sd``) fitted with ``n_boot`` bootstrap replicates."""
     import fricctl.physics.friction as fr
     from fricctl.identify.static import fit_map
 
     true = true or {k: TABLE1[k] for k in ("F_c", "F_s", "v_s", "F_v")}
     v = np.concatenate([np.geomspace(0.005, 0.5, 12), -np.geomspace(0.005, 0.5, 12)])
     F0 = fr.static_friction(v, fr.FrictionParams(model=model, **true))
-    hits = {k: 0 for k in true}
     rng = np.random.default_rng(2026)
-    for _ in range(n_rep):
-        st = fit_map(v, F0 + rng.normal(0, sd, v.size), model).stats
-        for i, n in enumerate(st.names):
-            hits[n] += int(st.ci_low[i] <= true[n] <= st.ci_high[i])
-    return {k: h / n_rep for k, h in hits.items()}
+    rows = [_row(fit_map(v, F0 + rng.normal(0, sd, v.size), model, n_boot=n_boot, seed=k).stats) for k in range(n_rep)]
+    return _summary(rows, true)
 
 
 def measure(clean: dict, seed: int, force_sd: float = FORCE_SD, quantum: float = QUANTUM) -> dict:
@@ -131,26 +160,32 @@ def measure(clean: dict, seed: int, force_sd: float = FORCE_SD, quantum: float =
     return {"t": clean["t"], "u": u, "p": p}
 
 
-def coverage_series(n_rep: int, model: str, set_name: str, records: tuple, tmp: Path) -> tuple[dict, dict]:
+def coverage_series(n_rep: int, model: str, set_name: str, records: tuple, tmp: Path, n_boot: int = 0) -> dict:
     """Coverage of the time-series route: one noise-free simulation per experiment, n_rep measurement-noise
-    draws, identify each; returns ({parameter: fraction covered}, {parameter: (mean error, sd error)})."""
+    draws (force noise, encoder offset), identify each (with ``n_boot`` bootstrap replicates); :func:`_summary`."""
     from fricctl.identify.pipeline import identify
 
     true = TABLE1 if set_name == "table1" else SECOND
     kinds = ("staircase",) + tuple(records)
     clean = {k: simulate(k, model, true, experiment_overrides(k, set_name), force_sd=0, quantum=0) for k in kinds}
-    hits: dict = {}
-    errs: dict = {}
+    rows = []
     for rep in range(n_rep):
         paths = [write_csv(tmp / f"cov_{k}.csv", measure(clean[k], 1000 * rep + i)) for i, k in enumerate(kinds)]
-        ident = identify(paths, model, mass=1.0)
+        ident = identify(paths, model, mass=1.0, n_boot=n_boot, seed=rep)
+        row = {}
         for step in ident.fits[model].steps:
-            st = step.fit.stats
-            for i, n in enumerate(st.names):
-                hits[n] = hits.get(n, 0) + int(st.ci_low[i] <= true[n] <= st.ci_high[i])
-                errs.setdefault(n, []).append(st.values[i] / true[n] - 1)
-    return ({n: h / n_rep for n, h in hits.items()},
-            {n: (float(np.mean(e)), float(np.std(e))) for n, e in errs.items()})
+            row.update(_row(step.fit.stats))
+        rows.append(row)
+    return _summary(rows, true)
+
+
+def print_coverage(label: str, cov: dict, seconds: float) -> None:
+    print(f"{label} ({seconds:.0f} s):")
+    for n, d in cov.items():
+        boot = (f"; bootstrap covered {100 * d['boot_covered']:.0f} %, half-width {100 * d['boot_half_width']:.3g} %"
+                if "boot_covered" in d else "")
+        print(f"  {n}: covered {100 * d['covered']:.0f} %, error mean {100 * d['mean_err']:+.3f} %, sd {100 * d['sd']:.3g} %, "
+              f"mean se {100 * d['mean_se']:.3g} %, median half-width {100 * d['half_width']:.3g} %{boot}", flush=True)
 
 
 def main(argv=None) -> int:
@@ -159,6 +194,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the break-away ramp cases")
     ap.add_argument("--coverage", type=int, default=0, help="replicates of the coverage study (e.g. 50)")
+    ap.add_argument("--bootstrap", type=int, default=0, help="bootstrap replicates per fit in the coverage study "
+                    "(map and staircase routes)")
+    ap.add_argument("--bootstrap-lugre", type=int, default=0, help="bootstrap replicates per LuGre fit (each is a "
+                    "full output-error refit)")
+    ap.add_argument("--only", default="", help="coverage: only the cases whose label contains this text")
     args = ap.parse_args(argv)
     print(f"load: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f} (1/5/15 min)")
     print(f"rig: encoder q = {QUANTUM:.3g} m, force noise σ_u = {FORCE_SD:g} N, 2 ms samples")
@@ -169,6 +209,8 @@ def main(argv=None) -> int:
     if not args.quick:
         cases += [("lugre", "table1", ("breakaway_ramp",)), ("lugre", "second", ("breakaway_ramp",))]
     times = []
+    if args.only:
+        cases = []
     with tempfile.TemporaryDirectory() as tmp:
         for model, set_name, recs in cases:
             ident, true, dt = roundtrip(model, set_name, recs, Path(tmp))
@@ -183,19 +225,22 @@ def main(argv=None) -> int:
         print(f"  {label}: {dt:.2f} s")
     if args.coverage:
         t0 = time.perf_counter()
-        cov = coverage(args.coverage)
-        print(f"\ncoverage of the 95 % Jacobian intervals over {args.coverage} noisy maps (exponential, Table 1, "
-              f"σ_F = 0.005 N): " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in cov.items())
-              + f" ({time.perf_counter() - t0:.1f} s)")
+        if "map" in (args.only or "map"):
+            print_coverage(f"coverage over {args.coverage} noisy maps (exponential, Table 1, σ_F = 0.005 N, "
+                           f"bootstrap N = {args.bootstrap})", coverage_map(args.coverage, n_boot=args.bootstrap),
+                           time.perf_counter() - t0)
+        cases = [("exponential", "table1", ()), ("lugre", "table1", ("presliding_sine",)),
+                 ("lugre", "second", ("presliding_sine",))]
         with tempfile.TemporaryDirectory() as tmp:
-            for model, set_name, recs in (("exponential", "table1", ()), ("lugre", "table1", ("presliding_sine",))):
+            for model, set_name, recs in cases:
+                if args.only and args.only not in f"{model}, {set_name}":
+                    continue
                 t0 = time.perf_counter()
-                cov, err = coverage_series(args.coverage, model, set_name, recs, Path(tmp))
-                print(f"coverage of the time-series route over {args.coverage} measurement-noise draws ({model}, "
-                      f"{set_name}, staircase{''.join(' + ' + r for r in recs)}; {time.perf_counter() - t0:.0f} s):")
-                for n in cov:
-                    print(f"  {n}: covered {100 * cov[n]:.0f} %, error mean {100 * err[n][0]:+.2f} %, "
-                          f"sd {100 * err[n][1]:.2f} %")
+                nb = args.bootstrap if model != "lugre" else args.bootstrap_lugre
+                cov = coverage_series(args.coverage, model, set_name, recs, Path(tmp), n_boot=nb)
+                print_coverage(f"coverage over {args.coverage} measurement-noise draws ({model}, {set_name}, "
+                               f"staircase{''.join(' + ' + r for r in recs)}, bootstrap N = {nb})", cov,
+                               time.perf_counter() - t0)
     print(f"load: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f} (1/5/15 min)")
     return 0
 

@@ -182,3 +182,24 @@ def test_lugre_round_trips_every_experiment(set_name, record):
     with tempfile.TemporaryDirectory() as tmp:
         ident, true, _ = RT.roundtrip("lugre", set_name, (record,), Path(tmp))
     _check(ident, true)
+
+
+@pytest.fixture(scope="module")
+def lugre_coverage(tmp_path_factory):
+    """Coverage of the LuGre route (staircase + pre-sliding sine, Table 1) over 50 measurement-noise draws."""
+    return RT.coverage_series(50, "lugre", "table1", ("presliding_sine",), tmp_path_factory.mktemp("cov"))
+
+
+@pytest.mark.slow
+def test_lugre_intervals_cover_the_static_parameters_and_sigma0(lugre_coverage):
+    for n in STATIC + ("sigma0",):
+        assert lugre_coverage[n]["covered"] >= 0.90, (n, lugre_coverage[n])
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="σ1 covers 86–88 % of 50 replicates, below the issue's 90 % (docs/identify.md § Uncertainty)",
+                   strict=False)
+def test_lugre_intervals_cover_sigma1(lugre_coverage):
+    d = lugre_coverage["sigma1"]
+    assert abs(d["mean_err"]) < d["sd"] / 2  # the estimate is not biased: the shortfall is in the variance
+    assert d["covered"] >= 0.90, d

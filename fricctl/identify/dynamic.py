@@ -44,7 +44,7 @@ from fricctl.errors import UserError
 from fricctl.identify.blocksim import demean, filtered_u, lowpass, record_slices, simulate_lugre, simulate_static
 from fricctl.identify.data import Data, check_mass
 from fricctl.identify.lsq import fit_lsq
-from fricctl.identify.oecov import covariance, noise_sd, static_cov
+from fricctl.identify.oecov import covariance, noise_sd, quantisation_errors, resolution, static_cov, trajectory
 from fricctl.identify.result import ModelFit, Step, finish, map_step
 from fricctl.identify.uncertainty import mean_variance, summarize
 
@@ -203,19 +203,28 @@ def _oe_step(records, mass, static, n_boot, seed, C_s=None) -> Step:
 def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed) -> dict:
     """Bootstrap of the output error with noise in the input as well as the output.
 
-    Replicate b refits y* = ŷ + e* (e* resampled from the centred residuals) driven by
-    u* = lowpass(u_f + ε*), ε* ~ N(0, σ̂_u²), σ̂_u² the variance of the measured u above the filter's
-    cutoff scaled to the full band: the residual bootstrap alone would miss the force noise's effect
-    on σ0 (errors in variables). That effect is partly a bias, which the replicates repeat; so the
-    interval is the basic (reverse-percentile) one, [2θ̂ − q_{97.5}, 2θ̂ − q_{2.5}] (Davison & Hinkley,
-    *Bootstrap Methods and their Application*, 1997, § 5.2), which corrects for it.
+    Replicate b refits y* = ŷ + e* driven by u* = lowpass(u_f + ε*), ε* ~ N(0, σ̂_u²), σ̂_u² the
+    variance of the measured u above the filter's cutoff scaled to the full band (the force noise's
+    effect on σ0, errors in variables, is not in the position residuals). e* is, in a record whose p
+    lies on an encoder's lattice (step q), a new quantisation error e*_q of the estimated trajectory
+    at a random offset (:mod:`fricctl.identify.oecov`): resampling the residuals would break the
+    pattern that repeats in every period of a periodic forcing; in other records, the record's
+    centred residuals resampled. The force noise's effect is partly a bias, which the replicates
+    repeat; so the interval is the basic (reverse-percentile) one, [2θ̂ − q_{97.5}, 2θ̂ − q_{2.5}]
+    (Davison & Hinkley, *Bootstrap Methods and their Application*, 1997, § 5.2), which corrects for it.
     """
     rng = np.random.default_rng(seed)
-    e = resid - resid.mean()
+    slices = record_slices(records)
     sd_u = [noise_sd(t, d["u"], uf) for d, t, uf, _ in records]
+    qs = [resolution(d["p"]) for d, *_ in records]
+    traj = [trajectory(yhat[sl], resid[sl]) for sl in slices]
     samples = []
     for _ in range(n_boot):
-        ystar = yhat + rng.choice(e, size=e.size, replace=True)
+        ystar = yhat.copy()
+        for sl, q, p_est in zip(slices, qs, traj):
+            e = resid[sl] - resid[sl].mean()
+            ystar[sl] += (quantisation_errors(p_est, q, rng, 1)[:, 0] if q > 0
+                          else rng.choice(e, size=e.size, replace=True))
         recs = [(d, t, lowpass(t, uf + rng.normal(0, su, uf.size)) if su > 0 else uf, p)
                 for (d, t, uf, p), su in zip(records, sd_u)]
         r, _, _ = _oe_solve(recs, mass, static, ystar, phi, lo, hi)
@@ -223,7 +232,9 @@ def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed)
     q_lo, q_hi = np.percentile(np.asarray(samples), [2.5, 97.5], axis=0)
     theta = np.exp(phi)
     out = {n: (float(2 * th - b), float(2 * th - a)) for n, th, a, b in zip(("sigma0", "sigma1"), theta, q_lo, q_hi)}
-    out["n"], out["seed"], out["kind"] = int(n_boot), int(seed), "basic (reverse percentile), input and output noise"
+    out["n"], out["seed"] = int(n_boot), int(seed)
+    out["kind"] = ("basic (reverse percentile); input noise redrawn; output: a new encoder offset where p is "
+                   "quantised, else the residuals resampled")
     return out
 
 
