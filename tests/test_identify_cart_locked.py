@@ -5,25 +5,15 @@ round trip through `fricctl identify` from its run file (the mass M + m read fro
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from test_identify_roundtrip import RT  # the round-trip benchmark's rig model and parameter sets
 
 ROOT = Path(__file__).resolve().parent.parent
 CFG = ROOT / "configs" / "identify" / "cart_locked_staircase.yaml"
-
-
-def _bench():
-    spec = importlib.util.spec_from_file_location("identify_roundtrip", ROOT / "benchmarks" / "identify_roundtrip.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-RT = _bench()
 
 
 def test_locked_cart_accelerates_as_one_mass_M_plus_m():

@@ -3,16 +3,12 @@ data, the FFT Newey–West against its direct sum, and (slow) the quantisation s
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from fricctl.identify.oecov import quantisation_errors, resolution
 from fricctl.identify.uncertainty import newey_west
 
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_resolution_is_the_encoder_step_of_quantised_data_and_zero_otherwise():
@@ -56,9 +52,8 @@ def test_quantisation_share_matches_the_scatter_of_refits_and_the_hac_misses_it(
     """Pre-sliding sine, quantisation only (no force noise), 16 encoder offsets: the drawn share of σ0, σ1 is the
     scatter of the refits (within the sampling error of 16), the residuals' HAC is well below it (why the share
     is drawn)."""
-    spec = importlib.util.spec_from_file_location("rt", ROOT / "benchmarks" / "identify_roundtrip.py")
-    RT = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(RT)
+    from test_identify_roundtrip import RT
+
     from fricctl.identify.pipeline import identify
 
     static = {k: RT.TABLE1[k] for k in ("F_c", "F_s", "v_s", "F_v")}
