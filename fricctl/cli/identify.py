@@ -43,6 +43,11 @@ def print_identification(ident, out: Path) -> None:
                 typer.echo(f"    largest correlation: {a}–{b} {r:+.3f}")
         for w in st.warnings:
             typer.echo(f"    warning: {w}")
+        shares = {k: v for k, v in step.uncertainty.items() if isinstance(v, list) and len(v) == len(st.names)
+                  and k != "encoder step (m)"}
+        if shares:
+            typer.echo("    standard error by source: " + "; ".join(
+                f"{k} " + ", ".join(f"{x:.3g}" for x in v) for k, v in shares.items()) + " (docs/identify.md § Uncertainty)")
         if step.fixed:
             typer.echo("    fixed from the previous step: " + ", ".join(f"{k}={v:.6g}" for k, v in step.fixed.items()))
     for note in mf.notes:

@@ -44,7 +44,8 @@ from fricctl.errors import UserError
 from fricctl.identify.blocksim import demean, filtered_u, lowpass, record_slices, simulate_lugre, simulate_static
 from fricctl.identify.data import Data, check_mass
 from fricctl.identify.lsq import fit_lsq
-from fricctl.identify.oecov import covariance, noise_sd, quantisation_errors, resolution, static_cov, trajectory
+from fricctl.identify.oecov import (contact_band, covariance, noise_sd, quantisation_errors, resolution, static_cov,
+                                   trajectory)
 from fricctl.identify.result import ModelFit, Step, finish, map_step
 from fricctl.identify.uncertainty import mean_variance, summarize
 
@@ -217,7 +218,7 @@ def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed)
     slices = record_slices(records)
     sd_u = [noise_sd(t, d["u"], uf) for d, t, uf, _ in records]
     qs = [resolution(d["p"]) for d, *_ in records]
-    traj = [trajectory(yhat[sl], resid[sl]) for sl in slices]
+    traj = [trajectory(yhat[sl], resid[sl], contact_band(t, mass, np.exp(phi))) for sl, (_, t, *_r) in zip(slices, records)]
     samples = []
     for _ in range(n_boot):
         ystar = yhat.copy()

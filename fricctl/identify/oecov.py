@@ -72,26 +72,24 @@ def noise_sd(t: np.ndarray, u: np.ndarray, uf: np.ndarray) -> float:
     return float(np.std(u - uf)) / np.sqrt(frac) if uf is not u else 0.0
 
 
-#: Cutoff of the residual's slow part, as a fraction of the sampling rate (see :func:`trajectory`).
-SLOW_FRACTION = 0.005
-
-
-def trajectory(psim: np.ndarray, resid: np.ndarray) -> np.ndarray:
+def trajectory(psim: np.ndarray, resid: np.ndarray, wn: float) -> np.ndarray:
     """The positions the encoder quantised, estimated: p̃ = p_sim − LP(r), r = p_sim − y.
 
     The quantisation pattern depends on p to a small fraction of q: a trajectory off by q/20 changes
     the drawn σ1 share by < 5 %, off by q/7 by up to 50 % (measured on the pre-sliding sine). p_sim is
-    off by more: it is driven by the noisy u, whose share below the contact's slow pole (0.27 Hz with
-    Table 1) drifts it by ≈ 3 µm = q/7 from the body's true motion. That drift is the slow part of
-    the residual, and is removed with it: LP is a zero-phase Butterworth (order 2) at
-    f_c = ``SLOW_FRACTION`` f_s (2.5 Hz at 500 Hz), which passes 2 f_c / f_s = 1 % of the (white,
-    q²/12) quantisation error, an error of q/35 in p̃. On 8 replicates of the sine the share drawn this
-    way is 0.161 % of σ1 (0.131 % on p_sim itself, 0.153 % with f_c = 0.015 f_s) against 0.170 % on the
-    true trajectory.
+    off by more: it is driven by the noisy u, which moves the model's p through the contact's
+    mass-spring-damper (m, σ1 + σ2, σ0), a low-pass of corner f_n = √(σ0/m)/2π — with Table 1 a drift
+    of ≈ 3 µm = q/7 from the body's true motion. That part is the residual's content below the
+    contact's band, and is removed with it: LP is a zero-phase Butterworth (order 2) at 2 f_n
+    (``wn`` = 2 f_c / f_s, :func:`covariance`), which keeps most of the white quantisation error
+    (a share 2 f_c / f_s of its variance passes). Measured on 4–8 replicates of each sine, the share
+    drawn this way against the share on the true trajectory: σ1 0.160 % vs 0.170 % (Table 1, f_c =
+    3.5 Hz; 0.131 % on p_sim itself), σ0 0.111 % vs 0.112 % and σ1 0.25 % vs 0.31 % (second set,
+    f_c = 14 Hz; 0.032 % and 0.068 % on p_sim).
     """
     if resid.size < 30:
         return psim
-    b, a = scipy.signal.butter(2, SLOW_FRACTION * 2)  # f_c / (f_s / 2)
+    b, a = scipy.signal.butter(2, min(wn, 0.5))
     return psim - scipy.signal.filtfilt(b, a, resid)
 
 
@@ -116,6 +114,12 @@ def input_responses(records, mass, static, theta, vmaxes, rng, k: int) -> np.nda
     return np.concatenate(out)
 
 
+def contact_band(t: np.ndarray, mass: float, theta) -> float:
+    """2 f_c / f_s with f_c = 2 f_n, f_n = √(σ0/m)/2π the contact's natural frequency (see :func:`trajectory`)."""
+    fs = 1.0 / float(np.median(np.diff(t)))
+    return 4 * float(np.sqrt(theta[0] / mass)) / (2 * np.pi) / fs
+
+
 def _psd(C: np.ndarray) -> np.ndarray:
     w, V = np.linalg.eigh((C + C.T) / 2)
     return (V * np.clip(w, 0, None)) @ V.T
@@ -132,11 +136,12 @@ def covariance(records, mass, static, phi, resid, Jphi, vmaxes, seed: int) -> tu
     n = resid.size
     E_q = np.zeros((n, N_QUANT_DRAWS))
     qs = []
-    for sl, (d, *_rest) in zip(slices, records):
+    for sl, (d, t, *_rest) in zip(slices, records):
         q = resolution(d["p"])
         qs.append(q)
         if q > 0:
-            E_q[sl] = quantisation_errors(trajectory(psim[sl], resid[sl]), q, rng, N_QUANT_DRAWS)
+            E_q[sl] = quantisation_errors(trajectory(psim[sl], resid[sl], contact_band(t, mass, theta)), q, rng,
+                                          N_QUANT_DRAWS)
     E_q = demean(E_q, slices)
     dP = demean(input_responses(records, mass, static, theta, vmaxes, rng, N_INPUT_DRAWS), slices)
     parts = {"quantisation": np.cov(Jpinv @ E_q), "input noise": np.cov(Jpinv @ dP)}
@@ -145,7 +150,7 @@ def covariance(records, mass, static, phi, resid, Jphi, vmaxes, seed: int) -> tu
     k = min(N_INPUT_DRAWS, N_QUANT_DRAWS)
     Rs = dP[:, :k] - E_q[:, :k]
     Rs = Rs - Jphi @ (Jpinv @ Rs)  # the residual the fit leaves of each draw
-    parts["HAC of the known errors"] = -np.mean(newey_west(Rs, Jpinv, L), axis=0)
+    parts["HAC of the known errors (subtracted)"] = -np.mean(newey_west(Rs, Jpinv, L), axis=0)
     C = _psd(sum(parts.values()))
     T = np.outer(theta, theta)
     shares = {name: np.sqrt(np.abs(np.diag(c * T))).tolist() for name, c in parts.items()}
@@ -180,4 +185,5 @@ def static_cov(records, mass, static, static_cov, phi, Jphi, vmaxes) -> np.ndarr
 
 
 __all__ = ["covariance", "static_cov", "resolution", "noise_sd", "quantisation_errors", "input_responses",
+           "trajectory", "contact_band",
            "N_INPUT_DRAWS", "N_QUANT_DRAWS"]
