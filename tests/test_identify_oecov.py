@@ -56,7 +56,6 @@ def test_quantisation_share_matches_the_scatter_of_refits_and_the_hac_misses_it(
 
     from fricctl.identify.pipeline import identify
 
-    static = {k: RT.TABLE1[k] for k in ("F_c", "F_s", "v_s", "F_v")}
     clean = {k: RT.simulate(k, "lugre", RT.TABLE1, RT.experiment_overrides(k, "table1"), force_sd=0, quantum=0)
              for k in ("staircase", "presliding_sine")}
     est, shares = [], []
@@ -69,4 +68,3 @@ def test_quantisation_share_matches_the_scatter_of_refits_and_the_hac_misses_it(
     quant, hac = np.mean(shares, axis=0)
     assert np.all((0.6 < quant / sd) & (quant / sd < 1.6)), (quant, sd)
     assert np.all(hac < 0.6 * sd), (hac, sd)
-    assert static  # the static step is fitted from the staircase in each replicate
