@@ -197,9 +197,8 @@ def test_lugre_intervals_cover_the_static_parameters_and_sigma0(lugre_coverage):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="σ1 covers 90 % of 50 replicates (Table 1), at the margin: its standard error is 16 % "
-                   "below the scatter (docs/identify.md § Uncertainty)", strict=False)
 def test_lugre_intervals_cover_sigma1(lugre_coverage):
+    """At the margin: 90 % here, its standard error 16 % below the scatter (docs/identify.md § Uncertainty)."""
     d = lugre_coverage["sigma1"]
     assert abs(d["mean_err"]) < d["sd"] / 2  # the estimate is not biased: the shortfall is in the variance
     assert d["covered"] >= 0.90, d
