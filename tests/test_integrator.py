@@ -70,8 +70,7 @@ def _free_law():
 
 
 def _vf():
-    return (_oscillators, field.no_accel, field.no_level, False, _free_law(), np.zeros(16), field.no_comp,
-            np.empty((1, 1)))
+    return (_oscillators, field.no_accel, field.no_level, False, _free_law(), np.zeros(16))
 
 
 def _fixed_steps(x0, T, N):

@@ -39,6 +39,7 @@ from fricctl.sim.batch.compiled.field import (
     LEVEL_T,
     control,
     rhs,
+    row_field,
 )
 from fricctl.sim.batch.compiled.outcomes import (
     BOUND_P,
@@ -68,7 +69,7 @@ def integrate_row(b, deriv, accel, level, comp, hard, X0, P, K, umax, thb, pb, r
     acc = np.empty(2)
     bw = np.empty(Kst.shape[0])
     law = (ctrl, K[b], nd, zi, exps, coef, umax[b], P[b, I_PREF], np.empty(max(nd, 1)))
-    vf = (deriv, accel, level, hard, law, P[b], comp, np.empty((1, 1)))
+    vf = row_field(deriv, accel, level, hard, law, P[b], comp)  # comp None: no compensators (field.applied)
     mode = resolve(vf, x, acc) if hard else 1
     for i in range(n):
         out_x[b, 0, i] = x[i]
@@ -167,18 +168,36 @@ SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, COMP_T, _F2, _F2, _F2, _F1, _F
 def integrate_smooth(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
                      max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
     for b in numba.prange(X0.shape[0]):
-        integrate_row(b, deriv, accel, level, comp, False, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
-                      max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                      n_steps, n_sw)
+        integrate_row(b, deriv, accel, level, None, False, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts,
+                      n_save, max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
+                      x_end, n_steps, n_sw)
 
 
 @numba.njit(parallel=True, cache=True)
 def integrate_hard(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
                    max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
     for b in numba.prange(X0.shape[0]):
-        integrate_row(b, deriv, accel, level, comp, True, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
-                      max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                      n_steps, n_sw)
+        integrate_row(b, deriv, accel, level, None, True, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts,
+                      n_save, max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
+                      x_end, n_steps, n_sw)
+
+
+@numba.njit(parallel=True, cache=True)
+def integrate_smooth_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
+                          max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
+    for b in numba.prange(X0.shape[0]):
+        integrate_row(b, deriv, accel, level, comp, False, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts,
+                      n_save, max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
+                      x_end, n_steps, n_sw)
+
+
+@numba.njit(parallel=True, cache=True)
+def integrate_hard_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
+                        max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
+    for b in numba.prange(X0.shape[0]):
+        integrate_row(b, deriv, accel, level, comp, True, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts,
+                      n_save, max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
+                      x_end, n_steps, n_sw)
 
 
 #: Serialises the first use of an entry point: sweeps run chunks in threads (Dask local-threads), and a
@@ -187,9 +206,14 @@ def integrate_hard(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, ato
 _KERNEL_LOCK = threading.Lock()
 
 
-def kernel(hard: bool):
-    """The entry point of one kind, compiled (or loaded from numba's cache) on first use only."""
-    k = integrate_hard if hard else integrate_smooth
+_ENTRIES = {(False, False): integrate_smooth, (True, False): integrate_hard,
+            (False, True): integrate_smooth_comp, (True, True): integrate_hard_comp}
+
+
+def kernel(hard: bool, with_comp: bool = False):
+    """The entry point of one kind (hard or smooth friction, with or without compensators), compiled (or
+    loaded from numba's cache) on first use only."""
+    k = _ENTRIES[(bool(hard), bool(with_comp))]
     with _KERNEL_LOCK:
         if not k.overloads:
             with warnings.catch_warnings():  # numba calls first-class function types "experimental"
@@ -208,6 +232,7 @@ def integrate(deriv, accel, level, hard, *args, comp=None):
     samples out_x (B, n_save, n), out_u, out_st (stuck flags), outcome code, time and state reached,
     attempted steps and mode switches per row. ``hard`` picks the stick/slip kernel. ``comp``: the
     compensators' generated function (:mod:`fricctl.sim.batch.compgen`; None: the placeholder)."""
+    with_comp = comp is not None
     if comp is None:
         from fricctl.sim.batch.compiled.field import no_comp as comp
-    kernel(hard)(deriv, accel, level, comp, *args)
+    kernel(hard, with_comp)(deriv, accel, level, comp, *args)

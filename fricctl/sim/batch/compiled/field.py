@@ -19,8 +19,8 @@ tuple ``(ctrl, K, n_design, z_index, exps, coef, u_max, p_ref, xd)``: ctrl 0 non
 :math:`u = K x_d`, 2 polynomial (NOC) :math:`u = \sum_k c_k \prod_i x_{d,i}^{e_{ki}}`, 3 held
 :math:`u = K_0 + K_1 v` (the command of a sampled-data loop between two samples, :mod:`fricctl.sim.sampled`); ``xd`` is
 scratch for the design state. A row's whole problem is the tuple
-``vf = (deriv, accel, level, hard, law, P, comp, scratch)`` (P: the row's parameters, codegen.PARAM_NAMES,
-then with compensators u_max and the blocks' parameters; scratch: a (1, 1) array).
+``vf = (deriv, accel, level, hard, law, P)`` (P: the row's parameters, codegen.PARAM_NAMES), with compensators
+``(…, P, comp, scratch)`` (P then continues with u_max and the blocks' parameters; scratch: a (1, 1) array).
 
 Hard friction (docs/physics.md § Friction) has a mode s ∈ {−1, 0, +1}: slip with
 :math:`F = s\,L(v) + F_v v`, or stick with v ≡ 0 and the holding force
@@ -30,7 +30,9 @@ Hard friction (docs/physics.md § Friction) has a mode s ∈ {−1, 0, +1}: slip
 from __future__ import annotations
 
 import numba
+import numpy as np
 from numba import types
+from numba.extending import overload
 
 import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 from fricctl.control import law as _law
@@ -39,8 +41,7 @@ from fricctl.control import law as _law
 #: (the order of codegen.PARAM_NAMES).
 I_FV = 9
 I_PREF = 14
-#: Length of the plant/controller part of P; a longer row carries compensators, u_max at I_UMAX first.
-N_BASE = 16
+#: Index of u_max in the parameter row of a loop with compensators (after the 16 of codegen.PARAM_NAMES).
 I_UMAX = 16
 
 _A1 = types.Array(types.float64, 1, "C")
@@ -105,15 +106,59 @@ def law_control(law, x):
     return _saturate(u, umax)
 
 
+def row_field(deriv, accel, level, hard, law, P, comp):
+    """The row's tuple vf (module docstring): 6 entries when ``comp`` is None, 8 with the compensators'
+    function. Compiled only (overload below: the choice is made by comp's type when the kernel is typed)."""
+    raise NotImplementedError("compiled only")
+
+
+@overload(row_field, inline="always")
+def _row_field(deriv, accel, level, hard, law, P, comp):
+    if isinstance(comp, (types.NoneType, types.Omitted)):
+        return lambda deriv, accel, level, hard, law, P, comp: (deriv, accel, level, hard, law, P)
+    return lambda deriv, accel, level, hard, law, P, comp: (deriv, accel, level, hard, law, P, comp, np.empty((1, 1)))
+
+
+def applied(vf, x, u):
+    r"""The applied force of the law's u: u itself without compensators (vf of 6 entries), else
+    :math:`\mathrm{sat}(u + u_s(x, u))` at P[I_UMAX] (u unsaturated then). Compiled only (overload below):
+    the choice is made when the kernel is typed, so a loop without compensators carries no call of them."""
+    raise NotImplementedError("compiled only")
+
+
+@overload(applied, inline="always")
+def _applied(vf, x, u):
+    if len(vf.types) == 6:
+        return lambda vf, x, u: u
+
+    def impl(vf, x, u):
+        P = vf[5]
+        return _saturate(u + vf[6](x, u, 0.0, 0.0, P, vf[7], -1), P[I_UMAX])
+
+    return impl
+
+
+def comp_rates(vf, x, u, F, K, s):
+    """The compensators' state rates into row s of K (nothing without compensators); compiled only."""
+    raise NotImplementedError("compiled only")
+
+
+@overload(comp_rates, inline="always")
+def _comp_rates(vf, x, u, F, K, s):
+    if len(vf.types) == 6:
+        return lambda vf, x, u, F, K, s: None
+
+    def impl(vf, x, u, F, K, s):
+        vf[6](x, 0.0, u, F, vf[5], K, s)
+
+    return impl
+
+
 @numba.njit(cache=True, inline="always")
 def control(vf, x):
     r"""Applied force: the law's :math:`\mathrm{sat}(\pi(x_d))`, or with compensators
     :math:`\mathrm{sat}(u_c + u_s(x, u_c))` (:math:`u_c` the law's unsaturated demand)."""
-    u = law_control(vf[4], x)
-    P = vf[5]
-    if P.shape[0] == N_BASE:
-        return u
-    return _saturate(u + vf[6](x, u, 0.0, 0.0, P, vf[7], -1), P[I_UMAX])
+    return applied(vf, x, law_control(vf[4], x))
 
 
 @numba.njit(cache=True, inline="always")
@@ -132,20 +177,18 @@ def stick_force(vf, x, acc):
 def rhs(vf, mode, x, acc, K, s):
     r"""K[s] = ẋ. Smooth: ``deriv(x, u(x))``. Hard: slip (mode ±1) with F = s L(v) + F_v v, or
     stick (mode 0) with ṗ = v̇ = 0 and F = F_st (the control sees v = 0)."""
-    deriv, accel, level, hard, P, comp = vf[0], vf[1], vf[2], vf[3], vf[5], vf[6]
+    deriv, accel, level, hard, P = vf[0], vf[1], vf[2], vf[3], vf[5]
     if not hard:
         u = control(vf, x)
         deriv(x, u, P, K, s)
-        if P.shape[0] != N_BASE:  # the compensators' rates (F from x)
-            comp(x, 0.0, u, 0.0, P, K, s)
+        comp_rates(vf, x, u, 0.0, K, s)  # the compensators' rates (F from x)
         return
     if mode == 0:
         v0 = x[2]
         x[2] = 0.0
         Fst, u = stick_force(vf, x, acc)
         accel(x[1], x[3], u, Fst, P, acc)
-        if P.shape[0] != N_BASE:  # the compensators see v = 0 and the holding force, as in the scipy engine
-            comp(x, 0.0, u, Fst, P, K, s)
+        comp_rates(vf, x, u, Fst, K, s)  # the compensators see v = 0 and the holding force, as in the scipy engine
         x[2] = v0
         K[s, 0] = 0.0
         K[s, 1] = x[3]
@@ -155,8 +198,7 @@ def rhs(vf, mode, x, acc, K, s):
         u = control(vf, x)
         F = mode * level(x[2], P) + P[I_FV] * x[2]
         accel(x[1], x[3], u, F, P, acc)
-        if P.shape[0] != N_BASE:
-            comp(x, 0.0, u, F, P, K, s)
+        comp_rates(vf, x, u, F, K, s)
         K[s, 0] = x[2]
         K[s, 1] = x[3]
         K[s, 2] = acc[0]
