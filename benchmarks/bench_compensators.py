@@ -51,9 +51,10 @@ def _sweep(out: Path, *args: str) -> float:
 
 
 def _ranking(df) -> dict:
-    from fricctl.report.tables import compensator_ranking
+    """{"rig / friction model": [(setting, median residual text), …] in rank order}."""
+    from fricctl.report.compensators import compensator_ranking
 
-    return {fric: [(r[1], r[3]) for r in rows] for fric, _h, rows in compensator_ranking(df)}
+    return {f"{rig} / {fric}": [(r[1], r[4]) for r in rows] for rig, fric, _h, rows in compensator_ranking(df)}
 
 
 def _tiers(rows) -> list:
@@ -73,7 +74,7 @@ def main() -> None:
     ap.add_argument("--skip-scipy", action="store_true", help="batched runs only (no ratio)")
     a = ap.parse_args()
     sys.path.insert(0, str(ROOT))
-    from fricctl.report.tables import compensator_label
+    from fricctl.report.compensators import compensator_label
     from fricctl.sweep import load_table
 
     runs = [("batched (rtol 1e-7, default)", []), ("batched (rtol 1e-8)", ["--rtol", "1e-8", "--atol", "1e-10"])]
@@ -100,7 +101,7 @@ def main() -> None:
     ranks = {name: _ranking(df) for name, df in tables.items()}
     names = list(tables)
     for fric in ranks[names[0]]:
-        print(f"\nranking by median residual [m], friction {fric}:")
+        print(f"\nranking (fraction not stabilised, then median residual [m]), rig / friction {fric}:")
         cols = [ranks[n][fric] for n in names]
         print(f"  {'rank':<5}" + "".join(f"{n:<46}" for n in names))
         for i in range(max(len(c) for c in cols)):
