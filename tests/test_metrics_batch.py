@@ -65,3 +65,13 @@ def test_quadratic_form_rounds_as_einsum():
         Q = rng.standard_normal((4, 4))
         Q = Q @ Q.T if full else np.diag(rng.uniform(0.0, 100.0, 4))
         assert np.array_equal(quadratic_form(xd.T.copy(), Q), np.einsum("ti,ij,tj->t", xd, Q, xd))
+    # zero weights are skipped for finite states; signed zeros and exact cancellations change nothing,
+    # and a non-finite state still gives einsum's NaN (inf · 0)
+    xd = rng.standard_normal((3001, 4))
+    xd[::7, 1] = 0.0
+    xd[::5, 2] = -0.0
+    Q = np.array([[4.0, 0.0, -2.0, 0.0], [0.0, 0.0, 0.0, 0.0], [-2.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 3.0]])
+    assert np.array_equal(quadratic_form(xd.T.copy(), Q), np.einsum("ti,ij,tj->t", xd, Q, xd))
+    assert np.array_equal(quadratic_form(list(xd.T), Q), np.einsum("ti,ij,tj->t", xd, Q, xd))
+    xd[10, 1] = np.inf
+    assert np.array_equal(quadratic_form(xd.T.copy(), Q), np.einsum("ti,ij,tj->t", xd, Q, xd), equal_nan=True)

@@ -83,13 +83,19 @@ def _trapz_rows(y, t):
 
 
 def quadratic_form(xs, Q):
-    r""":math:`x_d^T Q x_d` per sample, xs component-major (4, ...):
+    r""":math:`x_d^T Q x_d` per sample, xs component-major (a sequence of 4 arrays of one shape):
     :math:`\sum_i \sum_j (x_i Q_{ij}) x_j` accumulated in this order, which is the order (and so the
-    rounding) of ``np.einsum("ti,ij,tj->t", xd, Q, xd)`` over samples xd (T, 4)."""
-    acc = np.zeros(xs.shape[1:])
+    rounding) of ``np.einsum("ti,ij,tj->t", xd, Q, xd)`` over samples xd (T, 4).
+
+    A zero :math:`Q_{ij}` adds ±0, which changes no sum (the accumulator starts at +0 and an exact
+    cancellation rounds to +0, so it is never −0): its term is skipped when every x is finite (inf · 0
+    would be NaN)."""
+    acc = np.zeros(np.shape(xs[0]))
+    finite = all(np.isfinite(x).all() for x in xs)
     for i in range(Q.shape[0]):
         for j in range(Q.shape[1]):
-            acc += xs[i] * Q[i, j] * xs[j]
+            if Q[i, j] != 0.0 or not finite:
+                acc += xs[i] * Q[i, j] * xs[j]
     return acc
 
 
@@ -166,8 +172,7 @@ def compute_metrics_batch(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0
         cols["lc_amplitude_theta"] = lct
         cols["lc_frequency_theta_hz"] = _frequencies(tt, tht, lct)
         cols["max_abs_theta"] = np.max(np.abs(th), axis=-1)
-        xs = np.moveaxis(X[:, :, :4], -1, 0).copy()  # (4, B, T): contiguous components
-        xs[0] -= p_ref
+        xs = [p - p_ref, th, X[:, :, 2], X[:, :, 3]]  # the components of x_d (elementwise: strides change no digit)
         Qm = np.eye(4) if Q is None else np.asarray(Q)[:4, :4]
         Rm = 1.0 if R is None else float(np.asarray(R).reshape(-1)[0])
         cols["cost"] = _trapz_rows(quadratic_form(xs, Qm) + Rm * u**2, t)

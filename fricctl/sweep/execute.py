@@ -19,6 +19,7 @@ recomputes everything. The result file is only ever written whole, through a tem
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 from array import array
@@ -149,6 +150,7 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
         finally:
             if pool is not None:
                 pool.close()
+            gc.unfreeze()
 
 
 def _resume_fast(sweep: SweepDef, out: Path, fp: str, dk: str, journal: Journal, need_traj: bool):
@@ -219,6 +221,10 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
         raise SweepError(_write_failed(out, exc, journal, None)) from None
     todo = np.flatnonzero(~done).tolist()
     n_kept = grid.n - len(todo)
+    # the resolved grid (a validated config per point) lives to the end: out of the collector's sight, so
+    # that the collections the chunks' allocations trigger do not walk it again and again (0.1 ms a point
+    # in a worker), nor touch its pages in forked workers (copy on write); unfrozen at the end (run_sweep)
+    gc.freeze()
     if isinstance(pool, LocalPool) and todo:
         pool.start(grid)
     b = sweep.batch

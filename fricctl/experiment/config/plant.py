@@ -9,6 +9,7 @@ config left empty builds exactly the dataclass defaults (tests/test_config_defau
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Annotated, Literal, Union
 
@@ -21,10 +22,16 @@ from fricctl.physics.plant import QUANSER_ROD_COM, QUANSER_ROD_LENGTH, BlockPara
 _SM, _FR, _CP, _BL = fr.Smoothing, fr.FrictionParams, CartPoleParams, BlockParams  # where the defaults live
 
 
+@functools.cache
+def _field_names(dc) -> tuple[str, ...]:
+    """The field names of dataclass ``dc`` (``dataclasses.fields`` costs 40 µs a call; a sweep builds
+    three dataclasses per point)."""
+    return tuple(f.name for f in dataclasses.fields(dc))
+
+
 def _build(dc, section, **given):
     """The physics dataclass ``dc`` with each field from the same-named field of ``section`` (``given`` wins)."""
-    return dc(**{f.name: given[f.name] if f.name in given else getattr(section, f.name)
-                 for f in dataclasses.fields(dc)})
+    return dc(**{n: given[n] if n in given else getattr(section, n) for n in _field_names(dc)})
 
 
 class SmoothingConfig(_Model):

@@ -179,7 +179,11 @@ class BatchResult:
     def sim_result(self, b: int) -> SimResult:
         """Row b as a :class:`SimResult` (same conventions as the scipy engine; ``u`` applied force)."""
         ok = np.isfinite(self.x[b, :, 0])
-        tt, xx, ss, uu = self.t[ok], self.x[b, ok], self.stuck[b, ok], self.u[b, ok]
+        n = int(np.count_nonzero(ok))
+        if ok[:n].all():  # the usual case: finite up to where the row stopped, NaN after (views, no copies)
+            tt, xx, ss, uu = self.t[:n], self.x[b, :n], self.stuck[b, :n], self.u[b, :n]
+        else:
+            tt, xx, ss, uu = self.t[ok], self.x[b, ok], self.stuck[b, ok], self.u[b, ok]
         st = self.status[b]
         if st is not Status.SUCCESS and (tt.size == 0 or self.t_end[b] > tt[-1]) and np.all(np.isfinite(self.x_end[b])):
             tt = np.append(tt, self.t_end[b])
