@@ -260,3 +260,22 @@ def test_trajectories_stream_row_by_row(tmp_path, monkeypatch):
     with h5py.File(out, "r") as a, h5py.File(whole, "r") as b:
         np.testing.assert_array_equal(a["trajectories/state"][()], b["trajectories/state"][()])
         np.testing.assert_array_equal(a["trajectories/time"][()], b["trajectories/time"][()])
+
+
+def test_a_metric_column_read_equals_the_rows_metrics(tmp_path):
+    """The studies read one metric of many rows as a column (FileRows.metric): the same values, and the
+    same default where a row has none (the failed row), as the rows' metrics dicts."""
+    sw = _sweep(tmp_path)
+    out = tmp_path / "st.h5"
+    run_sweep(sw, out, SweepOptions(progress=False))
+    rows = ST.FileRows(out)
+    idx = [5, 0, 3, 3, 1]
+    names = list(rows.cols) + ["no_such_metric"]
+    assert {"stabilized", "lc_amplitude"} <= set(names)
+    for name in names:
+        for default in (None, np.nan, False):
+            want = [rows[i]["metrics"].get(name, default) for i in idx]
+            got = rows.metric(name, idx, default)
+            assert [type(v) for v in got] == [type(v) for v in want], name
+            assert all(g == w or (g != g and w != w) for g, w in zip(got, want)), name
+    assert rows.metric("stabilized", [5], False) == [False]  # θ0 = 1.2 falls over

@@ -277,6 +277,23 @@ class FileRows:
             traj = (self.S[i], self.U[i])
         return {"status": self.status[i], "metrics": met, "traj": traj}
 
+    def metric(self, name: str, idx, default=None) -> list:
+        """``[rows[i]["metrics"].get(name, default) for i in idx]``, read from the column at once
+        (building each row's whole metrics dict costs 25 µs a row)."""
+        arr = self.cols.get(name)
+        if arr is None:
+            return [default] * len(idx)
+        vals = arr[np.asarray(idx, dtype=np.intp)]
+        if vals.dtype.kind == "f":
+            return [default if v != v else v for v in vals.tolist()]  # NaN: no value
+        if vals.dtype.kind in "biu":
+            return vals.tolist()
+        out = []
+        for v in vals:
+            v = v.decode() if isinstance(v, bytes) else (v.item() if isinstance(v, np.generic) else v)
+            out.append(default if (isinstance(v, float) and np.isnan(v)) or v == "" else v)
+        return out
+
 
 def finish(out: Path, study: dict, complete: bool) -> None:
     """Store the study (attribute ``study`` and its table columns) and the ``complete`` flag."""

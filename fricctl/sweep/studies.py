@@ -21,6 +21,14 @@ def _group_rows(grid: Grid, exclude: set) -> dict:
     return groups
 
 
+def _metric(rows, idx, name: str, default=None) -> list:
+    """Metric ``name`` of the rows ``idx`` (``default`` where a row has none): one column read of a
+    streamed file (:meth:`fricctl.sweep.stream.FileRows.metric`), else row by row."""
+    if hasattr(rows, "metric"):
+        return rows.metric(name, idx, default)
+    return [rows[i]["metrics"].get(name, default) for i in idx]
+
+
 def _label(key) -> str:
     short = [k.split(".")[-1] for k, _ in key]
     names = [s if short.count(s) == 1 else ".".join(k.split(".")[-2:]) for s, (k, _) in zip(short, key)]
@@ -48,9 +56,9 @@ def _robustness(grid: Grid, rows, st) -> dict:
     excl = {st.get("M", "plant.M"), st.get("m", "plant.m")}
     out = {}
     for key, idx in _group_rows(grid, excl).items():
-        ok = np.array([bool(rows[i]["metrics"].get("stabilized", False)) for i in idx])
-        lc = np.array([float(rows[i]["metrics"].get("lc_amplitude", np.nan)) for i in idx])
-        ise = np.array([float(rows[i]["metrics"].get("ise_position", np.nan)) for i in idx])
+        ok = np.array([bool(v) for v in _metric(rows, idx, "stabilized", False)], dtype=bool)
+        lc = np.array([float(v) for v in _metric(rows, idx, "lc_amplitude", np.nan)], dtype=float)
+        ise = np.array([float(v) for v in _metric(rows, idx, "ise_position", np.nan)], dtype=float)
         fin = np.isfinite(lc)
         out[_label(key)] = {"n_points": len(idx), "n_stabilized": int(ok.sum()),
                             "lc_amplitude_median": float(np.median(lc[fin])) if fin.any() else float("nan"),
@@ -140,7 +148,7 @@ def _doa(grid: Grid, rows, st) -> dict:
     for key, idx in _group_rows(grid, {tax, oax} - {None}).items():
         th = np.array([float(grid.values[i][tax]) for i in idx])
         om = np.array([float(grid.values[i][oax]) for i in idx]) if oax else np.zeros(len(idx))
-        ok = np.array([bool(rows[i]["metrics"].get("stabilized", False)) for i in idx])
+        ok = np.array([bool(v) for v in _metric(rows, idx, "stabilized", False)], dtype=bool)
         om0 = om[np.argmin(np.abs(om))]
         line = np.isclose(om, om0)
         thl, okl = th[line], ok[line]

@@ -10,6 +10,7 @@ wins, field by field; the stored resolved config holds the values used.
 
 from __future__ import annotations
 
+import functools
 from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
@@ -153,6 +154,12 @@ def apply_preset(data):
     return out
 
 
+@functools.cache
+def _defaults() -> tuple:
+    """The default sensors, motor and sampling sections (compared against, never handed out)."""
+    return SensorsConfig(), MotorConfig(), SamplingConfig()
+
+
 def rig_problems(cfg) -> list[str]:
     """Cross-section checks of the rig section (``field: problem``), given the whole Config."""
     r = cfg.rig
@@ -165,8 +172,7 @@ def rig_problems(cfg) -> list[str]:
     if not r.sampled:
         if r.preset != "ideal":  # a preset with sampling switched off: its plant and track, continuous
             return out
-        for name, sec, dflt in (("sensors", r.sensors, SensorsConfig()), ("motor", r.motor, MotorConfig()),
-                                ("sampling", s, SamplingConfig())):
+        for name, sec, dflt in zip(("sensors", "motor", "sampling"), (r.sensors, r.motor, s), _defaults()):
             if sec != dflt and (name != "motor" or sec.enabled):
                 out.append(f"rig.{name}: needs a sampled loop (rig.sampling.rate_hz)")
         return out

@@ -2,9 +2,10 @@ r"""The compiled physics, generated: vector field / accelerations / slip level f
 
 The functions of fricctl.physics.plant and fricctl.physics.friction are evaluated over sympy symbols
 (parameters symbolic too), reduced by common-subexpression elimination and printed as Python
-source; nothing is re-typed here. The source goes to ``~/.cache/fricctl/kernels/k_<hash>.py``
-(``$FRICCTL_CACHE``) and is imported from there so that numba's on-disk cache compiles each
-structure once per machine. Only these generated functions live in the cache folder; the
+source; nothing is re-typed here. The source goes to ``~/.cache/fricctl/kernels/s_<hash>.py``
+(``$FRICCTL_CACHE``; the hash of the structure and of the sources it is generated from) and is imported
+from there, so that numba's on-disk cache compiles each structure once per machine and a later process
+imports it without running sympy. Only these generated functions live in the cache folder; the
 integrator that calls them is :mod:`fricctl.sim.batch.compiled.engine`.
 
 * smooth friction: ``deriv(x, u, P, K, s)``, :math:`\dot x = f(x, u)` written to row s of K with state
@@ -17,12 +18,14 @@ P is the row's parameter vector in the order of :data:`PARAM_NAMES`.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import os
 import sys
 import threading
 from dataclasses import replace
+from importlib import metadata
 from pathlib import Path
 
 import fricctl.physics.friction as fr
@@ -128,6 +131,34 @@ def load(src: str):
     return importlib.import_module(path.stem)
 
 
+@functools.lru_cache(maxsize=1)
+def _inputs_digest() -> str:
+    """SHA-256 (16 hex digits) of what a generated source is made from: this module, the physics modules
+    it evaluates over sympy, sympy's and Python's versions."""
+    import fricctl.physics.plant as plant
+
+    h = hashlib.sha256(f"{metadata.version('sympy')} {sys.version_info[:2]}".encode())
+    for mod in (sys.modules[__name__], fr, plant):
+        h.update(Path(mod.__file__).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def load_structure(key, source):
+    """The generated module of one structure ``key``, named by the key and :func:`_inputs_digest`.
+
+    The first process generates it (``source()``, sympy: about 0.4 s with sympy's import) and writes it
+    once; every later process, pool workers included, imports it without running sympy."""
+    digest = hashlib.sha256(f"{_inputs_digest()} {key!r}".encode()).hexdigest()[:16]
+    path = kernel_dir() / f"s_{digest}.py"
+    if not path.exists():
+        tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+        tmp.write_text(source())
+        os.replace(tmp, path)
+    if str(path.parent) not in sys.path:
+        sys.path.append(str(path.parent))
+    return importlib.import_module(path.stem)
+
+
 def physics(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool):
     """Compiled ``(deriv, accel, level)`` of one structure; the slots the structure does not use are
     the placeholders of :mod:`fricctl.sim.batch.compiled.field`."""
@@ -141,9 +172,9 @@ def _physics(key, model, smoothing, observer, hard):
         import fricctl.sim.batch.compiled.field as field  # noqa: PLR0402 (not through the package: no cycle)
 
         if hard:
-            mod = load(hard_source(model))
+            mod = load_structure(("hard", model), lambda: hard_source(model))
             _LOADED[key] = (field.no_deriv, mod.accel, mod.level)
         else:
-            mod = load(deriv_source(model, smoothing, observer))
+            mod = load_structure(("smooth", model, smoothing, observer), lambda: deriv_source(model, smoothing, observer))
             _LOADED[key] = (mod.deriv, field.no_accel, field.no_level)
     return _LOADED[key]
