@@ -35,8 +35,9 @@ from fricctl.errors import Interrupted, SweepError, UserError
 from fricctl.io.lock import exclusive
 from fricctl.sim.status import FAILURES, Status
 from fricctl.sweep.stream import FileRows, file_state, finish, stream_chunk, stream_create
-from fricctl.sweep.grid import KEEP_CONFIGS, Grid, code_fingerprint, definition_key, resolve
+from fricctl.sweep.grid import KEEP_CONFIGS, Grid, code_fingerprint, definition_key, grid_size, resolve
 from fricctl.sweep.journal import Journal
+from fricctl.sweep.pipeline import PipelinedStart
 from fricctl.sweep.progress import Progress
 from fricctl.sweep.spec import SweepDef
 from fricctl.sweep.studies import postprocess
@@ -209,14 +210,37 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     need_traj = options.save_trajectories or sweep.study.get("kind") == "convergence"
     if options.force:
         journal.clear()
-    try:
-        fast = None if options.force else _resume_fast(sweep, out, fp, dk, journal, need_traj)
-        if fast is not None:
-            (grid, done), msgs = fast, []
-        else:
-            grid, done, msgs = _start_file(sweep, out, fp, dk, journal, options, need_traj, options.traj_samples)
+    b = sweep.batch
+    wopts = {"engine": engine, "rtol": float(options.rtol or b.get("rtol", 1e-7)),
+             "atol": float(options.atol or b.get("atol", 1e-9)),
+             "traj_samples": int(options.traj_samples) if need_traj else 0}
+
+    def chunk_for(n_todo: int) -> int:
+        chunk = int(options.chunk or b.get("chunk") or 256)
+        if isinstance(pool, LocalPool):  # every worker busy until the end: at least CHUNKS_PER_WORKER chunks each
+            chunk = max(1, min(chunk, math.ceil(n_todo / (pool.workers * CHUNKS_PER_WORKER))))
+        return chunk
+
+    def start_journal(grid):
         journal.start({"grid_sha256": grid.key, "definition_sha256": dk, "code_fingerprint": fp, "n_points": grid.n,
                        "name": sweep.name, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}, wipe=False)
+
+    pipelined = None
+    if _fresh_start(sweep, out, journal, options, pool):  # the first chunks run while the grid resolves
+        pool.start()
+        pipelined = PipelinedStart(sweep, pool, chunk_for(grid_size(sweep)), wopts)
+        grid = pipelined.resolve()
+    try:
+        if pipelined is not None:
+            stream_create(out, grid, fp, dk, options.traj_samples if need_traj else 0)
+            done, msgs = np.zeros(grid.n, bool), []
+        else:
+            fast = None if options.force else _resume_fast(sweep, out, fp, dk, journal, need_traj)
+            if fast is not None:
+                (grid, done), msgs = fast, []
+            else:
+                grid, done, msgs = _start_file(sweep, out, fp, dk, journal, options, need_traj, options.traj_samples)
+        start_journal(grid)
     except OSError as exc:
         raise SweepError(_write_failed(out, exc, journal, None)) from None
     todo = np.flatnonzero(~done).tolist()
@@ -227,13 +251,7 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     gc.freeze()
     if isinstance(pool, LocalPool) and todo:
         pool.start(grid)
-    b = sweep.batch
-    chunk = int(options.chunk or b.get("chunk") or 256)
-    if isinstance(pool, LocalPool):  # every worker busy until the end: at least CHUNKS_PER_WORKER chunks each
-        chunk = max(1, min(chunk, math.ceil(len(todo) / (pool.workers * CHUNKS_PER_WORKER))))
-    wopts = {"engine": engine, "rtol": float(options.rtol or b.get("rtol", 1e-7)),
-             "atol": float(options.atol or b.get("atol", 1e-9)),
-             "traj_samples": int(options.traj_samples) if need_traj else 0}
+    chunk = chunk_for(len(todo))
     if n_kept:
         msgs.append(f"resuming: {n_kept} of {grid.n} points kept (not recomputed), {len(todo)} to run")
     for m in msgs:
@@ -245,8 +263,8 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     seq = journal.next_seq()
     try:
         if todo:
-            tasks = make_tasks(grid, todo, chunk, wopts)
-            for res in _execute(tasks, grid, pool):
+            results = pipelined.results() if pipelined else _execute(make_tasks(grid, todo, chunk, wopts), grid, pool)
+            for res in results:
                 if pool is not None and res.get("code_fingerprint", fp) != fp:  # another process's code
                     raise SweepError(f"{out}: a worker on {res.get('host', '?')} (pid {res.get('pid')}) runs other "
                                      f"fricctl code (fingerprint {res['code_fingerprint']} ≠ {fp}); install the same "
@@ -291,6 +309,14 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
         raise SweepError(f"{out}: execution failed ({broken}); {done} of {grid.n} points are kept in the journal "
                          "and the result file; run the same command again to resume")
     return outcome
+
+
+def _fresh_start(sweep: SweepDef, out: Path, journal: Journal, options: SweepOptions, pool) -> bool:
+    """True when the sweep starts from nothing on a local pool (no result file and no journal, or ``--force``)
+    and its configs are kept: its chunks can then run while the grid resolves (:mod:`fricctl.sweep.pipeline`)."""
+    if not isinstance(pool, LocalPool) or grid_size(sweep) > KEEP_CONFIGS:
+        return False
+    return options.force or (not out.exists() and not journal.exists())
 
 
 def _write_failed(out: Path, exc: OSError, journal: Journal, seq: int | None) -> str:
@@ -342,12 +368,29 @@ class LocalPool:
                                          initargs=(self.threads,))
         self.ex.submit(os.getpid)  # starts the workers now
 
-    def start(self, grid) -> None:
-        """Fork the workers (fork mode), handing them ``grid``; nothing to do for spawned workers."""
+    def start(self, grid=None) -> None:
+        """Fork the workers (fork mode), handing them ``grid`` (``None``: the tasks carry their configs);
+        nothing to do for spawned workers."""
         if self.ex is None:
-            self.token = f"{os.getpid()}-{id(grid)}"
-            INHERITED[self.token] = grid
+            if grid is not None:
+                self.token = f"{os.getpid()}-{id(grid)}"
+                INHERITED[self.token] = grid
             self._launch("fork")
+
+    def submit(self, task: dict):
+        """One chunk on the pool: its future."""
+        return self.ex.submit(run_chunk, self.task(task))
+
+    def collect(self, futures: list):
+        """Yield the results of ``futures`` as they finish; the unfinished ones are cancelled when the caller stops."""
+        import concurrent.futures as cf
+
+        try:
+            for fut in cf.as_completed(futures):
+                yield fut.result()
+        finally:
+            for fut in futures:
+                fut.cancel()
 
     def task(self, t: dict) -> dict:
         return {**t, "grid": self.token} if self.token else t

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from array import array
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -305,32 +306,54 @@ def resolve(sweep: SweepDef, only=None) -> Grid:
     points alone (``keys`` of the others are ``""``; their configs kept up to :data:`KEEP_CONFIGS` of
     them): a resumed sweep whose file already holds every key validates only the points still to run.
     """
-    from array import array
-
-    from fricctl.errors import NotBatchable
-    from fricctl.experiment.batching import batch_key
-
-    n = math.prod(len(d[0]) for d in sweep.dims) if sweep.dims else 1
-    idx = range(n) if only is None else only
+    n = grid_size(sweep)
     keep = (n if only is None else len(only)) <= KEEP_CONFIGS
-    keys = [""] * n if only is not None else []
+    keys = [""] * n
     kept = [None] * n if keep else None
     groups = array("i", [-1]) * n
-    bkeys: dict = {}
-    res = _resolver(sweep)
-    for i in idx:
-        cfg = point_config(sweep, i)
-        if only is None:
-            keys.append(res.key(cfg))
-        else:
-            keys[i] = res.key(cfg)
+    points = ResolvedPoints(sweep, only)
+    for i, cfg, key, g in points:
+        keys[i] = key
+        groups[i] = g
         if keep:
             kept[i] = cfg
-        try:
-            groups[i] = bkeys.setdefault(batch_key(cfg), len(bkeys))
-        except NotBatchable:
-            pass
-    return Grid(sweep, keys, kept, groups, list(bkeys))
+    return Grid(sweep, keys, kept, groups, points.batch_keys)
+
+
+def grid_size(sweep: SweepDef) -> int:
+    """Number of points of the grid (1 without axes)."""
+    return math.prod(len(d[0]) for d in sweep.dims) if sweep.dims else 1
+
+
+class ResolvedPoints:
+    """The points of :func:`resolve` one at a time, in index order: ``(i, config, key, batch group)``;
+    ``batch_keys`` grows as new groups appear (a point that cannot be batched has group −1). A sweep runs
+    the chunks of the first points while the later ones are still being validated
+    (:mod:`fricctl.sweep.pipeline`)."""
+
+    def __init__(self, sweep: SweepDef, only=None):
+        self.sweep = sweep
+        self.idx = range(grid_size(sweep)) if only is None else only
+        self.batch_keys: list = []
+
+    def __iter__(self):
+        from fricctl.errors import NotBatchable
+        from fricctl.experiment.batching import batch_key
+
+        bkeys: dict = {}
+        res = _resolver(self.sweep)
+        for i in self.idx:
+            cfg = point_config(self.sweep, i)
+            key = res.key(cfg)
+            try:
+                bk = batch_key(cfg)
+                g = bkeys.get(bk)
+                if g is None:
+                    g = bkeys[bk] = len(bkeys)
+                    self.batch_keys.append(bk)
+            except NotBatchable:
+                g = -1
+            yield i, cfg, key, g
 
 
 def definition_key(sweep: SweepDef) -> str:

@@ -1,0 +1,76 @@
+"""A fresh sweep on a local pool: its first chunks run while the rest of the grid is still being resolved.
+
+Resolving a grid (every point set, validated, hashed: :mod:`fricctl.sweep.grid`) is serial work in the
+parent, about 0.08 ms a point: 0.8 s for a 100 × 100 map, during which the workers would wait. A sweep
+that starts from nothing (no result file and no journal, or ``--force``) therefore forks its pool first
+and hands each chunk to it, with the chunk's validated configs, as soon as the chunk's points are
+resolved. The chunks are the ones :func:`fricctl.sweep.worker.make_tasks` cuts (each batch group's
+points in index order, ``chunk`` at a time; a point that cannot be batched alone), so every row is the
+one the ordinary path computes.
+
+Nothing is written before the whole grid is resolved: an invalid point still stops the sweep with its
+one-line error before any file or journal exists (the chunks already running are dropped with the
+pool), and chunks that finish meanwhile are kept in memory until the caller has created the result
+file and the journal, then journalled and written like every other chunk.
+"""
+
+from __future__ import annotations
+
+from array import array
+
+from fricctl.sweep.grid import Grid, ResolvedPoints, grid_size
+
+
+class PipelinedStart:
+    """Resolve ``sweep`` point by point (:meth:`resolve`), submitting each chunk to ``pool`` once its
+    points are resolved; then :meth:`results` yields the chunk results as they finish.
+
+    Parameters
+    ----------
+    sweep : SweepDef
+    pool : LocalPool
+        Started without a grid to inherit (the tasks carry their configs).
+    chunk : int
+        Points per batched chunk.
+    options : dict
+        The workers' options (engine, tolerances, trajectory samples), as in every task.
+    """
+
+    def __init__(self, sweep, pool, chunk: int, options: dict):
+        self.sweep, self.pool, self.chunk, self.options = sweep, pool, max(1, int(chunk)), options
+        self.futures: list = []
+
+    def _submit(self, idx: list, batch: bool, keys: list, configs: list) -> None:
+        task = {"indices": idx, "keys": [keys[i] for i in idx], "batch": batch, "options": self.options,
+                "sweep": self.sweep, "configs": [configs[i] for i in idx]}
+        self.futures.append(self.pool.submit(task))
+
+    def resolve(self) -> Grid:
+        """The resolved grid (as :func:`fricctl.sweep.grid.resolve` returns it, configs kept), its chunks
+        submitted along the way; raises the first invalid point's ConfigError."""
+        n = grid_size(self.sweep)
+        keys, configs = [""] * n, [None] * n
+        groups = array("i", [-1]) * n
+        filling: dict = {}  # batch group → its points not yet in a chunk
+        points = ResolvedPoints(self.sweep)
+        for i, cfg, key, g in points:
+            keys[i], configs[i], groups[i] = key, cfg, g
+            if g < 0:
+                self._submit([i], False, keys, configs)
+                continue
+            part = filling.setdefault(g, [])
+            part.append(i)
+            if len(part) == self.chunk:
+                self._submit(part, True, keys, configs)
+                filling[g] = []
+        for part in filling.values():
+            if part:
+                self._submit(part, True, keys, configs)
+        return Grid(self.sweep, keys, configs, groups, points.batch_keys)
+
+    def results(self):
+        """Chunk results as they finish (each once); the unfinished ones are cancelled when the caller stops."""
+        yield from self.pool.collect(self.futures)
+
+
+__all__ = ["PipelinedStart"]
