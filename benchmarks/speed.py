@@ -63,7 +63,10 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = ROOT / "configs" / "lqr_lugre.yaml"
-CLI = "import sys; sys.argv[0] = 'fricctl'; from fricctl.cli import main; sys.exit(main())"
+#: The ``fricctl`` command as its console script runs it (``console``: main, then the quick exit); a
+#: baseline tree older than ``console`` runs ``main`` with the ordinary exit.
+CLI = ("import sys\nsys.argv[0] = 'fricctl'\ntry:\n    from fricctl.cli import console\nexcept ImportError:\n"
+       "    from fricctl.cli import main\n    console = lambda: sys.exit(main())\nconsole()")
 
 
 def sweep_yaml(path: Path, thetas, omegas, rtol=1e-5, atol=1e-7, t_final=20.0) -> Path:
@@ -242,6 +245,7 @@ def main():
     ap.add_argument("--n", type=int, default=100, help="the map is n × n (default 100)")
     ap.add_argument("--scipy-points", type=int, default=25, help="points of the scipy loop (a square sub-grid)")
     ap.add_argument("--mem-n", type=int, default=1000, help="memory sweep: mem-n × mem-n points, 0.1 s each (0: skip)")
+    ap.add_argument("--repeat", type=int, default=1, help="runs of each timed command; the median is shown")
     ap.add_argument("--baseline", type=Path, default=None,
                     help="a checkout of another commit (e.g. main): its default command is timed in the same run")
     a = ap.parse_args()
@@ -263,20 +267,21 @@ def main():
             run_cli(["sweep", str(small), "-o", str(td / "warm_b.h5"), "-q", "-j", "1"], tree=a.baseline)
         run_cli(["sweep", str(small), "-o", str(td / "warm2.h5"), "-q", "-j", "1", "--engine", "scipy"])
 
-        def timed(label, spec, out, *extra):
-            wall, rss = run_cli(["sweep", str(spec), "-o", str(td / out), "-q", "--force", *extra])
+        def timed(label, spec, out, *extra, tree=ROOT):
+            runs = [run_cli(["sweep", str(spec), "-o", str(td / out), "-q", "--force", *extra], tree=tree)
+                    for _ in range(a.repeat)]
+            wall, rss = float(np.median([w for w, _ in runs])), max(r for _, r in runs)
             rows.append([label, spec, out, wall, rss, " ".join(extra) or "(none)"])
             return wall
 
         if a.baseline is not None:
-            wall, rss = run_cli(["sweep", str(full), "-o", str(td / "baseline.h5"), "-q", "--force"], tree=a.baseline)
-            rows.append([f"baseline {a.baseline.name} (default)", full, "baseline.h5", wall, rss, "(none)"])
+            timed(f"baseline {a.baseline.name} (default)", full, "baseline.h5", tree=a.baseline)
         t_default = timed("default", full, "default.h5")
         timed("-j 1 (threads)", full, "threads.h5", "-j", "1")
         timed(f"-j {cores} (processes)", full, "procs.h5", "-j", str(cores))
         timed(f"-j {cores} --chunk 2000", full, "procs_big.h5", "-j", str(cores), "--chunk", "2000")
         timed("rtol 1e-7 (default command)", tight, "tight.h5")
-        for r in (1e-4, 1e-3):
+        for r in (1e-4, 1e-3, 1e-2):
             timed(f"rtol {r:g}", full, f"loose_{r:g}.h5", "--rtol", f"{r:g}", "--atol", f"{r * 1e-2:g}")
         t_bsub = timed(f"batched same {len(sub) ** 2} points", small, "sub_batched.h5")
         t_scipy = timed(f"scipy loop, {len(sub) ** 2} points", small, "sub_scipy.h5", "--engine", "scipy", "-j", "1")
@@ -289,6 +294,7 @@ def main():
         mem = memory_sweep(td, a.mem_n) if a.mem_n else None
         steps5, fev5, ms5 = steps_per_trajectory(full, 1000, 1e-5, 1e-7)
         steps7, fev7, ms7 = steps_per_trajectory(full, 1000, 1e-7, 1e-9)
+        loose_steps = {r: steps_per_trajectory(full, 1000, r, r * 1e-2) for r in (1e-3, 1e-2)}
     load1 = os.getloadavg()
     N, ns = n * n, len(sub) ** 2
     per_batched = t_default / N
@@ -323,7 +329,9 @@ def main():
               f"(its fixed cost), 2 more chunks by {mem['t_res']:.1f} s (peaks parent {mem['r_parent']:.0f} MB, "
               f"worker {mem['r_worker']:.0f} MB)")
     print(f"steps per trajectory (attempted, mean of 1000 points): rtol 1e-5 {steps5:.0f} ({fev5:.0f} f-evals, "
-          f"kernel {ms5:.3f} ms/row on one thread), rtol 1e-7 {steps7:.0f} ({fev7:.0f} f-evals, {ms7:.3f} ms/row)")
+          f"kernel {ms5:.3f} ms/row on one thread), rtol 1e-7 {steps7:.0f} ({fev7:.0f} f-evals, {ms7:.3f} ms/row); "
+          + ", ".join(f"rtol {r:g} {st:.0f} ({ms:.3f} ms/row)" for r, (st, _, ms) in loose_steps.items()))
+    print(f"timed commands: median of {a.repeat} run(s) each")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,5 @@
 """``python -m fricctl`` = the ``fricctl`` command."""
 
-import sys
+from fricctl.cli import console
 
-from fricctl.cli import main
-
-sys.exit(main())
+console()

@@ -6,7 +6,7 @@ This is the one place that puts the commands on the app, in the order ``fricctl 
 from __future__ import annotations
 
 from fricctl.cli import export, identify, report, reproduce, run, schema, sweep, validate
-from fricctl.cli.app import app, main
+from fricctl.cli.app import app, console, main
 from fricctl.errors import Interrupted, UserError  # noqa: F401  (re-exported)
 
 for _command in (run.run, validate.validate, schema.schema, sweep.sweep, report.report, reproduce.reproduce, export.export,
@@ -18,4 +18,4 @@ def _register_optional() -> None:
     """Kept for callers written when sweep/report were optional: every command is registered on import."""
 
 
-__all__ = ["app", "main"]
+__all__ = ["app", "console", "main"]

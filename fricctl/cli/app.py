@@ -66,6 +66,33 @@ def main(argv: list[str] | None = None) -> int:
             _echo_warnings(caught if "caught" in locals() else [])
 
 
+def console() -> None:
+    """The ``fricctl`` command (console script, ``python -m fricctl``): :func:`main`, then a quick exit.
+
+    When :func:`main` returns, every file it wrote is closed and every pool shut down; what an ordinary
+    exit does next is tear down each imported module (numba, sympy, scipy, pydantic: 0.3 s here, for a
+    command that may take 5). This exit runs what an ordinary one runs first, in its order: the threads'
+    exit hooks, which join a process pool's workers (``threading._shutdown``), and the ``atexit``
+    handlers; then it flushes the standard streams and ends the process with main's exit code. Callers
+    of :func:`main` (tests, the Python API) keep the ordinary exit.
+    """
+    import atexit
+    import sys
+
+    rc = main()
+    try:
+        shutdown = getattr(threading, "_shutdown", None)  # CPython's, as the interpreter's exit calls it
+        if shutdown is None:
+            sys.exit(rc)
+        shutdown()
+        atexit._run_exitfuncs()
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BaseException:  # noqa: BLE001 - anything unexpected: the ordinary exit
+        sys.exit(rc)
+    os._exit(rc)
+
+
 def _echo_warnings(caught) -> None:
     """Each distinct warning once, as one line (numerical warnings of a diverging run are expected)."""
     seen = []
