@@ -29,12 +29,18 @@ from types import SimpleNamespace
 from typing import Literal
 
 import numpy as np
-import scipy.special
 import sympy as sp
 
 FrictionModel = Literal["none", "viscous", "coulomb", "exponential", "lugre"]
 SignApprox = Literal["exact", "sigmoid", "dirac"]
 AbsApprox = Literal["exact", "sqrt"]
+
+def _erf(x):
+    """scipy.special.erf, imported on first use (0.17 s of import that only the dirac smoothing needs)."""
+    import scipy.special
+
+    return scipy.special.erf(x)
+
 
 #: Elementwise operations on float arrays.
 NUMPY = SimpleNamespace(
@@ -42,7 +48,7 @@ NUMPY = SimpleNamespace(
     exp=np.exp,
     sqrt=np.sqrt,
     tanh=np.tanh,
-    erf=scipy.special.erf,
+    erf=_erf,
     sign=np.sign,
     abs=np.abs,
     sin=np.sin,

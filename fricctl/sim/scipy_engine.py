@@ -25,7 +25,6 @@ import time as _time
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from fricctl.control.law import holding_force
 from fricctl.sim.loop import ClosedLoop, SetValuedFriction, SmoothFriction
@@ -177,6 +176,9 @@ def solve(
     filled = np.zeros(t_save.size, dtype=bool)
     guards: list[_Guard] = []
     halt: list[tuple[Status, str]] = []  # (status, message) when a guard ended the last phase
+
+    from scipy.integrate import solve_ivp  # imported when used: with scipy.optimize and scipy.special, 0.3 s that
+    # a batched sweep's processes never need
 
     def _solve(fun, t_start, x_start, events):
         g = _Guard(fun, t0_wall, options.max_wall_time)

@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from fricctl.analysis.spectrum import hann_spectrum, parabolic_peak, pick_peaks
 
@@ -73,6 +72,8 @@ def refine_frequencies(t, y, f0_hz, bin_hz) -> tuple[np.ndarray, bool]:
     lo = np.maximum(f0 - bin_hz, 1e-9)
     hi = f0 + bin_hz
     try:
+        from scipy.optimize import least_squares  # imported when used: 0.12 s, which a sweep without the AAD never needs
+
         sol = least_squares(resid, f0, bounds=(lo, hi), x_scale=bin_hz, xtol=1e-12, ftol=1e-12, gtol=1e-12,
                             max_nfev=200)
     except (ValueError, np.linalg.LinAlgError):
