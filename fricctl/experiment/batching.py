@@ -30,12 +30,11 @@ from fricctl.sim.sampled.driver import run_sampled
 
 def _design_key(cfg: Config) -> str:
     """Hash of everything the controller design depends on (plant without initial state)."""
-    d = cfg.model_dump(mode="json")
-    pl = dict(d["plant"])
-    pl.pop("initial", None)
-    rig = [d["rig"]["sampling"], d["rig"]["motor"]] if cfg.rig.sampled else []  # ZOH / voltage designs
+    # the sections dumped one by one (the whole config's dump would serialise every other section too)
+    pl = cfg.plant.model_dump(mode="json", exclude={"initial"})
+    rig = [cfg.rig.sampling.model_dump(mode="json"), cfg.rig.motor.model_dump(mode="json")] if cfg.rig.sampled else []  # ZOH / voltage designs
     lqi = [c.model_dump(mode="json") for c in cfg.compensators if c.kind == "integral"]  # the integral block makes the design LQI
-    text = json.dumps([d["controller"], pl, *rig, *lqi], sort_keys=True)
+    text = json.dumps([cfg.controller.model_dump(mode="json"), pl, *rig, *lqi], sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

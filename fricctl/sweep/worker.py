@@ -192,10 +192,33 @@ def preload():
     import fricctl.sim.batch.compiled.engine  # noqa: F401
 
 
+def keep_freed_memory() -> None:
+    """Ask glibc's malloc to keep freed blocks of any size for reuse (``mallopt``; a no-op elsewhere).
+
+    A chunk's sample arrays are tens of MB (B × n_save × n doubles). By default glibc maps such a block
+    afresh and unmaps it when freed, so every chunk pays a page fault per 4 kB of its arrays (0.1 s for
+    the first 625-point chunk of a 20 s map, 13 ms for each later one). Kept, the next chunk reuses the
+    pages; the worker's resident memory stays at its largest chunk's."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name) if name else None
+        mallopt = getattr(libc, "mallopt", None)
+    except OSError:
+        return
+    if mallopt is not None:
+        M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # malloc.h
+        mallopt(M_MMAP_THRESHOLD, 1 << 30)
+        mallopt(M_TRIM_THRESHOLD, (1 << 31) - 1)
+
+
 def worker_init(threads: int):
-    """Process-pool initializer: numba's thread pool shared fairly between the workers, :func:`preload`
-    (nothing left to import in a forked worker) and the smooth-friction kernel loaded from numba's cache,
-    before the first chunk arrives."""
+    """Process-pool initializer: freed memory kept for reuse (:func:`keep_freed_memory`), numba's thread
+    pool shared fairly between the workers, :func:`preload` (nothing left to import in a forked worker)
+    and the smooth-friction kernel loaded from numba's cache, before the first chunk arrives."""
+    keep_freed_memory()
     try:
         import numba
 
