@@ -174,6 +174,7 @@ class _Resolver:
                 node[leaf] = None
         self.template = None  # (first point's config, its json dump); False: validate every point in full
         self.texts = None  # the template's sections as the JSON text of its key
+        self.names: dict = {}  # section name → its JSON text
         self.n = math.prod(len(d[0]) for d in sweep.dims) if sweep.dims else 1
 
     def _full(self, i: int, data: dict):
@@ -217,8 +218,10 @@ class _Resolver:
                 d[k] = v.model_dump(mode="json") if hasattr(v, "model_dump") else _json_value(v, t_dump[k])
         kd = _key_dict({**t_dump, **d})
         texts = {k: self.texts[k] if k not in d and k in self.texts else _json(v) for k, v in kd.items()}
-        # = json.dumps(kd, sort_keys=True, separators=(",", ":")), item by item
-        text = "{" + ",".join(f"{json.dumps(k)}:{texts[k]}" for k in sorted(texts)) + "}"
+        # = json.dumps(kd, sort_keys=True, separators=(",", ":")), item by item (section names dumped once)
+        names = self.names
+        text = "{" + ",".join(f"{names[k] if k in names else names.setdefault(k, json.dumps(k))}:{texts[k]}"
+                              for k in sorted(texts)) + "}"
         return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
