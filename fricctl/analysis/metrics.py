@@ -25,13 +25,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from fricctl.analysis.compiled import SETTLE_BAND, row_metrics
 from fricctl.analysis.spectrum import hann_spectrum, parabolic_peak, strongest_bin
 
 LC_AMPLITUDE_FLOOR = 1e-6
-
-
-#: band of the settling time ``settle_time_1cm`` (m)
-SETTLE_BAND = 0.01
 
 
 def trapz(y, t):
@@ -66,7 +63,8 @@ def compute_metrics(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, b
     X = np.asarray(X, dtype=float)
     u = np.asarray(u, dtype=float)
     ok = np.all(np.isfinite(X[:, :2]), axis=1)
-    t, X, u = t[ok], X[ok], u[ok]
+    if not ok.all():
+        t, X, u = t[ok], X[ok], u[ok]
     if t.size < 2:
         return {"stabilized": False, "converged": False, "n_samples": int(t.size)}
     return compute_metrics_batch(t, X[None], u[None], Q=Q, R=R, p_ref=p_ref, tail_fraction=tail_fraction,
@@ -74,126 +72,103 @@ def compute_metrics(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, b
                                  reached_end=np.array([reached_end]), kind=kind)[0]
 
 
-def _trapz_rows(y, t):
-    """Trapezoidal rule Σ Δt (y_k + y_{k+1}) / 2 of each row of y (B, T): numpy's ``trapezoid`` terms over
-    the batch, summed row by row (numpy sums a 1-D array pairwise; a reduction along an axis of a 2-D
-    array may sum in another order, which would change the last digits)."""
-    z = np.diff(t) * (y[:, 1:] + y[:, :-1]) / 2.0
-    return np.array([r.sum() for r in z])
+#: the metrics of a cart-pole row in their order (the columns of :func:`row_metrics`' output)
+NAMES = ("ise_position", "control_energy", "steady_state_error", "lc_amplitude", "lc_frequency_hz",
+         "final_position", "max_abs_position", "peak_force", "settle_time_1cm", "residual",
+         "ise_angle", "lc_amplitude_theta", "lc_frequency_theta_hz", "max_abs_theta", "cost",
+         "stabilized", "converged")
+#: the columns of a block row (no pole: no angle metrics, no cost)
+_BLOCK_COLS = list(range(10)) + [15, 16]
+_FLAGS = ("stabilized", "converged")
 
 
-def quadratic_form(xs, Q):
-    r""":math:`x_d^T Q x_d` per sample, xs component-major (a sequence of 4 arrays of one shape):
-    :math:`\sum_i \sum_j (x_i Q_{ij}) x_j` accumulated in this order, which is the order (and so the
-    rounding) of ``np.einsum("ti,ij,tj->t", xd, Q, xd)`` over samples xd (T, 4).
+def _frequencies(tt, W, amp, wsum) -> np.ndarray:
+    r"""The limit-cycle frequency (Hz) of each row: :func:`dominant_frequency` of the tail, from its
+    windowed, de-meaned samples W (B, n) = :math:`(y - \bar y) w` on the tail grid tt; 0 where
+    ``amp`` ≤ :data:`LC_AMPLITUDE_FLOOR`.
 
-    A zero :math:`Q_{ij}` adds ±0, which changes no sum (the accumulator starts at +0 and an exact
-    cancellation rounds to +0, so it is never −0): its term is skipped when every x is finite (inf · 0
-    would be NaN)."""
-    acc = np.zeros(np.shape(xs[0]))
-    finite = all(np.isfinite(x).all() for x in xs)
-    for i in range(Q.shape[0]):
-        for j in range(Q.shape[1]):
-            if Q[i, j] != 0.0 or not finite:
-                acc += xs[i] * Q[i, j] * xs[j]
-    return acc
-
-
-def _mean_rows(y):
-    """Mean of each row of y (B, T), each a 1-D numpy mean (see :func:`_trapz_rows`)."""
-    return np.array([r.mean() for r in y])
-
-
-def _frequencies(t, Y, amp) -> list:
-    """:func:`dominant_frequency` of each row of Y (B, n) on the grid t, 0 where ``amp`` ≤ the floor."""
-    if t.size < 8:
-        return [0.0] * Y.shape[0]
-    f, mag = hann_spectrum(t, Y, dt=float(np.median(np.diff(t))))
-    if mag.shape[-1] < 3:
-        return [0.0] * Y.shape[0]
-    k = np.argmax(mag[:, 1:], axis=-1) + 1  # strongest non-DC bin of each row
-    df = f[1] - f[0]
-    return [float(parabolic_peak(mag[b], int(k[b]), local_max=False) * df) if amp[b] > LC_AMPLITUDE_FLOOR else 0.0
-            for b in range(Y.shape[0])]
+    :math:`|Y_k| = 2 |\mathrm{rfft}(W)_k| / \sum w` (:func:`fricctl.analysis.spectrum.hann_spectrum`),
+    k the strongest bin above DC, f = (k + δ) Δf with the log-parabola offset
+    δ = ½ (a − c)/(a − 2b + c) of :func:`fricctl.analysis.spectrum.parabolic_peak` (``local_max=False``),
+    here over the rows at once: the same numpy operations on the same numbers (the FFT of a row does not
+    depend on the other rows, and numpy's log of an array is its log of each element), so the same digits.
+    """
+    f = np.zeros(W.shape[0])
+    rows = np.flatnonzero(amp > LC_AMPLITUDE_FLOOR)
+    if tt.size < 8 or rows.size == 0:
+        return f
+    mag = 2.0 * np.abs(np.fft.rfft(W[rows])) / wsum
+    n = mag.shape[-1]
+    if n < 3:
+        return f
+    freqs = np.fft.rfftfreq(tt.size, float(np.median(np.diff(tt))))
+    k = np.argmax(mag[:, 1:], axis=-1) + 1  # the strongest non-DC bin of each row
+    inner = k < n - 1
+    kc = np.where(inner, k, 1)
+    r = np.arange(rows.size)
+    ma, mb, mc = mag[r, kc - 1], mag[r, kc], mag[r, kc + 1]
+    low = np.where(mb < ma, mb, ma)  # min(a, b, c) as Python's min compares
+    low = np.where(mc < low, mc, low)
+    with np.errstate(all="ignore"):  # the rows that fail the test below keep k
+        a, b, c = np.log(ma), np.log(mb), np.log(mc)
+        den = a - 2 * b + c
+        delta = np.where(den != 0, 0.5 * (a - c) / den, 0.0)
+    peak = np.where(inner & ~(low <= 0), k + delta, k.astype(float))
+    f[rows] = peak * (freqs[1] - freqs[0])
+    return f
 
 
 def compute_metrics_batch(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, ball_theta=0.2,
                           ball_p=1.0, converged_tol=0.01, reached_end=None, kind="cartpole") -> list[dict]:
-    """Metrics (see module docstring) of B trajectories on one time grid, computed over the batch.
+    """Metrics (see module docstring) of B trajectories on one time grid.
 
     Parameters
     ----------
     t : ndarray, shape (T,), T ≥ 2
         The grid, shared by the rows (every sample finite: a row that stopped early goes through
         :func:`compute_metrics`).
-    X : ndarray, shape (B, T, n)
-        Columns [p, θ, v, ω, ...].
-    u : ndarray, shape (B, T)
+    X : ndarray, shape (B, T, n), or a sequence of B arrays (T, n)
+        Columns [p, θ, v, ω, ...] (a block: [p, v, ...]).
+    u : ndarray, shape (B, T), or a sequence of B arrays (T,)
     Q : ndarray (≥ 4, ≥ 4), optional; R : float or 1×1, optional
         Cost weights shared by the rows (identity and 1 when not given).
     reached_end : ndarray of bool, shape (B,)
         The run reached t_final (True for every row when not given).
 
-    Every reduction runs along the time axis of one row at a time (the same pairwise sums, FFT and
-    comparisons as a single row), so row b equals :func:`compute_metrics` of that row exactly.
+    Each row is measured by one compiled pass (:func:`row_metrics`, numpy's arithmetic in numpy's
+    order), the limit-cycle frequencies by one FFT over the rows (:func:`_frequencies`); row b equals
+    :func:`compute_metrics` of that row exactly.
     """
-    t = np.asarray(t, dtype=float)
-    X = np.asarray(X, dtype=float)
-    u = np.asarray(u, dtype=float)
-    B = X.shape[0]
+    t = np.ascontiguousarray(t, dtype=float)
+    B, T = len(X), t.size
     reached_end = np.ones(B, bool) if reached_end is None else np.asarray(reached_end, bool)
-    p = np.ascontiguousarray(X[:, :, 0])
-    e = p_ref - p
-    cols: dict = {}
-    cols["ise_position"] = _trapz_rows(e**2, t)
-    cols["control_energy"] = _trapz_rows(np.nan_to_num(u) ** 2, t)
-    horizon = t[-1] - t[0]
-    tail = t >= t[-1] - tail_fraction * horizon
+    cartpole = kind == "cartpole"
+    tail = np.flatnonzero(t >= t[-1] - tail_fraction * (t[-1] - t[0]))
+    nt = tail.size
+    w = np.hanning(nt)
+    Qm = np.eye(4) if Q is None or not cartpole else np.ascontiguousarray(np.asarray(Q, dtype=float)[:4, :4])
+    Rm = 1.0 if R is None else float(np.asarray(R).reshape(-1)[0])
+    out = np.empty((B, len(NAMES)))
+    wp = np.empty((B, nt))
+    wth = np.empty((B, nt)) if cartpole else wp
+    scalars = (float(p_ref), cartpole)
+    limits = (float(ball_theta), float(ball_p), float(converged_tol))
+    for b in range(B):
+        xb = np.ascontiguousarray(X[b], dtype=float)
+        ub = np.ascontiguousarray(u[b], dtype=float)
+        if xb.shape[0] != T or ub.shape != (T,) or xb.shape[1] < (4 if cartpole else 2):
+            raise ValueError(f"row {b}: x {xb.shape} and u {ub.shape} do not fit the grid of {T} samples")
+        row_metrics(t, xb, ub, tail, Qm, Rm, *scalars, bool(reached_end[b]), *limits, w, out[b], wp[b], wth[b])
     tt = t[tail]
-    pt = p[:, tail]
-    cols["steady_state_error"] = _mean_rows(p_ref - pt)
-    lc = 0.5 * (pt.max(axis=-1) - pt.min(axis=-1))
-    cols["lc_amplitude"] = lc
-    cols["lc_frequency_hz"] = _frequencies(tt, pt, lc)
-    cols["final_position"] = p[:, -1]
-    cols["max_abs_position"] = np.max(np.abs(p), axis=-1)
-    cols["peak_force"] = np.max(np.abs(np.nan_to_num(u)), axis=-1) if u.shape[-1] else np.zeros(B)
-    # time after which |p − p_ref| stays within SETTLE_BAND (inf if it is outside at the end)
-    far = np.abs(e) > SETTLE_BAND
-    last = far.shape[-1] - 1 - np.argmax(far[:, ::-1], axis=-1)  # last sample outside the band
-    settle = np.where(last + 1 < t.size, t[np.minimum(last + 1, t.size - 1)], np.inf)
-    cols["settle_time_1cm"] = np.where(far.any(axis=-1), settle, t[0])
-    cols["residual"] = lc + np.abs(cols["steady_state_error"])
-    if kind == "cartpole":
-        th = np.ascontiguousarray(X[:, :, 1])
-        cols["ise_angle"] = _trapz_rows(th**2, t)
-        tht = th[:, tail]
-        lct = 0.5 * (tht.max(axis=-1) - tht.min(axis=-1))
-        cols["lc_amplitude_theta"] = lct
-        cols["lc_frequency_theta_hz"] = _frequencies(tt, tht, lct)
-        cols["max_abs_theta"] = np.max(np.abs(th), axis=-1)
-        xs = [p - p_ref, th, X[:, :, 2], X[:, :, 3]]  # the components of x_d (elementwise: strides change no digit)
-        Qm = np.eye(4) if Q is None else np.asarray(Q)[:4, :4]
-        Rm = 1.0 if R is None else float(np.asarray(R).reshape(-1)[0])
-        cols["cost"] = _trapz_rows(quadratic_form(xs, Qm) + Rm * u**2, t)
-        # growth check: amplitude in the second half of the tail vs the first
-        idx = np.flatnonzero(tail)
-        h = idx.size // 2
-        a1 = np.ptp(th[:, idx[:h]], axis=-1) if h > 1 else np.zeros(B)
-        a2 = np.ptp(th[:, idx[h:]], axis=-1) if idx.size - h > 1 else np.zeros(B)
-        # slow divergence that has not reached the bound yet; irregular stick-slip hunting well
-        # inside the ball is not growth
-        growing = (a2 > 1.5 * a1 + 1e-3) & (a2 > ball_theta)
-        th_tail = np.max(np.abs(tht), axis=-1)
-        p_tail = np.max(np.abs(pt - p_ref), axis=-1)
-        stab = reached_end & (th_tail <= ball_theta) & (p_tail <= ball_p) & ~growing
-        cols["stabilized"] = stab
-        cols["converged"] = stab & (th_tail <= converged_tol) & (p_tail <= converged_tol)
-    else:  # block: no pole to hold; "converged" = at rest at the reference over the tail
-        cols["stabilized"] = reached_end.copy()
-        cols["converged"] = reached_end & (np.max(np.abs(pt - p_ref), axis=-1) <= converged_tol) \
-            & (np.max(np.abs(X[:, tail, 1]), axis=-1) <= converged_tol)
-    names = list(cols)
-    flags = ("stabilized", "converged")
-    conv = [(n, bool if n in flags else float, cols[n]) for n in names]
-    return [{n: typ(v[b]) for n, typ, v in conv} for b in range(B)]
+    wsum = w.sum()
+    out[:, 4] = _frequencies(tt, wp, out[:, 3], wsum)
+    if cartpole:
+        out[:, 12] = _frequencies(tt, wth, out[:, 11], wsum)
+        names, vals = NAMES, out.tolist()
+    else:
+        names, vals = tuple(NAMES[c] for c in _BLOCK_COLS), out[:, _BLOCK_COLS].tolist()
+    mets = [dict(zip(names, v)) for v in vals]
+    for m in mets:
+        for n in _FLAGS:
+            m[n] = m[n] == 1.0
+    return mets

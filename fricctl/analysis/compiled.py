@@ -1,0 +1,266 @@
+"""The compiled part of the metrics (:mod:`fricctl.analysis.metrics`): numpy's float64 sums and one
+pass over a row that computes its trajectory metrics with numpy's arithmetic in numpy's order.
+
+A sum of n float64 numbers depends on the order of its additions. ``ndarray.sum()`` of a contiguous
+1-D float64 array is the reduction from the identity, 0 + S(a₀ … a_{n−1}), of numpy's pairwise sum
+S (``numpy/_core/src/umath/loops_utils.h.src``, ``pairwise_sum``):
+
+* n < 8: ((((−0 + a₀) + a₁) + …) + a_{n−1}) (from −0, so that a sum of −0 alone stays −0);
+* 8 ≤ n ≤ 128: eight accumulators r_j = a_j + a_{j+8} + a_{j+16} + … over the first m = n − (n mod 8)
+  terms, then ((r₀ + r₁) + (r₂ + r₃)) + ((r₄ + r₅) + (r₆ + r₇)), then + a_m + … + a_{n−1} one by one;
+* n > 128: S(a₀ … a_{h−1}) + S(a_h … a_{n−1}) with h = ⌊n/2⌋ − (⌊n/2⌋ mod 8).
+
+The reduction's leading 0 + S turns a −0 sum into +0. ``mean`` is that sum / n. Elementwise float64
+arithmetic is IEEE-identical in numba and numpy (no fastmath, no contraction to FMA), maxima and minima
+are exact selections, so :func:`row_metrics` gives numpy's numbers bit for bit (tests/test_metrics_batch.py
+checks the sums on every length up to 3000 and on signed zeros, NaN and ±inf, and the metrics against
+the numpy implementation on batched trajectories).
+
+Every compiled function of the metrics lives in this one file: numba's cache (``__pycache__`` beside it)
+is checked against this file's size and modification time only, so a compiled caller in another file
+would keep the machine code of an edited callee here.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+#: band of the settling time ``settle_time_1cm`` (m)
+SETTLE_BAND = 0.01
+_MAX = np.finfo(float).max
+
+#: numpy's PW_BLOCKSIZE: blocks up to this length are summed by eight accumulators
+BLOCK = 128
+
+
+@numba.njit(cache=True)
+def block_sum(a, lo, n):
+    """numpy's S of ``a[lo:lo + n]`` for n ≤ :data:`BLOCK` (sequential from −0 below 8 terms, else eight
+    accumulators)."""
+    if n < 8:
+        res = -0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = lo + 8
+    while i < lo + n - n % 8:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < lo + n:
+        res += a[i]
+        i += 1
+    return res
+
+
+@numba.njit(cache=True)
+def pairwise_sum(a, lo, n):
+    """numpy's pairwise sum S of ``a[lo:lo + n]`` (see the module docstring for the order).
+
+    S(left half) + S(right half) evaluated depth first, left before right, with an explicit stack
+    (numba's cache does not reload a self-recursive function)."""
+    if n <= BLOCK:
+        return block_sum(a, lo, n)
+    depth = 64  # each split at least halves n (less 8), so 64 levels hold any array
+    los = np.empty(depth, np.int64)
+    ns = np.empty(depth, np.int64)
+    left = np.empty(depth)
+    right_next = np.zeros(depth, np.bool_)  # frame k: its left sum is known, its right one is pending
+    top = 0
+    los[0] = lo
+    ns[0] = n
+    while True:
+        while ns[top] > BLOCK:  # down the left children to a block
+            h = ns[top] // 2
+            h -= h % 8
+            right_next[top] = False
+            los[top + 1] = los[top]
+            ns[top + 1] = h
+            top += 1
+        val = block_sum(a, los[top], ns[top])
+        while True:  # up, until a frame still needs its right half
+            top -= 1
+            if top < 0:
+                return val
+            if not right_next[top]:
+                left[top] = val
+                right_next[top] = True
+                h = ns[top] // 2
+                h -= h % 8
+                los[top + 1] = los[top] + h
+                ns[top + 1] = ns[top] - h
+                top += 1
+                break
+            val = left[top] + val
+
+
+@numba.njit(cache=True)
+def np_sum(a, n):
+    """``a[:n].sum()`` as numpy computes it for a contiguous float64 array: 0 + S(a₀ … a_{n−1})."""
+    return 0.0 + pairwise_sum(a, 0, n)
+
+
+@numba.njit(cache=True)
+def np_mean(a, n):
+    """``a[:n].mean()`` as numpy computes it: :func:`np_sum` / n."""
+    return np_sum(a, n) / n
+
+
+@numba.njit(cache=True)
+def trapz(t, y, z):
+    r"""Trapezoidal rule :math:`\sum_k \Delta t_k (y_{k+1} + y_k) / 2` as numpy's
+    ``(np.diff(t) * (y[1:] + y[:-1]) / 2.0).sum()``: the same terms (z is scratch), summed pairwise."""
+    for k in range(t.size - 1):
+        z[k] = (t[k + 1] - t[k]) * (y[k + 1] + y[k]) / 2.0
+    return np_sum(z, t.size - 1)
+
+
+@numba.njit(cache=True)
+def nan_max(a, lo, hi):
+    """numpy's ``a[lo:hi].max()``: NaN when an element is NaN (the value of a zero maximum is the first zero's)."""
+    m = a[lo]
+    for i in range(lo + 1, hi):
+        if a[i] > m or a[i] != a[i]:
+            m = a[i]
+    return m
+
+
+@numba.njit(cache=True)
+def nan_min(a, lo, hi):
+    """numpy's ``a[lo:hi].min()`` (see :func:`nan_max`)."""
+    m = a[lo]
+    for i in range(lo + 1, hi):
+        if a[i] < m or a[i] != a[i]:
+            m = a[i]
+    return m
+
+
+@numba.njit(cache=True)
+def nan_to_num(v):
+    """``np.nan_to_num`` of one number: NaN → 0, ±inf → ± the largest float."""
+    if v != v:
+        return 0.0
+    if v == np.inf:
+        return _MAX
+    if v == -np.inf:
+        return -_MAX
+    return v
+
+
+@numba.njit(cache=True, error_model="numpy")
+def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_p, converged_tol, w,
+                 out, wp, wth):
+    r"""The metrics of one row (module docstring) into ``out`` (columns :data:`NAMES`; the two
+    frequencies are left to :func:`_frequencies`, the flags are 0/1), and the de-meaned, windowed tails
+    :math:`(p_j - \bar p) w_j` into ``wp`` and :math:`(\theta_j - \bar\theta) w_j` into ``wth``.
+
+    Each number is computed with numpy's operations in numpy's order (the sums by
+    :func:`fricctl.analysis.sums.np_sum`), so it equals the numpy expression it replaces bit for bit:
+    the elementwise terms are IEEE operations, the maxima and minima exact selections. ``tail``: the
+    indices of the tail samples (ascending); ``t`` (T,), ``x`` (T, n ≥ 4, or ≥ 2 for a block), ``u`` (T,).
+    """
+    T = t.size
+    nt = tail.size
+    y = np.empty(T)
+    z = np.empty(T)
+    for k in range(T):  # ise_position = ∫ e² dt, e = p_ref − p
+        e = p_ref - x[k, 0]
+        y[k] = e * e
+    out[0] = trapz(t, y, z)
+    for k in range(T):  # control_energy = ∫ u² dt (NaN → 0, ±inf → ±max)
+        v = nan_to_num(u[k])
+        y[k] = v * v
+    out[1] = trapz(t, y, z)
+    pt = np.empty(nt)
+    for j in range(nt):
+        pt[j] = x[tail[j], 0]
+    for j in range(nt):  # steady_state_error = mean of p_ref − p over the tail
+        y[j] = p_ref - pt[j]
+    sse = np_mean(y, nt)
+    out[2] = sse
+    lc = 0.5 * (nan_max(pt, 0, nt) - nan_min(pt, 0, nt))
+    out[3] = lc
+    mean = np_mean(pt, nt)
+    for j in range(nt):  # the Hann spectrum's input (fricctl.analysis.spectrum.hann_spectrum)
+        wp[j] = (pt[j] - mean) * w[j]
+    out[4] = 0.0
+    out[5] = x[T - 1, 0]
+    for k in range(T):
+        y[k] = abs(x[k, 0])
+    out[6] = nan_max(y, 0, T)
+    for k in range(T):
+        y[k] = abs(nan_to_num(u[k]))
+    out[7] = nan_max(y, 0, T)
+    last = -1  # the last sample outside the settling band
+    for k in range(T):
+        if abs(p_ref - x[k, 0]) > SETTLE_BAND:
+            last = k
+    out[8] = t[0] if last < 0 else (t[last + 1] if last + 1 < T else np.inf)
+    out[9] = lc + abs(sse)
+    for j in range(nt):
+        y[j] = abs(pt[j] - p_ref)
+    p_tail = nan_max(y, 0, nt)
+    if not cartpole:  # block: stabilised = reached the end; converged = at rest at the reference
+        for j in range(nt):
+            y[j] = abs(x[tail[j], 1])
+        out[15] = 1.0 if reached else 0.0
+        out[16] = 1.0 if reached and p_tail <= converged_tol and nan_max(y, 0, nt) <= converged_tol else 0.0
+        return
+    for k in range(T):  # ise_angle = ∫ θ² dt
+        y[k] = x[k, 1] * x[k, 1]
+    out[10] = trapz(t, y, z)
+    tht = np.empty(nt)
+    for j in range(nt):
+        tht[j] = x[tail[j], 1]
+    lct = 0.5 * (nan_max(tht, 0, nt) - nan_min(tht, 0, nt))
+    out[11] = lct
+    mean = np_mean(tht, nt)
+    for j in range(nt):
+        wth[j] = (tht[j] - mean) * w[j]
+    out[12] = 0.0
+    for k in range(T):
+        y[k] = abs(x[k, 1])
+    out[13] = nan_max(y, 0, T)
+    xd = np.empty(4)
+    for k in range(T):  # cost = ∫ x_dᵀ Q x_d + R u² dt, x_d = [p − p_ref, θ, v, ω]
+        xd[0] = x[k, 0] - p_ref
+        xd[1] = x[k, 1]
+        xd[2] = x[k, 2]
+        xd[3] = x[k, 3]
+        finite = np.isfinite(xd[0]) and np.isfinite(xd[1]) and np.isfinite(xd[2]) and np.isfinite(xd[3])
+        acc = 0.0
+        for i in range(4):
+            for j in range(4):
+                # Σᵢ Σⱼ (x_i Q_ij) x_j in einsum's order; a zero Q_ij adds ±0 to a sum that is never −0,
+                # which changes nothing, unless x is not finite (inf · 0 = NaN)
+                if Q[i, j] != 0.0 or not finite:
+                    acc += xd[i] * Q[i, j] * xd[j]
+        y[k] = acc + R * (u[k] * u[k])
+    out[14] = trapz(t, y, z)
+    # growth: the peak-to-peak of θ in the second half of the tail against the first
+    h = nt // 2
+    a1 = nan_max(tht, 0, h) - nan_min(tht, 0, h) if h > 1 else 0.0
+    a2 = nan_max(tht, h, nt) - nan_min(tht, h, nt) if nt - h > 1 else 0.0
+    # slow divergence that has not reached the bound yet; irregular stick-slip hunting well inside the
+    # ball is not growth
+    growing = a2 > 1.5 * a1 + 1e-3 and a2 > ball_theta
+    for j in range(nt):
+        y[j] = abs(tht[j])
+    th_tail = nan_max(y, 0, nt)
+    stab = reached and th_tail <= ball_theta and p_tail <= ball_p and not growing
+    out[15] = 1.0 if stab else 0.0
+    out[16] = 1.0 if stab and th_tail <= converged_tol and p_tail <= converged_tol else 0.0
+
+
+__all__ = ["block_sum", "pairwise_sum", "np_sum", "np_mean", "trapz", "nan_max", "nan_min", "nan_to_num",
+           "row_metrics", "BLOCK", "SETTLE_BAND"]
