@@ -157,96 +157,135 @@ def nan_to_num(v):
     return v
 
 
+@numba.njit(cache=True, inline="always")
+def _cost_density(x0, x1, x2, x3, Q, diagonal):
+    r""":math:`x_d^T Q x_d = \sum_i \sum_j (x_i Q_{ij}) x_j`, accumulated from +0 in this order (einsum's).
+
+    A zero weight adds ±0 to a sum that is never −0 (it starts at +0 and an exact cancellation rounds
+    to +0): that changes nothing when x_d is finite, so a diagonal Q (``diagonal``) adds its four
+    diagonal terms only; with a non-finite x_d every term counts (inf · 0 = NaN)."""
+    acc = 0.0
+    if diagonal and np.isfinite(x0) and np.isfinite(x1) and np.isfinite(x2) and np.isfinite(x3):
+        acc += x0 * Q[0, 0] * x0
+        acc += x1 * Q[1, 1] * x1
+        acc += x2 * Q[2, 2] * x2
+        acc += x3 * Q[3, 3] * x3
+        return acc
+    for i in range(4):
+        xi = x0 if i == 0 else (x1 if i == 1 else (x2 if i == 2 else x3))
+        acc += xi * Q[i, 0] * x0
+        acc += xi * Q[i, 1] * x1
+        acc += xi * Q[i, 2] * x2
+        acc += xi * Q[i, 3] * x3
+    return acc
+
+
+@numba.njit(cache=True)
+def _tail(x, col, tail, w, win):
+    """The tail samples of column ``col``: their peak-to-peak half (max − min)/2, and their de-meaned,
+    windowed values (y_j − ȳ) w_j into ``win`` (the input of the Hann spectrum). Returns (the tail, half
+    peak-to-peak)."""
+    nt = tail.size
+    y = np.empty(nt)
+    for j in range(nt):
+        y[j] = x[tail[j], col]
+    mean = np_mean(y, nt)
+    for j in range(nt):
+        win[j] = (y[j] - mean) * w[j]
+    return y, 0.5 * (nan_max(y, 0, nt) - nan_min(y, 0, nt))
+
+
 @numba.njit(cache=True, error_model="numpy")
 def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_p, converged_tol, w,
-                 out, wp, wth):
-    r"""The metrics of one row (module docstring) into ``out`` (columns :data:`NAMES`; the two
-    frequencies are left to :func:`_frequencies`, the flags are 0/1), and the de-meaned, windowed tails
-    :math:`(p_j - \bar p) w_j` into ``wp`` and :math:`(\theta_j - \bar\theta) w_j` into ``wth``.
+                out, wp, wth):
+    r"""The metrics of one row (module docstring of :mod:`fricctl.analysis.metrics`) into ``out``
+    (columns ``NAMES`` there; the two frequencies are left 0 for its ``_frequencies``, the flags are
+    0/1), and the de-meaned, windowed tails :math:`(p_j - \bar p) w_j` into ``wp`` and
+    :math:`(\theta_j - \bar\theta) w_j` into ``wth``.
 
-    Each number is computed with numpy's operations in numpy's order (the sums by
-    :func:`fricctl.analysis.sums.np_sum`), so it equals the numpy expression it replaces bit for bit:
-    the elementwise terms are IEEE operations, the maxima and minima exact selections. ``tail``: the
-    indices of the tail samples (ascending); ``t`` (T,), ``x`` (T, n ≥ 4, or ≥ 2 for a block), ``u`` (T,).
+    Each number is numpy's expression it replaces, bit for bit: the same elementwise IEEE operations,
+    the sums by :func:`np_sum`, the maxima and minima exact selections. The integrands are formed in one
+    pass over the samples (trapezoid terms Δt_k (y_{k+1} + y_k)/2 as ``np.diff(t) * (y[1:] + y[:-1]) / 2.0``).
+    ``tail``: the indices of the tail samples (ascending); ``t`` (T,), ``x`` (T, n ≥ 4, a block n ≥ 2),
+    ``u`` (T,); ``Q`` (4, 4) and R the cost weights.
     """
     T = t.size
     nt = tail.size
-    y = np.empty(T)
-    z = np.empty(T)
-    for k in range(T):  # ise_position = ∫ e² dt, e = p_ref − p
-        e = p_ref - x[k, 0]
-        y[k] = e * e
-    out[0] = trapz(t, y, z)
-    for k in range(T):  # control_energy = ∫ u² dt (NaN → 0, ±inf → ±max)
-        v = nan_to_num(u[k])
-        y[k] = v * v
-    out[1] = trapz(t, y, z)
-    pt = np.empty(nt)
-    for j in range(nt):
-        pt[j] = x[tail[j], 0]
+    z_e = np.empty(T)  # trapezoid terms of e², u², θ² and the cost density
+    z_u = np.empty(T)
+    z_th = np.empty(T)
+    z_c = np.empty(T)
+    diagonal = True
+    for i in range(4):
+        for j in range(4):
+            if i != j and Q[i, j] != 0.0:
+                diagonal = False
+    e_prev = u_prev = th_prev = c_prev = 0.0
+    max_p = max_u = max_th = 0.0
+    last = -1  # the last sample outside the settling band
+    for k in range(T):
+        e = p_ref - x[k, 0]  # e = p_ref − p
+        e2 = e * e
+        uk = nan_to_num(u[k])  # NaN → 0, ±inf → ±max
+        u2 = uk * uk
+        ap, au = abs(x[k, 0]), abs(uk)
+        if abs(e) > SETTLE_BAND:
+            last = k
+        if k == 0:
+            max_p, max_u = ap, au
+        else:
+            if ap > max_p or ap != ap:  # numpy's max: NaN wins
+                max_p = ap
+            if au > max_u or au != au:
+                max_u = au
+            dt = t[k] - t[k - 1]
+            z_e[k - 1] = dt * (e2 + e_prev) / 2.0
+            z_u[k - 1] = dt * (u2 + u_prev) / 2.0
+        e_prev, u_prev = e2, u2
+        if cartpole:
+            th = x[k, 1]
+            th2 = th * th
+            ath = abs(th)
+            c = _cost_density(x[k, 0] - p_ref, th, x[k, 2], x[k, 3], Q, diagonal) + R * (u[k] * u[k])  # + R u², u as given
+            if k == 0:
+                max_th = ath
+            else:
+                if ath > max_th or ath != ath:
+                    max_th = ath
+                dt = t[k] - t[k - 1]
+                z_th[k - 1] = dt * (th2 + th_prev) / 2.0
+                z_c[k - 1] = dt * (c + c_prev) / 2.0
+            th_prev, c_prev = th2, c
+    out[0] = np_sum(z_e, T - 1)  # ise_position = ∫ e² dt
+    out[1] = np_sum(z_u, T - 1)  # control_energy = ∫ u² dt
+    pt, lc = _tail(x, 0, tail, w, wp)
+    y = np.empty(nt)
     for j in range(nt):  # steady_state_error = mean of p_ref − p over the tail
         y[j] = p_ref - pt[j]
     sse = np_mean(y, nt)
     out[2] = sse
-    lc = 0.5 * (nan_max(pt, 0, nt) - nan_min(pt, 0, nt))
     out[3] = lc
-    mean = np_mean(pt, nt)
-    for j in range(nt):  # the Hann spectrum's input (fricctl.analysis.spectrum.hann_spectrum)
-        wp[j] = (pt[j] - mean) * w[j]
     out[4] = 0.0
     out[5] = x[T - 1, 0]
-    for k in range(T):
-        y[k] = abs(x[k, 0])
-    out[6] = nan_max(y, 0, T)
-    for k in range(T):
-        y[k] = abs(nan_to_num(u[k]))
-    out[7] = nan_max(y, 0, T)
-    last = -1  # the last sample outside the settling band
-    for k in range(T):
-        if abs(p_ref - x[k, 0]) > SETTLE_BAND:
-            last = k
+    out[6] = max_p
+    out[7] = max_u
     out[8] = t[0] if last < 0 else (t[last + 1] if last + 1 < T else np.inf)
     out[9] = lc + abs(sse)
     for j in range(nt):
         y[j] = abs(pt[j] - p_ref)
     p_tail = nan_max(y, 0, nt)
-    if not cartpole:  # block: stabilised = reached the end; converged = at rest at the reference
+    if not cartpole:  # a block: stabilised = reached the end; converged = at rest at the reference
         for j in range(nt):
             y[j] = abs(x[tail[j], 1])
         out[15] = 1.0 if reached else 0.0
         out[16] = 1.0 if reached and p_tail <= converged_tol and nan_max(y, 0, nt) <= converged_tol else 0.0
         return
-    for k in range(T):  # ise_angle = ∫ θ² dt
-        y[k] = x[k, 1] * x[k, 1]
-    out[10] = trapz(t, y, z)
-    tht = np.empty(nt)
-    for j in range(nt):
-        tht[j] = x[tail[j], 1]
-    lct = 0.5 * (nan_max(tht, 0, nt) - nan_min(tht, 0, nt))
+    out[10] = np_sum(z_th, T - 1)  # ise_angle = ∫ θ² dt
+    tht, lct = _tail(x, 1, tail, w, wth)
     out[11] = lct
-    mean = np_mean(tht, nt)
-    for j in range(nt):
-        wth[j] = (tht[j] - mean) * w[j]
     out[12] = 0.0
-    for k in range(T):
-        y[k] = abs(x[k, 1])
-    out[13] = nan_max(y, 0, T)
-    xd = np.empty(4)
-    for k in range(T):  # cost = ∫ x_dᵀ Q x_d + R u² dt, x_d = [p − p_ref, θ, v, ω]
-        xd[0] = x[k, 0] - p_ref
-        xd[1] = x[k, 1]
-        xd[2] = x[k, 2]
-        xd[3] = x[k, 3]
-        finite = np.isfinite(xd[0]) and np.isfinite(xd[1]) and np.isfinite(xd[2]) and np.isfinite(xd[3])
-        acc = 0.0
-        for i in range(4):
-            for j in range(4):
-                # Σᵢ Σⱼ (x_i Q_ij) x_j in einsum's order; a zero Q_ij adds ±0 to a sum that is never −0,
-                # which changes nothing, unless x is not finite (inf · 0 = NaN)
-                if Q[i, j] != 0.0 or not finite:
-                    acc += xd[i] * Q[i, j] * xd[j]
-        y[k] = acc + R * (u[k] * u[k])
-    out[14] = trapz(t, y, z)
+    out[13] = max_th
+    out[14] = np_sum(z_c, T - 1)  # cost = ∫ x_dᵀ Q x_d + R u² dt
     # growth: the peak-to-peak of θ in the second half of the tail against the first
     h = nt // 2
     a1 = nan_max(tht, 0, h) - nan_min(tht, 0, h) if h > 1 else 0.0

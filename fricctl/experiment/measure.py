@@ -29,44 +29,58 @@ def metrics_for(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInfo
     return _run_metrics(cfg, sim, u, info, met)
 
 
-#: Rows stacked at a time by :func:`metrics_for_rows`.
-BLOCK = 64
+#: Rows measured by one call of :func:`fricctl.analysis.metrics.compute_metrics_batch` (their
+#: limit-cycle spectra are one FFT call)
+BLOCK = 256
 
 
 def metrics_for_rows(cfgs: list, sims: list, us: list, infos: list) -> list[dict]:
     """:func:`metrics_for` of many runs (a batch), the trajectory metrics computed over the batch.
 
-    Runs that reached t_final on one common grid (every sample finite) and share their metric
-    settings and controller design are stacked and measured by
-    :func:`fricctl.analysis.metrics.compute_metrics_batch` (equal, number for number, to
-    :func:`metrics_for` of each: the reductions run row by row); the others one by one."""
+    Runs that reached t_final on one common grid (every sample finite) and share the arguments of
+    :func:`fricctl.analysis.metrics.compute_metrics_batch` (metric settings, cost weights, plant kind)
+    are measured by it together, their trajectories as they are (no copies); the others one by one.
+    Either way each row's numbers are those of :func:`metrics_for` of it, bit for bit."""
     out: list = [None] * len(cfgs)
     groups: dict = {}
+    controllers: dict = {}  # id of a controller section → its JSON (read only when the design has no Q)
     for b, (cfg, sim, info) in enumerate(zip(cfgs, sims, infos)):
-        if (sim.success and sim.t.size >= 2 and not getattr(sim, "sampled", None)
-                and np.all(np.isfinite(sim.x[:, :2]))):
-            key = (id(info), sim.t.size, float(sim.t[-1]), cfg.plant.kind, cfg.controller.kind,
-                   cfg.metrics.model_dump_json(), cfg.controller.model_dump_json() if info.arrays.get("Q") is None else "")
+        t = sim.t
+        if sim.success and t.size >= 2 and not sim.sampled and np.isfinite(sim.x[:, :2]).all():
+            m = cfg.metrics
+            qkey = None
+            if info.arrays.get("Q") is None:  # the cost's Q comes from the controller section (_weights)
+                c = cfg.controller
+                qkey = controllers.get(id(c)) or controllers.setdefault(id(c), c.model_dump_json())
+            key = (id(info), t.size, float(t[-1]), cfg.plant.kind, m.p_ref, m.tail_fraction, m.ball_theta,
+                   m.ball_p, m.converged_tol, qkey)
             groups.setdefault(key, []).append(b)
         else:
-            out[b] = metrics_for(cfg, sim, us[b], infos[b])
-    # stacked BLOCK rows at a time: the copies of their trajectories stay small
+            out[b] = metrics_for(cfg, sim, us[b], info)
     for idx in (g[s:s + BLOCK] for g in groups.values() for s in range(0, len(g), BLOCK)):
         b0 = idx[0]
         cfg, info, t = cfgs[b0], infos[b0], sims[b0].t
-        if any(not np.array_equal(sims[b].t, t) for b in idx):  # not one grid after all: one by one
-            for b in idx:
+        same = []
+        for b in idx:
+            if sims[b].t is t or np.array_equal(sims[b].t, t):
+                same.append(b)
+            else:  # not on this grid after all: on its own
                 out[b] = metrics_for(cfgs[b], sims[b], us[b], infos[b])
-            continue
         m = cfg.metrics
         Q, R = _weights(cfg, info)
         mets = compute_metrics_batch(
-            t, np.stack([sims[b].x for b in idx]), np.stack([np.asarray(us[b], float) for b in idx]), Q=Q, R=R,
-            p_ref=m.p_ref, tail_fraction=m.tail_fraction, ball_theta=m.ball_theta, ball_p=m.ball_p,
+            t, [sims[b].x for b in same], [us[b] for b in same], Q=Q, R=R, p_ref=m.p_ref,
+            tail_fraction=m.tail_fraction, ball_theta=m.ball_theta, ball_p=m.ball_p,
             converged_tol=m.converged_tol, kind=cfg.plant.kind)
-        for b, met in zip(idx, mets):
+        for b, met in zip(same, mets):
             out[b] = _run_metrics(cfgs[b], sims[b], us[b], infos[b], met)
     return out
+
+
+def _fraction(mask: np.ndarray) -> float:
+    """``float(np.mean(mask))`` of a boolean array: its count / size (numpy's float sum of 0s and 1s is
+    that integer exactly, and both divisions are correctly rounded)."""
+    return int(np.count_nonzero(mask)) / mask.size
 
 
 def _run_metrics(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInfo, met: dict) -> dict:
@@ -74,14 +88,17 @@ def _run_metrics(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInf
     design's predicted cost."""
     m = cfg.metrics
     met["status"] = str(sim.status)  # the stored value (result files hold plain strings)
-    if getattr(sim, "sampled", None):
+    if sim.sampled:
         met.update(sampled_metrics(sim, u))
-    met["stuck_fraction"] = float(np.mean(sim.stuck)) if sim.stuck.size else 0.0
     if cfg.plant.friction.model == "lugre" and sim.x.size:
         # LuGre has no stick phase in the solver (the bristles carry the load): count the time the
         # contact velocity is below 1e-4 m/s as stuck
         vi = 2 if cfg.plant.kind == "cartpole" else 1
-        met["stuck_fraction"] = float(np.mean(np.abs(sim.x[:, vi]) < 1e-4))
+        met["stuck_fraction"] = _fraction(np.abs(sim.x[:, vi]) < 1e-4)
+    elif sim.stuck.size:
+        met["stuck_fraction"] = _fraction(sim.stuck) if sim.stuck.dtype == bool else float(np.mean(sim.stuck))
+    else:
+        met["stuck_fraction"] = 0.0
     if info.policy is not None and hasattr(info.policy, "value") and sim.x.size:
         x0 = sim.x[0, : info.design_model.n].copy()
         x0[0] -= m.p_ref
