@@ -117,6 +117,20 @@ def np_mean(a, n):
 
 
 @numba.njit(cache=True)
+def median(a):
+    """``np.median`` of a 1-D float64 array: the middle order statistic, or :func:`np_mean` of the two
+    middle ones (numpy's ``mean(part[n//2 − 1 : n//2 + 1])`` after its partition); NaN if an element is NaN."""
+    n = a.size
+    if n == 0:
+        return np.nan
+    s = np.sort(a)  # NaN last
+    if s[n - 1] != s[n - 1]:
+        return np.nan
+    h = n // 2
+    return np_mean(s[h:h + 1], 1) if n % 2 else np_mean(s[h - 1:h + 1], 2)
+
+
+@numba.njit(cache=True)
 def trapz(t, y, z):
     r"""Trapezoidal rule :math:`\sum_k \Delta t_k (y_{k+1} + y_k) / 2` as numpy's
     ``(np.diff(t) * (y[1:] + y[:-1]) / 2.0).sum()``: the same terms (z is scratch), summed pairwise."""
@@ -200,7 +214,7 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
                 out, wp, wth):
     r"""The metrics of one row (module docstring of :mod:`fricctl.analysis.metrics`) into ``out``
     (columns ``NAMES`` there; the two frequencies are left 0 for its ``_frequencies``, the flags are
-    0/1), and the de-meaned, windowed tails :math:`(p_j - \bar p) w_j` into ``wp`` and
+    0/1; an 18th column 1 when p and θ are finite throughout, else 0), and the de-meaned, windowed tails :math:`(p_j - \bar p) w_j` into ``wp`` and
     :math:`(\theta_j - \bar\theta) w_j` into ``wth``.
 
     Each number is numpy's expression it replaces, bit for bit: the same elementwise IEEE operations,
@@ -223,7 +237,9 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
     e_prev = u_prev = th_prev = c_prev = 0.0
     max_p = max_u = max_th = 0.0
     last = -1  # the last sample outside the settling band
+    finite = True
     for k in range(T):
+        finite = finite and np.isfinite(x[k, 0]) and np.isfinite(x[k, 1])
         e = p_ref - x[k, 0]  # e = p_ref − p
         e2 = e * e
         uk = nan_to_num(u[k])  # NaN → 0, ±inf → ±max
@@ -256,6 +272,7 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
                 z_th[k - 1] = dt * (th2 + th_prev) / 2.0
                 z_c[k - 1] = dt * (c + c_prev) / 2.0
             th_prev, c_prev = th2, c
+    out[17] = 1.0 if finite else 0.0
     out[0] = np_sum(z_e, T - 1)  # ise_position = ∫ e² dt
     out[1] = np_sum(z_u, T - 1)  # control_energy = ∫ u² dt
     pt, lc = _tail(x, 0, tail, w, wp)
@@ -302,4 +319,4 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
 
 
 __all__ = ["block_sum", "pairwise_sum", "np_sum", "np_mean", "trapz", "nan_max", "nan_min", "nan_to_num",
-           "row_metrics", "BLOCK", "SETTLE_BAND"]
+           "median", "row_metrics", "BLOCK", "SETTLE_BAND"]

@@ -23,9 +23,11 @@ All integrals use the trapezoidal rule on the stored time grid. "Tail" is the la
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-from fricctl.analysis.compiled import SETTLE_BAND, row_metrics
+from fricctl.analysis.compiled import SETTLE_BAND, median, row_metrics
 from fricctl.analysis.spectrum import hann_spectrum, parabolic_peak, strongest_bin
 
 LC_AMPLITUDE_FLOOR = 1e-6
@@ -58,21 +60,21 @@ def compute_metrics(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, b
     """Metrics of one trajectory (see module docstring). X has columns [p, θ, v, ω, ...].
 
     Samples with a non-finite p or θ are dropped first; the rest is :func:`compute_metrics_batch`
-    of one row."""
-    t = np.asarray(t, dtype=float)
-    X = np.asarray(X, dtype=float)
-    u = np.asarray(u, dtype=float)
+    of one row (fewer than 2 samples left: not stabilized, with their number ``n_samples``)."""
+    return compute_metrics_rows([t], [X], [u], Q=Q, R=R, p_ref=p_ref, tail_fraction=tail_fraction,
+                                ball_theta=ball_theta, ball_p=ball_p, converged_tol=converged_tol,
+                                reached_end=[reached_end], kind=kind)[0]
+
+
+def _finite_part(t, X, u):
+    """The samples (t, X, u) of one row with a finite p and θ."""
+    t, X, u = np.asarray(t, dtype=float), np.asarray(X, dtype=float), np.asarray(u, dtype=float)
     ok = np.all(np.isfinite(X[:, :2]), axis=1)
-    if not ok.all():
-        t, X, u = t[ok], X[ok], u[ok]
-    if t.size < 2:
-        return {"stabilized": False, "converged": False, "n_samples": int(t.size)}
-    return compute_metrics_batch(t, X[None], u[None], Q=Q, R=R, p_ref=p_ref, tail_fraction=tail_fraction,
-                                 ball_theta=ball_theta, ball_p=ball_p, converged_tol=converged_tol,
-                                 reached_end=np.array([reached_end]), kind=kind)[0]
+    return (t[ok], X[ok], u[ok]) if not ok.all() else (t, X, u)
 
 
-#: the metrics of a cart-pole row in their order (the columns of :func:`row_metrics`' output)
+#: the metrics of a cart-pole row in their order (the columns of :func:`row_metrics`' output, which
+#: adds a last one: 1 when p and θ are finite throughout)
 NAMES = ("ise_position", "control_energy", "steady_state_error", "lc_amplitude", "lc_frequency_hz",
          "final_position", "max_abs_position", "peak_force", "settle_time_1cm", "residual",
          "ise_angle", "lc_amplitude_theta", "lc_frequency_theta_hz", "max_abs_theta", "cost",
@@ -82,10 +84,18 @@ _BLOCK_COLS = list(range(10)) + [15, 16]
 _FLAGS = ("stabilized", "converged")
 
 
-def _frequencies(tt, W, amp, wsum) -> np.ndarray:
-    r"""The limit-cycle frequency (Hz) of each row: :func:`dominant_frequency` of the tail, from its
-    windowed, de-meaned samples W (B, n) = :math:`(y - \bar y) w` on the tail grid tt; 0 where
-    ``amp`` ≤ :data:`LC_AMPLITUDE_FLOOR`.
+@functools.lru_cache(maxsize=64)
+def _hann(n: int) -> tuple[np.ndarray, float]:
+    """``np.hanning(n)`` and its sum (read-only: shared by the calls)."""
+    w = np.hanning(n)
+    w.flags.writeable = False
+    return w, w.sum()
+
+
+def _frequencies(W, amp, df, wsum) -> np.ndarray:
+    r"""The limit-cycle frequency (Hz) of each row: :func:`dominant_frequency` of its tail, from its
+    windowed, de-meaned samples W (B, n) = :math:`(y - \bar y) w` and its bin spacing Δf (B,); 0 where
+    ``amp`` ≤ :data:`LC_AMPLITUDE_FLOOR` or n < 8.
 
     :math:`|Y_k| = 2 |\mathrm{rfft}(W)_k| / \sum w` (:func:`fricctl.analysis.spectrum.hann_spectrum`),
     k the strongest bin above DC, f = (k + δ) Δf with the log-parabola offset
@@ -95,13 +105,10 @@ def _frequencies(tt, W, amp, wsum) -> np.ndarray:
     """
     f = np.zeros(W.shape[0])
     rows = np.flatnonzero(amp > LC_AMPLITUDE_FLOOR)
-    if tt.size < 8 or rows.size == 0:
+    if W.shape[1] < 8 or rows.size == 0:
         return f
     mag = 2.0 * np.abs(np.fft.rfft(W[rows])) / wsum
     n = mag.shape[-1]
-    if n < 3:
-        return f
-    freqs = np.fft.rfftfreq(tt.size, float(np.median(np.diff(tt))))
     k = np.argmax(mag[:, 1:], axis=-1) + 1  # the strongest non-DC bin of each row
     inner = k < n - 1
     kc = np.where(inner, k, 1)
@@ -114,8 +121,97 @@ def _frequencies(tt, W, amp, wsum) -> np.ndarray:
         den = a - 2 * b + c
         delta = np.where(den != 0, 0.5 * (a - c) / den, 0.0)
     peak = np.where(inner & ~(low <= 0), k + delta, k.astype(float))
-    f[rows] = peak * (freqs[1] - freqs[0])
+    f[rows] = peak * df[rows]
     return f
+
+
+class _Grid:
+    """A time grid's tail (indices of t ≥ t_end − tail_fraction · horizon), window and bin spacing
+    Δf = ``rfftfreq(n, median Δt)[1]`` − ``[0]`` of the tail's spectrum."""
+
+    __slots__ = ("t", "tail", "w", "wsum", "df")
+
+    def __init__(self, t, tail_fraction):
+        self.t = t = np.ascontiguousarray(t, dtype=float)
+        self.tail = np.flatnonzero(t >= t[-1] - tail_fraction * (t[-1] - t[0]))
+        nt = self.tail.size
+        self.w, self.wsum = _hann(nt)
+        self.df = 0.0
+        if nt >= 8:
+            # the median spacing: a run that ended between two grid points appends its last state off the grid
+            f = np.fft.rfftfreq(nt, median(np.diff(t[self.tail])))
+            self.df = f[1] - f[0]
+
+
+def compute_metrics_rows(ts, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, ball_theta=0.2,
+                         ball_p=1.0, converged_tol=0.01, reached_end=None, kind="cartpole") -> list[dict]:
+    """:func:`compute_metrics` of B rows, row b on its own grid ``ts[b]`` (rows that share a grid pass
+    the same array: its tail and spectrum set-up are computed once).
+
+    Each row is measured by one compiled pass (:func:`fricctl.analysis.compiled.row_metrics`, numpy's
+    arithmetic in numpy's order); the limit-cycle frequencies of the rows whose tails have one length
+    by one FFT over them (:func:`_frequencies`). A row with a non-finite p or θ sample is measured
+    without those samples, as :func:`compute_metrics` does. Parameters as :func:`compute_metrics_batch`.
+    """
+    B = len(X)
+    reached_end = np.ones(B, bool) if reached_end is None else np.asarray(reached_end, bool)
+    cartpole = kind == "cartpole"
+    Qm = np.eye(4) if Q is None or not cartpole else np.ascontiguousarray(np.asarray(Q, dtype=float)[:4, :4])
+    Rm = 1.0 if R is None else float(np.asarray(R).reshape(-1)[0])
+    grids: dict = {}
+    rows = []
+    by_length: dict = {}
+    for b in range(B):
+        t = ts[b]
+        g = grids.get(id(t))
+        if g is None:
+            if np.size(t) < 2:
+                rows.append(None)
+                continue
+            g = grids[id(t)] = (_Grid(t, tail_fraction), t)  # t kept: its id stays unique
+        g = g[0]
+        rows.append(g)
+        by_length.setdefault(g.tail.size, []).append(b)
+    out = np.empty((B, len(NAMES) + 1))
+    wins = {}
+    scalars = (Rm, float(p_ref), cartpole)
+    limits = (float(ball_theta), float(ball_p), float(converged_tol))
+    for nt, idx in by_length.items():
+        wp = np.empty((len(idx), nt))
+        wth = np.empty((len(idx), nt)) if cartpole else wp
+        wins[nt] = (idx, wp, wth)
+        for i, b in enumerate(idx):
+            g = rows[b]
+            xb = np.ascontiguousarray(X[b], dtype=float)
+            ub = np.ascontiguousarray(u[b], dtype=float)
+            T = g.t.size
+            if xb.shape[0] != T or ub.shape != (T,) or xb.shape[1] < (4 if cartpole else 2):
+                raise ValueError(f"row {b}: x {xb.shape} and u {ub.shape} do not fit its grid of {T} samples")
+            row_metrics(g.t, xb, ub, g.tail, Qm, *scalars, bool(reached_end[b]), *limits, g.w, out[b], wp[i], wth[i])
+    for nt, (idx, wp, wth) in wins.items():
+        df = np.array([rows[b].df for b in idx])
+        wsum = rows[idx[0]].wsum
+        out[idx, 4] = _frequencies(wp, out[idx, 3], df, wsum)
+        if cartpole:
+            out[idx, 12] = _frequencies(wth, out[idx, 11], df, wsum)
+    finite = out[:, -1] == 1.0
+    cols = list(range(len(NAMES))) if cartpole else _BLOCK_COLS
+    names = [NAMES[c] for c in cols]
+    vals = out[:, cols].tolist()
+    mets: list = []
+    for b in range(B):
+        if rows[b] is None or not finite[b]:  # not ≥ 2 samples all finite: the finite part alone
+            tb, xb, ub = _finite_part(ts[b], X[b], u[b])
+            mets.append({"stabilized": False, "converged": False, "n_samples": int(tb.size)} if tb.size < 2 else
+                        compute_metrics_rows([tb], [xb], [ub], Q=Q, R=R, p_ref=p_ref, tail_fraction=tail_fraction,
+                                             ball_theta=ball_theta, ball_p=ball_p, converged_tol=converged_tol,
+                                             reached_end=reached_end[b:b + 1], kind=kind)[0])
+            continue
+        m = dict(zip(names, vals[b]))
+        for n in _FLAGS:
+            m[n] = m[n] == 1.0
+        mets.append(m)
+    return mets
 
 
 def compute_metrics_batch(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, ball_theta=0.2,
@@ -125,8 +221,7 @@ def compute_metrics_batch(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0
     Parameters
     ----------
     t : ndarray, shape (T,), T ≥ 2
-        The grid, shared by the rows (every sample finite: a row that stopped early goes through
-        :func:`compute_metrics`).
+        The grid, shared by the rows.
     X : ndarray, shape (B, T, n), or a sequence of B arrays (T, n)
         Columns [p, θ, v, ω, ...] (a block: [p, v, ...]).
     u : ndarray, shape (B, T), or a sequence of B arrays (T,)
@@ -135,40 +230,10 @@ def compute_metrics_batch(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0
     reached_end : ndarray of bool, shape (B,)
         The run reached t_final (True for every row when not given).
 
-    Each row is measured by one compiled pass (:func:`row_metrics`, numpy's arithmetic in numpy's
-    order), the limit-cycle frequencies by one FFT over the rows (:func:`_frequencies`); row b equals
-    :func:`compute_metrics` of that row exactly.
+    Row b equals :func:`compute_metrics` of that row exactly (:func:`compute_metrics_rows`, every row
+    on the grid t).
     """
     t = np.ascontiguousarray(t, dtype=float)
-    B, T = len(X), t.size
-    reached_end = np.ones(B, bool) if reached_end is None else np.asarray(reached_end, bool)
-    cartpole = kind == "cartpole"
-    tail = np.flatnonzero(t >= t[-1] - tail_fraction * (t[-1] - t[0]))
-    nt = tail.size
-    w = np.hanning(nt)
-    Qm = np.eye(4) if Q is None or not cartpole else np.ascontiguousarray(np.asarray(Q, dtype=float)[:4, :4])
-    Rm = 1.0 if R is None else float(np.asarray(R).reshape(-1)[0])
-    out = np.empty((B, len(NAMES)))
-    wp = np.empty((B, nt))
-    wth = np.empty((B, nt)) if cartpole else wp
-    scalars = (float(p_ref), cartpole)
-    limits = (float(ball_theta), float(ball_p), float(converged_tol))
-    for b in range(B):
-        xb = np.ascontiguousarray(X[b], dtype=float)
-        ub = np.ascontiguousarray(u[b], dtype=float)
-        if xb.shape[0] != T or ub.shape != (T,) or xb.shape[1] < (4 if cartpole else 2):
-            raise ValueError(f"row {b}: x {xb.shape} and u {ub.shape} do not fit the grid of {T} samples")
-        row_metrics(t, xb, ub, tail, Qm, Rm, *scalars, bool(reached_end[b]), *limits, w, out[b], wp[b], wth[b])
-    tt = t[tail]
-    wsum = w.sum()
-    out[:, 4] = _frequencies(tt, wp, out[:, 3], wsum)
-    if cartpole:
-        out[:, 12] = _frequencies(tt, wth, out[:, 11], wsum)
-        names, vals = NAMES, out.tolist()
-    else:
-        names, vals = tuple(NAMES[c] for c in _BLOCK_COLS), out[:, _BLOCK_COLS].tolist()
-    mets = [dict(zip(names, v)) for v in vals]
-    for m in mets:
-        for n in _FLAGS:
-            m[n] = m[n] == 1.0
-    return mets
+    return compute_metrics_rows([t] * len(X), X, u, Q=Q, R=R, p_ref=p_ref, tail_fraction=tail_fraction,
+                                ball_theta=ball_theta, ball_p=ball_p, converged_tol=converged_tol,
+                                reached_end=reached_end, kind=kind)

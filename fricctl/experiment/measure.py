@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fricctl.analysis.metrics import compute_metrics, compute_metrics_batch
+from fricctl.analysis.metrics import compute_metrics, compute_metrics_rows
 from fricctl.experiment.build import ControllerInfo
 from fricctl.experiment.config import Config
 from fricctl.sim.scipy_engine import SimResult
@@ -29,50 +29,48 @@ def metrics_for(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInfo
     return _run_metrics(cfg, sim, u, info, met)
 
 
-#: Rows measured by one call of :func:`fricctl.analysis.metrics.compute_metrics_batch` (their
-#: limit-cycle spectra are one FFT call)
+#: Rows measured by one call of :func:`fricctl.analysis.metrics.compute_metrics_rows` (the limit-cycle
+#: spectra of rows with tails of one length are one FFT call)
 BLOCK = 256
 
 
 def metrics_for_rows(cfgs: list, sims: list, us: list, infos: list) -> list[dict]:
     """:func:`metrics_for` of many runs (a batch), the trajectory metrics computed over the batch.
 
-    Runs that reached t_final on one common grid (every sample finite) and share the arguments of
-    :func:`fricctl.analysis.metrics.compute_metrics_batch` (metric settings, cost weights, plant kind)
-    are measured by it together, their trajectories as they are (no copies); the others one by one.
-    Either way each row's numbers are those of :func:`metrics_for` of it, bit for bit."""
+    Runs that share the arguments of :func:`fricctl.analysis.metrics.compute_metrics_rows` (metric
+    settings, cost weights, plant kind) are measured by it together, each on its own time grid (runs on
+    equal grids pass one array, whose tail is then found once), their trajectories as they are (no
+    copies); sampled-data runs one by one. Either way each row's numbers are those of
+    :func:`metrics_for` of it, bit for bit."""
     out: list = [None] * len(cfgs)
     groups: dict = {}
+    grids: dict = {}  # (size, first, last time) → the first grid seen with them
     controllers: dict = {}  # id of a controller section → its JSON (read only when the design has no Q)
     for b, (cfg, sim, info) in enumerate(zip(cfgs, sims, infos)):
-        t = sim.t
-        if sim.success and t.size >= 2 and not sim.sampled and np.isfinite(sim.x[:, :2]).all():
-            m = cfg.metrics
-            qkey = None
-            if info.arrays.get("Q") is None:  # the cost's Q comes from the controller section (_weights)
-                c = cfg.controller
-                qkey = controllers.get(id(c)) or controllers.setdefault(id(c), c.model_dump_json())
-            key = (id(info), t.size, float(t[-1]), cfg.plant.kind, m.p_ref, m.tail_fraction, m.ball_theta,
-                   m.ball_p, m.converged_tol, qkey)
-            groups.setdefault(key, []).append(b)
-        else:
+        if sim.sampled:
             out[b] = metrics_for(cfg, sim, us[b], info)
-    for idx in (g[s:s + BLOCK] for g in groups.values() for s in range(0, len(g), BLOCK)):
-        b0 = idx[0]
-        cfg, info, t = cfgs[b0], infos[b0], sims[b0].t
-        same = []
-        for b in idx:
-            if sims[b].t is t or np.array_equal(sims[b].t, t):
-                same.append(b)
-            else:  # not on this grid after all: on its own
-                out[b] = metrics_for(cfgs[b], sims[b], us[b], infos[b])
+            continue
+        t = sim.t
+        if t.size:
+            g = grids.setdefault((t.size, float(t[0]), float(t[-1])), t)
+            t = g if g is t or np.array_equal(g, t) else t
+        m = cfg.metrics
+        qkey = None
+        if info.arrays.get("Q") is None:  # the cost's Q comes from the controller section (_weights)
+            c = cfg.controller
+            qkey = controllers.get(id(c)) or controllers.setdefault(id(c), c.model_dump_json())
+        key = (id(info), cfg.plant.kind, m.p_ref, m.tail_fraction, m.ball_theta, m.ball_p, m.converged_tol, qkey)
+        groups.setdefault(key, []).append((b, t))
+    for part in (g[s:s + BLOCK] for g in groups.values() for s in range(0, len(g), BLOCK)):
+        b0 = part[0][0]
+        cfg, info = cfgs[b0], infos[b0]
         m = cfg.metrics
         Q, R = _weights(cfg, info)
-        mets = compute_metrics_batch(
-            t, [sims[b].x for b in same], [us[b] for b in same], Q=Q, R=R, p_ref=m.p_ref,
-            tail_fraction=m.tail_fraction, ball_theta=m.ball_theta, ball_p=m.ball_p,
-            converged_tol=m.converged_tol, kind=cfg.plant.kind)
-        for b, met in zip(same, mets):
+        mets = compute_metrics_rows(
+            [t for _, t in part], [sims[b].x for b, _ in part], [us[b] for b, _ in part], Q=Q, R=R,
+            p_ref=m.p_ref, tail_fraction=m.tail_fraction, ball_theta=m.ball_theta, ball_p=m.ball_p,
+            converged_tol=m.converged_tol, reached_end=[sims[b].success for b, _ in part], kind=cfg.plant.kind)
+        for (b, _), met in zip(part, mets):
             out[b] = _run_metrics(cfgs[b], sims[b], us[b], infos[b], met)
     return out
 
