@@ -211,10 +211,11 @@ def _tail(x, col, tail, w, win):
 
 @numba.njit(cache=True, error_model="numpy")
 def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_p, converged_tol, w,
-                out, wp, wth):
+                slow_col, slow_speed, out, wp, wth):
     r"""The metrics of one row (module docstring of :mod:`fricctl.analysis.metrics`) into ``out``
     (columns ``NAMES`` there; the two frequencies are left 0 for its ``_frequencies``, the flags are
-    0/1; an 18th column 1 when p and θ are finite throughout, else 0), and the de-meaned, windowed tails :math:`(p_j - \bar p) w_j` into ``wp`` and
+    0/1; then a column 1 when p and θ are finite throughout, else 0, and one with the number of samples
+    with |x[:, slow_col]| < slow_speed when slow_col ≥ 0), and the de-meaned, windowed tails :math:`(p_j - \bar p) w_j` into ``wp`` and
     :math:`(\theta_j - \bar\theta) w_j` into ``wth``.
 
     Each number is numpy's expression it replaces, bit for bit: the same elementwise IEEE operations,
@@ -238,8 +239,11 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
     max_p = max_u = max_th = 0.0
     last = -1  # the last sample outside the settling band
     finite = True
+    n_slow = 0
     for k in range(T):
         finite = finite and np.isfinite(x[k, 0]) and np.isfinite(x[k, 1])
+        if slow_col >= 0 and abs(x[k, slow_col]) < slow_speed:
+            n_slow += 1
         e = p_ref - x[k, 0]  # e = p_ref − p
         e2 = e * e
         uk = nan_to_num(u[k])  # NaN → 0, ±inf → ±max
@@ -273,6 +277,7 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
                 z_c[k - 1] = dt * (c + c_prev) / 2.0
             th_prev, c_prev = th2, c
     out[17] = 1.0 if finite else 0.0
+    out[18] = n_slow
     out[0] = np_sum(z_e, T - 1)  # ise_position = ∫ e² dt
     out[1] = np_sum(z_u, T - 1)  # control_energy = ∫ u² dt
     pt, lc = _tail(x, 0, tail, w, wp)

@@ -144,14 +144,17 @@ class _Grid:
 
 
 def compute_metrics_rows(ts, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0.25, ball_theta=0.2,
-                         ball_p=1.0, converged_tol=0.01, reached_end=None, kind="cartpole") -> list[dict]:
+                         ball_p=1.0, converged_tol=0.01, reached_end=None, kind="cartpole",
+                         slow: tuple[int, float] | None = None) -> list[dict]:
     """:func:`compute_metrics` of B rows, row b on its own grid ``ts[b]`` (rows that share a grid pass
     the same array: its tail and spectrum set-up are computed once).
 
     Each row is measured by one compiled pass (:func:`fricctl.analysis.compiled.row_metrics`, numpy's
     arithmetic in numpy's order); the limit-cycle frequencies of the rows whose tails have one length
     by one FFT over them (:func:`_frequencies`). A row with a non-finite p or θ sample is measured
-    without those samples, as :func:`compute_metrics` does. Parameters as :func:`compute_metrics_batch`.
+    without those samples, as :func:`compute_metrics` does. Parameters as :func:`compute_metrics_batch`;
+    ``slow`` = (column c, speed s): each row's metrics also hold ``n_slow``, the number of its samples
+    with |x[:, c]| < s (in the same pass over the trajectory).
     """
     B = len(X)
     reached_end = np.ones(B, bool) if reached_end is None else np.asarray(reached_end, bool)
@@ -172,7 +175,8 @@ def compute_metrics_rows(ts, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0
         g = g[0]
         rows.append(g)
         by_length.setdefault(g.tail.size, []).append(b)
-    out = np.empty((B, len(NAMES) + 1))
+    out = np.empty((B, len(NAMES) + 2))
+    slow_col, slow_speed = (-1, 0.0) if slow is None else (int(slow[0]), float(slow[1]))
     wins = {}
     scalars = (Rm, float(p_ref), cartpole)
     limits = (float(ball_theta), float(ball_p), float(converged_tol))
@@ -185,16 +189,18 @@ def compute_metrics_rows(ts, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0
             xb = np.ascontiguousarray(X[b], dtype=float)
             ub = np.ascontiguousarray(u[b], dtype=float)
             T = g.t.size
-            if xb.shape[0] != T or ub.shape != (T,) or xb.shape[1] < (4 if cartpole else 2):
+            if xb.shape[0] != T or ub.shape != (T,) or xb.shape[1] < max(4 if cartpole else 2, slow_col + 1):
                 raise ValueError(f"row {b}: x {xb.shape} and u {ub.shape} do not fit its grid of {T} samples")
-            row_metrics(g.t, xb, ub, g.tail, Qm, *scalars, bool(reached_end[b]), *limits, g.w, out[b], wp[i], wth[i])
+            row_metrics(g.t, xb, ub, g.tail, Qm, *scalars, bool(reached_end[b]), *limits, g.w, slow_col, slow_speed,
+                        out[b], wp[i], wth[i])
     for nt, (idx, wp, wth) in wins.items():
         df = np.array([rows[b].df for b in idx])
         wsum = rows[idx[0]].wsum
         out[idx, 4] = _frequencies(wp, out[idx, 3], df, wsum)
         if cartpole:
             out[idx, 12] = _frequencies(wth, out[idx, 11], df, wsum)
-    finite = out[:, -1] == 1.0
+    finite = out[:, len(NAMES)] == 1.0
+    n_slow = out[:, len(NAMES) + 1].astype(int).tolist()
     cols = list(range(len(NAMES))) if cartpole else _BLOCK_COLS
     names = [NAMES[c] for c in cols]
     vals = out[:, cols].tolist()
@@ -202,14 +208,19 @@ def compute_metrics_rows(ts, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0
     for b in range(B):
         if rows[b] is None or not finite[b]:  # not ≥ 2 samples all finite: the finite part alone
             tb, xb, ub = _finite_part(ts[b], X[b], u[b])
-            mets.append({"stabilized": False, "converged": False, "n_samples": int(tb.size)} if tb.size < 2 else
-                        compute_metrics_rows([tb], [xb], [ub], Q=Q, R=R, p_ref=p_ref, tail_fraction=tail_fraction,
-                                             ball_theta=ball_theta, ball_p=ball_p, converged_tol=converged_tol,
-                                             reached_end=reached_end[b:b + 1], kind=kind)[0])
+            m = ({"stabilized": False, "converged": False, "n_samples": int(tb.size)} if tb.size < 2 else
+                 compute_metrics_rows([tb], [xb], [ub], Q=Q, R=R, p_ref=p_ref, tail_fraction=tail_fraction,
+                                      ball_theta=ball_theta, ball_p=ball_p, converged_tol=converged_tol,
+                                      reached_end=reached_end[b:b + 1], kind=kind)[0])
+            if slow is not None:
+                m["n_slow"] = int(np.count_nonzero(np.abs(np.asarray(X[b], float)[:, slow_col]) < slow_speed))
+            mets.append(m)
             continue
         m = dict(zip(names, vals[b]))
         for n in _FLAGS:
             m[n] = m[n] == 1.0
+        if slow is not None:
+            m["n_slow"] = n_slow[b]
         mets.append(m)
     return mets
 

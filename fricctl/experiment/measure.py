@@ -31,7 +31,7 @@ def metrics_for(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInfo
 
 #: Rows measured by one call of :func:`fricctl.analysis.metrics.compute_metrics_rows` (the limit-cycle
 #: spectra of rows with tails of one length are one FFT call)
-BLOCK = 256
+BLOCK = 512
 
 
 def metrics_for_rows(cfgs: list, sims: list, us: list, infos: list) -> list[dict]:
@@ -59,7 +59,7 @@ def metrics_for_rows(cfgs: list, sims: list, us: list, infos: list) -> list[dict
         if info.arrays.get("Q") is None:  # the cost's Q comes from the controller section (_weights)
             c = cfg.controller
             qkey = controllers.get(id(c)) or controllers.setdefault(id(c), c.model_dump_json())
-        key = (id(info), cfg.plant.kind, m.p_ref, m.tail_fraction, m.ball_theta, m.ball_p, m.converged_tol, qkey)
+        key = (id(info), cfg.plant.kind, _slow(cfg), m.p_ref, m.tail_fraction, m.ball_theta, m.ball_p, m.converged_tol, qkey)
         groups.setdefault(key, []).append((b, t))
     for part in (g[s:s + BLOCK] for g in groups.values() for s in range(0, len(g), BLOCK)):
         b0 = part[0][0]
@@ -69,10 +69,21 @@ def metrics_for_rows(cfgs: list, sims: list, us: list, infos: list) -> list[dict
         mets = compute_metrics_rows(
             [t for _, t in part], [sims[b].x for b, _ in part], [us[b] for b, _ in part], Q=Q, R=R,
             p_ref=m.p_ref, tail_fraction=m.tail_fraction, ball_theta=m.ball_theta, ball_p=m.ball_p,
-            converged_tol=m.converged_tol, reached_end=[sims[b].success for b, _ in part], kind=cfg.plant.kind)
+            converged_tol=m.converged_tol, reached_end=[sims[b].success for b, _ in part], kind=cfg.plant.kind,
+            slow=_slow(cfg))
         for (b, _), met in zip(part, mets):
             out[b] = _run_metrics(cfgs[b], sims[b], us[b], infos[b], met)
     return out
+
+
+def _slow(cfg: Config):
+    """(column, speed) of the LuGre plant's stuck samples: contact velocity below 1e-4 m/s (else None).
+
+    LuGre has no stick phase in the solver (the bristles carry the load): the time the contact velocity
+    is below 1e-4 m/s counts as stuck."""
+    if cfg.plant.friction.model != "lugre":
+        return None
+    return (2 if cfg.plant.kind == "cartpole" else 1, 1e-4)
 
 
 def _fraction(mask: np.ndarray) -> float:
@@ -85,14 +96,15 @@ def _run_metrics(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInf
     """``met`` (the trajectory metrics) with the run's status, stuck fraction, rig metrics and the
     design's predicted cost."""
     m = cfg.metrics
+    n_slow = met.pop("n_slow", None)  # counted in the metrics' pass (metrics_for_rows)
     met["status"] = str(sim.status)  # the stored value (result files hold plain strings)
     if sim.sampled:
         met.update(sampled_metrics(sim, u))
-    if cfg.plant.friction.model == "lugre" and sim.x.size:
-        # LuGre has no stick phase in the solver (the bristles carry the load): count the time the
-        # contact velocity is below 1e-4 m/s as stuck
-        vi = 2 if cfg.plant.kind == "cartpole" else 1
-        met["stuck_fraction"] = _fraction(np.abs(sim.x[:, vi]) < 1e-4)
+    slow = _slow(cfg)
+    if slow is not None and sim.x.size:
+        if n_slow is None:
+            n_slow = int(np.count_nonzero(np.abs(sim.x[:, slow[0]]) < slow[1]))
+        met["stuck_fraction"] = n_slow / sim.x.shape[0]  # = float(np.mean(mask)): count / size
     elif sim.stuck.size:
         met["stuck_fraction"] = _fraction(sim.stuck) if sim.stuck.dtype == bool else float(np.mean(sim.stuck))
     else:
