@@ -260,3 +260,152 @@ def test_reference_quadratic_form_rounds_as_einsum():
     assert np.array_equal(_ref_quadratic_form(xd.T.copy(), Q), np.einsum("ti,ij,tj->t", xd, Q, xd))
     xd[10, 1] = np.inf
     assert np.array_equal(_ref_quadratic_form(xd.T.copy(), Q), np.einsum("ti,ij,tj->t", xd, Q, xd), equal_nan=True)
+
+
+# --- real batched trajectories: every key of every row against the reference ---
+
+def _ref_run_metrics(cfg, sim, u, info, met: dict) -> dict:
+    """The reference of :func:`fricctl.experiment.measure._run_metrics` (numpy means, as before)."""
+    from fricctl.experiment.measure import sampled_metrics
+
+    m = cfg.metrics
+    met["status"] = str(sim.status)
+    if getattr(sim, "sampled", None):
+        met.update(sampled_metrics(sim, u))
+    met["stuck_fraction"] = float(np.mean(sim.stuck)) if sim.stuck.size else 0.0
+    if cfg.plant.friction.model == "lugre" and sim.x.size:
+        vi = 2 if cfg.plant.kind == "cartpole" else 1
+        met["stuck_fraction"] = float(np.mean(np.abs(sim.x[:, vi]) < 1e-4))
+    if info.policy is not None and hasattr(info.policy, "value") and sim.x.size:
+        x0 = sim.x[0, : info.design_model.n].copy()
+        x0[0] -= m.p_ref
+        if info.design_model.n == 5 and cfg.controller.design.z_source == "observer":
+            x0[4] = 0.0
+        met["predicted_cost"] = float(np.asarray(info.policy.value(x0)).reshape(-1)[0])
+    elif "P" in info.arrays and sim.x.size:
+        n = info.arrays["P"].shape[0]
+        x0 = sim.x[0, :n].copy()
+        if "K_i" in info.arrays:
+            x0 = np.append(sim.x[0, : n - 1], 0.0)
+        x0[0] -= m.p_ref
+        met["predicted_cost"] = float(x0 @ info.arrays["P"] @ x0)
+    return met
+
+
+def _ref_metrics_for(cfg, sim, u, info) -> dict:
+    from fricctl.experiment.measure import _weights
+
+    m = cfg.metrics
+    Q, R = _weights(cfg, info)
+    met = _ref_single(sim.t, sim.x, u, Q=Q, R=R, p_ref=m.p_ref, tail_fraction=m.tail_fraction,
+                      ball_theta=m.ball_theta, ball_p=m.ball_p, converged_tol=m.converged_tol,
+                      reached_end=sim.success, kind=cfg.plant.kind)
+    return _ref_run_metrics(cfg, sim, u, info, met)
+
+
+REAL = {  # friction model, compensator, extra settings
+    "lugre": ("lugre", None, {}),
+    "coulomb-stick-slip": ("coulomb", None, {}),
+    "lugre-feedforward": ("lugre", {"kind": "model_feedforward"}, {"metrics.p_ref": 0.01}),
+    "coulomb-integral": ("coulomb", {"kind": "integral"}, {"metrics.tail_fraction": 0.5}),
+    "lugre-short-tail": ("lugre", None, {"metrics.tail_fraction": 0.02, "metrics.ball_theta": 0.05}),
+    "lugre-whole-horizon": ("lugre", None, {"metrics.tail_fraction": 1.0}),
+}
+
+
+def _real_batch(model, comp, extra):
+    """21 rows of one batched run (θ0 from −1.2 to 1.2 rad, ω0 ∈ {−3, 0, 3} rad/s; the large ones diverge)."""
+    from fricctl.experiment.batching import design_for
+    from fricctl.experiment.build import build_problem, controller_block
+    from fricctl.experiment.compensate import build_blocks
+    from fricctl.experiment.config import set_dotted, validate
+    from fricctl.sim.batch import run_batch
+
+    base = {"plant": {"kind": "cartpole", "friction": {"model": model}},
+            "controller": {"kind": "lqr", "design": {"model": "viscous"}},
+            "simulation": {"t_final": 3.0, "dt_save": 0.01}}
+    if comp:
+        base["compensator"] = comp
+    for k, v in extra.items():
+        base = set_dotted(base, k, v)
+    cfgs = [validate(set_dotted(set_dotted(base, "plant.initial.theta", float(th)), "plant.initial.omega", om))
+            for th in np.linspace(-1.2, 1.2, 7) for om in (-3.0, 0.0, 3.0)]
+    infos = [design_for(c) for c in cfgs]
+    problems = []
+    for c, i in zip(cfgs, infos):
+        ctrl = controller_block(c, i)
+        problems.append(build_problem(c, ctrl, build_blocks(c, ctrl, i) if c.compensators else []))
+    res = run_batch(problems, rtol=1e-5, atol=1e-8)
+    sims = [res.sim_result(b) for b in range(len(cfgs))]
+    return cfgs, sims, [np.nan_to_num(s.u) for s in sims], infos
+
+
+@pytest.mark.parametrize("case", list(REAL))
+def test_real_batches_equal_the_reference_in_every_key(case):
+    from fricctl.analysis.metrics import compute_metrics_rows
+    from fricctl.experiment.measure import metrics_for, metrics_for_rows
+
+    model, comp, extra = REAL[case]
+    cfgs, sims, us, infos = _real_batch(model, comp, extra)
+    ended = [b for b, s in enumerate(sims) if not s.success]
+    assert 0 < len(ended) < len(sims)  # rows that diverged, on grids of their own (the end state appended)
+    assert any(sims[b].t[-1] not in sims[0].t for b in ended)
+    if model == "coulomb":
+        assert sum(s.n_switches for s in sims) > 0  # stick/slip
+    # the sweep's path, one by one and the reference
+    rows = metrics_for_rows(cfgs, sims, us, infos)
+    for b in range(len(sims)):
+        ref = _ref_metrics_for(cfgs[b], sims[b], us[b], infos[b])
+        assert _same(rows[b], ref), (case, b, rows[b], ref)
+        assert _same(metrics_for(cfgs[b], sims[b], us[b], infos[b]), ref)
+    # the rows that reached t_final as one batch, with a full Q; all rows on their own grids
+    ok = [b for b, s in enumerate(sims) if s.success]
+    rng = np.random.default_rng(7)
+    A = rng.standard_normal((4, 4))
+    for Q in (None, A @ A.T + np.diag([10.0, 100.0, 1.0, 1.0])):
+        kw = dict(Q=Q, R=0.1, p_ref=0.005, tail_fraction=cfgs[0].metrics.tail_fraction, kind="cartpole")
+        X, U = np.stack([sims[b].x for b in ok]), np.stack([us[b] for b in ok])
+        got, ref = compute_metrics_batch(sims[ok[0]].t, X, U, **kw), _ref_batch(sims[ok[0]].t, X, U, **kw)
+        assert all(_same(g, r) for g, r in zip(got, ref))
+        got = compute_metrics_rows([s.t for s in sims], [s.x for s in sims], us, reached_end=[s.success for s in sims], **kw)
+        for b, s in enumerate(sims):
+            assert _same(got[b], _ref_single(s.t, s.x, us[b], reached_end=s.success, **kw)), b
+    assert len({m["cost"] for m in rows}) > len(rows) // 2  # the rows differ (not copies of one number)
+
+
+def test_block_plant_runs_equal_the_reference():
+    """A block under the velocity-PI staircase (scipy engine), LuGre and Coulomb: the block's metrics."""
+    from fricctl.analysis.metrics import compute_metrics_rows
+    from fricctl.experiment.config import validate
+    from fricctl.experiment.measure import metrics_for
+    from fricctl.experiment.run import run_experiment
+
+    runs = []
+    for model in ("lugre", "coulomb"):
+        for kp in (20.0, 50.0):
+            cfg = validate({"plant": {"kind": "block", "mass": 1.0, "friction": {"model": model}},
+                            "controller": {"kind": "velocity_pi", "kp": kp, "ki": 500.0, "v_min": 0.005,
+                                           "v_max": 0.5, "steps": 2, "dwell": 0.5, "travel": 0.05},
+                            "simulation": {"t_final": 2.0, "dt_save": 0.005}})
+            runs.append(run_experiment(cfg))
+    for r in runs:
+        u = r.u[:, 0] if r.u.ndim == 2 else r.u
+        ref = _ref_metrics_for(r.config, r.sim, u, r.controller)
+        assert _same(metrics_for(r.config, r.sim, u, r.controller), ref)
+        assert "ise_angle" not in ref and ref["stuck_fraction"] >= 0.0
+    kw = dict(p_ref=0.01, tail_fraction=0.3, converged_tol=0.02, kind="block")
+    got = compute_metrics_rows([r.sim.t for r in runs], [r.sim.x for r in runs], [r.sim.u for r in runs], **kw)
+    for g, r in zip(got, runs):
+        assert _same(g, _ref_single(r.sim.t, r.sim.x, r.sim.u, **kw))
+
+
+def test_a_batch_row_with_non_finite_samples_is_measured_without_them():
+    """As compute_metrics does (and the reference of one row): the finite samples alone; fewer than 2: not stabilized."""
+    t, X, u = _rows(B=4, T=801, seed=9)
+    X[1, 500:, 0] = np.nan  # a row that stopped
+    X[2, 10, 1] = np.inf
+    X[3, 1:, 1] = np.nan  # one finite sample
+    got = compute_metrics_batch(t, X, u, reached_end=np.array([True, False, True, False]))
+    for b, r in enumerate((True, False, True, False)):
+        assert _same(got[b], _ref_single(t, X[b], u[b], reached_end=r)), b
+    assert got[3] == {"stabilized": False, "converged": False, "n_samples": 1}
