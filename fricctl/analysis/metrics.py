@@ -175,7 +175,7 @@ def compute_metrics_rows(ts, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0
         g = g[0]
         rows.append(g)
         by_length.setdefault(g.tail.size, []).append(b)
-    out = np.empty((B, len(NAMES) + 2))
+    out = np.zeros((B, len(NAMES) + 2))
     slow_col, slow_speed = (-1, 0.0) if slow is None else (int(slow[0]), float(slow[1]))
     wins = {}
     scalars = (Rm, float(p_ref), cartpole)
