@@ -130,12 +130,24 @@ def median(a):
     return np_mean(s[h:h + 1], 1) if n % 2 else np_mean(s[h - 1:h + 1], 2)
 
 
+@numba.njit(cache=True, inline="always")
+def _running_max(m, v):
+    """One step of numpy's maximum from the first element: v when larger or NaN (NaN wins), else m."""
+    return v if v > m or v != v else m
+
+
+@numba.njit(cache=True, inline="always")
+def _trapezoid(dt, y1, y0):
+    """One trapezoid term Δt (y_{k+1} + y_k) / 2 in numpy's order (``np.diff(t) * (y[1:] + y[:-1]) / 2.0``)."""
+    return dt * (y1 + y0) / 2.0
+
+
 @numba.njit(cache=True)
 def trapz(t, y, z):
     r"""Trapezoidal rule :math:`\sum_k \Delta t_k (y_{k+1} + y_k) / 2` as numpy's
     ``(np.diff(t) * (y[1:] + y[:-1]) / 2.0).sum()``: the same terms (z is scratch), summed pairwise."""
     for k in range(t.size - 1):
-        z[k] = (t[k + 1] - t[k]) * (y[k + 1] + y[k]) / 2.0
+        z[k] = _trapezoid(t[k + 1] - t[k], y[k + 1], y[k])
     return np_sum(z, t.size - 1)
 
 
@@ -144,8 +156,7 @@ def nan_max(a, lo, hi):
     """numpy's ``a[lo:hi].max()``: NaN when an element is NaN (the value of a zero maximum is the first zero's)."""
     m = a[lo]
     for i in range(lo + 1, hi):
-        if a[i] > m or a[i] != a[i]:
-            m = a[i]
+        m = _running_max(m, a[i])
     return m
 
 
@@ -236,10 +247,11 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
             if i != j and Q[i, j] != 0.0:
                 diagonal = False
     e_prev = u_prev = th_prev = c_prev = 0.0
-    max_p = max_u = max_th = 0.0
     last = -1  # the last sample outside the settling band
     finite = True
     n_slow = 0
+    max_p, max_u = abs(x[0, 0]), abs(nan_to_num(u[0]))
+    max_th = abs(x[0, 1]) if cartpole else 0.0
     for k in range(T):
         finite = finite and np.isfinite(x[k, 0]) and np.isfinite(x[k, 1])
         if slow_col >= 0 and abs(x[k, slow_col]) < slow_speed:
@@ -248,33 +260,23 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
         e2 = e * e
         uk = nan_to_num(u[k])  # NaN → 0, ±inf → ±max
         u2 = uk * uk
-        ap, au = abs(x[k, 0]), abs(uk)
         if abs(e) > SETTLE_BAND:
             last = k
-        if k == 0:
-            max_p, max_u = ap, au
-        else:
-            if ap > max_p or ap != ap:  # numpy's max: NaN wins
-                max_p = ap
-            if au > max_u or au != au:
-                max_u = au
-            dt = t[k] - t[k - 1]
-            z_e[k - 1] = dt * (e2 + e_prev) / 2.0
-            z_u[k - 1] = dt * (u2 + u_prev) / 2.0
+        max_p = _running_max(max_p, abs(x[k, 0]))
+        max_u = _running_max(max_u, abs(uk))
+        dt = t[k] - t[k - 1] if k > 0 else 0.0
+        if k > 0:
+            z_e[k - 1] = _trapezoid(dt, e2, e_prev)
+            z_u[k - 1] = _trapezoid(dt, u2, u_prev)
         e_prev, u_prev = e2, u2
         if cartpole:
             th = x[k, 1]
             th2 = th * th
-            ath = abs(th)
             c = _cost_density(x[k, 0] - p_ref, th, x[k, 2], x[k, 3], Q, diagonal) + R * (u[k] * u[k])  # + R u², u as given
-            if k == 0:
-                max_th = ath
-            else:
-                if ath > max_th or ath != ath:
-                    max_th = ath
-                dt = t[k] - t[k - 1]
-                z_th[k - 1] = dt * (th2 + th_prev) / 2.0
-                z_c[k - 1] = dt * (c + c_prev) / 2.0
+            max_th = _running_max(max_th, abs(th))
+            if k > 0:
+                z_th[k - 1] = _trapezoid(dt, th2, th_prev)
+                z_c[k - 1] = _trapezoid(dt, c, c_prev)
             th_prev, c_prev = th2, c
     out[17] = 1.0 if finite else 0.0
     out[18] = n_slow
