@@ -116,20 +116,6 @@ def np_mean(a, n):
     return np_sum(a, n) / n
 
 
-@numba.njit(cache=True)
-def median(a):
-    """``np.median`` of a 1-D float64 array: the middle order statistic, or :func:`np_mean` of the two
-    middle ones (numpy's ``mean(part[n//2 − 1 : n//2 + 1])`` after its partition); NaN if an element is NaN."""
-    n = a.size
-    if n == 0:
-        return np.nan
-    s = np.sort(a)  # NaN last
-    if s[n - 1] != s[n - 1]:
-        return np.nan
-    h = n // 2
-    return np_mean(s[h:h + 1], 1) if n % 2 else np_mean(s[h - 1:h + 1], 2)
-
-
 @numba.njit(cache=True, inline="always")
 def _running_max(m, v):
     """One step of numpy's maximum from the first element: v when larger or NaN (NaN wins), else m."""
@@ -326,4 +312,4 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
 
 
 __all__ = ["block_sum", "pairwise_sum", "np_sum", "np_mean", "trapz", "nan_max", "nan_min", "nan_to_num",
-           "median", "row_metrics", "BLOCK", "SETTLE_BAND"]
+           "row_metrics", "BLOCK", "SETTLE_BAND"]

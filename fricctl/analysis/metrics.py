@@ -27,7 +27,7 @@ import functools
 
 import numpy as np
 
-from fricctl.analysis.compiled import SETTLE_BAND, median, row_metrics
+from fricctl.analysis.compiled import SETTLE_BAND, row_metrics
 from fricctl.analysis.spectrum import hann_spectrum, parabolic_peak, strongest_bin
 
 LC_AMPLITUDE_FLOOR = 1e-6
@@ -139,7 +139,7 @@ class _Grid:
         self.df = 0.0
         if nt >= 8:
             # the median spacing: a run that ended between two grid points appends its last state off the grid
-            f = np.fft.rfftfreq(nt, median(np.diff(t[self.tail])))
+            f = np.fft.rfftfreq(nt, float(np.median(np.diff(t[self.tail]))))
             self.df = f[1] - f[0]
 
 
