@@ -129,15 +129,6 @@ def _trapezoid(dt, y1, y0):
 
 
 @numba.njit(cache=True)
-def trapz(t, y, z):
-    r"""Trapezoidal rule :math:`\sum_k \Delta t_k (y_{k+1} + y_k) / 2` as numpy's
-    ``(np.diff(t) * (y[1:] + y[:-1]) / 2.0).sum()``: the same terms (z is scratch), summed pairwise."""
-    for k in range(t.size - 1):
-        z[k] = _trapezoid(t[k + 1] - t[k], y[k + 1], y[k])
-    return np_sum(z, t.size - 1)
-
-
-@numba.njit(cache=True)
 def nan_max(a, lo, hi):
     """numpy's ``a[lo:hi].max()``: NaN when an element is NaN (the value of a zero maximum is the first zero's)."""
     m = a[lo]
@@ -212,8 +203,8 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
     r"""The metrics of one row (module docstring of :mod:`fricctl.analysis.metrics`) into ``out``
     (columns ``NAMES`` there; the two frequencies are left 0 for its ``_frequencies``, the flags are
     0/1; then a column 1 when p and θ are finite throughout, else 0, and one with the number of samples
-    with |x[:, slow_col]| < slow_speed when slow_col ≥ 0), and the de-meaned, windowed tails :math:`(p_j - \bar p) w_j` into ``wp`` and
-    :math:`(\theta_j - \bar\theta) w_j` into ``wth``.
+    with |x[:, slow_col]| < slow_speed when slow_col ≥ 0), and the de-meaned, windowed tails
+    :math:`(p_j - \bar p) w_j` into ``wp`` and :math:`(\theta_j - \bar\theta) w_j` into ``wth``.
 
     Each number is numpy's expression it replaces, bit for bit: the same elementwise IEEE operations,
     the sums by :func:`np_sum`, the maxima and minima exact selections. The integrands are formed in one
@@ -258,7 +249,8 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
         if cartpole:
             th = x[k, 1]
             th2 = th * th
-            c = _cost_density(x[k, 0] - p_ref, th, x[k, 2], x[k, 3], Q, diagonal) + R * (u[k] * u[k])  # + R u², u as given
+            # x_dᵀ Q x_d + R u² (u as given)
+            c = _cost_density(x[k, 0] - p_ref, th, x[k, 2], x[k, 3], Q, diagonal) + R * (u[k] * u[k])
             max_th = _running_max(max_th, abs(th))
             if k > 0:
                 z_th[k - 1] = _trapezoid(dt, th2, th_prev)
@@ -311,5 +303,5 @@ def row_metrics(t, x, u, tail, Q, R, p_ref, cartpole, reached, ball_theta, ball_
     out[16] = 1.0 if stab and th_tail <= converged_tol and p_tail <= converged_tol else 0.0
 
 
-__all__ = ["block_sum", "pairwise_sum", "np_sum", "np_mean", "trapz", "nan_max", "nan_min", "nan_to_num",
+__all__ = ["block_sum", "pairwise_sum", "np_sum", "np_mean", "nan_max", "nan_min", "nan_to_num",
            "row_metrics", "BLOCK", "SETTLE_BAND"]

@@ -55,11 +55,13 @@ def metrics_for_rows(cfgs: list, sims: list, us: list, infos: list) -> list[dict
             g = grids.setdefault((t.size, float(t[0]), float(t[-1])), t)
             t = g if g is t or np.array_equal(g, t) else t
         m = cfg.metrics
-        qkey = None
-        if info.arrays.get("Q") is None:  # the cost's Q comes from the controller section (_weights)
+        Q, R = info.arrays.get("Q"), info.arrays.get("R")  # the cost's weights (_weights): these arrays
+        qkey = id(Q)
+        if Q is None:  # or the controller section's Q
             c = cfg.controller
             qkey = controllers.get(id(c)) or controllers.setdefault(id(c), c.model_dump_json())
-        key = (id(info), cfg.plant.kind, _slow(cfg), m.p_ref, m.tail_fraction, m.ball_theta, m.ball_p, m.converged_tol, qkey)
+        key = (qkey, id(R), cfg.plant.kind, _slow(cfg), m.p_ref, m.tail_fraction, m.ball_theta, m.ball_p,
+               m.converged_tol)
         groups.setdefault(key, []).append((b, t))
     for part in (g[s:s + BLOCK] for g in groups.values() for s in range(0, len(g), BLOCK)):
         b0 = part[0][0]
