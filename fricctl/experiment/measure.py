@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fricctl.analysis.metrics import compute_metrics, compute_metrics_batch
+from fricctl.analysis.metrics import compute_metrics, compute_metrics_rows
 from fricctl.experiment.build import ControllerInfo
 from fricctl.experiment.config import Config
 from fricctl.sim.scipy_engine import SimResult
@@ -29,59 +29,88 @@ def metrics_for(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInfo
     return _run_metrics(cfg, sim, u, info, met)
 
 
-#: Rows stacked at a time by :func:`metrics_for_rows`.
-BLOCK = 64
+#: Rows measured by one call of :func:`fricctl.analysis.metrics.compute_metrics_rows` (the limit-cycle
+#: spectra of rows with tails of one length are one FFT call)
+BLOCK = 512
 
 
 def metrics_for_rows(cfgs: list, sims: list, us: list, infos: list) -> list[dict]:
     """:func:`metrics_for` of many runs (a batch), the trajectory metrics computed over the batch.
 
-    Runs that reached t_final on one common grid (every sample finite) and share their metric
-    settings and controller design are stacked and measured by
-    :func:`fricctl.analysis.metrics.compute_metrics_batch` (equal, number for number, to
-    :func:`metrics_for` of each: the reductions run row by row); the others one by one."""
+    Runs that share the arguments of :func:`fricctl.analysis.metrics.compute_metrics_rows` (metric
+    settings, cost weights, plant kind) are measured by it together, each on its own time grid (runs on
+    equal grids pass one array, whose tail is then found once), their trajectories as they are (no
+    copies); sampled-data runs one by one. Either way each row's numbers are those of
+    :func:`metrics_for` of it, bit for bit."""
     out: list = [None] * len(cfgs)
     groups: dict = {}
+    grids: dict = {}  # (size, first, last time) → the first grid seen with them
+    controllers: dict = {}  # id of a controller section → its JSON (read only when the design has no Q)
     for b, (cfg, sim, info) in enumerate(zip(cfgs, sims, infos)):
-        if (sim.success and sim.t.size >= 2 and not getattr(sim, "sampled", None)
-                and np.all(np.isfinite(sim.x[:, :2]))):
-            key = (id(info), sim.t.size, float(sim.t[-1]), cfg.plant.kind, cfg.controller.kind,
-                   cfg.metrics.model_dump_json(), cfg.controller.model_dump_json() if info.arrays.get("Q") is None else "")
-            groups.setdefault(key, []).append(b)
-        else:
-            out[b] = metrics_for(cfg, sim, us[b], infos[b])
-    # stacked BLOCK rows at a time: the copies of their trajectories stay small
-    for idx in (g[s:s + BLOCK] for g in groups.values() for s in range(0, len(g), BLOCK)):
-        b0 = idx[0]
-        cfg, info, t = cfgs[b0], infos[b0], sims[b0].t
-        if any(not np.array_equal(sims[b].t, t) for b in idx):  # not one grid after all: one by one
-            for b in idx:
-                out[b] = metrics_for(cfgs[b], sims[b], us[b], infos[b])
+        if sim.sampled:
+            out[b] = metrics_for(cfg, sim, us[b], info)
             continue
+        t = sim.t
+        if t.size:
+            g = grids.setdefault((t.size, float(t[0]), float(t[-1])), t)
+            t = g if g is t or np.array_equal(g, t) else t
+        m = cfg.metrics
+        Q, R = info.arrays.get("Q"), info.arrays.get("R")  # the cost's weights (_weights): these arrays
+        qkey = id(Q)
+        if Q is None:  # or the controller section's Q
+            c = cfg.controller
+            qkey = controllers.get(id(c)) or controllers.setdefault(id(c), c.model_dump_json())
+        key = (qkey, id(R), cfg.plant.kind, _slow(cfg), m.p_ref, m.tail_fraction, m.ball_theta, m.ball_p,
+               m.converged_tol)
+        groups.setdefault(key, []).append((b, t))
+    for part in (g[s:s + BLOCK] for g in groups.values() for s in range(0, len(g), BLOCK)):
+        b0 = part[0][0]
+        cfg, info = cfgs[b0], infos[b0]
         m = cfg.metrics
         Q, R = _weights(cfg, info)
-        mets = compute_metrics_batch(
-            t, np.stack([sims[b].x for b in idx]), np.stack([np.asarray(us[b], float) for b in idx]), Q=Q, R=R,
+        mets = compute_metrics_rows(
+            [t for _, t in part], [sims[b].x for b, _ in part], [us[b] for b, _ in part], Q=Q, R=R,
             p_ref=m.p_ref, tail_fraction=m.tail_fraction, ball_theta=m.ball_theta, ball_p=m.ball_p,
-            converged_tol=m.converged_tol, kind=cfg.plant.kind)
-        for b, met in zip(idx, mets):
+            converged_tol=m.converged_tol, reached_end=[sims[b].success for b, _ in part], kind=cfg.plant.kind,
+            slow=_slow(cfg))
+        for (b, _), met in zip(part, mets):
             out[b] = _run_metrics(cfgs[b], sims[b], us[b], infos[b], met)
     return out
+
+
+def _slow(cfg: Config):
+    """(column, speed) of the LuGre plant's stuck samples: contact velocity below 1e-4 m/s (else None).
+
+    LuGre has no stick phase in the solver (the bristles carry the load): the time the contact velocity
+    is below 1e-4 m/s counts as stuck."""
+    if cfg.plant.friction.model != "lugre":
+        return None
+    return (2 if cfg.plant.kind == "cartpole" else 1, 1e-4)
+
+
+def _fraction(mask: np.ndarray) -> float:
+    """``float(np.mean(mask))`` of a boolean array: its count / size (numpy's float sum of 0s and 1s is
+    that integer exactly, and both divisions are correctly rounded)."""
+    return int(np.count_nonzero(mask)) / mask.size
 
 
 def _run_metrics(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInfo, met: dict) -> dict:
     """``met`` (the trajectory metrics) with the run's status, stuck fraction, rig metrics and the
     design's predicted cost."""
     m = cfg.metrics
+    n_slow = met.pop("n_slow", None)  # counted in the metrics' pass (metrics_for_rows)
     met["status"] = str(sim.status)  # the stored value (result files hold plain strings)
-    if getattr(sim, "sampled", None):
+    if sim.sampled:
         met.update(sampled_metrics(sim, u))
-    met["stuck_fraction"] = float(np.mean(sim.stuck)) if sim.stuck.size else 0.0
-    if cfg.plant.friction.model == "lugre" and sim.x.size:
-        # LuGre has no stick phase in the solver (the bristles carry the load): count the time the
-        # contact velocity is below 1e-4 m/s as stuck
-        vi = 2 if cfg.plant.kind == "cartpole" else 1
-        met["stuck_fraction"] = float(np.mean(np.abs(sim.x[:, vi]) < 1e-4))
+    slow = _slow(cfg)
+    if slow is not None and sim.x.size:
+        if n_slow is None:
+            n_slow = int(np.count_nonzero(np.abs(sim.x[:, slow[0]]) < slow[1]))
+        met["stuck_fraction"] = n_slow / sim.x.shape[0]  # = float(np.mean(mask)): count / size
+    elif sim.stuck.size:
+        met["stuck_fraction"] = _fraction(sim.stuck) if sim.stuck.dtype == bool else float(np.mean(sim.stuck))
+    else:
+        met["stuck_fraction"] = 0.0
     if info.policy is not None and hasattr(info.policy, "value") and sim.x.size:
         x0 = sim.x[0, : info.design_model.n].copy()
         x0[0] -= m.p_ref
