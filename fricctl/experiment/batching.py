@@ -120,7 +120,7 @@ def run_batch_metrics(cfgs: list[Config], engine: str = "auto", **kw) -> tuple[l
         sims, res = _run_sampled(problems, **kw)
     else:
         sims, res = _run_grouped(problems, engine, **kw)
-    us = [np.nan_to_num(sim.u) for sim in sims]
+    us = [sim.u if np.isfinite(sim.u).all() else np.nan_to_num(sim.u) for sim in sims]  # a copy only when needed
     mets = metrics_for_rows(cfgs, sims, us, infos)  # over the batch, equal to metrics_for row by row
     return [BatchRun(sim, sim.u, met) for sim, met in zip(sims, mets)], res
 

@@ -228,7 +228,7 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     pipelined = None
     if _fresh_start(sweep, out, journal, options, pool):  # the first chunks run while the grid resolves
         pool.start()
-        pipelined = PipelinedStart(sweep, pool, chunk_for(grid_size(sweep)), wopts)
+        pipelined = PipelinedStart(sweep, pool, int(options.chunk or b.get("chunk") or 256), pool.workers, wopts)
         grid = pipelined.resolve()
     try:
         if pipelined is not None:

@@ -78,17 +78,19 @@ class _Lazy:
 
 def point_values(sweep: SweepDef, i: int) -> dict:
     """Axis name → value of point i (C order over the grid's dimensions)."""
+    dims = _resolver(sweep).dims
     vals = {}
-    for d, j in zip(sweep.dims, _combo(sweep, i)):
+    for d, j in zip(dims, _combo(dims, i)):
         for ax in d:
             vals[ax.name] = ax.values[j]
     return vals
 
 
-def _combo(sweep: SweepDef, i: int) -> tuple:
-    sizes = [len(d[0]) for d in sweep.dims]
+def _combo(dims: list, i: int) -> tuple:
+    """The index along each dimension of point i (C order)."""
     out = []
-    for n in reversed(sizes):
+    for d in reversed(dims):
+        n = len(d[0])
         out.append(i % n)
         i //= n
     return tuple(reversed(out))
@@ -175,7 +177,8 @@ class _Resolver:
         self.template = None  # (first point's config, its json dump); False: validate every point in full
         self.texts = None  # the template's sections as the JSON text of its key
         self.names: dict = {}  # section name → its JSON text
-        self.n = math.prod(len(d[0]) for d in sweep.dims) if sweep.dims else 1
+        self.dims = sweep.dims  # computed once (SweepDef.dims builds the list on every access)
+        self.n = math.prod(len(d[0]) for d in self.dims) if self.dims else 1
 
     def _full(self, i: int, data: dict):
         vals = point_values(self.sweep, i)

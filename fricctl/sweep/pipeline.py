@@ -4,9 +4,12 @@ Resolving a grid (every point set, validated, hashed: :mod:`fricctl.sweep.grid`)
 parent, about 0.08 ms a point: 0.8 s for a 100 × 100 map, during which the workers would wait. A sweep
 that starts from nothing (no result file and no journal, or ``--force``) therefore forks its pool first
 and hands each chunk to it, with the chunk's validated configs, as soon as the chunk's points are
-resolved. The chunks are the ones :func:`fricctl.sweep.worker.make_tasks` cuts (each batch group's
-points in index order, ``chunk`` at a time; a point that cannot be batched alone), so every row is the
-one the ordinary path computes.
+resolved. As in :func:`fricctl.sweep.worker.make_tasks`, a chunk holds points of one batch group in index
+order, and a point that cannot be batched runs alone; rows do not depend on which rows share their chunk,
+so every row is the one the ordinary path computes. The chunk sizes are guided (self-scheduling): a
+chunk takes ⌈R / 2W⌉ points, R the points not yet handed out and W the workers, within
+[``chunk``/8, ``chunk``]: large chunks while much is left (fewer chunks to journal and write), small ones
+at the end, so that the workers finish together.
 
 Nothing is written before the whole grid is resolved: an invalid point still stops the sweep with its
 one-line error before any file or journal exists (the chunks already running are dropped with the
@@ -31,19 +34,28 @@ class PipelinedStart:
     pool : LocalPool
         Started without a grid to inherit (the tasks carry their configs).
     chunk : int
-        Points per batched chunk.
+        Largest number of points of a batched chunk.
+    workers : int
+        The pool's workers (W of the chunk sizes).
     options : dict
         The workers' options (engine, tolerances, trajectory samples), as in every task.
     """
 
-    def __init__(self, sweep, pool, chunk: int, options: dict):
-        self.sweep, self.pool, self.chunk, self.options = sweep, pool, max(1, int(chunk)), options
+    def __init__(self, sweep, pool, chunk: int, workers: int, options: dict):
+        self.sweep, self.pool, self.options = sweep, pool, options
+        self.chunk, self.workers = max(1, int(chunk)), max(1, int(workers))
         self.futures: list = []
+        self.left = grid_size(sweep)  # points not yet handed out
+
+    def limit(self) -> int:
+        """Points of the next chunk: ⌈left / 2W⌉ within [chunk/8, chunk] (module docstring)."""
+        return max(max(1, self.chunk // 8), min(self.chunk, -(-self.left // (2 * self.workers))))
 
     def _submit(self, idx: list, batch: bool, keys: list, configs: list) -> None:
         task = {"indices": idx, "keys": [keys[i] for i in idx], "batch": batch, "options": self.options,
                 "sweep": self.sweep, "configs": [configs[i] for i in idx]}
         self.futures.append(self.pool.submit(task))
+        self.left -= len(idx)
 
     def resolve(self) -> Grid:
         """The resolved grid (as :func:`fricctl.sweep.grid.resolve` returns it, configs kept), its chunks
@@ -60,12 +72,14 @@ class PipelinedStart:
                 continue
             part = filling.setdefault(g, [])
             part.append(i)
-            if len(part) == self.chunk:
+            if len(part) >= self.limit():
                 self._submit(part, True, keys, configs)
                 filling[g] = []
-        for part in filling.values():
-            if part:
-                self._submit(part, True, keys, configs)
+        for part in filling.values():  # what is left of each group, in chunks of the guided size
+            while part:
+                k = self.limit()
+                self._submit(part[:k], True, keys, configs)
+                part = part[k:]
         return Grid(self.sweep, keys, configs, groups, points.batch_keys)
 
     def results(self):

@@ -186,14 +186,23 @@ def _append(out: Path, result: dict, seq: int) -> None:
         reserved = {"index", "key", *ROW_TEXT, *ROW_NUMBERS, *(a.decode() if isinstance(a, bytes) else str(a)
                                                                for a in f.attrs["axis_names"])}
         seen: dict = {}
+        lowest: dict = {}  # the rows' tuples of metric names → the lowest grid index having it (rows share a few)
+        typed: dict = {}  # tuple of names → every name in it has its column kind
         for i, r in zip(idx, rows):
-            for p, (k, v) in enumerate(r["metrics"].items()):
-                if k in reserved:
-                    continue
-                if k not in first or [int(i), p] < first[k]:
-                    first[k] = [int(i), p]
-                if k not in seen and _kind(v) is not None:
+            m = r["metrics"]
+            names = tuple(m)
+            if names not in lowest:
+                lowest[names] = int(i)
+            elif typed[names]:
+                continue
+            for k, v in m.items():
+                if k not in seen and k not in reserved and _kind(v) is not None:
                     seen[k] = _kind(v)
+            typed[names] = all(k in seen or k in reserved for k in names)
+        for names, i in lowest.items():  # idx is sorted: the first row of each tuple is its lowest index
+            for p, k in enumerate(names):
+                if k not in reserved and (k not in first or [i, p] < first[k]):
+                    first[k] = [i, p]
         for k, kind in seen.items():
             if k not in t:
                 _col(t, k, f.attrs["n_points"], kind)

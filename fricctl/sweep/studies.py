@@ -13,9 +13,10 @@ from fricctl.sim.status import Status
 from fricctl.sweep.grid import Grid
 
 
-def _group_rows(grid: Grid, exclude: set) -> dict:
+def _group_rows(grid: Grid, exclude: set, values=None) -> dict:
+    """Point indices by their values on the axes other than ``exclude`` (``values``: grid.values, if at hand)."""
     groups: dict = {}
-    for i, vals in enumerate(grid.values):
+    for i, vals in enumerate(grid.values if values is None else values):
         key = tuple((k, v) for k, v in vals.items() if k not in exclude)
         groups.setdefault(key, []).append(i)
     return groups
@@ -145,9 +146,10 @@ def _loglog_slope(x, y) -> float:
 def _doa(grid: Grid, rows, st) -> dict:
     tax, oax = st["theta"], st.get("omega")
     groups_out = {}
-    for key, idx in _group_rows(grid, {tax, oax} - {None}).items():
-        th = np.array([float(grid.values[i][tax]) for i in idx])
-        om = np.array([float(grid.values[i][oax]) for i in idx]) if oax else np.zeros(len(idx))
+    values = list(grid.values)  # each point's axis values, computed once
+    for key, idx in _group_rows(grid, {tax, oax} - {None}, values).items():
+        th = np.array([float(values[i][tax]) for i in idx])
+        om = np.array([float(values[i][oax]) for i in idx]) if oax else np.zeros(len(idx))
         ok = np.array([bool(v) for v in _metric(rows, idx, "stabilized", False)], dtype=bool)
         om0 = om[np.argmin(np.abs(om))]
         line = np.isclose(om, om0)
