@@ -84,6 +84,11 @@ def _env(tree: Path = ROOT) -> dict:
     return dict(os.environ, PYTHONPATH=str(tree) + os.pathsep + os.environ.get("PYTHONPATH", ""))
 
 
+#: The folder every timed process runs in: ``python -c`` puts its working directory first on sys.path,
+#: so a run started in a checkout would import that checkout's fricctl instead of ``tree``'s.
+NEUTRAL = tempfile.gettempdir()
+
+
 def _hwm_kb(pid: int) -> int:
     """Peak resident set (VmHWM, kB) of a live process, 0 if gone."""
     try:
@@ -119,7 +124,7 @@ def run_tree(args: list[str], kill_after_chunks: int | None = None, out: Path | 
 
     t0 = time.perf_counter()
     p = subprocess.Popen([sys.executable, "-c", CLI, *args], env=_env(), stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+                         stderr=subprocess.PIPE, text=True, start_new_session=True, cwd=NEUTRAL)
     peaks: dict = {}
     lines: list = []
     stop = threading.Event()
@@ -161,7 +166,8 @@ def run_cli(args: list[str], tree: Path = ROOT) -> tuple[float, float]:
     env = _env(tree)
     t0 = time.perf_counter()
     with tempfile.TemporaryFile() as err:
-        p = subprocess.Popen([sys.executable, "-c", CLI, *args], env=env, stdout=subprocess.DEVNULL, stderr=err)
+        p = subprocess.Popen([sys.executable, "-c", CLI, *args], env=env, stdout=subprocess.DEVNULL, stderr=err,
+                             cwd=NEUTRAL)
         _, status, usage = os.wait4(p.pid, 0)  # this child's rusage (its reaped workers included)
         wall = time.perf_counter() - t0
         p.returncode = os.waitstatus_to_exitcode(status)
@@ -179,7 +185,8 @@ def kill_and_resume(spec: Path, out: Path, after_chunks: int = 4) -> tuple[float
 
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     args = [sys.executable, "-c", CLI, "sweep", str(spec), "-o", str(out), "--force"]
-    p = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    p = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+                         cwd=NEUTRAL)
     jdir = Path(f"{out}.journal")
     while p.poll() is None and len(list(jdir.glob("chunk-*.npz"))) < after_chunks:
         time.sleep(0.05)
@@ -187,7 +194,7 @@ def kill_and_resume(spec: Path, out: Path, after_chunks: int = 4) -> tuple[float
         os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     t0 = time.perf_counter()
-    r = subprocess.run(args[:-1], env=env, capture_output=True, text=True)
+    r = subprocess.run(args[:-1], env=env, capture_output=True, text=True, cwd=NEUTRAL)
     resume = time.perf_counter() - t0
     line = next((ln for ln in r.stderr.splitlines() if ln.startswith("resuming")), "(nothing kept)")
     rerun, _ = run_cli(["sweep", str(spec), "-o", str(out), "-q"])

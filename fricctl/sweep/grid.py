@@ -385,7 +385,7 @@ def code_fingerprint() -> str:
     pkg = Path(__file__).resolve().parent.parent
     files = sorted(p for d in ("physics", "design", "control", "sim", "experiment") for p in (pkg / d).rglob("*.py")
                    if not p.name.startswith("config") and "config" not in p.relative_to(pkg).parts)
-    files.append(pkg / "analysis" / "metrics.py")
+    files += [pkg / "analysis" / "metrics.py", pkg / "analysis" / "compiled.py", pkg / "analysis" / "spectrum.py"]
     h = hashlib.sha256()
     for p in files:
         h.update(p.relative_to(pkg).as_posix().encode())
