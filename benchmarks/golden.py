@@ -37,7 +37,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 SKIP = ("wall_time", "design_time", "created", "git_commit", "versions", "fricctl_version", "config_sha256",
-        "code_fingerprint", "grid_sha256", "max_wall_time")
+        "code_fingerprint", "grid_sha256", "definition_sha256", "max_wall_time")
 TS_SAMPLES = 40
 
 

@@ -21,7 +21,7 @@ Rows of the table:
   in one process; the ratio is per-point time of the scipy loop over per-point time of the default
   batched command (``batched same points`` gives the batched whole-process time of the sub-grid too).
 
-* ``rtol 1e-4`` / ``rtol 1e-3``: looser batch tolerances (``--rtol R --atol R/100``), with the number of
+* ``rtol 1e-4`` / ``rtol 1e-3`` / ``rtol 1e-2``: looser batch tolerances (``--rtol R --atol R/100``), with the number of
   cells whose stabilised flag differs from the rtol 1e-7 map (the best flags are the fastest run
   whose map equals the rtol 1e-7 map up to the default's own differing cells);
 * ``baseline``: with ``--baseline DIR`` (a checkout of another commit, e.g. main), the default
@@ -33,6 +33,10 @@ trajectories, run by the default command; the peak resident memory of the parent
 worker is the ``VmHWM`` of each process of the sweep's process group, read from ``/proc`` every 0.2 s
 while it runs. That sweep is then SIGKILLed after 4 journalled chunks and resumed (the resume's wall
 time, and its own peaks).
+
+``--repeat K`` runs every timed command K times and shows the median. Every timed process runs in the
+system's temporary folder, so that ``python -c`` does not put this checkout's fricctl before the
+baseline's on sys.path.
 
 A default sweep is SIGKILLed (with its pool) after 4 journalled chunks; the same command resumes it
 (its wall time and the "resuming" line are printed), and a rerun of the complete file measures the
