@@ -61,14 +61,9 @@ def test_chunks_start_before_the_grid_is_resolved_and_rows_equal_one_process(tmp
     run_sweep(sw, single, SweepOptions(progress=False, workers=0, chunk=2))
     a, b = load_table(pooled), load_table(single)
     assert list(a.columns) == list(b.columns) and list(a["key"]) == list(b["key"])
-    assert set(a["status"]) >= {"success"} and list(a["status"]) == list(b["status"])
-    for c in a.columns:
-        if c == "wall_time":
-            continue
-        if a[c].dtype.kind == "f":
-            np.testing.assert_array_equal(a[c].to_numpy(), b[c].to_numpy(), err_msg=c)
-        else:
-            assert list(a[c]) == list(b[c]), c
+    assert set(a["status"]) >= {"success"}
+    for c in (c for c in a.columns if c != "wall_time"):  # every column, bit for bit (NaN where NaN)
+        assert np.array_equal(a[c].to_numpy(), b[c].to_numpy(), equal_nan=a[c].dtype.kind == "f"), c
 
 
 def test_a_rerun_on_an_existing_file_takes_the_ordinary_path(tmp_path, monkeypatch):
