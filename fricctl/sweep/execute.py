@@ -215,8 +215,10 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
              "atol": float(options.atol or b.get("atol", 1e-9)),
              "traj_samples": int(options.traj_samples) if need_traj else 0}
 
+    max_chunk = int(options.chunk or b.get("chunk") or 256)
+
     def chunk_for(n_todo: int) -> int:
-        chunk = int(options.chunk or b.get("chunk") or 256)
+        chunk = max_chunk
         if isinstance(pool, LocalPool):  # every worker busy until the end: at least CHUNKS_PER_WORKER chunks each
             chunk = max(1, min(chunk, math.ceil(n_todo / (pool.workers * CHUNKS_PER_WORKER))))
         return chunk
@@ -228,7 +230,7 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     pipelined = None
     if _fresh_start(sweep, out, journal, options, pool):  # the first chunks run while the grid resolves
         pool.start()
-        pipelined = PipelinedStart(sweep, pool, int(options.chunk or b.get("chunk") or 256), pool.workers, wopts)
+        pipelined = PipelinedStart(sweep, pool, max_chunk, pool.workers, wopts)
         grid = pipelined.resolve()
     try:
         if pipelined is not None:
@@ -402,7 +404,7 @@ class LocalPool:
         pending = set()
         it = iter(tasks)
         for t in it:
-            pending.add(self.ex.submit(run_chunk, self.task(t)))
+            pending.add(self.submit(t))
             if len(pending) >= 2 * self.workers:
                 break
         try:
@@ -412,7 +414,7 @@ class LocalPool:
                     yield fut.result()
                     nxt = next(it, None)
                     if nxt is not None:
-                        pending.add(self.ex.submit(run_chunk, self.task(nxt)))
+                        pending.add(self.submit(nxt))
         finally:
             for fut in pending:
                 fut.cancel()
