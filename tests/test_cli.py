@@ -33,7 +33,10 @@ def _golden_module():
 
 
 GOLDEN = _golden_module()
-GOLDEN_QUICK = GOLDEN.load(Path(__file__).resolve().parent / "golden" / "quick.json")
+GOLDEN_QUICK, GOLDEN_ENV = GOLDEN.load_file(Path(__file__).resolve().parent / "golden" / "quick.json")
+#: bit for bit (1e-9) where the installed versions are the recorded ones; at tolerances derived from each
+#: number's solver settings where they are not (benchmarks/golden.py: tolerance)
+GOLDEN_SAME_ENV = GOLDEN.same_environment(GOLDEN_ENV)
 
 
 def run_cli(args, capsys):
@@ -196,7 +199,8 @@ def test_diverging_run_is_written_with_status(tmp_path, capsys):
 def test_every_shipped_config_runs_short(cfg, tmp_path, capsys):
     """Every config runs end to end (horizon cut to 3 s here; full length: -m slow), and every number it
     stores (metrics, controller arrays and NOC coefficients, solver counters, sampled time series) equals the
-    golden file recorded before the package was re-laid out, to 1e-9 relative (benchmarks/golden.py)."""
+    golden file (tests/golden/quick.json): to 1e-9 relative with the recorded library versions, at tolerances
+    derived from each number's solver settings with other versions (benchmarks/golden.py: tolerance)."""
     out = tmp_path / "r.h5"
     code, so, se = run_cli(["run", cfg, "-o", out, "--set", "simulation.t_final=3"], capsys)
     assert code == 0, se
@@ -204,7 +208,8 @@ def test_every_shipped_config_runs_short(cfg, tmp_path, capsys):
         assert f["solver"].attrs["status"] in ("success", "diverged", "hit_track_limit")
     key = "run/" + cfg.relative_to("configs").with_suffix("").as_posix()
     assert key in GOLDEN_QUICK, f"{key}: a new config; record it with benchmarks/golden.py record"
-    diffs = GOLDEN.compare({key: GOLDEN_QUICK[key]}, {key: GOLDEN.extract(out)}, rtol=1e-9)
+    diffs = GOLDEN.compare({key: GOLDEN_QUICK[key]}, {key: GOLDEN.extract(out)}, rtol=1e-9,
+                           same_env=GOLDEN_SAME_ENV)
     assert not diffs, "\n".join(diffs[:20])
 
 

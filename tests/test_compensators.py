@@ -222,8 +222,13 @@ def test_aad_dead_zone_wider_than_the_error_freezes_the_parameters():
     _, sim, _, extra = run_with_aad(cfg, ctrl, info)
     assert np.all(extra["aad"]["datasets"]["theta"] == 0.0)
     sim0, _ = _run(_cfg({"kind": "none"}, friction="lugre", theta=0.2325, T=10.0))
-    # the same loop up to the solver's steps (LSODA sees more states): within 1e-4 of each state's range
-    assert np.all(np.abs(sim.x[:, :5] - sim0.x) <= 1e-4 * np.abs(sim0.x).max(axis=0))
+    # θ ≡ 0 makes the AAD's force exactly zero: the loop is the uncompensated one ...
+    assert np.all(sim.u_compensator == 0.0)
+    # ... up to the solver's path (LSODA sees more states, so it takes other steps). This sticking LuGre loop
+    # amplifies a path difference (measured with scipy 1.17: 4e-8 of each state's range by 2 s, 3e-6 by
+    # 4 s, 1e-4 by 10 s at rtol 1e-8), so the trajectories are compared before it has grown: the first 2 s
+    early = sim0.t <= 2.0
+    assert np.all(np.abs(sim.x[early, :5] - sim0.x[early]) <= 1e-6 * np.abs(sim0.x).max(axis=0))
     # a narrow dead zone still adapts
     cfg = _cfg({**base, "dead_zone": 1e-3}, friction="lugre", theta=0.2325, T=10.0)
     _, _, _, extra = run_with_aad(cfg, ctrl, info)

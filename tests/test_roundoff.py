@@ -8,7 +8,9 @@ import math
 import h5py
 import pytest
 
+from fricctl.analysis.registry import label
 from fricctl.cli import main
+from fricctl.cli.run import SUMMARY_FORMATS
 from fricctl.experiment import roundoff
 from fricctl.experiment.config import load_config
 from fricctl.experiment.run import run_experiment
@@ -30,10 +32,14 @@ def test_coulomb_tail_is_flagged(coulomb):
     ro = coulomb.extra["roundoff"]["attrs"]
     assert ro["checked"] and ro["reason"].startswith("auto: on")
     flagged = roundoff.flagged_keys(ro)
-    assert {"lc_amplitude", "final_position"} <= flagged
+    # which tail metrics move with the tolerance is decided by round-off (it changed with the libm/scipy
+    # release: lc_amplitude was flagged with the versions this test was first written on, not with scipy 1.17); what is invariant is that the
+    # flip below (the two runs end at different stick points) is flagged, through the final position
+    assert flagged and "final_position" in flagged
     assert coulomb.metrics["tail_roundoff_sensitive"] is True
-    # the stuck-cart picture: one run ends near a stick point ±F_c/K_p, the two ends differ by far more than 1 mm
-    assert abs(ro["final_position.run"] - ro["final_position.check"]) > 0.1
+    # the stuck-cart picture: the two runs end at different stick points, far more than the 1 mm floor apart
+    # (0.02 m with scipy 1.17; more than 0.1 m with the versions this test was first written on)
+    assert abs(ro["final_position.run"] - ro["final_position.check"]) > 10 * roundoff.TAIL_METRICS["final_position"]
     assert ro["rtol_check"] == pytest.approx(ro["rtol_run"] / 1000) and ro["atol_check"] == pytest.approx(
         ro["atol_run"] / 1000)
     assert ro["method"] == ro["method_check"] and ro["status_check"] == "success"
@@ -103,12 +109,18 @@ def test_summary_report_and_claim_mark_the_flag(tmp_path, capsys):
     a, b = tmp_path / "fig2_lqr_coulomb.h5", tmp_path / "fig3_noc_davinci.h5"
     assert main(["run", COULOMB, "-o", str(a), "--set", f"simulation.t_final={T_FLIP}"]) == 0
     out = capsys.readouterr().out
-    line = [s for s in out.splitlines() if s.strip().startswith("limit cycle p")][0]
-    assert line.rstrip().endswith("≈")
-    assert "set by round-off" in out and "1e-08 and 1e-11" in out
     with h5py.File(a) as f:
         assert bool(f["metrics"].attrs["tail_roundoff_sensitive"])
-        assert "lc_amplitude" in [x.decode() if isinstance(x, bytes) else x for x in f["roundoff"].attrs["flagged"]]
+        flagged = roundoff.flagged_keys(dict(f["roundoff"].attrs))
+    assert flagged  # which ones is round-off's business (test_coulomb_tail_is_flagged); each is marked
+    shown = {label(k): k for k, _ in SUMMARY_FORMATS}
+    marks = {}
+    for s in out.splitlines():
+        for lab, k in shown.items():
+            if s.strip().startswith(lab + " "):  # the summary's line (the check's table follows it)
+                marks.setdefault(k, s.rstrip().endswith("≈"))
+    assert marks and marks == {k: k in flagged for k in marks}, (marks, flagged)
+    assert "set by round-off" in out and "1e-08 and 1e-11" in out
     assert main(["run", "configs/paper/fig3_noc_davinci.yaml", "-o", str(b), "--set",
                  f"simulation.t_final={T_FLIP}", "-q"]) == 0
     capsys.readouterr()
@@ -117,7 +129,11 @@ def test_summary_report_and_claim_mark_the_flag(tmp_path, capsys):
     md = (rep / "report.md").read_text()
     assert "≈" in md and "set by round-off, not a finding" in md
     row = [s for s in md.splitlines() if s.startswith("| fig2_lqr_coulomb")][0]
-    assert row.rstrip(" |").endswith("≈")
+    # the run's flagged metrics that are columns of the summary are marked, no other cell, no other run
+    lines = md.splitlines()
+    header = [c.strip() for c in lines[lines.index(row) - 2].strip(" |").split("|")]
+    cells = [c.strip() for c in row.strip(" |").split("|")]
+    assert [c.endswith("≈") for c in cells] == [h in {label(k) for k in flagged} for h in header], (header, cells)
     claims = (rep / "claims.csv").read_text()
     assert "not decided (round-off" in claims and "coulomb" in claims
 
