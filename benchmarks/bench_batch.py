@@ -87,16 +87,12 @@ def equal_accuracy(model, n_sample, n_batch, rtols, method, engine, step=None, b
     t_batch = (time.perf_counter() - t0) / n_batch
     t_batch1 = float("nan")
     if res.engine == "numba":  # the same batch on one thread: time per trajectory per core
-        import numba
+        from fricctl.sim.batch.compiled import threads
 
-        nthr = numba.get_num_threads()
-        numba.set_num_threads(1)
-        try:
+        with threads.limited(1):
             t0 = time.perf_counter()
             run_batch(problems, engine=engine, rtol=batch_rtol, atol=batch_rtol * 1e-2)
             t_batch1 = (time.perf_counter() - t0) / n_batch
-        finally:
-            numba.set_num_threads(nthr)
     e_batch = err([res.x[b, :, 0] for b in range(n_sample)], refs)
     rows = []
     chosen = None

@@ -111,7 +111,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--base", default="e70cde8")
     a = ap.parse_args()
-    numba.set_num_threads(1)
+    from fricctl.sim.batch.compiled import threads
+
+    threads.set_default(1)
     from fricctl.analysis import metrics as new_met
     from fricctl.experiment import measure as new_mea
 

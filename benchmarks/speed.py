@@ -11,8 +11,8 @@ dt_save 0.01 s, batch rtol 1e-5 / atol 1e-7, θ0 ∈ [−1.2, 1.2] × ω0 ∈ [�
 Rows of the table:
 
 * ``default``: the command with no option (every core for a grid this size: a process pool);
-* ``-j 1 (threads)``: one process, numba's prange over the rows on every core;
-* ``-j N (processes)``: N worker processes of one numba thread each;
+* ``-j 1 (threads)``: one process, the rows spread over every core by threads (fricctl.sim.batch.compiled.threads);
+* ``-j N (processes)``: N worker processes of one row thread each;
 * ``best flags``: the fastest of the above;
 * ``rtol 1e-7``: the default command at rtol 1e-7 / atol 1e-9; the number of cells whose
   stabilised flag differs from the rtol 1e-5 map is printed;
@@ -213,8 +213,6 @@ def stabilised(path: Path) -> np.ndarray:
 
 def steps_per_trajectory(spec: Path, n_sample: int, rtol: float, atol: float) -> tuple[float, float, float]:
     """(mean attempted steps, mean f-evaluations, kernel ms per row on one thread) over a random sample."""
-    import numba
-
     from fricctl.experiment.batching import controller_block, design_for
     from fricctl.experiment.build import build_problem
     from fricctl.sim.batch import run_batch
@@ -224,7 +222,9 @@ def steps_per_trajectory(spec: Path, n_sample: int, rtol: float, atol: float) ->
     idx = np.random.default_rng(0).choice(grid.n, min(n_sample, grid.n), replace=False)
     cfgs = [grid.configs[i] for i in idx]
     probs = [build_problem(c, controller_block(c, design_for(c))) for c in cfgs]
-    numba.set_num_threads(1)
+    from fricctl.sim.batch.compiled import threads
+
+    threads.set_default(1)
     run_batch(probs[:2], rtol=rtol, atol=atol)
     t0 = time.perf_counter()
     res = run_batch(probs, rtol=rtol, atol=atol)

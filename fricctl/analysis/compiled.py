@@ -16,15 +16,18 @@ are exact selections, so :func:`row_metrics` gives numpy's numbers bit for bit (
 checks the sums on every length up to 3000 and on signed zeros, NaN and ±inf, and the metrics against
 the numpy implementation on batched trajectories).
 
-Every compiled function of the metrics lives in this one file: numba's cache (``__pycache__`` beside it)
-is checked against this file's size and modification time only, so a compiled caller in another file
-would keep the machine code of an edited callee here.
+Every compiled function of the metrics lives in this one file: numba's cache of it is keyed by this
+file's content alone (``$FRICCTL_CACHE/numba/metrics-<digest>``, :mod:`fricctl.sim.batch.compiled.cache`;
+not the installed package's ``__pycache__``), so a compiled caller in another file would keep the
+machine code of an edited callee here.
 """
 
 from __future__ import annotations
 
 import numba
 import numpy as np
+
+import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 
 #: band of the settling time ``settle_time_1cm`` (m)
 SETTLE_BAND = 0.01

@@ -203,10 +203,16 @@ def reproduce(
         except Exception as exc:  # noqa: BLE001 - an invalid sweep is recorded, not fatal
             failures.append((str(path), f"invalid sweep: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"))
     total = sum(est.values()) + sweep_est + _REPORT
+    from fricctl.sim.batch.compiled.build import KINDS, compile_estimate
+
+    todo, compile_s = compile_estimate(KINDS) if sweep_defs else ([], 0.0)  # the sweeps run every kind
+    total += compile_s
     mode = ("quick" if quick else "full") + ("" if rig == "ideal" else f", rig {rig}")
     typer.echo(f"reproduce ({mode}): {len(loaded)} run config(s) from {root}"
                + (f", {len(sweep_defs)} sweep(s) with {sum(d[3] for d in sweep_defs)} points" if sweep_defs else "")
-               + f"; expected time ≈ {_fmt_s(total)} (rough; refined as runs finish); output {out}")
+               + f"; expected time ≈ {_fmt_s(total)} (rough"
+               + (f", including ≈ {_fmt_s(compile_s)} to compile {len(todo)} kernel(s) once" if todo else "")
+               + f"; refined as runs finish); output {out}")
     if quick:
         typer.echo("  --quick: coarse sweep grids" + (f"; shortened runs: {'; '.join(overrides_quick)}"
                                                       if overrides_quick else "; runs unchanged"))

@@ -115,9 +115,25 @@ def dry_run_lines(sw, engine: str | None, out: Path) -> list:
     how = (f"{batched} batched with {integrator}" if batched else "") + \
         (f"{', ' if batched else ''}{single} one by one (scipy)" if single else "")
     est = _sweep_estimate(sw, math.prod(sw.shape) if sw.shape else 1)
+    compile_note = ""
+    if batched and eng != "scipy":
+        from fricctl.experiment.batching import kernel_kinds
+        from fricctl.sim.batch.compiled.build import compile_estimate
+
+        keys, first = set(), {}
+        for i, g in enumerate(grid.groups):  # one point per batch group: a group shares its structure
+            if g >= 0:
+                first.setdefault(g, i)
+        for i in first.values():
+            keys |= kernel_kinds(grid.configs[i])
+        todo, secs = compile_estimate(keys)
+        if todo:
+            est += secs
+            compile_note = f", including ≈ {_fmt_s(secs)} to compile the {', '.join(todo)} kernel(s) once"
     return [f"sweep {sw.name}: {grid.n} points ({shape}), study {(sw.study or {}).get('kind', 'none')}",
             f"engine: {eng}: {how}",
-            f"expected time ≈ {_fmt_s(est)} in one process (rough); output {out}; nothing was run (--dry-run)"]
+            f"expected time ≈ {_fmt_s(est)} in one process (rough{compile_note}); output {out}; nothing was run "
+            "(--dry-run)"]
 
 
 #: Metrics of the end-of-sweep table of a plain grid (headers from the metric registry).

@@ -251,6 +251,8 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     # that the collections the chunks' allocations trigger do not walk it again and again (0.1 ms a point
     # in a worker), nor touch its pages in forked workers (copy on write); unfrozen at the end (run_sweep)
     gc.freeze()
+    if pipelined is None and todo and engine != "scipy" and not isinstance(pool, DaskRunner):
+        precompile(grid, todo)  # before the workers fork (they inherit the kernels) and before the progress
     if isinstance(pool, LocalPool) and todo:
         pool.start(grid)
     chunk = chunk_for(len(todo))
@@ -260,7 +262,7 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
         echo(m)
     interrupted = False
     broken = None
-    prog = Progress(grid.n, n_kept, enabled=options.progress)
+    prog = Progress(grid.n, n_kept, enabled=options.progress, workers=getattr(pool, "workers", 1) or 1)
     n_run = 0
     seq = journal.next_seq()
     try:
@@ -279,7 +281,7 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
                 seq += 1
                 nf = sum(row["status"] in FAILURES for row in res["rows"])
                 n_run += len(res["keys"])
-                prog.update(len(res["keys"]), nf)
+                prog.update(len(res["keys"]), nf, compile_s=float(res.get("compile_s", 0.0)))
                 if options.fail_fast and nf:
                     bad = next(r for r in res["rows"] if r["status"] in FAILURES)
                     echo(f"\n--fail-fast: stopping after a point failed ({bad['status']}: {bad['message']})")
@@ -311,6 +313,29 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
         raise SweepError(f"{out}: execution failed ({broken}); {done} of {grid.n} points are kept in the journal "
                          "and the result file; run the same command again to resume")
     return outcome
+
+
+def precompile(grid, todo: list[int]) -> list[str]:
+    """Compile (or load) the integrator kinds the batched points of ``todo`` need, once, in this process and
+    at once on the cores there are (:func:`fricctl.sim.batch.compiled.build.prepare`): one point per batch
+    group decides (a group shares its structure). Returns the kinds compiled; nothing if numba is missing
+    (the chunks then fall back to the single-run path and say so)."""
+    first: dict = {}
+    for i in todo:
+        g = grid.groups[i]
+        if g >= 0:
+            first.setdefault(g, i)
+    if not first:
+        return []
+    try:
+        from fricctl.experiment.batching import kernel_kinds
+        from fricctl.sim.batch.compiled.build import prepare
+    except ImportError:  # pragma: no cover - numba missing
+        return []
+    keys: set = set()
+    for i in first.values():
+        keys |= kernel_kinds(grid.configs[i])
+    return prepare(keys)
 
 
 def _fresh_start(sweep: SweepDef, out: Path, journal: Journal, options: SweepOptions, pool) -> bool:

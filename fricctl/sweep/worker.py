@@ -125,7 +125,10 @@ def run_chunk(task: dict) -> dict:
     ``task``: {"indices", "keys", "configs" (validated Config objects, or JSON mappings), "batch" (bool),
     "options" {...}}. A batched chunk that raises is rerun point by point on the single-run path.
     """
+    from fricctl.sim.batch.compiled.build import compile_seconds
+
     t0 = time.perf_counter()
+    c0 = compile_seconds()  # a kernel compiled in this chunk: not the points' time, not the sweep's rate
     opts = task["options"]
     inherited = INHERITED.get(task.get("grid"))
     if inherited is not None:  # a forked worker: the parent's validated configs
@@ -146,7 +149,7 @@ def run_chunk(task: dict) -> dict:
     if task["batch"] and opts.get("engine", "auto") != "scipy":
         try:
             runs, res = simulate_batch(cfgs, opts)
-            per = res.wall_time / max(len(cfgs), 1)
+            per = max(res.wall_time - (compile_seconds() - c0), 0.0) / max(len(cfgs), 1)
             for k, (cfg, r) in enumerate(zip(cfgs, runs)):
                 traj = _traj(r.sim.t, r.sim.x, r.u, t_grid_for(cfg)) if want_traj else None
                 rows[k] = row(r.metrics, r.sim.status, r.sim.message, f"batch-{res.engine}", per, traj, r.sim.options)
@@ -167,7 +170,8 @@ def run_chunk(task: dict) -> dict:
             msg = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
             rows[k] = row({"stabilized": False}, Status.ERROR, msg, "scipy", time.perf_counter() - t1)
     return {"indices": list(task["indices"]), "keys": list(task["keys"]), "rows": rows,
-            "wall_time": time.perf_counter() - t0, "pid": os.getpid(), "host": socket.gethostname(),
+            "wall_time": time.perf_counter() - t0, "compile_s": compile_seconds() - c0, "pid": os.getpid(),
+            "host": socket.gethostname(),
             "code_fingerprint": _fingerprint()}
 
 
@@ -215,17 +219,20 @@ def keep_freed_memory() -> None:
 
 
 def worker_init(threads: int):
-    """Process-pool initializer: freed memory kept for reuse (:func:`keep_freed_memory`), numba's thread
-    pool shared fairly between the workers, :func:`preload` (nothing left to import in a forked worker)
-    and the smooth-friction kernel loaded from numba's cache, before the first chunk arrives."""
+    """Process-pool initializer: freed memory kept for reuse (:func:`keep_freed_memory`), the CPUs shared
+    fairly between the workers (``threads`` each), :func:`preload` (nothing left to import in a forked
+    worker) and the smooth-friction kernel loaded from the cache where it is compiled already, before
+    the first chunk arrives. A worker never compiles here: the parent compiles what the sweep needs
+    before it starts the workers (:func:`fricctl.sweep.execute.precompile`), and a kernel another process
+    is compiling is waited for, not compiled twice (:mod:`fricctl.sim.batch.compiled.build`)."""
     keep_freed_memory()
     try:
-        import numba
+        from fricctl.sim.batch.compiled import build, engine
+        from fricctl.sim.batch.compiled import threads as row_threads
 
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        row_threads.set_default(threads)
         preload()
-        from fricctl.sim.batch.compiled.engine import kernel
-
-        kernel(False)
-    except Exception:  # noqa: BLE001 - numba missing or its threading layer refuses: the first chunk says so
+        if not engine.is_loaded(False, False) and build.ready("smooth"):
+            engine.kernel(False)
+    except Exception:  # noqa: BLE001 - numba missing or the cache unreadable: the first chunk says so
         pass

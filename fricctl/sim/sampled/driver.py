@@ -98,17 +98,12 @@ class _BatchIntervals:
         return self.loop
 
     def run(self, rows, X, K, t_a, grid):
-        import numba
+        from fricctl.sim.batch.compiled import threads
 
-        # one short kernel call per sample: the launch of the parallel region costs milliseconds on
-        # a loaded machine (OpenMP), far more than the rows' work, so small batches run on one thread
-        # (numba's setting is per calling thread: other threads are not affected)
-        n0 = numba.get_num_threads()
-        numba.set_num_threads(1 if len(rows) < PARALLEL_ROWS else n0)
-        try:
+        # one short kernel call per sample: handing blocks to threads costs more than the rows' work of a
+        # small batch, so small batches run in the calling thread (the setting is per calling thread)
+        with threads.limited(1 if len(rows) < PARALLEL_ROWS else None):
             return self._run(rows, X, K, t_a, grid)
-        finally:
-            numba.set_num_threads(n0)
 
     def _run(self, rows, X, K, t_a, grid):
         from fricctl.sim.batch.compiled import _run_batch_numba, _run_batch_numba_hard

@@ -10,9 +10,18 @@ file's path, size and modification time. For this package that is wrong twice ov
   of ``field.py`` or :mod:`fricctl.control.law` would keep ``engine.py``'s old machine code.
 
 :class:`ContentCacheLocator` puts the cache of every module of this package in
-``$FRICCTL_CACHE/numba/<digest>`` (default ``~/.cache/fricctl``), ``digest`` the SHA-256 of all
-the package's sources, of ``fricctl/control/law.py`` and of the numba version. Any edit gives a
-new folder (nothing stale is ever loaded); the same code anywhere on the machine shares one.
+``$FRICCTL_CACHE/numba/<digest>`` (default ``~/.cache/fricctl``), ``digest`` the SHA-256 of the
+package's compiled sources (not :data:`NOT_COMPILED`), of ``fricctl/control/law.py`` and of the numba
+version. Any edit gives a new folder (nothing stale is ever loaded); the same code anywhere on the
+machine shares one.
+
+Only the four entry points of :mod:`.engine` and the functions compiled for an explicit signature (the
+placeholders, the generated physics and compensators) are cached; the functions they call are not. An
+entry point's cache entry holds its whole machine code, callees included, so nothing is lost; and numba
+updates a function's index by read–modify–write, so two processes compiling *different* kinds at once
+(``fricctl.sim.batch.compiled.build.prepare``, two pool workers) would otherwise race on the index of a
+shared callee and could map one kind's key to the other's code. The compiled metrics (``fricctl/analysis/compiled.py``) go to
+``numba/metrics-<digest of that file>``, not into the installed package's ``__pycache__``.
 """
 
 from __future__ import annotations
@@ -23,6 +32,11 @@ from functools import lru_cache
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+#: modules of this package that numba never compiles (glue, the compile's own bookkeeping, threads): an
+#: edit of them must not recompile the kernels, so they are not part of the digest
+NOT_COMPILED = frozenset({"__init__.py", "build.py", "threads.py"})
+#: the compiled metrics (one file, no compiled callee elsewhere): cached under their own digest
+METRICS = HERE.parent.parent.parent / "analysis" / "compiled.py"
 
 
 def cache_root() -> Path:
@@ -38,15 +52,33 @@ def source_digest() -> str:
     import fricctl.control.law as law
 
     h = hashlib.sha256(numba.__version__.encode())
-    for p in sorted(HERE.glob("*.py")) + [Path(law.__file__).resolve()]:
+    for p in sorted(q for q in HERE.glob("*.py") if q.name not in NOT_COMPILED) + [Path(law.__file__).resolve()]:
         h.update(p.name.encode())
         h.update(p.read_bytes())
     return h.hexdigest()[:16]
 
 
+@lru_cache(maxsize=1)
+def metrics_digest() -> str:
+    """SHA-256 (16 hex digits) of fricctl/analysis/compiled.py and numba's version."""
+    import numba
+
+    return hashlib.sha256(numba.__version__.encode() + METRICS.read_bytes()).hexdigest()[:16]
+
+
 def install() -> None:
-    """Put :class:`ContentCacheLocator` first in numba's list of cache locators (once)."""
+    """Put :class:`ContentCacheLocator` first in numba's list of cache locators (once), and silence numba's
+    ``NumbaIRAssumptionWarning``: after the ``inline="always"`` functions of the kernels and metrics are
+    inlined, numba's SSA pass finds their first assignments outside the caller's scope and asks the user
+    to report it as a numba bug (24 such blocks in one ``fricctl reproduce``). It is a pedantic check of
+    numba's own IR, not a fault of the compiled code (the golden numbers are reproduced bit for bit), and
+    nothing a fricctl user can act on."""
+    import warnings
+
     from numba.core import caching
+    from numba.core.errors import NumbaIRAssumptionWarning
+
+    warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
     impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # numba ≥ 0.61 / older
     cls = _locator_class(caching)
@@ -61,24 +93,26 @@ def _locator_class(caching):
     class ContentCacheLocator(base):
         """numba cache locator for this package's functions (see the module docstring)."""
 
-        def __init__(self, py_func, py_file):
+        def __init__(self, py_func, py_file, metrics=False):
             self._lineno = py_func.__code__.co_firstlineno
-            self._path = str(cache_root() / "numba" / source_digest())
+            self._digest = metrics_digest() if metrics else source_digest()
+            self._path = str(cache_root() / "numba" / (("metrics-" if metrics else "") + self._digest))
 
         def get_cache_path(self):
             return self._path
 
         def get_source_stamp(self):
-            return source_digest()  # the folder is already keyed by content
+            return self._digest  # the folder is already keyed by content
 
         def get_disambiguator(self):
             return str(self._lineno)
 
         @classmethod
         def from_function(cls, py_func, py_file):
-            if Path(py_file).resolve().parent != HERE:
+            path = Path(py_file).resolve()
+            if path.parent != HERE and path != METRICS:
                 return None
-            self = cls(py_func, py_file)
+            self = cls(py_func, py_file, metrics=path == METRICS)
             try:
                 self.ensure_cache_path()
             except OSError:

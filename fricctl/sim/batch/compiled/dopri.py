@@ -31,7 +31,7 @@ MIN_FACTOR = 0.2
 MAX_FACTOR = 5.0
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always")
 def stage_point(x, K, h, s, out):
     r"""Argument of stage s: :math:`x + h \sum_{j<s} A_{sj} k_j`."""
     for i in range(x.shape[0]):
@@ -43,7 +43,7 @@ def stage_point(x, K, h, s, out):
         out[i] = x[i] + h * acc
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always")
 def solution(x, K, h, out):
     r"""Fifth-order solution :math:`x_{n+1} = x + h \sum_s B_s k_s`."""
     for i in range(x.shape[0]):
@@ -53,7 +53,7 @@ def solution(x, K, h, out):
         out[i] = x[i] + h * acc
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always")
 def error_norm(x, xn, K, h, rtol, atol):
     r"""RMS of the scaled error estimate: :math:`\sqrt{\frac1n \sum_i (e_i / s_i)^2}` with
     :math:`e = h \sum_s E_s k_s` and :math:`s_i = atol + rtol \max(|x_i|, |x_{n+1,i}|)`."""
@@ -69,7 +69,7 @@ def error_norm(x, xn, K, h, rtol, atol):
     return math.sqrt(err / n)
 
 
-@numba.njit(cache=True)
+@numba.njit
 def step_factor(err):
     r"""Next step over this one: :math:`\min(5, \max(0.2, 0.9\, err^{-1/5}))` (5 when err = 0).
 
@@ -79,7 +79,7 @@ def step_factor(err):
     return min(MAX_FACTOR, max(MIN_FACTOR, SAFETY * err ** -0.2))
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always")
 def dense(x, K, h, th, bw, out):
     r"""Continuous extension :math:`x(t + \vartheta h) = x + h \sum_s b_s(\vartheta) k_s`,
     :math:`b_s(\vartheta) = \sum_{q=1}^4 P_{sq} \vartheta^q` (``bw``: scratch of length 7 for the b_s)."""
@@ -97,7 +97,7 @@ def dense(x, K, h, th, bw, out):
         out[i] = x[i] + h * acc
 
 
-@numba.njit(cache=True)
+@numba.njit
 def first_crossing(x, K, h, thb, pb, bw, tmp):
     r"""Fraction ϑ ∈ (0, 1] of the step where :math:`|\theta| = \theta_b` or :math:`|p| = p_b` first.
 
@@ -117,7 +117,7 @@ def first_crossing(x, K, h, thb, pb, bw, tmp):
     return hi
 
 
-@numba.njit(cache=True)
+@numba.njit
 def all_finite(x):
     """True when no component of x is NaN or infinite."""
     for i in range(x.shape[0]):
@@ -126,7 +126,7 @@ def all_finite(x):
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit
 def workspace(n):
     """Stage array K (7, n) for one step."""
     return np.empty((N_STAGES, n))
@@ -143,7 +143,7 @@ def _data(typingctx, arr):
     return sig, codegen
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always")
 def unowned(a):
     """The C-contiguous array ``a`` seen without its reference count (``numba.carray`` over its data).
 
@@ -154,7 +154,7 @@ def unowned(a):
     return numba.carray(_data(a), a.shape)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always")
 def carve(buf, o, shape):
     """An unowned view (:func:`unowned`) of ``prod(shape)`` elements of the 1-D ``buf`` from offset o, of ``shape``."""
     k = 1

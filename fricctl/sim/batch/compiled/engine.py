@@ -1,6 +1,7 @@
 r"""The compiled row integrator: adaptive Dormand–Prince 5(4), save grid, bounds, stick/slip events.
 
-Each row b is integrated on its own (rows in parallel threads, ``numba.prange``):
+Each row b is integrated on its own (blocks of rows on threads: the entry points release the GIL,
+:mod:`fricctl.sim.batch.compiled.threads`):
 
 * steps of :func:`~fricctl.sim.batch.compiled.stepper.dp5_step`, accepted when the RMS error norm
   is ≤ 1, next step :math:`h \cdot \min(5, \max(0.2, 0.9\,err^{-1/5}))`, at most ``hmax``; the last
@@ -15,7 +16,9 @@ Each row b is integrated on its own (rows in parallel threads, ``numba.prange``)
 
 The outcome of each row is an integer code (:data:`~fricctl.sim.batch.compiled.outcomes.OUTCOMES`).
 The vector field enters as first-class functions (:mod:`~fricctl.sim.batch.compiled.field`), so
-:func:`integrate` is compiled once per machine for every structure.
+:func:`integrate` is compiled once per machine for every structure, per kind (smooth or hard friction,
+with or without compensators): :func:`kernel`, announced, locked against a second process and marked
+ready by :mod:`fricctl.sim.batch.compiled.build`.
 """
 
 from __future__ import annotations
@@ -55,108 +58,121 @@ from fricctl.sim.batch.compiled.stickslip import crossed, event_fn, resolve, swi
 from fricctl.sim.batch.compiled.tableau import N_STAGES
 
 
-@numba.njit(cache=True)
-def integrate_row(b, deriv, accel, level, comp, hard, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
-                  max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                  n_steps, n_sw):
-    numba.literally(hard)  # compiled once per kind: the other kind's branches are pruned
-    n = X0.shape[1]
-    ns, nx = N_STAGES, max(nd, 1)
-    # the row's scratch arrays in one buffer, and every array the steps pass on seen without its reference
-    # count (dopri.unowned: no atomic increment/decrement per call of the field; buf lives to the end)
-    buf = np.empty(4 * n + 2 + ns + nx + 2 * ns * n)
-    x = dopri.carve(buf, 0, (n,))
-    xn = dopri.carve(buf, n, (n,))
-    xt = dopri.carve(buf, 2 * n, (n,))
-    xe = dopri.carve(buf, 3 * n, (n,))
-    acc = dopri.carve(buf, 4 * n, (2,))
-    bw = dopri.carve(buf, 4 * n + 2, (ns,))
-    xd = dopri.carve(buf, 4 * n + 2 + ns, (nx,))
-    Kst = dopri.carve(buf, 4 * n + 2 + ns + nx, (ns, n))
-    Ke = dopri.carve(buf, 4 * n + 2 + ns + nx + ns * n, (ns, n))
-    out_x, out_u, out_st = dopri.unowned(out_x), dopri.unowned(out_u), dopri.unowned(out_st)
-    for i in range(n):
-        x[i] = X0[b, i]
-    law = (ctrl, dopri.unowned(K[b]), nd, zi, dopri.unowned(exps), dopri.unowned(coef), umax[b], P[b, I_PREF], xd)
-    vf = row_field(deriv, accel, level, hard, law, dopri.unowned(P[b]), comp)  # comp None: no compensators (field.applied)
-    mode = resolve(vf, x, acc) if hard else 1
-    for i in range(n):
-        out_x[b, 0, i] = x[i]
-    out_u[b, 0] = control(vf, x)
-    out_st[b, 0] = mode == 0
-    rhs(vf, mode, x, acc, Kst, 0)
-    st = SUCCESS
-    t = 0.0
-    h = min(hmax, 1e-3)
-    steps = 0
-    sw = 0
-    j = 1
-    t_fin = (n_save - 1) * dts
-    while j < n_save:
-        last = False
-        hh = h
-        if t + hh >= t_fin - 1e-12 * dts:
-            hh = t_fin - t
-            last = True
-        err = dp5_step(vf, mode, x, Kst, hh, xt, xn, acc, rtol, atol)
-        steps += 1
-        if steps > max_steps:
-            st = STEP_BUDGET
-            break
-        if not np.isfinite(err) or not dopri.all_finite(xn):
-            if hh < 1e-10:
-                st = NONFINITE
-                t = t + hh
-                x[:] = xn
+def _row_integrator(hard: bool):
+    """The row integrator of one kind: ``hard`` is a constant of the closure, so numba prunes the other kind's
+    branches before typing them (``numba.literally`` would first type the function with a plain bool and
+    compile the stick/slip code into the smooth kernel too: 75 s of a cold compile, measured)."""
+
+    @numba.njit
+    def integrate_row(b, deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+                      max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
+                      n_steps, n_sw):
+        n = X0.shape[1]
+        ns, nx = N_STAGES, max(nd, 1)
+        # the row's scratch arrays in one buffer, and every array the steps pass on seen without its reference
+        # count (dopri.unowned: no atomic increment/decrement per call of the field; buf lives to the end)
+        buf = np.empty(4 * n + 2 + ns + nx + 2 * ns * n)
+        x = dopri.carve(buf, 0, (n,))
+        xn = dopri.carve(buf, n, (n,))
+        xt = dopri.carve(buf, 2 * n, (n,))
+        xe = dopri.carve(buf, 3 * n, (n,))
+        acc = dopri.carve(buf, 4 * n, (2,))
+        bw = dopri.carve(buf, 4 * n + 2, (ns,))
+        xd = dopri.carve(buf, 4 * n + 2 + ns, (nx,))
+        Kst = dopri.carve(buf, 4 * n + 2 + ns + nx, (ns, n))
+        Ke = dopri.carve(buf, 4 * n + 2 + ns + nx + ns * n, (ns, n))
+        out_x, out_u, out_st = dopri.unowned(out_x), dopri.unowned(out_u), dopri.unowned(out_st)
+        for i in range(n):
+            x[i] = X0[b, i]
+        law = (ctrl, dopri.unowned(K[b]), nd, zi, dopri.unowned(exps), dopri.unowned(coef), umax[b], P[b, I_PREF], xd)
+        vf = row_field(deriv, accel, level, hard, law, dopri.unowned(P[b]), comp)  # comp None: no compensators (field.applied)
+        mode = resolve(vf, x, acc) if hard else 1
+        for i in range(n):
+            out_x[b, 0, i] = x[i]
+        out_u[b, 0] = control(vf, x)
+        out_st[b, 0] = mode == 0
+        rhs(vf, mode, x, acc, Kst, 0)
+        st = SUCCESS
+        t = 0.0
+        h = min(hmax, 1e-3)
+        steps = 0
+        sw = 0
+        j = 1
+        t_fin = (n_save - 1) * dts
+        while j < n_save:
+            last = False
+            hh = h
+            if t + hh >= t_fin - 1e-12 * dts:
+                hh = t_fin - t
+                last = True
+            err = dp5_step(vf, mode, x, Kst, hh, xt, xn, acc, rtol, atol)
+            steps += 1
+            if steps > max_steps:
+                st = STEP_BUDGET
                 break
-            h = 0.25 * hh
-            continue
-        if err > 1.0:
-            h = hh * dopri.step_factor(err)
-            if h < 1e-12:
-                st = UNDERFLOW
-                break
-            continue
-        if hard:
-            g1 = event_fn(vf, mode, xn, acc)
-            if crossed(mode, g1):
-                g0 = event_fn(vf, mode, x, acc)
-                for i in range(n):
-                    Ke[0, i] = Kst[0, i]
-                tau = locate(vf, mode, x, hh, g0, g1, Ke, xt, xe, acc, rtol, atol)
-                j = fill_save(vf, mode, b, x, Ke, tau, t, t + tau, j, dts, n_save, bw, xt, out_x, out_u, out_st)
-                t = t + tau
-                x[:] = xe
-                new = switch(vf, mode, x, acc)
-                if new != mode:
-                    sw += 1
-                mode = new
-                rhs(vf, mode, x, acc, Kst, 0)
-                if sw > max_events:
-                    st = EVENT_BUDGET
+            if not np.isfinite(err) or not dopri.all_finite(xn):
+                if hh < 1e-10:
+                    st = NONFINITE
+                    t = t + hh
+                    for i in range(n):
+                        x[i] = xn[i]
+                    break
+                h = 0.25 * hh
+                continue
+            if err > 1.0:
+                h = hh * dopri.step_factor(err)
+                if h < 1e-12:
+                    st = UNDERFLOW
                     break
                 continue
-        t_new = t_fin if last else t + hh
-        fc = dopri.first_crossing(x, Kst, hh, thb[b], pb[b], bw, xt)
-        if fc <= 1.0:  # a divergence bound is crossed inside the step: stop there
-            t_new = t + fc * hh
-            dopri.dense(x, Kst, hh, fc, bw, xn)
-            st = BOUND_THETA if abs(xn[1]) >= thb[b] else BOUND_P
-        j = fill_save(vf, mode, b, x, Kst, hh, t, t_new, j, dts, n_save, bw, xt, out_x, out_u, out_st)
-        t = t_new
-        for i in range(n):
-            x[i] = xn[i]
-        for i in range(n):
-            Kst[0, i] = Kst[Kst.shape[0] - 1, i]
-        if st != SUCCESS:
-            break
-        if not last or hh >= h:
-            h = min(hmax, hh * dopri.step_factor(err))
-    status[b] = st
-    t_end[b] = t
-    n_steps[b] = steps
-    n_sw[b] = sw
-    x_end[b] = buf[:n]  # = x; the last use of buf, which owns the views
+            if hard:
+                g1 = event_fn(vf, mode, xn, acc)
+                if crossed(mode, g1):
+                    g0 = event_fn(vf, mode, x, acc)
+                    for i in range(n):
+                        Ke[0, i] = Kst[0, i]
+                    tau = locate(vf, mode, x, hh, g0, g1, Ke, xt, xe, acc, rtol, atol)
+                    j = fill_save(vf, mode, b, x, Ke, tau, t, t + tau, j, dts, n_save, bw, xt, out_x, out_u, out_st)
+                    t = t + tau
+                    for i in range(n):
+                        x[i] = xe[i]
+                    new = switch(vf, mode, x, acc)
+                    if new != mode:
+                        sw += 1
+                    mode = new
+                    rhs(vf, mode, x, acc, Kst, 0)
+                    if sw > max_events:
+                        st = EVENT_BUDGET
+                        break
+                    continue
+            t_new = t_fin if last else t + hh
+            fc = dopri.first_crossing(x, Kst, hh, thb[b], pb[b], bw, xt)
+            if fc <= 1.0:  # a divergence bound is crossed inside the step: stop there
+                t_new = t + fc * hh
+                dopri.dense(x, Kst, hh, fc, bw, xn)
+                st = BOUND_THETA if abs(xn[1]) >= thb[b] else BOUND_P
+            j = fill_save(vf, mode, b, x, Kst, hh, t, t_new, j, dts, n_save, bw, xt, out_x, out_u, out_st)
+            t = t_new
+            for i in range(n):
+                x[i] = xn[i]
+            for i in range(n):
+                Kst[0, i] = Kst[Kst.shape[0] - 1, i]
+            if st != SUCCESS:
+                break
+            if not last or hh >= h:
+                h = min(hmax, hh * dopri.step_factor(err))
+        status[b] = st
+        t_end[b] = t
+        n_steps[b] = steps
+        n_sw[b] = sw
+        for i in range(n):  # = x; the last use of buf, which owns the views
+            x_end[b, i] = buf[i]
+
+    return integrate_row
+
+
+_ROW_SMOOTH = _row_integrator(False)
+_ROW_HARD = _row_integrator(True)
 
 
 def _arr(dtype, ndim):
@@ -166,47 +182,53 @@ def _arr(dtype, ndim):
 _F1, _F2, _F3, _I1, _I2 = (_arr(types.float64, 1), _arr(types.float64, 2), _arr(types.float64, 3),
                            _arr(types.int64, 1), _arr(types.int64, 2))
 _F, _I = types.float64, types.int64
-#: Signature of the two entry points. They are compiled for it explicitly (:func:`kernel`), so that
-#: the first-class function arguments are typed by their signatures, not by identity, and the one
-#: cache entry serves every structure.
+#: Signature of the entry points (the row arguments, then the block of rows lo ≤ b < hi). They are compiled
+#: for it explicitly (:func:`kernel`), so that the first-class function arguments are typed by their
+#: signatures, not by identity, and the one cache entry serves every structure.
 SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, COMP_T, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I,
-                       _I, _I, _I, _I, _I, _I2, _F1, _F3, _F2, _arr(types.boolean, 2), _I1, _F1, _F2, _I1, _I1)
+                       _I, _I, _I, _I, _I, _I2, _F1, _F3, _F2, _arr(types.boolean, 2), _I1, _F1, _F2, _I1, _I1,
+                       _I, _I)
 
 
-@numba.njit(parallel=True, cache=True)
+# The four entry points: rows lo ≤ b < hi, the GIL released (threads.run_rows spreads the blocks).
+@numba.njit(nogil=True, cache=True)
 def integrate_smooth(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
-                     max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
-    for b in numba.prange(X0.shape[0]):
-        integrate_row(b, deriv, accel, level, None, False, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts,
-                      n_save, max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
-                      x_end, n_steps, n_sw)
+                     max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw,
+                     lo, hi):
+    for b in range(lo, hi):
+        _ROW_SMOOTH(b, deriv, accel, level, None, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+                    max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
+                    n_steps, n_sw)
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(nogil=True, cache=True)
 def integrate_hard(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
-                   max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
-    for b in numba.prange(X0.shape[0]):
-        integrate_row(b, deriv, accel, level, None, True, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts,
-                      n_save, max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
-                      x_end, n_steps, n_sw)
+                   max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw,
+                   lo, hi):
+    for b in range(lo, hi):
+        _ROW_HARD(b, deriv, accel, level, None, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+                  max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
+                  n_steps, n_sw)
 
 
-@numba.njit(parallel=True, cache=True)
-def integrate_smooth_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
-                          max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
-    for b in numba.prange(X0.shape[0]):
-        integrate_row(b, deriv, accel, level, comp, False, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts,
-                      n_save, max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
-                      x_end, n_steps, n_sw)
+@numba.njit(nogil=True, cache=True)
+def integrate_smooth_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+                          max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
+                          x_end, n_steps, n_sw, lo, hi):
+    for b in range(lo, hi):
+        _ROW_SMOOTH(b, deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+                    max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
+                    n_steps, n_sw)
 
 
-@numba.njit(parallel=True, cache=True)
-def integrate_hard_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
-                        max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw):
-    for b in numba.prange(X0.shape[0]):
-        integrate_row(b, deriv, accel, level, comp, True, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts,
-                      n_save, max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
-                      x_end, n_steps, n_sw)
+@numba.njit(nogil=True, cache=True)
+def integrate_hard_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+                        max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
+                        x_end, n_steps, n_sw, lo, hi):
+    for b in range(lo, hi):
+        _ROW_HARD(b, deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
+                  max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
+                  n_steps, n_sw)
 
 
 #: Serialises the first use of an entry point: sweeps run chunks in threads (Dask local-threads), and a
@@ -214,14 +236,14 @@ def integrate_hard_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol
 #: identity (physics inlined: results that differ in the last digits from the cached version).
 _KERNEL_LOCK = threading.Lock()
 
-
+#: (hard, with compensators) -> entry point; the kinds' names are build.KINDS'
 _ENTRIES = {(False, False): integrate_smooth, (True, False): integrate_hard,
             (False, True): integrate_smooth_comp, (True, True): integrate_hard_comp}
 
 
-def kernel(hard: bool, with_comp: bool = False):
-    """The entry point of one kind (hard or smooth friction, with or without compensators), compiled (or
-    loaded from numba's cache) on first use only."""
+def compile_entry(hard: bool, with_comp: bool):
+    """Compile (or load from numba's cache) one entry point for :data:`SIGNATURE`; nothing else may compile
+    it afterwards. Called by :func:`fricctl.sim.batch.compiled.build.ensure`, which announces it."""
     k = _ENTRIES[(bool(hard), bool(with_comp))]
     with _KERNEL_LOCK:
         if not k.overloads:
@@ -232,6 +254,21 @@ def kernel(hard: bool, with_comp: bool = False):
     return k
 
 
+def is_loaded(hard: bool, with_comp: bool) -> bool:
+    """Whether this process already holds the entry point's machine code."""
+    return bool(_ENTRIES[(bool(hard), bool(with_comp))].overloads)
+
+
+def kernel(hard: bool, with_comp: bool = False):
+    """The entry point of one kind (hard or smooth friction, with or without compensators), compiled or
+    loaded from the cache on first use only (announced when it compiles: :mod:`.build`)."""
+    if is_loaded(hard, with_comp):
+        return _ENTRIES[(bool(hard), bool(with_comp))]
+    from fricctl.sim.batch.compiled.build import ensure
+
+    return ensure(hard, with_comp)
+
+
 def integrate(deriv, accel, level, hard, *args, comp=None):
     """Integrate every row of X0 (B, n) on the save grid j·dts, j < n_save (see the module docstring).
 
@@ -240,8 +277,12 @@ def integrate(deriv, accel, level, hard, *args, comp=None):
     exps, coef), design size nd, index zi of the fed-back z, then the outputs (written in place):
     samples out_x (B, n_save, n), out_u, out_st (stuck flags), outcome code, time and state reached,
     attempted steps and mode switches per row. ``hard`` picks the stick/slip kernel. ``comp``: the
-    compensators' generated function (:mod:`fricctl.sim.batch.compgen`; None: the placeholder)."""
+    compensators' generated function (:mod:`fricctl.sim.batch.compgen`; None: the placeholder). The rows
+    are spread over :func:`fricctl.sim.batch.compiled.threads.get` threads; each row's numbers do not
+    depend on how."""
+    from fricctl.sim.batch.compiled.threads import run_rows
+
     with_comp = comp is not None
     if comp is None:
         from fricctl.sim.batch.compiled.field import no_comp as comp
-    kernel(hard, with_comp)(deriv, accel, level, comp, *args)
+    run_rows(kernel(hard, with_comp), args[0].shape[0], deriv, accel, level, comp, *args)

@@ -18,11 +18,11 @@ from __future__ import annotations
 import numba
 
 import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
-from fricctl.sim.batch.compiled.stepper import dp5_step
+from fricctl.sim.batch.compiled.stepper import dp5_step_called as dp5_step
 from fricctl.sim.batch.compiled.stickslip import crossed, event_fn
 
 
-@numba.njit(cache=True)
+@numba.njit
 def locate(vf, mode, x, h, g0, g1, Ke, xt, xe, acc, rtol, atol):
     """Length τ* ∈ (0, h] of the step at which the event of ``mode`` happens (the "after" end of the
     final bracket). On return xe is the state after a step of τ* and Ke its stages (Ke[0] = f(x)

@@ -59,11 +59,11 @@ LEVEL_T = types.FunctionType(LEVEL_SIG)
 
 # inlined into the integrator: as separate functions their array arguments and returns cost
 # reference counting on every call (about a fifth of the run time of a LuGre row)
-_design_state = numba.njit(cache=True, inline="always")(_law.design_state)
-_linear = numba.njit(cache=True, inline="always")(_law.linear_law)
-_polynomial = numba.njit(cache=True, inline="always")(_law.polynomial_law)
-_saturate = numba.njit(cache=True, inline="always")(_law.saturate)
-_holding = numba.njit(cache=True, inline="always")(_law.holding_force)
+_design_state = numba.njit(inline="always")(_law.design_state)
+_linear = numba.njit(inline="always")(_law.linear_law)
+_polynomial = numba.njit(inline="always")(_law.polynomial_law)
+_saturate = numba.njit(inline="always")(_law.saturate)
+_holding = numba.njit(inline="always")(_law.holding_force)
 
 
 @numba.njit(DERIV_SIG, cache=True)
@@ -90,7 +90,7 @@ def no_comp(x, uc, u, F, P, K, s):
     return 0.0
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always")
 def law_control(law, x):
     r"""Saturated state feedback :math:`u = \mathrm{sat}(\pi(x_d))` of the full state x."""
     ctrl, K, nd, zi, exps, coef, umax, p_ref, xd = law
@@ -154,14 +154,14 @@ def _comp_rates(vf, x, u, F, K, s):
     return impl
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always")
 def control(vf, x):
     r"""Applied force: the law's :math:`\mathrm{sat}(\pi(x_d))`, or with compensators
     :math:`\mathrm{sat}(u_c + u_s(x, u_c))` (:math:`u_c` the law's unsaturated demand)."""
     return applied(vf, x, law_control(vf[4], x))
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always")
 def stick_force(vf, x, acc):
     r"""Holding force and control at a stuck state (x[2] must be 0): :math:`F_{st} = a_0/(a_0 - a_1)`,
     :math:`a_0, a_1 = \ddot p` at F = 0, 1."""
@@ -173,7 +173,7 @@ def stick_force(vf, x, acc):
     return _holding(a0, acc[0]), u
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always")
 def rhs(vf, mode, x, acc, K, s):
     r"""K[s] = ẋ. Smooth: ``deriv(x, u(x))``. Hard: slip (mode ±1) with F = s L(v) + F_v v, or
     stick (mode 0) with ṗ = v̇ = 0 and F = F_st (the control sees v = 0)."""
@@ -205,7 +205,7 @@ def rhs(vf, mode, x, acc, K, s):
         K[s, 3] = acc[1]
 
 
-@numba.njit(cache=True)
+@numba.njit
 def breakaway(vf):
     """Break-away force :math:`F_{break} = L(0)` (F_c, or F_s for the Stribeck curve)."""
     return vf[2](0.0, vf[5])

@@ -15,8 +15,7 @@ import fricctl.sim.batch.compiled.dopri as dopri  # noqa: PLR0402 (not through t
 from fricctl.sim.batch.compiled.field import control, rhs
 
 
-@numba.njit(cache=True, inline="always")
-def dp5_step(vf, mode, x, K, h, xt, xn, acc, rtol, atol):
+def _dp5_step(vf, mode, x, K, h, xt, xn, acc, rtol, atol):
     """Step of length h from x (``K[0] = f(x)``): xn, stages K[1..6], return the error norm."""
     for s in range(1, K.shape[0] - 1):
         dopri.stage_point(x, K, h, s, xt)
@@ -26,7 +25,14 @@ def dp5_step(vf, mode, x, K, h, xt, xn, acc, rtol, atol):
     return dopri.error_norm(x, xn, K, h, rtol, atol)
 
 
-@numba.njit(cache=True)
+#: the integrator's step, inlined into its loop (called, together with the field, a LuGre batch took 43 % more CPU)
+dp5_step = numba.njit(inline="always")(_dp5_step)
+#: the same step as a function of its own, for the event location (rare: at events only), where a copy
+#: inlined at each of its two calls would cost compile time and no run time
+dp5_step_called = numba.njit(_dp5_step)
+
+
+@numba.njit
 def fill_save(vf, mode, b, x, K, h, t, t_new, j, dts, n_save, bw, tmp, out_x, out_u, out_st):
     """Save points j·dts ≤ t_new (+1e-12 dts) of the step [t, t + h] from the continuous
     extension: state, control and the stuck flag. Returns the next unfilled index j."""

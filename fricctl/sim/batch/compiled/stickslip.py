@@ -18,7 +18,7 @@ import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by con
 from fricctl.sim.batch.compiled.field import breakaway, stick_force
 
 
-@numba.njit(cache=True)
+@numba.njit
 def event_fn(vf, mode, x, acc):
     """g of the current mode (see the module docstring); the stick branch evaluates at v = 0."""
     if mode != 0:
@@ -30,13 +30,13 @@ def event_fn(vf, mode, x, acc):
     return abs(Fst) - breakaway(vf)
 
 
-@numba.njit(cache=True)
+@numba.njit
 def crossed(mode, g):
     """Has the event of ``mode`` happened at a state with event value g?"""
     return (mode != 0 and g <= 0.0) or (mode == 0 and g > 0.0)
 
 
-@numba.njit(cache=True)
+@numba.njit
 def resolve(vf, x, acc):
     """Mode at state x: sign(v) if v ≠ 0; at v = 0 stick iff |F_st| ≤ F_break, else sign(F_st)."""
     if x[2] > 0.0:
@@ -49,7 +49,7 @@ def resolve(vf, x, acc):
     return 1 if Fst > 0 else -1
 
 
-@numba.njit(cache=True)
+@numba.njit
 def switch(vf, mode, x, acc):
     """New mode after an event of ``mode`` at x (x[2] is set to 0: the event happens at v = 0).
 

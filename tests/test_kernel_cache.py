@@ -1,0 +1,172 @@
+"""The compiled-kernel cache (fricctl.sim.batch.compiled.build): verified before it is loaded, rebuilt
+with one line when it is not intact, one compile at a time across processes, the rows' numbers
+independent of the threads, and the kinds a sweep needs known before it runs."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from fricctl.experiment.batching import kernel_kinds, run_batch_metrics
+from fricctl.experiment.config import validate
+from fricctl.sim.batch.compiled import build, engine, threads
+from fricctl.sim.batch.compiled.cache import cache_root, source_digest
+
+
+@pytest.fixture(scope="module")
+def smooth_cache(tmp_path_factory):
+    """A private copy of the compiled smooth kernel's cache folder (compiled into the shared cache first
+    if no test has yet)."""
+    build.ensure(False, False)
+    assert build.ready("smooth"), build.verify("smooth")
+    root = tmp_path_factory.mktemp("cache")
+    shutil.copytree(build.folder(), root / "numba" / source_digest())
+    return root
+
+
+@pytest.fixture
+def private(smooth_cache, tmp_path, monkeypatch):
+    """FRICCTL_CACHE pointing at a fresh copy of :func:`smooth_cache`."""
+    root = tmp_path / "c"
+    shutil.copytree(smooth_cache, root)
+    monkeypatch.setenv("FRICCTL_CACHE", str(root))
+    assert cache_root() == root and build.folder().is_dir()
+    return root
+
+
+def _stub_compile(monkeypatch):
+    """Replace the real compile (a minute) by a record of why it was asked for; the entry point looks
+    unloaded, so that ensure() goes to the cache."""
+    calls = []
+    monkeypatch.setattr(engine, "is_loaded", lambda hard, comp: False)
+    monkeypatch.setattr(build, "_compile", lambda hard, comp, kind, why: calls.append((kind, why)) or "compiled")
+    monkeypatch.setattr(engine, "compile_entry", lambda hard, comp: "loaded")
+    return calls
+
+
+def test_an_intact_cache_verifies_and_is_loaded_without_a_compile(private, monkeypatch):
+    assert build.verify("smooth") is None
+    m = build.manifest("smooth")
+    assert m["files"] and all(name.endswith((".nbi", ".nbc")) for name in m["files"])
+    calls = _stub_compile(monkeypatch)
+    assert build.ensure(False, False) == "loaded" and calls == []
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "remove"])
+def test_a_damaged_cache_file_is_rebuilt_with_one_reason(private, monkeypatch, damage):
+    name = sorted(n for n in build.manifest("smooth")["files"] if n.endswith(".nbc"))[0]
+    p = build.folder() / name
+    data = p.read_bytes()
+    if damage == "truncate":  # a partly written file (a full disk, a killed copy)
+        p.write_bytes(data[: len(data) // 2])
+    elif damage == "flip":  # an altered file
+        p.write_bytes(data[:100] + bytes([data[100] ^ 0xFF]) + data[101:])
+    else:
+        p.unlink()
+    why = build.verify("smooth")
+    assert why and name in why
+    calls = _stub_compile(monkeypatch)
+    assert build.ensure(False, False) == "compiled"
+    assert len(calls) == 1 and calls[0][0] == "smooth" and name in calls[0][1] and "not used" in calls[0][1]
+    assert not p.exists() and build.manifest("smooth") is None  # purged before the rebuild
+
+
+def test_a_cache_of_another_numba_version_is_not_loaded(private, monkeypatch):
+    mp = build.manifest_path("smooth")
+    m = json.loads(mp.read_text())
+    mp.write_text(json.dumps({**m, "numba": "0.1.0"}))
+    assert "numba 0.1.0" in build.verify("smooth")
+    calls = _stub_compile(monkeypatch)
+    build.ensure(False, False)
+    assert "numba 0.1.0" in calls[0][1]
+
+
+def test_an_empty_cache_compiles_without_a_reason(tmp_path, monkeypatch):
+    monkeypatch.setenv("FRICCTL_CACHE", str(tmp_path / "empty"))
+    assert build.verify("hard") == "not compiled" and build.missing(["hard", "smooth"]) == ["hard", "smooth"]
+    calls = _stub_compile(monkeypatch)
+    build.ensure(True, False)
+    assert calls == [("hard", None)]
+
+
+def test_the_estimate_counts_only_kinds_not_compiled(private):
+    todo, secs = build.compile_estimate({(False, False), (True, True)})
+    assert todo == ["hard_comp"] and secs == pytest.approx(build.expected_seconds("hard_comp"))
+    assert build.compile_estimate({(False, False)}) == ([], 0.0)
+
+
+def test_a_second_process_waits_for_the_compile_and_says_so(private, monkeypatch, capsys):
+    """The lock of a kind held by another process (as while it compiles): ensure() waits, with one line."""
+    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+        import fcntl, os, sys, time
+        fd = os.open({str(build.folder() / 'smooth.lock')!r}, os.O_RDWR | os.O_CREAT)
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        print("locked", flush=True)
+        time.sleep(1.5)
+        """)], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "locked"
+    calls = _stub_compile(monkeypatch)
+    t0 = time.perf_counter()
+    assert build.ensure(False, False) == "loaded"  # the other process "compiled" it: loaded, not compiled again
+    waited = time.perf_counter() - t0
+    holder.wait()
+    assert calls == [] and waited > 0.5
+    assert "waiting for another fricctl process" in capsys.readouterr().err
+    assert build.compile_seconds() >= 0.5  # the wait is left out of a sweep's rate
+
+
+def _cfg(friction="lugre", comp=None, rig=None, t=0.5, theta=0.2):
+    d = {"plant": {"friction": {"model": friction}, "initial": {"theta": theta}}, "controller": {"kind": "lqr"},
+         "simulation": {"t_final": t, "dt_save": 0.01}}
+    if comp:
+        d["compensator"] = comp
+    if rig:
+        d["rig"] = rig
+    return validate(d, "t")
+
+
+@pytest.mark.parametrize("cfg", [
+    _cfg("lugre"), _cfg("coulomb"), _cfg("lugre", {"kind": "integral"}), _cfg("coulomb", {"kind": "integral"}),
+    _cfg("lugre", {"kind": "aad", "source": "oracle", "frequencies_hz": [0.15]}),
+    _cfg("coulomb", rig="quanser_ip02"),
+], ids=["lugre", "coulomb", "lugre+integral", "coulomb+integral", "lugre+aad", "coulomb-rig"])
+def test_the_kinds_a_point_needs_are_known_before_it_runs(cfg, monkeypatch):
+    used = set()
+    real = engine.kernel
+
+    def spy(hard, with_comp=False):
+        used.add((bool(hard), bool(with_comp)))
+        return real(hard, with_comp)
+
+    monkeypatch.setattr(engine, "kernel", spy)
+    run_batch_metrics([cfg])
+    assert used == kernel_kinds(cfg)
+
+
+def test_the_rows_numbers_do_not_depend_on_the_threads():
+    cfgs = [_cfg("lugre", t=2.0, theta=0.05 + 0.04 * k) for k in range(7)]
+    with threads.limited(1):
+        one, _ = run_batch_metrics(cfgs)
+    with threads.limited(3):
+        three, _ = run_batch_metrics(cfgs)
+    for a, b in zip(one, three):
+        assert np.array_equal(a.sim.x, b.sim.x) and a.metrics == b.metrics
+
+
+def test_cache_info_and_build_commands(private, capsys):
+    from fricctl.cli import main
+
+    assert main(["cache", "info"]) == 0
+    out = capsys.readouterr().out
+    assert str(private) in out and "smooth" in out and "compiled" in out and "hard_comp" in out
+    assert main(["cache", "build", "smooth"]) == 0
+    assert "smooth: already compiled" in capsys.readouterr().out
+    assert main(["cache", "build", "nonsense"]) == 2
+    assert "unknown kind 'nonsense'" in capsys.readouterr().err
