@@ -170,3 +170,81 @@ def test_cache_info_and_build_commands(private, capsys):
     assert "smooth: already compiled" in capsys.readouterr().out
     assert main(["cache", "build", "nonsense"]) == 2
     assert "unknown kind 'nonsense'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("mode, shared, refused", [(0o700, None, False), (0o755, None, False), (0o775, None, True),
+                                                   (0o775, "1", False), (0o777, "1", True)])
+def test_only_a_private_cache_folder_is_trusted(tmp_path, monkeypatch, mode, shared, refused):
+    from fricctl.sim.batch.compiled.cache import refusal
+
+    d = tmp_path / "c"
+    d.mkdir()
+    d.chmod(mode)
+    if shared:
+        monkeypatch.setenv("FRICCTL_CACHE_SHARED", shared)
+    assert (refusal(d) is not None) is refused
+
+
+def test_a_refused_cache_is_not_used_and_says_so_once(tmp_path, monkeypatch, capsys):
+    from fricctl.sim.batch.compiled import cache
+
+    d = tmp_path / "open"
+    d.mkdir()
+    d.chmod(0o777)
+    monkeypatch.setenv("FRICCTL_CACHE", str(d))
+    monkeypatch.setattr(cache, "_REFUSED", {})
+    a, b = cache.trusted_root(), cache.trusted_root()
+    assert a == b and a != d and (a.stat().st_mode & 0o077) == 0
+    err = capsys.readouterr().err
+    assert err.count("writable by others") == 1 and str(d) in err
+
+
+def test_a_generated_kernel_that_does_not_match_its_seal_is_regenerated(tmp_path, monkeypatch, capsys):
+    from fricctl.sim.batch.compiled import cache, codegen
+
+    monkeypatch.setenv("FRICCTL_CACHE", str(tmp_path / "k"))
+    monkeypatch.setattr(cache, "_REFUSED", {})
+    path = codegen.kernel_dir() / "s_test_seal.py"
+    codegen._sealed(path, lambda: "VALUE = 1\n")
+    assert path.read_text().endswith("VALUE = 1\n") and capsys.readouterr().err == ""
+    codegen._sealed(path, lambda: "VALUE = 1\n")  # intact: left alone, no line
+    assert capsys.readouterr().err == ""
+    path.write_text(path.read_text() + "import os; os.system('echo planted')\n")  # a line planted in the cache
+    codegen._sealed(path, lambda: "VALUE = 1\n")
+    assert "does not match its seal" in capsys.readouterr().err
+    assert "planted" not in path.read_text() and path.read_text().endswith("VALUE = 1\n")
+    path.write_text(path.read_text()[:20])  # partly written
+    codegen._sealed(path, lambda: "VALUE = 1\n")
+    assert path.read_text().endswith("VALUE = 1\n")
+
+
+def test_an_interrupt_stops_a_long_kernel_within_a_second(tmp_path):
+    """SIGINT to a one-process sweep inside one long compiled chunk (σ0 = 1e6, 60 s trajectories): the
+    kernel checks its stop flag every 1024 steps, so the command ends at once with exit 130 (measured well
+    under a second; the bound here is loose for a loaded machine: the chunk itself would take minutes)."""
+    import os
+    import signal
+
+    build.ensure(False, False)  # compiled (in the shared cache) before the clock starts
+    sw = tmp_path / "stiff.yaml"
+    sw.write_text(textwrap.dedent("""
+        name: stiff
+        base_config:
+          plant: {kind: cartpole, friction: {model: lugre, sigma0: 1.0e6}, initial: {theta: 0.2}}
+          controller: {kind: lqr}
+          simulation: {t_final: 60, dt_save: 0.01}
+        axes:
+          plant.initial.theta: [0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.24]
+        """))
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    p = subprocess.Popen([sys.executable, "-m", "fricctl", "sweep", str(sw), "-o", str(tmp_path / "s.h5"), "-j", "1",
+                          "--chunk", "8"], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+    time.sleep(6.0)  # imports, grid, kernel load: the chunk is integrating now (it takes minutes)
+    assert p.poll() is None, p.communicate()
+    t0 = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=30)
+    took = time.perf_counter() - t0
+    assert p.returncode == 130, (out, err)
+    assert took < 10.0, took
+    assert "Traceback" not in err

@@ -29,7 +29,7 @@ import threading
 import time
 from pathlib import Path
 
-from fricctl.sim.batch.compiled.cache import cache_root, source_digest
+from fricctl.sim.batch.compiled.cache import source_digest, trusted_root
 
 #: (hard friction, with compensators) -> kind
 KINDS = {(False, False): "smooth", (True, False): "hard", (False, True): "smooth_comp", (True, True): "hard_comp"}
@@ -63,11 +63,11 @@ def say(msg: str) -> None:
 
 def folder() -> Path:
     """numba's cache folder of the current sources."""
-    return cache_root() / "numba" / source_digest()
+    return trusted_root() / "numba" / source_digest()
 
 
 def _times_path() -> Path:
-    return cache_root() / "compile_times.json"
+    return trusted_root() / "compile_times.json"
 
 
 def expected_seconds(kind: str) -> float:

@@ -44,6 +44,54 @@ def cache_root() -> Path:
     return Path(os.environ.get("FRICCTL_CACHE", Path.home() / ".cache" / "fricctl"))
 
 
+_REFUSED: dict = {}
+
+
+def refusal(root: Path) -> str | None:
+    """Why ``root`` may not hold compiled code this process loads (None: it may). The cache holds machine
+    code and pickles that are loaded without further question, so it must be private: owned by this user
+    and writable by nobody else (created 0700). ``FRICCTL_CACHE_SHARED=1`` accepts a group-writable folder
+    for a cluster whose members trust each other (docs/cluster.md § A shared kernel cache)."""
+    try:
+        root.mkdir(parents=True, exist_ok=True, mode=0o700)
+        st = root.stat()
+    except OSError as e:
+        return f"cannot be created or read ({e.strerror})"
+    if not hasattr(os, "getuid"):  # pragma: no cover - not POSIX
+        return None
+    if st.st_uid != os.getuid():
+        return f"belongs to another user (uid {st.st_uid})"
+    others = st.st_mode & (0o002 if os.environ.get("FRICCTL_CACHE_SHARED") == "1" else 0o022)
+    if others:
+        return f"is writable by {'others' if st.st_mode & 0o002 else 'its group'} (mode {st.st_mode & 0o777:o})"
+    if not os.access(root, os.W_OK):
+        return "is not writable"
+    return None
+
+
+def trusted_root() -> Path:
+    """:func:`cache_root` where :func:`refusal` allows it, else a private folder of this process (removed
+    at exit: the kernels compile again in the next process), said once on stderr."""
+    root = cache_root()
+    key = str(root)
+    if key not in _REFUSED:
+        why = refusal(root)
+        if why is None:
+            _REFUSED[key] = None
+        else:
+            import atexit
+            import shutil
+            import sys
+            import tempfile
+
+            tmp = Path(tempfile.mkdtemp(prefix="fricctl-kernels-"))
+            atexit.register(shutil.rmtree, tmp, True)
+            _REFUSED[key] = tmp
+            print(f"fricctl: the kernel cache {root} {why}: not used; kernels are compiled for this process only. "
+                  "Make it private (chmod 700) or set FRICCTL_CACHE to a folder of your own", file=sys.stderr)
+    return _REFUSED[key] or root
+
+
 @lru_cache(maxsize=1)
 def source_digest() -> str:
     """SHA-256 (16 hex digits) of this package's sources, fricctl/control/law.py and numba's version."""
@@ -96,7 +144,7 @@ def _locator_class(caching):
         def __init__(self, py_func, py_file, metrics=False):
             self._lineno = py_func.__code__.co_firstlineno
             self._digest = metrics_digest() if metrics else source_digest()
-            self._path = str(cache_root() / "numba" / (("metrics-" if metrics else "") + self._digest))
+            self._path = str(trusted_root() / "numba" / (("metrics-" if metrics else "") + self._digest))
 
         def get_cache_path(self):
             return self._path
@@ -122,7 +170,7 @@ def _locator_class(caching):
     return ContentCacheLocator
 
 
-__all__ = ["cache_root", "source_digest", "install"]
+__all__ = ["cache_root", "trusted_root", "refusal", "source_digest", "metrics_digest", "install"]
 
 
 install()

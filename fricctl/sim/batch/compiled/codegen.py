@@ -111,24 +111,57 @@ def hard_source(model: str) -> str:
 
 
 def kernel_dir() -> Path:
-    """Folder of the generated modules: ``$FRICCTL_CACHE/kernels`` (default ``~/.cache/fricctl``)."""
-    d = Path(os.environ.get("FRICCTL_CACHE", Path.home() / ".cache" / "fricctl")) / "kernels"
-    d.mkdir(parents=True, exist_ok=True)
+    """Folder of the generated modules: ``$FRICCTL_CACHE/kernels`` (default ``~/.cache/fricctl``; a folder of
+    this process where that is not private: :func:`fricctl.sim.batch.compiled.cache.trusted_root`)."""
+    from fricctl.sim.batch.compiled.cache import trusted_root
+
+    d = trusted_root() / "kernels"
+    d.mkdir(parents=True, exist_ok=True, mode=0o700)
     return d
 
 
-def load(src: str):
-    """Import generated source as a module of :func:`kernel_dir` (written once, by content hash)."""
-    digest = hashlib.sha256(src.encode()).hexdigest()[:16]
-    path = kernel_dir() / f"k_{digest}.py"
-    if not path.exists():
-        tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-        tmp.write_text(src)
-        os.replace(tmp, path)
+_SEAL = "# fricctl generated; sha256 of the rest: "
+
+
+def _write_sealed(path: Path, src: str) -> None:
+    """``src`` into ``path`` atomically, behind a first line with the SHA-256 of the rest (:func:`_sealed`)."""
+    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(f"{_SEAL}{hashlib.sha256(src.encode()).hexdigest()}\n{src}")
+    os.replace(tmp, path)
+
+
+def _sealed(path: Path, src_fn) -> None:
+    """Make ``path`` hold the generated source (``src_fn()``) and nothing else: a missing file is written; a
+    file whose seal does not match its text (partly written, edited, planted) is regenerated, with one line."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        _write_sealed(path, src_fn())
+        return
+    except (OSError, UnicodeDecodeError):
+        text = ""
+    head, _, rest = text.partition("\n")
+    if head.startswith(_SEAL) and hashlib.sha256(rest.encode()).hexdigest() == head[len(_SEAL):]:
+        return
+    print(f"fricctl: the generated kernel {path} does not match its seal (changed or partly written): regenerated",
+          file=sys.stderr)
+    _write_sealed(path, src_fn())
+
+
+def _import(path: Path):
     # numba's cache must be able to re-import the module by name, so the folder goes on sys.path
     if str(path.parent) not in sys.path:
         sys.path.append(str(path.parent))
     return importlib.import_module(path.stem)
+
+
+def load(src: str):
+    """Import generated source as a module of :func:`kernel_dir` (written once, by content hash; checked
+    against its seal before the import)."""
+    digest = hashlib.sha256(src.encode()).hexdigest()[:16]
+    path = kernel_dir() / f"k_{digest}.py"
+    _sealed(path, lambda: src)
+    return _import(path)
 
 
 @functools.lru_cache(maxsize=1)
@@ -150,13 +183,8 @@ def load_structure(key, source):
     once; every later process, pool workers included, imports it without running sympy."""
     digest = hashlib.sha256(f"{_inputs_digest()} {key!r}".encode()).hexdigest()[:16]
     path = kernel_dir() / f"s_{digest}.py"
-    if not path.exists():
-        tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-        tmp.write_text(source())
-        os.replace(tmp, path)
-    if str(path.parent) not in sys.path:
-        sys.path.append(str(path.parent))
-    return importlib.import_module(path.stem)
+    _sealed(path, source)
+    return _import(path)
 
 
 def physics(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool):

@@ -48,6 +48,7 @@ from fricctl.sim.batch.compiled.outcomes import (
     BOUND_P,
     BOUND_THETA,
     EVENT_BUDGET,
+    INTERRUPTED,
     NONFINITE,
     STEP_BUDGET,
     SUCCESS,
@@ -66,7 +67,7 @@ def _row_integrator(hard: bool):
     @numba.njit
     def integrate_row(b, deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                       max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                      n_steps, n_sw):
+                      n_steps, n_sw, stop):
         n = X0.shape[1]
         ns, nx = N_STAGES, max(nd, 1)
         # the row's scratch arrays in one buffer, and every array the steps pass on seen without its reference
@@ -109,6 +110,9 @@ def _row_integrator(hard: bool):
             steps += 1
             if steps > max_steps:
                 st = STEP_BUDGET
+                break
+            if (steps & 1023) == 0 and stop[0] != 0:  # Ctrl-C / SIGTERM: back to Python within ~1024 steps
+                st = INTERRUPTED
                 break
             if not np.isfinite(err) or not dopri.all_finite(xn):
                 if hh < 1e-10:
@@ -182,53 +186,53 @@ def _arr(dtype, ndim):
 _F1, _F2, _F3, _I1, _I2 = (_arr(types.float64, 1), _arr(types.float64, 2), _arr(types.float64, 3),
                            _arr(types.int64, 1), _arr(types.int64, 2))
 _F, _I = types.float64, types.int64
-#: Signature of the entry points (the row arguments, then the block of rows lo ≤ b < hi). They are compiled
-#: for it explicitly (:func:`kernel`), so that the first-class function arguments are typed by their
+#: Signature of the entry points (the row arguments, the stop flag, then the block of rows lo ≤ b < hi).
+#: They are compiled for it explicitly (:func:`kernel`), so that the first-class function arguments are typed by their
 #: signatures, not by identity, and the one cache entry serves every structure.
 SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, COMP_T, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I,
                        _I, _I, _I, _I, _I, _I2, _F1, _F3, _F2, _arr(types.boolean, 2), _I1, _F1, _F2, _I1, _I1,
-                       _I, _I)
+                       _I1, _I, _I)
 
 
 # The four entry points: rows lo ≤ b < hi, the GIL released (threads.run_rows spreads the blocks).
 @numba.njit(nogil=True, cache=True)
 def integrate_smooth(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
                      max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw,
-                     lo, hi):
+                     stop, lo, hi):
     for b in range(lo, hi):
         _ROW_SMOOTH(b, deriv, accel, level, None, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                     max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                    n_steps, n_sw)
+                    n_steps, n_sw, stop)
 
 
 @numba.njit(nogil=True, cache=True)
 def integrate_hard(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
                    max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw,
-                   lo, hi):
+                   stop, lo, hi):
     for b in range(lo, hi):
         _ROW_HARD(b, deriv, accel, level, None, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                   max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                  n_steps, n_sw)
+                  n_steps, n_sw, stop)
 
 
 @numba.njit(nogil=True, cache=True)
 def integrate_smooth_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                           max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
-                          x_end, n_steps, n_sw, lo, hi):
+                          x_end, n_steps, n_sw, stop, lo, hi):
     for b in range(lo, hi):
         _ROW_SMOOTH(b, deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                     max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                    n_steps, n_sw)
+                    n_steps, n_sw, stop)
 
 
 @numba.njit(nogil=True, cache=True)
 def integrate_hard_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                         max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
-                        x_end, n_steps, n_sw, lo, hi):
+                        x_end, n_steps, n_sw, stop, lo, hi):
     for b in range(lo, hi):
         _ROW_HARD(b, deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                   max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                  n_steps, n_sw)
+                  n_steps, n_sw, stop)
 
 
 #: Serialises the first use of an entry point: sweeps run chunks in threads (Dask local-threads), and a
@@ -285,4 +289,5 @@ def integrate(deriv, accel, level, hard, *args, comp=None):
     with_comp = comp is not None
     if comp is None:
         from fricctl.sim.batch.compiled.field import no_comp as comp
-    run_rows(kernel(hard, with_comp), args[0].shape[0], deriv, accel, level, comp, *args)
+    stop = np.zeros(1, np.int64)  # set by run_rows on Ctrl-C / SIGTERM: the rows return within ~1024 steps
+    run_rows(kernel(hard, with_comp), args[0].shape[0], deriv, accel, level, comp, *args, stop, stop=stop)

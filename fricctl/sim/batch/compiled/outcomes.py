@@ -15,6 +15,7 @@ NONFINITE = 3
 STEP_BUDGET = 4
 UNDERFLOW = 5
 EVENT_BUDGET = 6
+INTERRUPTED = 7
 
 #: code → (status, message template); the template's fields are those of :func:`outcome`.
 OUTCOMES = {
@@ -25,6 +26,7 @@ OUTCOMES = {
     STEP_BUDGET: (Status.FAILED, "step budget of {max_steps} exhausted at t = {t:.4g} s"),
     UNDERFLOW: (Status.FAILED, "step size underflow at t = {t:.4g} s"),
     EVENT_BUDGET: (Status.EVENT_BUDGET, "more than {max_events} stick/slip switches by t = {t:.4g} s"),
+    INTERRUPTED: (Status.PENDING, "interrupted at t = {t:.4g} s (Ctrl-C or SIGTERM): not computed"),
 }
 
 

@@ -94,18 +94,31 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_after_fork)
 
 
-def run_rows(fn, n_rows: int, *args) -> None:
-    """``fn(*args, lo, hi)`` over row blocks covering ``0 ≤ b < n_rows``, on :func:`get` threads
-    (in the calling thread when that is one, or when there is a single row)."""
+def run_rows(fn, n_rows: int, *args, stop=None) -> None:
+    """``fn(*args, lo, hi)`` over row blocks covering ``0 ≤ b < n_rows``, on :func:`get` threads.
+
+    The blocks run on the pool even for one thread, so that this (the main) thread waits in Python and a
+    Ctrl-C or SIGTERM reaches it at once; it then sets ``stop[0]`` (the kernels' flag, checked every 1024
+    steps), waits for the blocks to return and re-raises. A thread limited to one (:func:`limited`, the
+    sampled loop's many short calls) runs ``fn`` itself."""
     n = min(get(), n_rows)
-    if n <= 1:
+    if n <= 1 and getattr(_LOCAL, "n", None) == 1:
         fn(*args, 0, n_rows)
         return
+    n = max(n, 1)
     k = min(n_rows, n * BLOCKS_PER_THREAD)
     edges = [n_rows * i // k for i in range(k + 1)]
     futs = [_pool(n).submit(fn, *args, lo, hi) for lo, hi in zip(edges[:-1], edges[1:]) if hi > lo]
-    for f in futs:
-        f.result()
+    try:
+        for f in futs:
+            f.result()
+    except BaseException:
+        if stop is not None:
+            stop[0] = 1
+        for f in futs:
+            f.cancel()
+        cf.wait(futs)
+        raise
 
 
 __all__ = ["get", "set_default", "limited", "run_rows", "usable_cpus"]
