@@ -8,8 +8,8 @@ The Python API (docs/api.md) is available from here::
     import fricctl
     r = fricctl.run("configs/lqr_lugre.yaml", overrides=["simulation.t_final=5"])
     r.metrics["ise_position"], r.timeseries, r.plot()
-    s = fricctl.sweep("configs/sweeps/sigmoid_a.yaml", "results/sigmoid_a.h5")
-    fricctl.load("results/sigmoid_a.h5").table
+    s = fricctl.sweep("configs/sweeps/sigmoid_a.yaml", "results/sweeps/sigmoid_a.h5")
+    fricctl.load("results/sweeps/sigmoid_a.h5").table
 
 Its names (:func:`run`, :func:`load`, :func:`sweep`, :class:`Run`, :class:`Sweep`) are imported on
 first use, so ``import fricctl`` (and the CLI's start-up) does not import numpy, pandas or matplotlib.

@@ -109,14 +109,20 @@ class Run:
 
         return plot_run(self, axes)
 
-    def save(self, path: str | Path) -> Path:
-        """Write this run's result file to ``path`` (the same file ``fricctl run -o path`` writes)."""
+    def save(self, path: str | Path, *, force: bool = False) -> Path:
+        """Write this run's result file to ``path`` (the same file ``fricctl run -o path`` writes).
+
+        An existing file there that is not a run named as this one (a sweep, another config's run, a
+        file fricctl did not write) is replaced only with ``force=True`` (UserError otherwise).
+        """
+        from fricctl.io.overwrite import check_replace
         from fricctl.io.paths import check_output
 
         out = Path(path)
         if self.path is not None and out.exists() and out.resolve() == self.path.resolve():
             return out  # it is this run's own file
         check_output(out, Path(), what="folder")  # Path(): no input file to protect
+        check_replace(out, "run", self.name, force, flag="force=True")
         if self._result is not None:
             from fricctl.io.store import write_run
 
@@ -141,7 +147,7 @@ class Run:
         return write(self.controller, format, output, self.path or Path())
 
 
-def run(config, *, overrides=None, output: str | Path | None = None) -> Run:
+def run(config, *, overrides=None, output: str | Path | None = None, force: bool = False) -> Run:
     """Run one experiment, as ``fricctl run``; return the :class:`Run`.
 
     Parameters
@@ -152,7 +158,8 @@ def run(config, *, overrides=None, output: str | Path | None = None) -> Run:
         ``"dotted.key=value"`` like ``--set`` (values parsed as YAML), or ``{"dotted.key": value}``.
     output : path, optional
         Where to write the HDF5 result. Without it nothing is written (a temporary file is used
-        and removed).
+        and removed). An existing file there that is not a run of the same name is replaced only
+        with ``force=True``, as ``fricctl run --force``.
 
     Raises
     ------
@@ -161,9 +168,10 @@ def run(config, *, overrides=None, output: str | Path | None = None) -> Run:
     DesignError
         No controller can be designed (message ``<source>: controller: …``, as the CLI's).
     UserError
-        An unwritable output, not enough memory.
+        An unwritable output, an output holding another result (without ``force``), not enough memory.
     """
     from fricctl.experiment.run import run_experiment
+    from fricctl.io.overwrite import check_replace
     from fricctl.io.paths import check_output
     from fricctl.io.store import write_run
 
@@ -171,6 +179,7 @@ def run(config, *, overrides=None, output: str | Path | None = None) -> Run:
     out = Path(output) if output is not None else None
     if out is not None:
         check_output(out, source)
+        check_replace(out, "run", cfg.name, force, flag="force=True")
     try:
         res = run_experiment(cfg)
     except DesignError as exc:

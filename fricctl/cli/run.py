@@ -10,6 +10,7 @@ import typer
 from fricctl.analysis.registry import fmt, label
 from fricctl.errors import DesignError, Interrupted, UserError
 from fricctl.experiment.roundoff import FOOTNOTE, flagged_keys
+from fricctl.io.overwrite import check_replace
 from fricctl.io.paths import check_output
 
 #: Metrics printed after a run, in this order, with their number format (labels: fricctl.analysis.registry).
@@ -69,6 +70,8 @@ def run(
                                         "`fricctl identify`; its `fit` section is skipped) before --set (repeatable)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
     strict: bool = typer.Option(False, "--strict", help="treat warnings (options that change nothing) as errors"),
+    force: bool = typer.Option(False, "--force", help="replace an output that holds another result (a sweep, "
+                               "another config's run) or a file fricctl did not write"),
 ):
     """Run one experiment and write an HDF5 result."""
     from fricctl.cli.validate import warn
@@ -85,6 +88,7 @@ def run(
     cfg, _ = load_config(config, merged, strict=strict, warn=warn)
     out = output or Path("results") / f"{cfg.name}.h5"
     check_output(out, config)
+    check_replace(out, "run", cfg.name, force)  # its own earlier result is replaced; anything else needs --force
     try:
         with exclusive(out):  # one writer per output: a second run on it stops at once (its pid named)
             res = run_experiment(cfg)

@@ -14,7 +14,7 @@ from fricctl.errors import UserError
 
 def sweep(
     config: Path = typer.Argument(..., help="sweep YAML (configs/sweeps/*.yaml) or an experiment YAML used as the base"),
-    output: Optional[Path] = typer.Option(None, "-o", "--output", help="result file (default results/<name>.h5)"),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="result file (default results/sweeps/<name>.h5)"),
     axis: List[str] = typer.Option([], "--axis", help="dotted.field=VALUES: linspace(a,b,n), logspace(a,b,n), [v1,v2] or v1,v2 (repeatable)"),
     zip_: List[str] = typer.Option([], "--zip", help="axes that vary together: a,b (repeatable)"),
     set_: List[str] = typer.Option([], "--set", help="override a base field: dotted.key=value (repeatable)"),
@@ -24,7 +24,8 @@ def sweep(
     dask: Optional[str] = typer.Option(None, "--dask", help="Dask scheduler ADDRESS, or local:N (LocalCluster of N processes), local-threads:N"),
     chunk: Optional[int] = typer.Option(None, "--chunk", help="points per batched chunk (default 256)"),
     fail_fast: bool = typer.Option(False, "--fail-fast", help="stop at the first point that fails or raises"),
-    force: bool = typer.Option(False, "--force", help="recompute every point (ignore the journal and an existing file)"),
+    force: bool = typer.Option(False, "--force", help="recompute every point (ignore the journal and an existing file); replace an output "
+                               "that holds a run, another sweep or a file fricctl did not write"),
     save_trajectories: bool = typer.Option(False, "--save-trajectories", help="store p, θ, v, ω, u of every point (downsampled)"),
     traj_samples: int = typer.Option(1001, "--traj-samples", help="samples per stored trajectory"),
     engine: Optional[str] = typer.Option(None, "--engine", help="auto | numba (batched compiled integrator) | scipy (one event-driven run per point)"),
@@ -60,7 +61,8 @@ def sweep(
     from fricctl.cli.validate import check_sweep_options
 
     check_sweep_options(sw, strict)
-    out = output or Path("results") / f"{sw.name}.h5"
+    # its own folder: a sweep and a run of the same config (same name) never share a default file
+    out = output or Path("results") / "sweeps" / f"{sw.name}.h5"
     if dry_run:
         for line in dry_run_lines(sw, engine, out):
             typer.echo(line)

@@ -33,6 +33,7 @@ import numpy as np
 
 from fricctl.errors import Interrupted, SweepError, UserError
 from fricctl.io.lock import exclusive
+from fricctl.io.overwrite import check_replace
 from fricctl.sim.status import FAILURES, Status
 from fricctl.sweep.stream import FileRows, file_state, finish, stream_chunk, stream_create
 from fricctl.sweep.grid import KEEP_CONFIGS, Grid, code_fingerprint, definition_key, grid_size, resolve
@@ -141,6 +142,9 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
     if out.exists() and out.is_dir():
         raise SweepError(f"{out}: output path is a directory")
     with exclusive(out):
+        # a run or another sweep's result is not this sweep's to resume or replace (fricctl.io.overwrite);
+        # a torn file of its own is rebuilt from the journal
+        check_replace(out, "sweep", sweep.name, options.force, damaged_ok=True)
         n_grid = math.prod(sweep.shape) if sweep.shape else 1
         nw = pool_size(options, n_grid)
         # created first: spawned workers start while the grid resolves; a cluster is connected (or

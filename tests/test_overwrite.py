@@ -1,0 +1,112 @@
+"""No silent overwrite (issue 24): an output holding another result is replaced only with --force.
+
+A command may replace its own earlier result (same kind, same name); a run file is never replaced by a
+sweep, nor one config's result by another's, nor a file fricctl did not write — one line, exit 2, the
+file unchanged. The default output of a sweep (results/sweeps/<name>.h5) is not a run's.
+"""
+
+from __future__ import annotations
+
+import yaml
+
+import fricctl
+from fricctl.errors import UserError
+
+SHORT = {"plant": {"kind": "cartpole", "friction": {"model": "viscous"}, "initial": {"theta": 0.1}},
+         "controller": {"kind": "lqr", "design": {"model": "viscous"}},
+         "simulation": {"t_final": 0.3, "dt_save": 0.01}}
+
+SWEEP_ARGS = ("--axis", "plant.initial.theta=[0.05,0.1]", "--engine", "scipy", "-j", "0", "-q")
+
+
+def _cfg(tmp_path, name):
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(yaml.safe_dump({"name": name, **SHORT}))
+    return p
+
+
+def _one_line_refusal(res, path, before: bytes, *words):
+    assert res.rc == 2, (res.out, res.err)
+    assert len(res.err.strip().splitlines()) == 1, res.err
+    assert str(path) in res.err and "--force" in res.err
+    for w in words:
+        assert w in res.err, res.err
+    assert path.read_bytes() == before  # nothing overwritten
+
+
+def test_sweep_over_a_run_file_is_refused_and_force_replaces_it(tmp_path, cli):
+    cfg, out = _cfg(tmp_path, "exp"), tmp_path / "exp.h5"
+    assert cli("run", cfg, "-o", out, "-q").rc == 0
+    before = out.read_bytes()
+    _one_line_refusal(cli("sweep", cfg, "-o", out, *SWEEP_ARGS), out, before, "a run result")
+    assert not (tmp_path / "exp.h5.journal").exists()
+    assert cli("sweep", cfg, "-o", out, *SWEEP_ARGS, "--force").rc == 0
+    assert fricctl.load(out).kind == "grid"
+
+
+def test_run_over_a_sweep_or_another_configs_run_is_refused(tmp_path, cli):
+    a, b, out = _cfg(tmp_path, "a"), _cfg(tmp_path, "b"), tmp_path / "r.h5"
+    assert cli("run", a, "-o", out, "-q").rc == 0
+    assert cli("run", a, "-o", out, "-q").rc == 0  # its own result: replaced (a rerun)
+    before = out.read_bytes()
+    _one_line_refusal(cli("run", b, "-o", out, "-q"), out, before, "another config", "'a'")
+    assert cli("run", b, "-o", out, "-q", "--force").rc == 0
+    assert fricctl.load(out).name == "b"
+
+    sw = tmp_path / "s.h5"
+    assert cli("sweep", a, "-o", sw, *SWEEP_ARGS).rc == 0
+    assert cli("sweep", a, "-o", sw, *SWEEP_ARGS).rc == 0  # its own sweep: resumed
+    before = sw.read_bytes()
+    _one_line_refusal(cli("run", a, "-o", sw, "-q"), sw, before, "a sweep result")
+
+
+def test_a_file_fricctl_did_not_write_is_not_replaced(tmp_path, cli):
+    cfg = _cfg(tmp_path, "exp")
+    for name, data in (("notes.txt", b"my measurements\n"), ("data.h5", None)):
+        out = tmp_path / name
+        if data is None:
+            import h5py
+
+            with h5py.File(out, "w") as f:
+                f["x"] = [1.0, 2.0]
+            data = out.read_bytes()
+        else:
+            out.write_bytes(data)
+        _one_line_refusal(cli("run", cfg, "-o", out, "-q"), out, data, "not a fricctl result")
+        _one_line_refusal(cli("sweep", cfg, "-o", out, *SWEEP_ARGS), out, data, "not a fricctl result")
+    empty = tmp_path / "empty.h5"
+    empty.touch()  # nothing to lose
+    assert cli("run", cfg, "-o", empty, "-q").rc == 0
+
+
+def test_default_sweep_output_is_not_the_runs(tmp_path, cli, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    cfg = _cfg(tmp_path, "exp")
+    assert cli("run", cfg, "-q").out.strip() == "results/exp.h5"
+    before = (tmp_path / "results/exp.h5").read_bytes()
+    res = cli("sweep", cfg, *SWEEP_ARGS)
+    assert res.rc == 0 and res.out.strip() == "results/sweeps/exp.h5"
+    assert (tmp_path / "results/exp.h5").read_bytes() == before
+    assert fricctl.load("results/exp.h5").name == "exp"
+
+
+def test_api_refuses_like_the_cli(tmp_path):
+    cfg, out = _cfg(tmp_path, "exp"), tmp_path / "x.h5"
+    out.write_text("not a result\n")
+    try:
+        fricctl.run(cfg, output=out)
+    except UserError as exc:
+        assert "force=True" in str(exc) and "not a fricctl result" in str(exc)
+    else:
+        raise AssertionError("fricctl.run replaced a foreign file")
+    r = fricctl.run(cfg, output=out, force=True)
+    assert out.read_bytes()[:4] == b"\x89HDF"
+    other = fricctl.run({"name": "other", **SHORT})
+    try:
+        other.save(out)
+    except UserError as exc:
+        assert "another config" in str(exc)
+    else:
+        raise AssertionError("Run.save replaced another config's run")
+    assert other.save(out, force=True) == out and fricctl.load(out).name == "other"
+    assert r.name == "exp"
