@@ -29,6 +29,7 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
     help="Batch experiments on friction compensation for a stabilised inverted pendulum on a cart.",
 )
 

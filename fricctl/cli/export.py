@@ -12,7 +12,7 @@ from fricctl.errors import UserError
 
 
 def export(
-    result: Path = typer.Argument(..., help="run result file (.h5 of `fricctl run`) with an lqr or noc controller"),
+    result: Path = typer.Argument(..., metavar="RESULT", help="run result file (.h5 of `fricctl run`) with an lqr or noc controller"),
     format_: str = typer.Option("json", "--format", "-f", help="json | c (C99 header) | mat (MATLAB)"),
     output: Optional[Path] = typer.Option(None, "-o", "--output",
                                           help="output file (default RESULT with .json/.h/.mat; - for stdout, json and c only)"),

@@ -56,7 +56,7 @@ def print_identification(ident, out: Path) -> None:
 
 
 def identify(
-    data: List[Path] = typer.Argument(..., help="CSV (header row, SI units) or fricctl run result; several "
+    data: List[Path] = typer.Argument(..., metavar="DATA", help="CSV (header row, SI units) or fricctl run result; several "
                                       "time series: the two-step LuGre route"),
     model: str = typer.Option("auto", "--model", help="coulomb | exponential | lugre | auto (smallest BIC)"),
     mass: Optional[float] = typer.Option(None, "--mass", help="moving mass of a time series (kg); a run file carries it"),

@@ -18,7 +18,7 @@ FORMAT_OPTION = typer.Option("svg", "--format", help="file per figure besides th
 
 
 def report(
-    results: List[Path] = typer.Argument(..., help="run/sweep result files (.h5), FIT.yaml files of `fricctl identify`, or folders of them"),
+    results: List[Path] = typer.Argument(..., metavar="RESULT", help="run/sweep result files (.h5), FIT.yaml files of `fricctl identify`, or folders of them"),
     output: Path = typer.Option(Path("results/report"), "-o", "--output", help="output folder (default results/report)"),
     title: str = typer.Option("fricctl report", "--title", help="report title"),
     style: str = STYLE_OPTION,

@@ -63,10 +63,10 @@ def print_summary(res, out: Path) -> None:
 
 
 def run(
-    config: Path = typer.Argument(..., help="YAML experiment config"),
+    config: Path = typer.Argument(..., metavar="CONFIG", help="YAML experiment config"),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="result file (default results/<name>.h5)"),
-    set_: List[str] = typer.Option([], "--set", help="override a field: dotted.key=value (repeatable)"),
-    set_file: List[Path] = typer.Option([], "--set-file", help="merge a YAML fragment (e.g. a FIT.yaml of "
+    set_: List[str] = typer.Option([], "--set", metavar="KEY=VALUE", help="override a field: dotted.key=value (repeatable)"),
+    set_file: List[Path] = typer.Option([], "--set-file", metavar="FILE", help="merge a YAML fragment (e.g. a FIT.yaml of "
                                         "`fricctl identify`; its `fit` section is skipped) before --set (repeatable)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
     strict: bool = typer.Option(False, "--strict", help="treat warnings (options that change nothing) as errors"),

@@ -13,12 +13,12 @@ from fricctl.errors import UserError
 
 
 def sweep(
-    config: Path = typer.Argument(..., help="sweep YAML (configs/sweeps/*.yaml) or an experiment YAML used as the base"),
+    config: Path = typer.Argument(..., metavar="SWEEP|CONFIG", help="sweep YAML (configs/sweeps/*.yaml) or an experiment YAML used as the base"),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="result file (default results/sweeps/<name>.h5)"),
-    axis: List[str] = typer.Option([], "--axis", help="dotted.field=VALUES: linspace(a,b,n), logspace(a,b,n), [v1,v2] or v1,v2 (repeatable)"),
-    zip_: List[str] = typer.Option([], "--zip", help="axes that vary together: a,b (repeatable)"),
-    set_: List[str] = typer.Option([], "--set", help="override a base field: dotted.key=value (repeatable)"),
-    set_file: List[Path] = typer.Option([], "--set-file", help="merge a YAML fragment (a FIT.yaml) into the base "
+    axis: List[str] = typer.Option([], "--axis", metavar="KEY=VALUES", help="dotted.field=VALUES: linspace(a,b,n), logspace(a,b,n), [v1,v2] or v1,v2 (repeatable)"),
+    zip_: List[str] = typer.Option([], "--zip", metavar="A,B", help="axes that vary together: a,b (repeatable)"),
+    set_: List[str] = typer.Option([], "--set", metavar="KEY=VALUE", help="override a base field: dotted.key=value (repeatable)"),
+    set_file: List[Path] = typer.Option([], "--set-file", metavar="FILE", help="merge a YAML fragment (a FIT.yaml) into the base "
                                         "config before --set (repeatable)"),
     workers: Optional[int] = typer.Option(None, "--workers", "-j", help="local process pool of N workers (0/1: in this process; default: every core for grids of 1000 points or more)"),
     dask: Optional[str] = typer.Option(None, "--dask", help="Dask scheduler ADDRESS, or local:N (LocalCluster of N processes), local-threads:N"),

@@ -75,8 +75,8 @@ def _linked(data: dict, link: dict, axis: str, value) -> dict:
 
 
 def validate(
-    config: Path = typer.Argument(..., help="YAML experiment config or sweep file"),
-    set_: List[str] = typer.Option([], "--set", help="override a field: dotted.key=value"),
+    config: Path = typer.Argument(..., metavar="CONFIG|SWEEP", help="YAML experiment config or sweep file"),
+    set_: List[str] = typer.Option([], "--set", metavar="KEY=VALUE", help="override a field: dotted.key=value"),
     strict: bool = typer.Option(False, "--strict", help="treat warnings (options that change nothing) as errors"),
 ):
     """Check a config or sweep file (no simulation); print one line on success. `fricctl schema --markdown` lists every field."""
