@@ -287,7 +287,7 @@ def claim_c(runs, sweeps) -> Claim:
         before, after, kb, ka = _before_after(r.metrics)
         if before is not None and after is not None:
             ratio = after / before if before > 0 else math.inf
-            ev = f"{r.name}: {ka} {_f(after)} m vs {kb} {_f(before)} m (ratio {_f(ratio)}), stabilised {_stab(r)}"
+            ev = f"{r.name}: {ka} {_f(after)} m vs {kb} {_f(before)} m (after/before {_f(ratio)}), stabilised {_stab(r)}"
             if rig_of(r) != "ideal":
                 ev += f" (rig {r.rig})"
             ev += _stops(("the run", r))

@@ -8,6 +8,7 @@ from typing import List, Optional
 import typer
 
 from fricctl.errors import UserError
+from fricctl.term import echo
 
 
 def print_identification(ident, out: Path) -> None:
@@ -15,24 +16,24 @@ def print_identification(ident, out: Path) -> None:
     from fricctl.identify.static import UNITS
 
     for note in ident.notes:
-        typer.echo(f"note: {note}")
+        echo(f"note: {note}")
     if ident.selection:
-        typer.echo("model choice (smallest BIC):")
+        echo("model choice (smallest BIC):")
         for m, t in ident.selection["candidates"].items():
             mark = "  <- chosen" if m == ident.chosen else ""
-            typer.echo(f"  {m:<12} k={t['k']}  AIC {t['aic']:.2f}  BIC {t['bic']:.2f}{mark}")
+            echo(f"  {m:<12} k={t['k']}  AIC {t['aic']:.2f}  BIC {t['bic']:.2f}{mark}")
     mf = ident.fits[ident.chosen]
-    typer.echo(f"model {mf.model}:")
+    echo(f"model {mf.model}:")
     for step in mf.steps:
         st = step.fit.stats
-        typer.echo(f"  {step.name} ({step.method}): n={st.n}, residual RMS {st.rms:.4g} {step.residual_unit}, "
+        echo(f"  {step.name} ({step.method}): n={st.n}, residual RMS {st.rms:.4g} {step.residual_unit}, "
                    f"{step.fit.nfev} evaluations, {step.fit.wall_time:.2f} s")
         for i, n in enumerate(st.names):
             boot = ""
             if st.bootstrap and n in st.bootstrap:
                 lo, hi = st.bootstrap[n]
                 boot = f"  bootstrap [{lo:.5g}, {hi:.5g}]"
-            typer.echo(f"    {n:<7} {st.values[i]:12.6g} ± {st.stderr[i]:<10.3g} 95% [{st.ci_low[i]:.5g}, "
+            echo(f"    {n:<7} {st.values[i]:12.6g} ± {st.stderr[i]:<10.3g} 95% [{st.ci_low[i]:.5g}, "
                        f"{st.ci_high[i]:.5g}] {UNITS.get(n, '')}{boot}")
         if len(st.names) > 1:
             c = st.corr
@@ -40,19 +41,19 @@ def print_identification(ident, out: Path) -> None:
                      for j in range(i + 1, len(st.names)) if c[i, j] == c[i, j]]
             if pairs:
                 _, a, b, r = max(pairs)
-                typer.echo(f"    largest correlation: {a}–{b} {r:+.3f}")
+                echo(f"    largest correlation: {a}–{b} {r:+.3f}")
         for w in st.warnings:
-            typer.echo(f"    warning: {w}")
+            echo(f"    warning: {w}")
         shares = {k: v for k, v in step.uncertainty.items() if isinstance(v, list) and len(v) == len(st.names)
                   and k != "encoder step (m)"}
         if shares:
-            typer.echo("    standard error by source: " + "; ".join(
+            echo("    standard error by source: " + "; ".join(
                 f"{k} " + ", ".join(f"{x:.3g}" for x in v) for k, v in shares.items()) + " (docs/identify.md § Uncertainty)")
         if step.fixed:
-            typer.echo("    fixed from the previous step: " + ", ".join(f"{k}={v:.6g}" for k, v in step.fixed.items()))
+            echo("    fixed from the previous step: " + ", ".join(f"{k}={v:.6g}" for k, v in step.fixed.items()))
     for note in mf.notes:
-        typer.echo(f"  note: {note}")
-    typer.echo(f"written {out}")
+        echo(f"  note: {note}")
+    echo(f"written {out}")
 
 
 def identify(
@@ -88,6 +89,6 @@ def identify(
     except OSError as exc:
         raise UserError(f"{out}: cannot write ({exc.strerror or exc}); nothing was written") from None
     if quiet:
-        typer.echo(str(out))
+        echo(str(out))
     else:
         print_identification(ident, out)

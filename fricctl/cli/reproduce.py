@@ -35,6 +35,7 @@ from pathlib import Path
 import typer
 
 from fricctl.errors import Interrupted, UserError
+from fricctl.term import echo
 
 #: --quick: single runs longer than this are shortened (the paper runs are 20–60 s and cost seconds, so
 #: they run unchanged and give the same claims as the full run; only sweep grids are coarsened)
@@ -204,11 +205,11 @@ def reproduce(
             failures.append((str(path), f"invalid sweep: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"))
     total = sum(est.values()) + sweep_est + _REPORT
     mode = ("quick" if quick else "full") + ("" if rig == "ideal" else f", rig {rig}")
-    typer.echo(f"reproduce ({mode}): {len(loaded)} run config(s) from {root}"
+    echo(f"reproduce ({mode}): {len(loaded)} run config(s) from {root}"
                + (f", {len(sweep_defs)} sweep(s) with {sum(d[3] for d in sweep_defs)} points" if sweep_defs else "")
                + f"; expected time ≈ {_fmt_s(total)} (rough; refined as runs finish); output {out}")
     if quick:
-        typer.echo("  --quick: coarse sweep grids" + (f"; shortened runs: {'; '.join(overrides_quick)}"
+        echo("  --quick: coarse sweep grids" + (f"; shortened runs: {'; '.join(overrides_quick)}"
                                                       if overrides_quick else "; runs unchanged"))
 
     t_start = time.perf_counter()
@@ -216,7 +217,7 @@ def reproduce(
     n = len(loaded)
     for i, (path, stem, cfg) in enumerate(loaded, 1):
         t0 = time.perf_counter()
-        typer.echo(f"[{i}/{n}] {stem} ({cfg.plant.friction.model}, {cfg.controller.kind}"
+        echo(f"[{i}/{n}] {stem} ({cfg.plant.friction.model}, {cfg.controller.kind}"
                    f"{', ' + cfg.compensator_label if cfg.compensators else ''}) ...", nl=False)
         try:
             res = run_experiment(cfg)
@@ -225,7 +226,7 @@ def reproduce(
             msg = (f" {res.sim.status}, stabilized={m.get('stabilized')}, ise_p={m.get('ise_position', float('nan')):.4g},"
                    f" lc={m.get('lc_amplitude', float('nan')):.3g} m")
         except KeyboardInterrupt:
-            typer.echo("")
+            echo("")
             raise _interrupted(f"during run {stem}", runs_dir, out) from None
         except Exception as exc:  # noqa: BLE001 - a failing config is recorded, not fatal
             line = str(exc).splitlines()[0] if str(exc) else ""
@@ -236,21 +237,21 @@ def reproduce(
         done_wall += wall
         scale = done_wall / done_est if done_est > 0 else 1.0
         remaining = (sum(est.values()) - done_est) * scale + sweep_est * scale
-        typer.echo(f"{msg} [{wall:.1f} s; elapsed {_fmt_s(time.perf_counter() - t_start)}, "
+        echo(f"{msg} [{wall:.1f} s; elapsed {_fmt_s(time.perf_counter() - t_start)}, "
                    f"ETA {_fmt_s(remaining)}]")
 
     for j, (path, stem, sd, npts) in enumerate(sweep_defs, 1):
         t0 = time.perf_counter()
-        typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: {npts} points ...")
+        echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: {npts} points ...")
         try:
-            line = _run_sweep(sd, sweeps_dir / f"{stem}.h5", lambda s: typer.echo(s, err=True))
-            typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: {line} [{time.perf_counter() - t0:.1f} s]")
+            line = _run_sweep(sd, sweeps_dir / f"{stem}.h5", lambda s: echo(s, err=True))
+            echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: {line} [{time.perf_counter() - t0:.1f} s]")
         except (KeyboardInterrupt, SweepInterrupted):
             raise _interrupted(f"during sweep {stem}", runs_dir, out) from None
         except Exception as exc:  # noqa: BLE001 - a failing sweep is recorded, not fatal
             line = str(exc).splitlines()[0] if str(exc) else ""
             failures.append((str(path), f"{type(exc).__name__}: {line} (at {_where(exc)})"))
-            typer.echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: FAILED ({type(exc).__name__}: {line})")
+            echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: FAILED ({type(exc).__name__}: {line})")
     flags = (" --quick" if quick else "") + (f" --rig {rig}" if rig != "ideal" else "")
     notes = [f"Produced by `fricctl reproduce{flags}` from {root}: {len(loaded)} run "
              f"config(s), {len(sweep_defs)} sweep(s), {len(failures)} failure(s)."]
@@ -277,11 +278,11 @@ def reproduce(
                      "parameters only, from its largest θ0, at its full horizon (each point is one of the full "
                      "benchmark's); the mismatch columns (worst case) need the full run.")
     inputs = [d for d in (runs_dir, sweeps_dir) if d.is_dir()]
-    typer.echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
+    echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
     build_report(inputs, out, title="fricctl reproduce: the seed's experiments" + (" (quick)" if quick else ""),
-                 notes=notes, failures=failures, strict=False, echo=typer.echo, claims=True, style=fig_style)
+                 notes=notes, failures=failures, strict=False, echo=echo, claims=True, style=fig_style)
     if failures:
-        typer.echo(f"{len(failures)} config(s) failed; see 'Configs that failed' in {out / 'report.md'}")
+        echo(f"{len(failures)} config(s) failed; see 'Configs that failed' in {out / 'report.md'}")
 
 
 def _interrupted(where: str, runs_dir: Path, out: Path) -> Interrupted:

@@ -12,6 +12,7 @@ from fricctl.errors import DesignError, Interrupted, UserError
 from fricctl.experiment.roundoff import FOOTNOTE, flagged_keys
 from fricctl.io.overwrite import check_replace
 from fricctl.io.paths import check_output
+from fricctl.term import echo
 
 #: Metrics printed after a run, in this order, with their number format (labels: fricctl.analysis.registry).
 SUMMARY_FORMATS = [
@@ -39,10 +40,10 @@ def print_summary(res, out: Path) -> None:
     if c.kind in ("lqr", "noc"):
         ctrl += f" (order {getattr(c, 'order', 1)}, design {c.design.model}"
         ctrl += f", {res.controller.attrs.get('smoothing', 'exact')})"
-    typer.echo(f"run {cfg.name}: plant {cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {ctrl}, "
+    echo(f"run {cfg.name}: plant {cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {ctrl}, "
                f"compensator {cfg.compensator_label}")
     s = res.sim
-    typer.echo(f"solver {s.options.get('method')} rtol={s.options.get('rtol'):g} atol={s.options.get('atol'):g}: "
+    echo(f"solver {s.options.get('method')} rtol={s.options.get('rtol'):g} atol={s.options.get('atol'):g}: "
                f"{s.status} ({s.message}); nfev={s.nfev}, stick/slip switches={s.n_switches}; "
                f"wall: solver {s.wall_time:.2f} s, whole run {res.wall_time:.2f} s")
     shown = [(key, spec) for key, spec in SUMMARY_FORMATS if key in res.metrics]
@@ -50,16 +51,16 @@ def print_summary(res, out: Path) -> None:
     ro = res.extra.get("roundoff", {}).get("attrs", {})
     flagged = flagged_keys(ro)  # tail metrics set by round-off (fricctl.experiment.roundoff): marked ≈
     for key, spec in shown:
-        typer.echo(f"  {label(key):<{w}}  {fmt(res.metrics[key], spec)}{'  ≈' if key in flagged else ''}")
+        echo(f"  {label(key):<{w}}  {fmt(res.metrics[key], spec)}{'  ≈' if key in flagged else ''}")
     if flagged:
-        typer.echo("  " + FOOTNOTE.format(a=ro["rtol_run"], b=ro["rtol_check"]))
+        echo("  " + FOOTNOTE.format(a=ro["rtol_run"], b=ro["rtol_check"]))
     for name, grp in res.extra.items():
         table = grp.get("table")
         if table:
-            typer.echo(table)
+            echo(table)
         if grp.get("warning"):
-            typer.echo(f"warning: {grp['warning']}")
-    typer.echo(f"written {out}")
+            echo(f"warning: {grp['warning']}")
+    echo(f"written {out}")
 
 
 def run(
@@ -103,6 +104,6 @@ def run(
         kept = "the previous result there is unchanged" if out.exists() else "nothing was written"
         raise Interrupted(f"interrupted; {out}: {kept} (a run is not resumable: rerun the same command)") from None
     if quiet:
-        typer.echo(str(out))
+        echo(str(out))
     else:
         print_summary(res, out)

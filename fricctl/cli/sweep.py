@@ -10,6 +10,7 @@ from typing import List, Optional
 import typer
 
 from fricctl.errors import UserError
+from fricctl.term import echo
 
 
 def sweep(
@@ -65,32 +66,32 @@ def sweep(
     out = output or Path("results") / "sweeps" / f"{sw.name}.h5"
     if dry_run:
         for line in dry_run_lines(sw, engine, out):
-            typer.echo(line)
+            echo(line)
         return
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,
                         save_trajectories=save_trajectories, traj_samples=traj_samples, engine=engine, rtol=rtol,
                         atol=atol, progress=not quiet)
-    echo = (lambda s: None) if quiet else (lambda s: typer.echo(s, err=True))
+    progress = (lambda s: None) if quiet else (lambda s: echo(s, err=True))
     try:
-        outcome = run_sweep(sw, out, opts, echo=echo)
+        outcome = run_sweep(sw, out, opts, echo=progress)
     except SweepInterrupted as exc:
         o = exc.outcome
         done = o.n_points - o.counts.get(Status.PENDING.value, 0)
         cmd = " ".join(shlex.quote(a) for a in ["fricctl", *sys.argv[1:]]) if sys.argv and "fricctl" in sys.argv[0] else "the same fricctl sweep command"
-        typer.echo(f"\nfricctl: interrupted: {done} of {o.n_points} points are kept (journal {out}.journal/, "
+        echo(f"\nfricctl: interrupted: {done} of {o.n_points} points are kept (journal {out}.journal/, "
                    f"partial results in {out}); resume with: {cmd}", err=True)
         # not typer.Exit(130): cli.main() would add its generic "nothing partial was written" line
         raise SystemExit(130)
     if quiet:
-        typer.echo(str(out))
+        echo(str(out))
         return
     for line in summary_lines(outcome):
-        typer.echo(line)
+        echo(line)
     if (sw.study or {}).get("kind") in (None, "grid") and out.exists():
         table = grid_summary_table(out)
         if table:
-            typer.echo(table)
-    typer.echo(f"written {out}" + ("" if outcome.complete else " (incomplete: rerun the same command to finish)"))
+            echo(table)
+    echo(f"written {out}" + ("" if outcome.complete else " (incomplete: rerun the same command to finish)"))
 
 
 def dry_run_lines(sw, engine: str | None, out: Path) -> list:

@@ -114,25 +114,33 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
 
     # claims per rig preset (ideal and e.g. quanser_ip02 evaluated apart); a rig column when any is not ideal
     claims_all = evaluate_claims_by_rig(runs, col.sweeps, failed=[str(c) for c, _ in (failures or [])])
-    if claims is None:
-        claims = any(not c.verdict.startswith("not evaluated") for c in claims_all)
+    undecided, every = [], list(claims_all)
+    if claims is None:  # fricctl report: the claims these inputs decide, and one line on the rest
+        shown = [c for c in claims_all if not c.verdict.startswith("not evaluated")]
+        undecided = [c for c in claims_all if c.verdict.startswith("not evaluated")] if shown else []
+        claims_all = shown
+        claims = bool(shown)
     claims = claims_all if claims else []
-    by_rig = any(c.rig != "ideal" for c in claims)
+    undecided_line = undecided_claims_line(undecided)
+    by_rig = bool(claims) and any(c.rig != "ideal" for c in every)
     claim_headers = ["claim"] + (["rig"] if by_rig else []) + ["seed statement", "verdict", "deciding numbers",
                                                                "cost", "criterion"]
-    claim_rows = [[c.key] + ([c.rig] if by_rig else []) + [c.statement, c.verdict, c.evidence, c.cost or "–",
-                                                            c.criterion] for c in claims]
-    if claims:
+
+    def claim_row(c):
+        return [c.key] + ([c.rig] if by_rig else []) + [c.statement, c.verdict, c.evidence, c.cost or "–", c.criterion]
+
+    claim_rows = [claim_row(c) for c in claims]
+    if claims:  # every claim, the undecided ones with what they miss
         with open(out_dir / "claims.csv", "w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
             w.writerow(claim_headers)
-            w.writerows(claim_rows)
+            w.writerows(claim_row(c) for c in (every if undecided else claims))
 
     with figure_style(style or FigureStyle()):
         figures = _figures(col, fig_dir)
 
     blocks = _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figures, notes or [],
-                     failures or [])
+                     failures or [], undecided_line)
     (out_dir / "report.md").write_text(_render_md(blocks), encoding="utf-8")
     (out_dir / "report.html").write_text(_render_html(title, blocks), encoding="utf-8")
     if echo is not None:
@@ -140,7 +148,9 @@ def build_report(paths, out_dir, *, title: str = "fricctl report", notes: list |
             echo("Claims of the seed")
             echo(text_table(["claim"] + (["rig"] if by_rig else []) + ["verdict", "deciding numbers"],
                             [[c.key] + ([c.rig] if by_rig else []) + [c.verdict, c.evidence] for c in claims],
-                            max_width=110))
+                            max_width=None))
+            if undecided_line:
+                echo(undecided_line)
             echo("")
         nd = len(DESCRIPTION_COLUMNS)
         if rows:  # only sweeps given: their tables are in the report, no run table to print
@@ -196,7 +206,17 @@ def _figures(col: Collection, fig_dir: Path) -> list:
     return figures
 
 
-def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figures, notes, failures):
+def undecided_claims_line(undecided) -> str:
+    """One line on the claims a report leaves out because its inputs cannot decide them."""
+    if not undecided:
+        return ""
+    keys = sorted({c.key for c in undecided})
+    return (f"Not decided by these inputs: claim{'s' if len(keys) > 1 else ''} {', '.join(f'({k})' for k in keys)} "
+            "(the runs each needs: claims.csv); `fricctl reproduce --quick` runs them all.")
+
+
+def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figures, notes, failures,
+            undecided_line=""):
     b = [("h1", title)]
     now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     commits = sorted({str(r.attrs.get("git_commit", ""))[:10] for r in col.runs if r.attrs.get("git_commit")})
@@ -208,12 +228,15 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
     if claims:
         b.append(("h2", "Claims of the seed"))
         b.append(("p", "For each claim: whether the results given support it, the number that decides it, and "
-                       "what the deciding runs spend (control energy ∫u² dt, peak force |u|). 'not evaluated' "
-                       "means the inputs needed are missing from this report's files."))
+                       "what the deciding runs spend (control energy ∫u² dt, peak force |u|)."
+                       + ("" if undecided_line else " 'not evaluated' means the inputs needed are missing from "
+                          "this report's files.")))
         if "rig" in claim_headers:
             b.append(("p", "Each claim is evaluated on each rig alone (column 'rig': the preset of the runs' stored "
                            "config; docs/rig.md § Claims per rig)."))
         b.append(("table", claim_headers, claim_rows))
+        if undecided_line:
+            b.append(("p", undecided_line))
     if failures:
         b.append(("h2", "Configs that failed"))
         b.append(("table", ["config", "error"], [[str(c), str(e)] for c, e in failures]))

@@ -49,8 +49,19 @@ SUMMARY_COLUMNS = [k for k, _ in DESCRIPTION_COLUMNS] + [k for k, _ in METRIC_CO
 
 #: Compensator metrics and the round-off flag, shown as extra columns when any run has them (all stay in the
 #: run files).
-EXTRA_METRIC_KEYS = ["before_lc_amplitude", "after_lc_amplitude", "lc_amplitude_reduction", "before_ise_position",
+EXTRA_METRIC_KEYS = ["before_lc_amplitude", "after_lc_amplitude", "lc_amplitude_ratio", "before_ise_position",
                      "after_ise_position", "tail_roundoff_sensitive"]
+
+
+def lc_amplitude_ratio(metrics: dict):
+    """after/before limit-cycle amplitude of an AAD run (the direction of its printed table), or None.
+
+    The run file stores the reciprocal, ``lc_amplitude_reduction`` (before/after), unchanged for files
+    already written; every table shows this one."""
+    b, a = registry.number(metrics.get("before_lc_amplitude")), registry.number(metrics.get("after_lc_amplitude"))
+    if b is None or a is None or b <= 0:
+        return None
+    return a / b
 
 
 def extra_metric_keys(runs) -> list:
@@ -58,6 +69,8 @@ def extra_metric_keys(runs) -> list:
     have = set()
     for r in runs:
         have.update(k for k, v in r.metrics.items() if isinstance(v, (int, float, np.number)))
+        if lc_amplitude_ratio(r.metrics) is not None:
+            have.add("lc_amplitude_ratio")
     return [k for k in EXTRA_METRIC_KEYS if k in have]
 
 
@@ -86,6 +99,8 @@ def summary_row(run) -> dict:
         out[k] = run.metrics.get(k, "")
     for k in extra_metric_keys([run]):
         out[k] = run.metrics.get(k, "")
+    if "lc_amplitude_ratio" in out:
+        out["lc_amplitude_ratio"] = lc_amplitude_ratio(run.metrics)
     return out
 
 
@@ -183,16 +198,10 @@ def html_table(headers, rows) -> str:
     return "\n".join(out)
 
 
-def text_table(headers, rows, max_width: int | None = 28) -> str:
-    """Plain fixed-width table for the terminal; cells longer than ``max_width`` are cut (None: never)."""
-    def cut(s):
-        s = str(s)
-        return s if max_width is None or len(s) <= max_width else s[: max_width - 1] + "…"
+def text_table(headers, rows, max_width: int | None = 28, limit: int | None = None) -> str:
+    """Fixed-width table for the terminal, within ``limit`` columns (default: the terminal's width, 100 when
+    not a terminal; :mod:`fricctl.term`): cells longer than ``max_width`` (None: any that do not fit)
+    are wrapped in their column, and a table still too wide is split into tables of fewer columns."""
+    from fricctl.term import table
 
-    hs = [cut(h) for h in headers]
-    rs = [[cut(c) for c in row] for row in rows]
-    w = [max([len(h)] + [len(r[i]) for r in rs]) for i, h in enumerate(hs)]
-    line = "  ".join(h.ljust(w[i]) for i, h in enumerate(hs))
-    out = [line, "  ".join("-" * x for x in w)]
-    out += ["  ".join(c.ljust(w[i]) for i, c in enumerate(r)) for r in rs]
-    return "\n".join(out)
+    return table(headers, rows, max_width=max_width, limit=limit)
