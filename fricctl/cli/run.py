@@ -14,7 +14,8 @@ from fricctl.io.overwrite import check_replace
 from fricctl.io.paths import check_output
 from fricctl.term import echo
 
-#: Metrics printed after a run, in this order, with their number format (labels: fricctl.analysis.registry).
+#: Metrics printed after a stabilisation run (the cart-pole), in this order, with their number format
+#: (labels: fricctl.analysis.registry).
 SUMMARY_FORMATS = [
     ("status", "{}"),
     ("stabilized", "{}"),
@@ -31,9 +32,96 @@ SUMMARY_FORMATS = [
     ("stuck_fraction", "{:.3f}"),
 ]
 
+#: Metrics printed after a block or locked-cart run (identification experiments, friction benchmarks): there
+#: is no pendulum to stabilise nor a reference to hold, so what the friction did: how far and how hard.
+MOTION_FORMATS = [
+    ("status", "{}"),
+    ("max_abs_position", "{:.4g}"),
+    ("final_position", "{:.4g}"),
+    ("peak_force", "{:.4g}"),
+    ("control_energy", "{:.6g}"),
+    ("stuck_fraction", "{:.3f}"),
+]
+
+
+def summary_formats(cfg) -> list:
+    """The metrics that apply to this kind of experiment: stabilisation ones on the cart-pole, motion ones on
+    a block or a locked cart."""
+    return SUMMARY_FORMATS if cfg.plant.kind == "cartpole" else MOTION_FORMATS
+
+
+def identification_kind(cfg) -> str:
+    """What a block / locked-cart experiment feeds ``fricctl identify`` (``""``: not an identification run)."""
+    c = cfg.controller
+    if c.kind == "velocity_pi":
+        return "the F–v map (held speeds)"
+    if c.kind == "open_loop" and getattr(c, "signal", "") == "ramp":
+        return "break-away (force ramp)"
+    if c.kind == "open_loop" and getattr(c, "signal", "") == "sine":
+        return "pre-sliding (sinusoidal force)"
+    return ""
+
+
+def _si(x: float, unit: str) -> str:
+    return f"{x * 1e6:.4g} µ{unit}" if abs(x) < 1e-3 else f"{x * 1e3:.4g} m{unit}" if abs(x) < 1 else f"{x:.4g} {unit}"
+
+
+def rig_line(cfg) -> str:
+    """Which rig ran: the ideal loop, or the rig preset with its sampling rate, sensors, motor and end stops."""
+    rig = cfg.rig
+    parts = []
+    if rig.sampled:
+        rate = rig.sampling.rate_hz
+        smp = f"controller sampled at {rate:g} Hz (T = {_si(1.0 / rate, 's')}, zero-order hold"
+        if rig.sampling.delay_samples:
+            smp += f", delay {rig.sampling.delay_samples} sample{'s' if rig.sampling.delay_samples > 1 else ''}"
+        if rig.sampling.discretize == "zoh":
+            smp += ", discrete design"
+        parts.append(smp + ")")
+    else:
+        parts.append("continuous-time control")
+    se = rig.sensors
+    if se.resolution_p or se.resolution_theta:
+        res = [_si(se.resolution_p, "m") if se.resolution_p else "exact p",
+               _si(se.resolution_theta, "rad") if se.resolution_theta else "exact θ"]
+        parts.append("encoders " + " and ".join(res) + " per count")
+    if se.noise_p or se.noise_theta:
+        parts.append(f"noise σ_p {se.noise_p:g} m, σ_θ {se.noise_theta:g} rad")
+    if rig.sampled or se.velocity != "exact":
+        parts.append(f"velocity {se.velocity}" + (f" {se.cutoff_hz:g} Hz" if se.velocity == "lowpass" else ""))
+    if not (rig.sampled or se.resolution_p or se.resolution_theta or se.velocity != "exact"):
+        parts[-1] += " on the exact state"
+    parts.append(f"DC motor, |V| ≤ {rig.motor.V_max:g} V" if rig.motor.enabled else "ideal force actuator")
+    if rig.track.half_length is not None:
+        parts.append(f"end stops at ±{rig.track.half_length:g} m")
+    return f"rig {rig.preset}: " + ", ".join(parts)
+
+
+def engine_line(res) -> str:
+    """Which integrator ran, its outcome and its real counters (a sampled loop integrates the plant between
+    samples and does not count function evaluations: none is printed rather than a 0)."""
+    s = res.sim
+    o = s.options
+    method = o.get("method")
+    engine = o.get("engine", "scipy")
+    head = f"engine {engine}" + ("" if engine == method else f" {method}")
+    head += f" rtol={o.get('rtol'):g} atol={o.get('atol'):g}"
+    counters = []
+    if o.get("sampled"):
+        T = float(o.get("sample_period", 0.0))
+        head += " (the plant between samples)"
+        if T > 0:
+            counters.append(f"{int(-(-round(s.t_end / T, 9) // 1))} sample intervals")
+        counters.append(f"{s.n_steps} steps")
+    else:
+        counters += [f"{s.nfev} function evaluations", f"{s.n_steps} steps"]
+    counters.append(f"{s.n_switches} stick/slip switches")
+    return (f"{head}: {s.status} ({s.message}); {', '.join(counters)}; "
+            f"wall: solver {s.wall_time:.2f} s, whole run {res.wall_time:.2f} s")
+
 
 def print_summary(res, out: Path) -> None:
-    """What ran (plant, friction, controller, solver) and its metrics, one per line."""
+    """What ran (plant, friction, controller, rig, engine) and the metrics that apply to it, one per line."""
     cfg = res.config
     c = cfg.controller
     ctrl = c.kind
@@ -41,12 +129,10 @@ def print_summary(res, out: Path) -> None:
         ctrl += f" (order {getattr(c, 'order', 1)}, design {c.design.model}"
         ctrl += f", {res.controller.attrs.get('smoothing', 'exact')})"
     echo(f"run {cfg.name}: plant {cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {ctrl}, "
-               f"compensator {cfg.compensator_label}")
-    s = res.sim
-    echo(f"solver {s.options.get('method')} rtol={s.options.get('rtol'):g} atol={s.options.get('atol'):g}: "
-               f"{s.status} ({s.message}); nfev={s.nfev}, stick/slip switches={s.n_switches}; "
-               f"wall: solver {s.wall_time:.2f} s, whole run {res.wall_time:.2f} s")
-    shown = [(key, spec) for key, spec in SUMMARY_FORMATS if key in res.metrics]
+         f"compensator {cfg.compensator_label}")
+    echo(rig_line(cfg))
+    echo(engine_line(res))
+    shown = [(key, spec) for key, spec in summary_formats(cfg) if key in res.metrics]
     w = max((len(label(key)) for key, _ in shown), default=0)
     ro = res.extra.get("roundoff", {}).get("attrs", {})
     flagged = flagged_keys(ro)  # tail metrics set by round-off (fricctl.experiment.roundoff): marked ≈
@@ -60,6 +146,9 @@ def print_summary(res, out: Path) -> None:
             echo(table)
         if grp.get("warning"):
             echo(f"warning: {grp['warning']}")
+    what = identification_kind(cfg)
+    if what:
+        echo(f"identification experiment, {what}: `fricctl identify {out}` fits its friction (docs/identify.md)")
     echo(f"written {out}")
 
 
