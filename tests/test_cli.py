@@ -242,25 +242,43 @@ def test_version(capsys):
     assert code == 0 and so.strip() == f"fricctl {__version__}"
 
 
-@pytest.mark.parametrize("text, warning", [
-    ("controller:\n  design: {model: viscous, smoothing: {sign: sigmoid}}\n",
+@pytest.mark.parametrize("text, line, warning", [
+    ("controller:\n  design: {model: viscous, smoothing: {sign: sigmoid}}\n", 2,
      "controller.design.smoothing: has no effect with design model viscous"),
-    ("plant: {friction: {model: none}}\ncontroller:\n  design: {model: augmented}\n",
+    ("plant: {friction: {model: none}}\ncontroller:\n  design: {model: augmented}\n", 3,
      "controller.design.model: augmented with friction model none is the nominal design"),
-    ("plant: {friction: {model: coulomb, sigma0: 5}}\n", "plant.friction.sigma0: has no effect with friction model coulomb"),
-    ("plant: {friction: {model: lugre}}\ncontroller:\n  design: {model: augmented, smoothing: {abs: sqrt, a: 5}}\n",
-     "controller.design.smoothing.a: has no effect on the augmented lugre design"),
-    ("compensator: {kind: aad, frequencies_hz: [1.0], harmonics: 2}\n",
+    ("plant: {friction: {model: coulomb, sigma0: 5}}\n", 1,
+     "plant.friction.sigma0: has no effect with friction model coulomb"),
+    ("plant: {friction: {model: lugre}}\ncontroller:\n  design:\n    model: augmented\n"
+     "    smoothing: {abs: sqrt, a: 5}\n", 5, "controller.design.smoothing.a: has no effect on the augmented lugre design"),
+    ("name: x\ncompensator: {kind: aad, frequencies_hz: [1.0], harmonics: 2}\n", 2,
      "compensator.harmonics: has no effect: frequencies_hz skips the identification"),
 ])
-def test_options_that_change_nothing_warn_and_strict_refuses_them(tmp_path, capsys, text, warning):
+def test_options_that_change_nothing_warn_and_strict_refuses_them(tmp_path, capsys, text, line, warning):
+    """Each warning names the file and the line of the field (issue 24), the error of --strict too."""
     p = write(tmp_path, text)
     code, so, se = run_cli(["validate", p], capsys)
-    assert code == 0 and f"fricctl: warning: {p}: {warning}" in se, se
+    assert code == 0 and f"fricctl: warning: {p}:{line}: {warning}" in se, se
     code, so, se = run_cli(["validate", p, "--strict"], capsys)
-    assert code == 2 and se.startswith(f"fricctl: error: {p}: {warning}") and len(se.strip().splitlines()) == 1
+    assert code == 2 and se.startswith(f"fricctl: error: {p}:{line}: {warning}") and len(se.strip().splitlines()) == 1
     code, so, se = run_cli(["run", p, "--strict", "-o", tmp_path / "r.h5"], capsys)
     assert code == 2 and not (tmp_path / "r.h5").exists()
+
+
+def test_a_warning_names_the_override_or_the_sweep_line_that_gives_the_field(tmp_path, capsys):
+    p = write(tmp_path, "name: x\nplant:\n  friction:\n    model: viscous\n    F_c: 0.5\n")
+    code, _, se = run_cli(["validate", p, "--set", "plant.friction.F_s=1"], capsys)
+    assert code == 0
+    assert f"fricctl: warning: {p}:5: plant.friction.F_c: has no effect with friction model viscous" in se, se
+    assert f"fricctl: warning: {p}: --set plant.friction.F_s: has no effect with friction model viscous" in se, se
+    sw = write(tmp_path, f"name: s\nbase: {p.name}\nset:\n  plant.friction.v_s: 0.1\naxes:\n"
+                         "  plant.friction.F_s: [1.0, 2.0]\n", name="s.yaml")
+    code, _, se = run_cli(["validate", sw], capsys)
+    assert code == 0, se
+    assert f"{sw}:4: plant.friction.v_s: has no effect" in se and f"{sw}:6: plant.friction.F_s: has no effect" in se
+    assert f"{p.resolve()}:5: plant.friction.F_c: has no effect" in se, se
+    code, _, se = run_cli(["sweep", p, "--axis", "plant.friction.sigma0=[1e4,1e5]", "--dry-run"], capsys)
+    assert code == 0 and f"{p}: --axis plant.friction.sigma0: has no effect" in se, se
 
 
 def test_shipped_configs_change_nothing_silently(capsys):

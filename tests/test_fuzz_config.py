@@ -249,7 +249,7 @@ def test_valid_configs_validate_and_run(cfg, tmp_path_factory, cli, complete_run
     res = cli("validate", p)
     assert res.rc == 0, res.err
     # a generated config may set options its models ignore: those are warnings, one line each, nothing else
-    assert all(ln.startswith(f"fricctl: warning: {p}: ") and ("has no effect" in ln or " is the " in ln)
+    assert all(ln.startswith(f"fricctl: warning: {p}:") and ("has no effect" in ln or " is the " in ln)
                for ln in res.err.splitlines()), res.err
     out = d / "out.h5"
     res = cli("run", p, "-o", out, "-q")

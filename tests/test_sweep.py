@@ -396,7 +396,8 @@ def test_dry_run_prints_size_engine_and_estimate_and_runs_nothing(tmp_path):
     out = tmp_path / "d.h5"
     res = invoke("sweep", "configs/sweeps/robust_mass.yaml", "--dry-run", "-o", out)
     assert res.rc == 0, res.err
-    lines = res.out.strip().splitlines()
+    assert all(len(ln) <= 100 for ln in res.out.splitlines())  # wrapped to the width (fricctl.term)
+    lines = res.out.strip().replace("\n  ", " ").splitlines()  # the lines as printed before wrapping
     assert lines[0].startswith("sweep robust_mass: 100 points (5 plant.M × 5 plant.m × 2 controller.kind × 2 "
                                "compensator.kind)")
     assert "100 batched with" in lines[1]  # the AAD points too (two batched passes)

@@ -130,3 +130,19 @@ def test_run_and_report_fit_100_columns_and_claims_show_only_decided(tmp_path, c
     # one run, no claim decided: no claims table at all
     res = cli("report", files[0], "-o", "rep1")
     assert res.rc == 0 and "Claims of the seed" not in res.out and _widest(res.out) <= 100
+
+
+def test_the_smoothing_parameter_a_has_its_unit_in_schema_axes_and_readme(cli):
+    import json
+    from pathlib import Path
+
+    from fricctl.analysis import registry
+
+    schema = json.loads(cli("schema").out)
+    unit = schema["$defs"]["SmoothingConfig"]["properties"]["a"]["unit"]
+    assert "s/m" in unit and "m/s" in unit
+    for key in ("controller.design.smoothing.a", "plant.friction.smooth_plant.a"):
+        lab = registry.field_label(key)  # the axis of the sigmoid_a / dirac_a convergence figures
+        assert "s/m" in lab and "m/s" in lab, lab
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    assert "(sigmoid, a in s/m)" in readme and "a in m/s" in readme

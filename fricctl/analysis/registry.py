@@ -113,6 +113,9 @@ class Field:
         return f"{self.name} [{self.unit}]" if self.unit else self.name
 
 
+#: Unit of the smoothing parameter a: tanh(a v/2) takes a in s/m, erf(v/a) takes a in m/s (docs/physics.md).
+A_UNIT = "s/m sigmoid, m/s Dirac"
+
 #: Config fields that sweeps vary, by dotted key (an unknown field is named by its last two parts).
 FIELDS: dict[str, Field] = {
     "plant.initial.theta": Field("initial pole angle θ0", "rad"),
@@ -127,12 +130,12 @@ FIELDS: dict[str, Field] = {
     "plant.friction.F_s": Field("static level F_s", "N"),
     "plant.friction.sigma0": Field("bristle stiffness σ0", "N/m"),
     "plant.friction.smooth_plant.sign": Field("plant sign"),
-    "plant.friction.smooth_plant.a": Field("plant smoothing a"),
+    "plant.friction.smooth_plant.a": Field("plant smoothing a", A_UNIT),
     "controller.kind": Field("controller"),
     "controller.order": Field("NOC order"),
     "controller.design.model": Field("design model"),
     "controller.design.smoothing.sign": Field("design sign smoothing"),
-    "controller.design.smoothing.a": Field("smoothing a"),
+    "controller.design.smoothing.a": Field("smoothing a", A_UNIT),
     "controller.design.smoothing.eps": Field("smoothing ε", "m²/s²"),
     "controller.design.z_source": Field("z source"),
     "compensator.kind": Field("compensator"),

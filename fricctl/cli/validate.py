@@ -32,7 +32,26 @@ def check_sweep_options(sw, strict: bool) -> None:
     for ax in sw.axes:
         data = _linked(set_dotted(data, ax.name, ax.values[0], what=f"{sw.source}: axes."), sw.link, ax.name,
                        ax.values[0])
-    check_ineffective(validate(data, sw.source), data, sw.source, strict, warn)
+    pl = sw.places or {}
+    sweep_src, sweep_text = pl.get("sweep", (sw.source, None))
+
+    def place_of(line: str) -> str:
+        """Where the field of a warning is given: --set/--axis, the sweep's set: or axes: line, or the base's."""
+        from fricctl.experiment.config.loading import file_line, warning_place
+
+        fld = line.split(": ", 1)[0]
+        under = lambda key: fld == key or fld.startswith(key + ".") or key.startswith(fld + ".")  # noqa: E731
+        for key in reversed(pl.get("axes_cli", [])):
+            if under(key):
+                return f"{sw.source}: --axis {line}" if fld == key else f"{sw.source}: --axis {key}: {line}"
+        for sec in ("axes", "set"):  # a key of these sections is a whole dotted name
+            for key in pl.get(sec, []):
+                if under(key):
+                    at = file_line([key], [(sweep_src, sweep_text, (sec,))]) or sw.source
+                    return f"{at}: {line}" if fld == key else f"{at}: {sec}.{key}: {line}"
+        return warning_place(line, sw.source, [pl["base"]] if pl.get("base") else [], pl.get("set_cli", []))
+
+    check_ineffective(validate(data, sw.source), data, sw.source, strict, warn, place=place_of)
 
 
 def check_sweep(path: Path, set_: list, strict: bool = False) -> str:

@@ -70,6 +70,8 @@ class SweepDef:
     source: str = "<sweep>"
     description: str = ""
     link: dict = field(default_factory=dict)  # target field -> axis whose value it copies
+    #: where each part was given, for warnings with a file line (not part of the definition: never hashed)
+    places: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def dims(self) -> list[list[Axis]]:
@@ -240,6 +242,9 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         link = {}
         if "name" in base:
             name = str(base["name"])
+    places = {"sweep": (src, text if is_sweep else None), "base": (base_src, base_text, base_prefix),
+              "set": [str(k) for k in sets] if is_sweep else [], "axes": [str(k) for k in axes_spec],
+              "set_cli": list(set_cli or []), "axes_cli": [e.split("=", 1)[0].strip() for e in axes_cli or []]}
     for expr in set_cli or []:
         k, v = parse_set(expr)
         base = set_dotted(base, k, v)
@@ -309,7 +314,7 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         allowed = ("chunk", "rtol", "atol", "engine", "max_points")
         raise SweepError(f"{at('batch', key)}: batch.{key}: unknown key{did_you_mean(key, allowed)} ({', '.join(allowed)})")
     sw = SweepDef(name=name, base=base, axes=axes, zip_groups=zips, study=dict(study), batch=dict(batch),
-                  source=src, description=desc, link={str(k): v for k, v in link.items()})
+                  source=src, description=desc, link={str(k): v for k, v in link.items()}, places=places)
     limit = max_points if max_points is not None else batch.get("max_points", MAX_POINTS)
     if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
         raise SweepError(f"{at('batch', 'max_points')}: batch.max_points must be a positive integer")

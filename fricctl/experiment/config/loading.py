@@ -250,6 +250,7 @@ def load_config(path: str | Path, overrides: list[str] | None = None, strict: bo
     ``warn`` (one line each, ``file: field: why``); with ``strict`` the first is a ConfigError.
     """
     data, text = read_yaml(path)
+    file_text = text
     for expr in overrides or []:
         try:
             key, value = parse_set(expr)
@@ -271,15 +272,74 @@ def load_config(path: str | Path, overrides: list[str] | None = None, strict: bo
             if msg.startswith(head) and msg[len(head):len(head) + 1] in (":", "."):
                 raise ConfigError(f"{path}: --set {key}{msg[len(head):]}") from None
         raise
-    check_ineffective(cfg, data, str(path), strict, warn)
+    check_ineffective(cfg, data, str(path), strict, warn, places=[(str(path), file_text, ())],
+                      overrides=overrides or ())
     return cfg, data
 
 
-def check_ineffective(cfg: Config, raw: dict, source: str, strict: bool = False, warn=None) -> list[str]:
-    """Warn (``warn(line)``) about the options of ``raw`` that change nothing; ``strict``: raise on the first."""
+def warning_place(line: str, source: str, places=(), overrides=()) -> str:
+    """``line`` (``field.path: why``) prefixed with where the field is given: ``--set KEY`` when an override
+    set it, else ``FILE:LINE`` of the first of ``places`` — (file, YAML text, path prefix) triples — whose
+    text has the field, else ``source``."""
+    field = line.split(": ", 1)[0]
+    keys = [expr.split("=", 1)[0].strip() for expr in overrides]
+    for key in reversed(keys):  # the override sets the field itself, or a mapping holding it
+        if field == key:
+            return f"{source}: --set {line}"
+        if field.startswith(key + "."):
+            return f"{source}: --set {key}: {line}"
+    ln = file_line(field.split("."), places)
+    if ln:
+        return f"{ln}: {line}"
+    for key in reversed(keys):  # only a key inside the field was given, by an override
+        if key.startswith(field + "."):
+            return f"{source}: --set {key}: {line}"
+    return f"{source}: {line}"
+
+
+def file_line(path: list, places=()) -> str:
+    """``FILE:LINE`` of the key at ``path`` (list entries as digits) in the first of ``places`` — (file,
+    YAML text, path prefix) triples — that holds it; ``""`` when none does."""
+    path = [int(k) if isinstance(k, str) and k.isdigit() else k for k in path]
+    for src, text, prefix in places:
+        if not text:
+            continue
+        try:
+            node = yaml.compose(text)
+        except yaml.YAMLError:
+            continue
+        full = list(prefix) + path
+        if _has(node, full):
+            return f"{src}:{line_of(node, full)}"
+    return ""
+
+
+def _has(node, path) -> bool:
+    """Whether the composed YAML ``node`` holds every key of ``path``."""
+    for key in path:
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                if k.value == str(key):
+                    node = v
+                    break
+            else:
+                return False
+        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and key < len(node.value):
+            node = node.value[key]
+        else:
+            return False
+    return True
+
+
+def check_ineffective(cfg: Config, raw: dict, source: str, strict: bool = False, warn=None, *,
+                      places=(), overrides=(), place=None) -> list[str]:
+    """Warn (``warn(line)``) about the options of ``raw`` that change nothing, each with the place it is given
+    (:func:`warning_place`: ``FILE:LINE``, ``--set KEY``; ``place(line)``: another lookup, e.g. a sweep's);
+    ``strict``: raise on the first."""
     from fricctl.experiment.config.noop import ineffective_options
 
-    found = [f"{source}: {w}" for w in ineffective_options(cfg, raw)]
+    place = place or (lambda w: warning_place(w, source, places, overrides))
+    found = [place(w) for w in ineffective_options(cfg, raw)]
     if found and strict:
         more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
         raise ConfigError(f"{found[0]}{more} [--strict: options that change nothing are errors]")
