@@ -146,3 +146,21 @@ def test_the_smoothing_parameter_a_has_its_unit_in_schema_axes_and_readme(cli):
         assert "s/m" in lab and "m/s" in lab, lab
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
     assert "(sigmoid, a in s/m)" in readme and "a in m/s" in readme
+
+
+def test_reproduce_fits_100_columns(tmp_path, cli, monkeypatch):
+    import yaml
+
+    monkeypatch.delenv("COLUMNS", raising=False)
+    paper = tmp_path / "configs" / "paper"
+    paper.mkdir(parents=True)
+    for name, fric in (("fig1_lqr", "none"), ("fig2_lqr_coulomb", "coulomb")):
+        (paper / f"{name}.yaml").write_text(yaml.safe_dump(
+            {"name": name, "plant": {"kind": "cartpole", "friction": {"model": fric}, "initial": {"theta": 0.2}},
+             "controller": {"kind": "lqr", "design": {"model": "nominal" if fric == "none" else "viscous"}},
+             "simulation": {"t_final": 1.0}}))
+    (paper / "fig3_broken.yaml").write_text("plant: {kind: cartpole, mass_typo: 1}\n")
+    res = cli("reproduce", "--configs", tmp_path / "configs", "-o", tmp_path / "out", "--quick")
+    assert res.rc == 0, res.err
+    assert "Claims of the seed" in res.out and "not evaluated" in res.out  # reproduce shows every claim
+    assert max(len(line) for line in res.out.splitlines()) <= 100, res.out
