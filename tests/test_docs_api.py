@@ -31,7 +31,17 @@ def blocks(doc: Path) -> list[str]:
 
 
 def needs_sweep(block: str) -> bool:
-    return bool(re.search(r"fricctl\.sweep\(|\b(sig|theta|doa|s)\.(plot|table|kind)\b", block))
+    return bool(re.search(r"fricctl\.sweep\(|\b(sig|theta|doa|s)\.(plot|table|kind|to_xarray)\b", block))
+
+
+def missing_extra(block: str) -> str:
+    """The optional extra a block needs that is not installed (``""``: none)."""
+    import importlib.util
+
+    for module, used in (("control", r"import control|\.statespace\("), ("xarray", r"\.to_xarray\(")):
+        if re.search(used, block) and importlib.util.find_spec(module) is None:
+            return module
+    return ""
 
 
 def _literal(comment: str):
@@ -104,7 +114,7 @@ def workdir(tmp_path, monkeypatch):
 
 
 def test_api_md_examples_run_and_show_what_they_give(workdir):
-    code = [b for b in blocks(ROOT / "docs" / "api.md") if not needs_sweep(b)]
+    code = [b for b in blocks(ROOT / "docs" / "api.md") if not needs_sweep(b) and not missing_extra(b)]
     ns: dict = {}
     assert run_blocks(code, ns) >= 8
     assert (workdir / "results" / "lqr_lugre_5s.h5").exists() and (workdir / "results" / "controller.h").exists()
@@ -113,7 +123,7 @@ def test_api_md_examples_run_and_show_what_they_give(workdir):
 @pytest.mark.slow
 def test_api_md_sweep_examples_run(workdir):
     ns: dict = {}
-    assert run_blocks(blocks(ROOT / "docs" / "api.md"), ns) >= 10
+    assert run_blocks([b for b in blocks(ROOT / "docs" / "api.md") if not missing_extra(b)], ns) >= 10
 
 
 def test_the_readme_api_snippet_writes_only_under_results():

@@ -133,6 +133,14 @@ class Run:
             raise UserError(f"{out}: this run holds no data to save")
         return out
 
+    def statespace(self, closed_loop: bool = False):
+        """The controller's design linearisation as a python-control ``StateSpace`` (optional extra
+        ``fricctl[control]``): :meth:`fricctl.export.controller.Controller.statespace`."""
+        if self.controller is None:
+            raise UserError(f"{self.name}: controller {self.config_dict.get('controller', {}).get('kind')!r} has no "
+                            f"design model; only lqr and noc runs have a linearisation")
+        return self.controller.statespace(closed_loop)
+
     def export(self, format: str = "json", output: str | Path | None = None) -> Path:
         """Write the controller as ``json``, ``c`` or ``mat`` (as ``fricctl export``)."""
         from fricctl.export import FORMATS, write

@@ -113,6 +113,30 @@ class Controller:
         u = self.unsaturated(x)
         return u if self.u_max is None else np.clip(u, -self.u_max, self.u_max)
 
+    # -- python-control (optional extra: pip install 'fricctl[control]') ------------------------------
+    @property
+    def K_control(self) -> np.ndarray:
+        """The gains in python-control's sign convention, u = −K x_d: ``−K`` (``control.lqr(A, B, Q, R)[0]``
+        gives the same for an LQR design; docs/api.md § Interop)."""
+        return -np.asarray(self.K, float)
+
+    def statespace(self, closed_loop: bool = False):
+        """The design model's linearisation as a ``control.StateSpace``: ẋ_d = A x_d + B u with the design states
+        as outputs (C = I, D = 0), states, input ``u`` and outputs named; ``closed_loop=True``: the loop
+        u = K x_d + r closed, ẋ_d = (A + BK) x_d + B r. UserError without python-control installed."""
+        try:
+            import control
+        except ImportError:
+            raise UserError("Controller.statespace: python-control is not installed "
+                            "(pip install 'fricctl[control]' or pip install control)") from None
+        A, B = np.asarray(self.A, float), np.asarray(self.B, float).reshape(len(self.A), -1)
+        if closed_loop:
+            A = A + B @ np.atleast_2d(np.asarray(self.K, float))
+        n = A.shape[0]
+        names = list(self.state_names)[:n]
+        return control.ss(A, B, np.eye(n), np.zeros((n, B.shape[1])), states=names,
+                          inputs=["r" if closed_loop else "u"], outputs=names)
+
     # -- from a run file ---------------------------------------------------------------------------
     @classmethod
     def from_run(cls, rf: RunFile) -> Controller:

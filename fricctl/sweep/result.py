@@ -115,6 +115,55 @@ class Sweep:
                                 ax=ax, logx=logx)
 
 
+    def to_xarray(self):
+        """The table as an ``xarray.Dataset`` over the grid (optional extra ``fricctl[xarray]``).
+
+        One dimension per axis (a zip group is one dimension, named by its first axis, its other axes
+        coordinates along it), named by the axis's short alias where that is unique (``theta``, ``a``,
+        ``M``) else by its dotted name; the dotted names are coordinates too. Every other column of
+        :attr:`table` (status, metrics, study columns) is a variable of the grid's shape, so
+        ``ds["stabilized"].sel(theta=0.2, method="nearest")`` slices by axis value. UserError without
+        xarray installed.
+        """
+        try:
+            import xarray as xr
+        except ImportError:
+            raise UserError("Sweep.to_xarray: xarray is not installed (pip install 'fricctl[xarray]' or "
+                            "pip install xarray)") from None
+        df = self.table.sort_values("index") if "index" in self.table else self.table
+        names = [a for a in self.attrs.get("axis_names", list(self.axes)) if a in self.axes]
+        zips = [list(map(str, z)) for z in (self.attrs.get("zip") or [])]
+        groups, seen = [], set()
+        for a in names:
+            if a not in seen:
+                g = next(([b for b in z if b in self.axes] for z in zips if a in z), [a])
+                seen.update(g)
+                groups.append(g)
+        shape = tuple(len(self.axes[g[0]]) for g in groups)
+        if int(np.prod(shape)) != len(df):
+            raise UserError(f"{self.path}: {len(df)} rows for a grid of {'×'.join(map(str, shape))} points")
+        lasts = [a.split(".")[-1] for a in names]
+        dim = {g[0]: (g[0].split(".")[-1] if lasts.count(g[0].split(".")[-1]) == 1 and g[0].split(".")[-1] not in names
+                      else g[0]) for g in groups}
+        coords = {}
+        for g in groups:
+            for a in g:
+                coords[a] = (dim[g[0]], np.asarray(self.axes[a]))
+            coords[dim[g[0]]] = (dim[g[0]], np.asarray(self.axes[g[0]]))
+        dims = [dim[g[0]] for g in groups]
+        skip = set(names) | set(coords) | {"index", "key"}
+        axis_cols = [df[a].to_numpy() for a in names if a in df]
+        data = {}
+        for col in df.columns:
+            if col in skip:
+                continue
+            values = df[col].to_numpy()
+            if any(len(v) == len(values) and (v == values).all() for v in axis_cols):
+                continue  # an alias of an axis (theta0 next to theta)
+            data[col] = (dims, values.reshape(shape))
+        return xr.Dataset(data, coords=coords, attrs={"name": self.name, "kind": self.kind, "path": str(self.path)})
+
+
 def check_options(workers, dask, traj_samples, chunk, max_points) -> None:
     """The checks ``fricctl sweep`` makes on its options, with its messages."""
     if workers is not None and workers < 0:
