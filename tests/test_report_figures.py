@@ -298,3 +298,60 @@ def test_a_report_of_sweeps_alone_prints_no_empty_run_tables(grid_sweep, tmp_pat
     r = cli("report", grid_sweep, "-o", tmp_path / "rep")
     assert r.rc == 0, r.err
     assert "Summary: runs" not in r.out and "no run files among the inputs (1 sweep file(s))" in r.out
+
+
+def test_convergence_legend_lists_only_drawn_lines_and_doa_titles_fit(tmp_path, drawn):
+    """Issue 24: the exact-plant (reference) series has dev_p = 0 and draws nothing in the deviation panel, so
+    it has no legend entry there (the caption says why); long DOA panel titles are wrapped inside the figure."""
+    import pandas as pd
+    from matplotlib.lines import Line2D
+
+    from test_report import _sweep
+
+    a = np.logspace(0, 3, 4)
+    rows = []
+    for model in ("coulomb", "exponential"):
+        for sign in ("exact", "sigmoid"):
+            for v in a:
+                rows.append({"plant.friction.model": model, "plant.friction.smooth_plant.sign": sign,
+                             "controller.design.smoothing.a": v, "lc_amplitude": 0.1 / v, "ise_position": 1 + 1 / v,
+                             "dev_p": 0.0 if sign == "exact" else 0.05 / v, "stabilized": True})
+    conv = _sweep("sigmoid_a", "convergence", pd.DataFrame(rows))
+    conv.attrs.update({"axis_names": ["plant.friction.model", "controller.design.smoothing.a",
+                                      "plant.friction.smooth_plant.sign"],
+                       "parameter": "controller.design.smoothing.a"})
+    (fig_out,) = [f for f in rp.plot_sweep(conv, tmp_path) if f.name.endswith("_convergence")]
+    fig = drawn[fig_out.name]
+    for ax in fig.axes:
+        leg = ax.get_legend()
+        if leg is None:
+            continue
+        drawn_labels = {ln.get_label() for ln in ax.get_lines() if isinstance(ln, Line2D) and len(ln.get_xdata())}
+        drawn_labels |= {c.get_label() for c in ax.collections}
+        for t in leg.get_texts():
+            assert t.get_text() in drawn_labels, (t.get_text(), drawn_labels)
+    dev_legend = [t.get_text() for t in fig.axes[-1].get_legend().get_texts()]
+    assert dev_legend and not any("exact" in t for t in dev_legend), dev_legend
+    assert "not drawn" in fig_out.caption
+
+    th, om = np.meshgrid(np.linspace(-0.5, 0.5, 15), np.linspace(-1, 1, 15))
+    doa = pd.DataFrame([{"controller.kind": k, "controller.design.smoothing.sign": sg,
+                         "plant.friction.model": fm, "plant.initial.theta": t0, "plant.initial.omega": w0,
+                         "stabilized": abs(t0) < 0.3} for k in ("lqr", "noc") for sg in ("sigmoid", "dirac")
+                        for fm in ("exponential",) for t0, w0 in zip(th.ravel(), om.ravel())])
+    sw = _sweep("doa_sigmoid_vs_dirac", "doa", doa)
+    sw.attrs["axis_names"] = ["controller.kind", "controller.design.smoothing.sign", "plant.initial.theta",
+                              "plant.initial.omega"]
+    (f,) = [f for f in rp.plot_sweep(sw, tmp_path) if f.name.endswith("_doa")]
+    fig = drawn[f.name]
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    page = fig.bbox
+    for ax in fig.axes:
+        t = ax.title
+        if not t.get_text() or not ax.get_visible():
+            continue
+        box = t.get_window_extent(r)
+        assert page.x0 - 1 <= box.x0 and box.x1 <= page.x1 + 1, (t.get_text(), box, page)
+        assert box.width <= ax.get_window_extent(r).width * 1.25, t.get_text()  # not over the next panel
+        assert "stabilised" in t.get_text().splitlines()[-1]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -123,7 +124,7 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
             x, y = sub[pc].astype(float).values, sub[m].astype(float).values
             good = ok & np.isfinite(y)
             a.plot(x[good], y[good], marker=_MK[j % 4], ls=_LS[j % 4], ms=5 - j % 4, lw=1.2, color=f"C{j}",
-                   label=lab)
+                   label=lab if good.any() else None)
             lim = None
             for k in (f"limit_{m}", f"unsmoothed_{m}", f"{m}_limit"):
                 if k in sw.attrs:
@@ -148,11 +149,15 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
         a.set_ylabel(registry.label(m))
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7, loc="best")
+    undrawn: list = []
     if has_dev:
         a = ax[-1, 0]
         for j, (key, sub) in enumerate(groups):
             x, y = sub[pc].astype(float).values, sub["dev_p"].astype(float).values
             good = np.isfinite(y) & (y > 0)
+            if not good.any():  # e.g. the reference series itself (dev_p = 0): nothing drawn, no legend entry
+                undrawn.append(series_label(key, series) if series else registry.metric("dev_p").name)
+                continue
             a.loglog(x[good], y[good], marker=_MK[j % 4], ls=_LS[j % 4], ms=5 - j % 4, lw=1.1, color=f"C{j}",
                      label=series_label(key, series) if series else registry.metric("dev_p").name)
         a.set_ylabel(registry.label("dev_p"))
@@ -172,7 +177,8 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     cap = (f"Sweep {sw.name}: {', '.join(registry.metric(m).name for m in metrics)} vs "
            f"{registry.field(pc).name}{direction}; dashed: the unsmoothed limit where stored, "
            "else the reference (sharpest) point; red crosses: not stabilised"
-           + ("; bottom: deviation from the reference trajectory." if has_dev else "."))
+           + ("; bottom: deviation from the reference trajectory" if has_dev else "")
+           + (f" ({'; '.join(undrawn)}: the reference itself, deviation 0, not drawn)." if undrawn else "."))
     return save(fig, fig_dir, f"{safe_name(sw.name)}_convergence", cap)
 
 
@@ -231,6 +237,10 @@ def plot_robustness(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     return save(fig, fig_dir, f"{safe_name(sw.name)}_robustness", cap)
 
 
+#: Characters of a 9 pt panel title per line on a domain-of-attraction panel (4.3 in wide).
+TITLE_CHARS = 52
+
+
 def plot_doa(sw: SweepData, fig_dir: Path) -> FigureOut | None:
     """Domain-of-attraction maps over (θ0, ω0), one panel per controller/series.
 
@@ -269,7 +279,10 @@ def plot_doa(sw: SweepData, fig_dir: Path) -> FigureOut | None:
         a.set_ylabel(registry.field_label("plant.initial.omega"))
         lab = series_label(key, series) if series else ""
         frac = float(ok.mean()) if ok.size else 0.0
-        a.set_title(f"{lab + ': ' if lab else ''}{frac:.0%} of {ok.size} stabilised", fontsize=9)
+        # the series label wrapped to the panel's width (≈ 60 characters of 9 pt on 4.3 in), the fraction
+        # on a line of its own: a long label (three axes) is not cut off at the panel's or figure's edge
+        head = textwrap.wrap(lab + ":", TITLE_CHARS) if lab else []
+        a.set_title("\n".join(head + [f"{frac:.0%} of {ok.size} stabilised"]), fontsize=9)
         a.grid(True, alpha=0.3)
     for j in range(len(groups), nrow * ncol):
         ax[j // ncol, j % ncol].set_visible(False)
