@@ -110,3 +110,10 @@ def test_api_refuses_like_the_cli(tmp_path):
         raise AssertionError("Run.save replaced another config's run")
     assert other.save(out, force=True) == out and fricctl.load(out).name == "other"
     assert r.name == "exp"
+    try:  # a sweep over that run file: refused the same way, in the API's words
+        fricctl.sweep(cfg, out, axes=["plant.initial.theta=[0.05,0.1]"], engine="scipy", workers=0)
+    except UserError as exc:
+        assert "a run result" in str(exc) and "force=True" in str(exc) and "--force" not in str(exc)
+    else:
+        raise AssertionError("fricctl.sweep replaced a run file")
+    assert fricctl.load(out).name == "other"

@@ -61,6 +61,8 @@ class SweepOptions:
     rtol: float | None = None
     atol: float | None = None
     progress: bool = True
+    #: how the caller spells --force in a message (the Python API: ``force=True``)
+    force_flag: str = "--force"
 
 
 @dataclass
@@ -144,7 +146,7 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
     with exclusive(out):
         # a run or another sweep's result is not this sweep's to resume or replace (fricctl.io.overwrite);
         # a torn file of its own is rebuilt from the journal
-        check_replace(out, "sweep", sweep.name, options.force, damaged_ok=True)
+        check_replace(out, "sweep", sweep.name, options.force, damaged_ok=True, flag=options.force_flag)
         n_grid = math.prod(sweep.shape) if sweep.shape else 1
         nw = pool_size(options, n_grid)
         # created first: spawned workers start while the grid resolves; a cluster is connected (or

@@ -223,7 +223,7 @@ def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None
     check_options(workers, dask, traj_samples, chunk, max_points)
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,
                         save_trajectories=save_trajectories, traj_samples=traj_samples, engine=engine, rtol=rtol,
-                        atol=atol, progress=progress)
+                        atol=atol, progress=progress, force_flag="force=True")
     echo = (lambda s: print(s, file=sys.stderr)) if progress else (lambda s: None)
     out = Path(output)
     as_list = lambda v: [v] if isinstance(v, str) else list(v or [])
