@@ -355,3 +355,30 @@ def test_convergence_legend_lists_only_drawn_lines_and_doa_titles_fit(tmp_path, 
         assert page.x0 - 1 <= box.x0 and box.x1 <= page.x1 + 1, (t.get_text(), box, page)
         assert box.width <= ax.get_window_extent(r).width * 1.25, t.get_text()  # not over the next panel
         assert "stabilised" in t.get_text().splitlines()[-1]
+
+
+def test_aad_figure_says_why_amplitudes_dwarf_the_force_on_a_stuck_cart(tmp_path, drawn):
+    """Issue 24: on a stuck cart (constant disturbance) θ turns with the regressor, |θ| grows to 9 N while
+    θᵀψ stays ~0.16 N; the figure and its caption say so. A periodic case gets no such note."""
+    from test_report import _aad_datasets, _m, synthetic_run
+
+    t = np.linspace(0.0, 60.0, 3001)
+    w = 0.89
+    A = 9.4 * (1 - np.exp(-t / 15))
+    theta = np.column_stack([A * np.cos(-w * t + 0.017), A * np.sin(-w * t + 0.017)])  # θᵀψ = A sin 0.017
+    psi = np.column_stack([np.sin(w * t), np.cos(w * t)])
+    stuck = {"time": t, "theta": theta, "d_hat": np.sum(theta * psi, axis=1), "d_true": np.full(t.size, 0.844),
+             "amplitude": np.hypot(theta[:, :1], theta[:, 1:]), "phase": np.arctan2(theta[:, 1:], theta[:, :1]),
+             "frequencies_hz": np.array([w / (2 * np.pi)])}
+    assert np.abs(stuck["d_hat"][-750:]).max() < 0.5  # the force stays small: the scenario of the issue
+    for name, aad, expect in (("lugre_aad", stuck, True), ("fig4_aad", _aad_datasets(), False)):
+        run = synthetic_run(tmp_path / f"{name}.h5", name, friction="lugre", compensator="aad",
+                            metrics=_m(0.3, 0.004, before_lc_amplitude=0.17, after_lc_amplitude=0.004), aad=aad)
+        rep = rp.build_report([run], tmp_path / f"rep_{name}")
+        f = next(x for x in rep.figures if x.name.endswith("_aad"))
+        fig = drawn[f.name]
+        notes = [t.get_text() for ax in fig.axes for t in ax.texts]
+        assert any("not periodic" in n for n in notes) is expect, notes
+        assert ("not periodic" in f.caption) is expect, f.caption
+        if expect:
+            assert "9.4 N" in f.caption.replace("9.40", "9.4") or "reach 9." in f.caption

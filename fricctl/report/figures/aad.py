@@ -40,6 +40,35 @@ def _get(ds: dict, names, ndim=None):
     return arr
 
 
+#: A_j larger than this many times the largest |d̂| over the tail: the amplitudes do not describe the force.
+ROTATING_RATIO = 5.0
+
+
+def rotating_note(t, amps, d_hat, tail: float = 0.25):
+    """(panel note, caption sentence) when the amplitude estimates dwarf the compensation force over the last
+    ``tail`` of the run, else None.
+
+    That happens when the disturbance is not periodic — a stuck cart holds a constant force (F_s): the
+    gradient law then fits that constant with the sinusoids by turning θ_j with the regressor (φ_j drifts
+    at −ω_j), so |θ_j| grows while θᵀψ, the force applied, stays small. A_j = |θ_j| is then not the
+    amplitude of anything the compensator applies.
+    """
+    if t is None or amps is None or d_hat is None or not t.size or amps.shape[0] != t.size:
+        return None
+    sel = t >= t[-1] - tail * (t[-1] - t[0])
+    a_max, d_max = float(np.nanmax(amps[sel])), float(np.nanmax(np.abs(d_hat[sel])))
+    if not np.isfinite(a_max) or a_max <= ROTATING_RATIO * max(d_max, 1e-12):
+        return None
+    note = (f"A_j = |θ_j| reaches {a_max:.3g} N while the force applied, d̂ = θᵀψ, stays within ±{d_max:.2g} N:\n"
+            "the disturbance is not periodic here (a stuck cart holds a constant force),\n"
+            "so θ turns with the regressor (φ_j drifts) instead of matching an oscillation")
+    cap = (f"The amplitude estimates reach {a_max:.3g} N while the compensation force d̂ = θᵀψ stays within "
+           f"±{d_max:.2g} N over the last quarter: the disturbance is not periodic there (the cart sticks and its "
+           "friction holds a constant force), and the gradient law fits a constant with the sinusoids by turning "
+           "θ with the regressor, so |θ_j| grows without a force to show for it.")
+    return note, cap
+
+
 def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
     """AAD compensator panels from the run's ``/aad`` group (whatever exists).
 
@@ -97,6 +126,7 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
         panels.remove("theta")
     if not panels:
         return None
+    rotating = rotating_note(tt, amps, d_hat)
     ncol = 1 if len(panels) == 1 else 2
     nrow = -(-len(panels) // ncol)
     fig, ax = new_figure(nrow, ncol, size=(5.2 * ncol + 0.4, 2.5 * nrow + 0.5))
@@ -148,6 +178,9 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
             a.set_xlabel("time t [s]")
             a.set_ylabel("amplitude A_j [N]")
             a.set_title("amplitude estimates A_j = √(α_j1² + α_j2²)", fontsize=9)
+            if rotating:
+                a.text(0.98, 0.04, rotating[0], transform=a.transAxes, fontsize=6.5, va="bottom", ha="right",
+                       bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.7", "lw": 0.5})
         elif kind == "phase":
             for j in range(phases.shape[1]):
                 fl = f" ({picked[j]:.3g} Hz)" if picked is not None and j < picked.size else ""
@@ -165,5 +198,6 @@ def plot_aad(run: RunData, fig_dir: Path) -> FigureOut | None:
             "phase": "phase estimates"}
     src = attrs.get("source")
     cap = (f"Run {run.name}: adaptive anti-disturbance compensator" + (f" (source: {src})" if src else "")
-           + " — " + "; ".join(desc[p] for p in panels) + ".")
+           + " — " + "; ".join(desc[p] for p in panels) + "."
+           + (f" {rotating[1]}" if rotating and "amplitude" in panels else ""))
     return save(fig, fig_dir, f"{safe_name(run.name)}_aad", cap)
