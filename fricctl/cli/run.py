@@ -128,8 +128,8 @@ def print_summary(res, out: Path) -> None:
     if c.kind in ("lqr", "noc"):
         ctrl += f" (order {getattr(c, 'order', 1)}, design {c.design.model}"
         ctrl += f", {res.controller.attrs.get('smoothing', 'exact')})"
-    echo(f"run {cfg.name}: plant {cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {ctrl}, "
-         f"compensator {cfg.compensator_label}")
+    echo(f"run {cfg.name}: plant {cfg.plant.kind}, friction {cfg.plant.friction.model}")  # short lines: each
+    echo(f"controller {ctrl}, compensator {cfg.compensator_label}")                     # fact on one line
     echo(rig_line(cfg))
     echo(engine_line(res))
     shown = [(key, spec) for key, spec in summary_formats(cfg) if key in res.metrics]
