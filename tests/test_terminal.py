@@ -164,3 +164,15 @@ def test_reproduce_fits_100_columns(tmp_path, cli, monkeypatch):
     assert res.rc == 0, res.err
     assert "Claims of the seed" in res.out and "not evaluated" in res.out  # reproduce shows every claim
     assert max(len(line) for line in res.out.splitlines()) <= 100, res.out
+
+
+def test_validate_fits_100_columns_on_every_shipped_config(cli, monkeypatch):
+    from pathlib import Path
+
+    monkeypatch.delenv("COLUMNS", raising=False)
+    root = Path(__file__).resolve().parent.parent
+    monkeypatch.chdir(root)
+    for cfg in sorted(Path("configs").rglob("*.yaml")):
+        res = cli("validate", cfg)
+        assert res.rc == 0, res.err
+        assert max(len(line) for line in res.out.splitlines()) <= 100, res.out

@@ -9,6 +9,7 @@ from typing import Optional
 import typer
 
 from fricctl.errors import UserError
+from fricctl.term import echo
 
 
 def export(
@@ -37,6 +38,6 @@ def export(
         typer.echo(str(out))
         return
     sat = "no saturation" if ctrl.u_max is None else f"|u| <= {ctrl.u_max:g} N"
-    typer.echo(f"controller {ctrl.kind} (order {ctrl.order}, {len(ctrl.monomials()[1])} terms) on "
+    echo(f"controller {ctrl.kind} (order {ctrl.order}, {len(ctrl.monomials()[1])} terms) on "
                f"x = [{', '.join('p - p_ref' if s == 'p' else s for s in ctrl.state_names)}], {sat}")
-    typer.echo(f"written {out}")
+    echo(f"written {out}")

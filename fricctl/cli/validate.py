@@ -8,6 +8,8 @@ from typing import List
 
 import typer
 
+from fricctl.term import echo
+
 #: Sweeps up to this many points are resolved point by point; larger ones get each axis value checked
 #: on the base (every point is still validated before a sweep runs).
 FULL_CHECK_POINTS = 5000
@@ -103,7 +105,7 @@ def validate(
 
     data, _ = read_yaml(config)
     if is_sweep_file(data):
-        typer.echo(check_sweep(config, set_, strict))
+        echo(check_sweep(config, set_, strict))
         return
     cfg, _ = load_config(config, set_, strict=strict, warn=warn)
-    typer.echo(f"{config}: ok ({cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {cfg.controller.kind})")
+    echo(f"{config}: ok ({cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {cfg.controller.kind})")
