@@ -32,6 +32,7 @@ def _one_line_refusal(res, path, before: bytes, *words):
     for w in words:
         assert w in res.err, res.err
     assert path.read_bytes() == before  # nothing overwritten
+    assert not list(path.parent.glob("*.lock")) and not list(path.parent.glob("*.tmp-*"))  # nothing left behind
 
 
 def test_sweep_over_a_run_file_is_refused_and_force_replaces_it(tmp_path, cli):

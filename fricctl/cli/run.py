@@ -178,9 +178,9 @@ def run(
     cfg, _ = load_config(config, merged, strict=strict, warn=warn)
     out = output or Path("results") / f"{cfg.name}.h5"
     check_output(out, config)
-    check_replace(out, "run", cfg.name, force)  # its own earlier result is replaced; anything else needs --force
     try:
         with exclusive(out):  # one writer per output: a second run on it stops at once (its pid named)
+            check_replace(out, "run", cfg.name, force)  # its own earlier result is replaced; anything else: --force
             res = run_experiment(cfg)
             write_run(out, res)
     except DesignError as exc:
