@@ -118,3 +118,22 @@ def test_api_refuses_like_the_cli(tmp_path):
     else:
         raise AssertionError("fricctl.sweep replaced a run file")
     assert fricctl.load(out).name == "other"
+
+
+def test_identify_and_export_do_not_write_over_a_result_file(tmp_path, cli):
+    cfg, out = _cfg(tmp_path, "exp"), tmp_path / "exp.h5"
+    assert cli("run", cfg, "-o", out, "-q").rc == 0
+    other = tmp_path / "other.h5"
+    assert cli("run", _cfg(tmp_path, "other"), "-o", other, "-q").rc == 0
+    before = other.read_bytes()
+    res = cli("export", out, "-o", other)
+    assert res.rc == 2 and "holds a run result ('other')" in res.err and len(res.err.strip().splitlines()) == 1
+    assert other.read_bytes() == before
+    from pathlib import Path
+
+    data = Path(__file__).resolve().parent.parent / "examples" / "data" / "friction_map.csv"
+    res = cli("identify", data, "-o", other)
+    assert res.rc == 2 and "a FIT file is not written over it" in res.err and len(res.err.strip().splitlines()) == 1
+    assert other.read_bytes() == before
+    assert cli("export", out, "-o", tmp_path / "ctrl.json", "-q").rc == 0  # anything else: as before
+    assert cli("identify", data, "-o", tmp_path / "fit.yaml", "-q").rc == 0

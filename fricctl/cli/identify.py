@@ -78,6 +78,9 @@ def identify(
     out = output or Path("results") / f"{Path(data[0]).stem}.fit.yaml"
     for d in data:
         check_output(out, d, what="data file")
+    from fricctl.io.overwrite import refuse_result
+
+    refuse_result(out, "a FIT file")  # before the fit: a result file is never replaced by one
     ident = run_identify([Path(d) for d in data], model.lower(), mass, n_boot, seed)
     if figure is not None:
         from fricctl.report.figures.identify import plot_identification

@@ -52,9 +52,12 @@ def write(ctrl: Controller, fmt: str, out: str | Path, source: str | Path) -> Pa
     from fricctl.io.atomic import atomic_write_bytes
     from fricctl.io.paths import check_output
 
+    from fricctl.io.overwrite import refuse_result
+
     data = render(ctrl, fmt)
     out = Path(out)
     check_output(out, source, what="result file")
+    refuse_result(out, f"an exported controller ({fmt})")
     try:
         return atomic_write_bytes(out, data)
     except OSError as exc:

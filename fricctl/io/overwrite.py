@@ -63,4 +63,13 @@ def check_replace(out: Path, kind: str, name: str, force: bool, *, damaged_ok: b
     raise UserError(f"{out}: already holds {what}; write to another file or use {flag} to replace it")
 
 
-__all__ = ["check_replace", "existing_result"]
+def refuse_result(out: Path, what: str) -> None:
+    """Refuse (UserError, one line) to write ``what`` (a FIT.yaml, an exported controller) over a fricctl run
+    or sweep result: those files are replaced only by a result of the same kind (:func:`check_replace`)."""
+    found = existing_result(Path(out))
+    if isinstance(found, tuple):
+        raise UserError(f"{out}: holds a {found[0]} result ({found[1]!r}); {what} is not written over it: "
+                        "write to another file")
+
+
+__all__ = ["check_replace", "existing_result", "refuse_result"]
