@@ -9,6 +9,7 @@ import typer
 
 from fricctl.cli.reproduce import QUICK_DOA_POINTS, discover_configs  # noqa: F401  (moved; kept importable here)
 from fricctl.errors import UserError
+from fricctl.term import echo
 
 STYLE_OPTION = typer.Option("notebook", "--style", help="figure style: notebook (screen, 110 dpi) or paper "
                             "(75 % size, serif, small print, 300 dpi)")
@@ -18,7 +19,7 @@ FORMAT_OPTION = typer.Option("svg", "--format", help="file per figure besides th
 
 
 def report(
-    results: List[Path] = typer.Argument(..., help="run/sweep result files (.h5), FIT.yaml files of `fricctl identify`, or folders of them"),
+    results: List[Path] = typer.Argument(..., metavar="RESULT", help="run/sweep result files (.h5), FIT.yaml files of `fricctl identify`, or folders of them"),
     output: Path = typer.Option(Path("results/report"), "-o", "--output", help="output folder (default results/report)"),
     title: str = typer.Option("fricctl report", "--title", help="report title"),
     style: str = STYLE_OPTION,
@@ -32,5 +33,5 @@ def report(
     col = collect(results)  # read first: nothing is written for inputs without a readable result
     if not col.runs and not col.sweeps and not col.fits:
         raise UserError(f"{', '.join(map(str, results))}: no readable fricctl results found")
-    build_report(results, output, title=title, echo=typer.echo, collection=col, style=fig_style)
+    build_report(results, output, title=title, echo=echo, collection=col, style=fig_style)
 

@@ -10,21 +10,23 @@ from typing import List, Optional
 import typer
 
 from fricctl.errors import UserError
+from fricctl.term import echo
 
 
 def sweep(
-    config: Path = typer.Argument(..., help="sweep YAML (configs/sweeps/*.yaml) or an experiment YAML used as the base"),
-    output: Optional[Path] = typer.Option(None, "-o", "--output", help="result file (default results/<name>.h5)"),
-    axis: List[str] = typer.Option([], "--axis", help="dotted.field=VALUES: linspace(a,b,n), logspace(a,b,n), [v1,v2] or v1,v2 (repeatable)"),
-    zip_: List[str] = typer.Option([], "--zip", help="axes that vary together: a,b (repeatable)"),
-    set_: List[str] = typer.Option([], "--set", help="override a base field: dotted.key=value (repeatable)"),
-    set_file: List[Path] = typer.Option([], "--set-file", help="merge a YAML fragment (a FIT.yaml) into the base "
+    config: Path = typer.Argument(..., metavar="SWEEP|CONFIG", help="sweep YAML (configs/sweeps/*.yaml) or an experiment YAML used as the base"),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="result file (default results/sweeps/<name>.h5)"),
+    axis: List[str] = typer.Option([], "--axis", metavar="KEY=VALUES", help="dotted.field=VALUES: linspace(a,b,n), logspace(a,b,n), [v1,v2] or v1,v2 (repeatable)"),
+    zip_: List[str] = typer.Option([], "--zip", metavar="A,B", help="axes that vary together: a,b (repeatable)"),
+    set_: List[str] = typer.Option([], "--set", metavar="KEY=VALUE", help="override a base field: dotted.key=value (repeatable)"),
+    set_file: List[Path] = typer.Option([], "--set-file", metavar="FILE", help="merge a YAML fragment (a FIT.yaml) into the base "
                                         "config before --set (repeatable)"),
     workers: Optional[int] = typer.Option(None, "--workers", "-j", help="local process pool of N workers (0/1: in this process; default: every core for grids of 1000 points or more)"),
     dask: Optional[str] = typer.Option(None, "--dask", help="Dask scheduler ADDRESS, or local:N (LocalCluster of N processes), local-threads:N"),
     chunk: Optional[int] = typer.Option(None, "--chunk", help="points per batched chunk (default 256)"),
     fail_fast: bool = typer.Option(False, "--fail-fast", help="stop at the first point that fails or raises"),
-    force: bool = typer.Option(False, "--force", help="recompute every point (ignore the journal and an existing file)"),
+    force: bool = typer.Option(False, "--force", help="recompute every point (ignore the journal and an existing file); replace an output "
+                               "that holds a run, another sweep or a file fricctl did not write"),
     save_trajectories: bool = typer.Option(False, "--save-trajectories", help="store p, θ, v, ω, u of every point (downsampled)"),
     traj_samples: int = typer.Option(1001, "--traj-samples", help="samples per stored trajectory"),
     engine: Optional[str] = typer.Option(None, "--engine", help="auto | numba (batched compiled integrator) | scipy (one event-driven run per point)"),
@@ -60,35 +62,36 @@ def sweep(
     from fricctl.cli.validate import check_sweep_options
 
     check_sweep_options(sw, strict)
-    out = output or Path("results") / f"{sw.name}.h5"
+    # its own folder: a sweep and a run of the same config (same name) never share a default file
+    out = output or Path("results") / "sweeps" / f"{sw.name}.h5"
     if dry_run:
         for line in dry_run_lines(sw, engine, out):
-            typer.echo(line)
+            echo(line)
         return
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,
                         save_trajectories=save_trajectories, traj_samples=traj_samples, engine=engine, rtol=rtol,
                         atol=atol, progress=not quiet)
-    echo = (lambda s: None) if quiet else (lambda s: typer.echo(s, err=True))
+    progress = (lambda s: None) if quiet else (lambda s: echo(s, err=True))
     try:
-        outcome = run_sweep(sw, out, opts, echo=echo)
+        outcome = run_sweep(sw, out, opts, echo=progress)
     except SweepInterrupted as exc:
         o = exc.outcome
         done = o.n_points - o.counts.get(Status.PENDING.value, 0)
         cmd = " ".join(shlex.quote(a) for a in ["fricctl", *sys.argv[1:]]) if sys.argv and "fricctl" in sys.argv[0] else "the same fricctl sweep command"
-        typer.echo(f"\nfricctl: interrupted: {done} of {o.n_points} points are kept (journal {out}.journal/, "
+        echo(f"\nfricctl: interrupted: {done} of {o.n_points} points are kept (journal {out}.journal/, "
                    f"partial results in {out}); resume with: {cmd}", err=True)
         # not typer.Exit(130): cli.main() would add its generic "nothing partial was written" line
         raise SystemExit(130)
     if quiet:
-        typer.echo(str(out))
+        echo(str(out))
         return
     for line in summary_lines(outcome):
-        typer.echo(line)
+        echo(line)
     if (sw.study or {}).get("kind") in (None, "grid") and out.exists():
         table = grid_summary_table(out)
         if table:
-            typer.echo(table)
-    typer.echo(f"written {out}" + ("" if outcome.complete else " (incomplete: rerun the same command to finish)"))
+            echo(table)
+    echo(f"written {out}" + ("" if outcome.complete else " (incomplete: rerun the same command to finish)"))
 
 
 def dry_run_lines(sw, engine: str | None, out: Path) -> list:

@@ -8,6 +8,8 @@ from typing import List
 
 import typer
 
+from fricctl.term import echo
+
 #: Sweeps up to this many points are resolved point by point; larger ones get each axis value checked
 #: on the base (every point is still validated before a sweep runs).
 FULL_CHECK_POINTS = 5000
@@ -32,7 +34,26 @@ def check_sweep_options(sw, strict: bool) -> None:
     for ax in sw.axes:
         data = _linked(set_dotted(data, ax.name, ax.values[0], what=f"{sw.source}: axes."), sw.link, ax.name,
                        ax.values[0])
-    check_ineffective(validate(data, sw.source), data, sw.source, strict, warn)
+    pl = sw.places or {}
+    sweep_src, sweep_text = pl.get("sweep", (sw.source, None))
+
+    def place_of(line: str) -> str:
+        """Where the field of a warning is given: --set/--axis, the sweep's set: or axes: line, or the base's."""
+        from fricctl.experiment.config.loading import file_line, warning_place
+
+        fld = line.split(": ", 1)[0]
+        under = lambda key: fld == key or fld.startswith(key + ".") or key.startswith(fld + ".")  # noqa: E731
+        for key in reversed(pl.get("axes_cli", [])):
+            if under(key):
+                return f"{sw.source}: --axis {line}" if fld == key else f"{sw.source}: --axis {key}: {line}"
+        for sec in ("axes", "set"):  # a key of these sections is a whole dotted name
+            for key in pl.get(sec, []):
+                if under(key):
+                    at = file_line([key], [(sweep_src, sweep_text, (sec,))]) or sw.source
+                    return f"{at}: {line}" if fld == key else f"{at}: {sec}.{key}: {line}"
+        return warning_place(line, sw.source, [pl["base"]] if pl.get("base") else [], pl.get("set_cli", []))
+
+    check_ineffective(validate(data, sw.source), data, sw.source, strict, warn, place=place_of)
 
 
 def check_sweep(path: Path, set_: list, strict: bool = False) -> str:
@@ -75,8 +96,8 @@ def _linked(data: dict, link: dict, axis: str, value) -> dict:
 
 
 def validate(
-    config: Path = typer.Argument(..., help="YAML experiment config or sweep file"),
-    set_: List[str] = typer.Option([], "--set", help="override a field: dotted.key=value"),
+    config: Path = typer.Argument(..., metavar="CONFIG|SWEEP", help="YAML experiment config or sweep file"),
+    set_: List[str] = typer.Option([], "--set", metavar="KEY=VALUE", help="override a field: dotted.key=value"),
     strict: bool = typer.Option(False, "--strict", help="treat warnings (options that change nothing) as errors"),
 ):
     """Check a config or sweep file (no simulation); print one line on success. `fricctl schema --markdown` lists every field."""
@@ -84,7 +105,7 @@ def validate(
 
     data, _ = read_yaml(config)
     if is_sweep_file(data):
-        typer.echo(check_sweep(config, set_, strict))
+        echo(check_sweep(config, set_, strict))
         return
     cfg, _ = load_config(config, set_, strict=strict, warn=warn)
-    typer.echo(f"{config}: ok ({cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {cfg.controller.kind})")
+    echo(f"{config}: ok ({cfg.plant.kind}, friction {cfg.plant.friction.model}, controller {cfg.controller.kind})")
