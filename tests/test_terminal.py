@@ -9,6 +9,11 @@ import pytest
 COMMANDS = ("run", "validate", "schema", "sweep", "report", "reproduce", "identify", "export")
 
 
+def test_the_top_help_shows_flags_as_flags(cli):
+    res = cli("--help")
+    assert res.rc == 0 and "<bool>" not in res.out and "--version  print the version" in res.out
+
+
 @pytest.mark.parametrize("command", COMMANDS)
 def test_help_shows_flags_as_flags(command, cli, monkeypatch):
     monkeypatch.setenv("COLUMNS", "100")
