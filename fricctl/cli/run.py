@@ -178,6 +178,9 @@ def run(
     cfg, _ = load_config(config, merged, strict=strict, warn=warn)
     out = output or Path("results") / f"{cfg.name}.h5"
     check_output(out, config)
+    if not quiet:  # at once: a run takes seconds to minutes, and its summary comes only at the end
+        typer.echo(f"running {cfg.name}: {cfg.simulation.t_final:g} s of simulated time, compensator "
+                   f"{cfg.compensator_label} …", err=True)
     try:
         with exclusive(out):  # one writer per output: a second run on it stops at once (its pid named)
             check_replace(out, "run", cfg.name, force)  # its own earlier result is replaced; anything else: --force
