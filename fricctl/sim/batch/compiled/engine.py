@@ -62,9 +62,14 @@ from fricctl.sim.batch.compiled.tableau import N_STAGES
 def _row_integrator(hard: bool):
     """The row integrator of one kind: ``hard`` is a constant of the closure, so numba prunes the other kind's
     branches before typing them (``numba.literally`` would first type the function with a plain bool and
-    compile the stick/slip code into the smooth kernel too: 75 s of a cold compile, measured)."""
+    compile the stick/slip code into the smooth kernel too: 75 s of a cold compile, measured).
 
-    @numba.njit
+    Each kind's function gets a name of its own. numba names a compiled function by its qualified name,
+    a per-process counter and its argument types, and the smooth and hard row integrators take the same
+    argument types: compiled in two processes (the counter alike) and loaded from the cache into a third,
+    the two would carry one symbol, and the JIT linker may bind a hard kernel's call to the smooth row
+    integrator (found by the bit-for-bit check of this change: a Coulomb loop with compensators stood still)."""
+
     def integrate_row(b, deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
                       max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
                       n_steps, n_sw, stop):
@@ -172,7 +177,8 @@ def _row_integrator(hard: bool):
         for i in range(n):  # = x; the last use of buf, which owns the views
             x_end[b, i] = buf[i]
 
-    return integrate_row
+    integrate_row.__name__ = integrate_row.__qualname__ = "integrate_row_" + ("hard" if hard else "smooth")
+    return numba.njit(integrate_row)
 
 
 _ROW_SMOOTH = _row_integrator(False)
