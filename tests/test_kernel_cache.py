@@ -248,3 +248,34 @@ def test_an_interrupt_stops_a_long_kernel_within_a_second(tmp_path):
     assert p.returncode == 130, (out, err)
     assert took < 10.0, took
     assert "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_kinds_compiled_in_separate_processes_agree_with_one_process(tmp_path):
+    """Kinds compiled by separate processes (build.prepare's children) and loaded into a third give the
+    numbers of the same kinds compiled in that process. Before the row integrators had a name per kind,
+    the smooth and hard ones carried one symbol there and a Coulomb loop with compensators stood still.
+    Four cold compiles: minutes."""
+    import os
+
+    script = textwrap.dedent("""
+        import sys, numpy as np
+        from fricctl.experiment.config import validate
+        from fricctl.experiment.batching import run_batch_metrics
+        from fricctl.sim.batch.compiled import build
+        if sys.argv[1] == "children":
+            build.prepare([(True, True), (False, True)])  # compiled at once in two child processes
+        cfg = lambda m: validate({"plant": {"friction": {"model": m}, "initial": {"theta": 0.2325}},
+                                  "controller": {"kind": "lqr"}, "compensator": {"kind": "integral"},
+                                  "simulation": {"t_final": 2.0, "dt_save": 0.01}}, "t")
+        out = [run_batch_metrics([cfg(m), cfg(m)])[0][0].sim.x for m in ("coulomb", "lugre")]
+        np.save(sys.argv[2], np.concatenate([x[:, :4] for x in out]))
+        """))
+    res = {}
+    for how in ("children", "here"):
+        env = {**os.environ, "FRICCTL_CACHE": str(tmp_path / how)}
+        subprocess.run([sys.executable, "-c", script, how, str(tmp_path / f"{how}.npy")], env=env, check=True,
+                       timeout=3000)
+        res[how] = np.load(tmp_path / f"{how}.npy")
+    assert np.array_equal(res["children"], res["here"])
+    assert np.ptp(res["here"][:, 0]) > 1e-3  # the cart moved
