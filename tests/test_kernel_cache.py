@@ -270,7 +270,7 @@ def test_kinds_compiled_in_separate_processes_agree_with_one_process(tmp_path):
                                   "simulation": {"t_final": 2.0, "dt_save": 0.01}}, "t")
         out = [run_batch_metrics([cfg(m), cfg(m)])[0][0].sim.x for m in ("coulomb", "lugre")]
         np.save(sys.argv[2], np.concatenate([x[:, :4] for x in out]))
-        """))
+        """)
     res = {}
     for how in ("children", "here"):
         env = {**os.environ, "FRICCTL_CACHE": str(tmp_path / how)}
