@@ -15,7 +15,7 @@ import pytest
 numba = pytest.importorskip("numba")
 
 from fricctl.sim.batch.compiled import dopri, field, tableau
-from fricctl.sim.batch.compiled.engine import integrate
+from fricctl.sim.batch.compiled.build import integrate
 from fricctl.sim.batch.compiled.outcomes import BOUND_P, SUCCESS
 from fricctl.sim.batch.compiled.stepper import dp5_step
 

@@ -28,6 +28,8 @@ def smooth_cache(tmp_path_factory):
     assert build.ready("smooth"), build.verify("smooth")
     root = tmp_path_factory.mktemp("cache")
     shutil.copytree(build.folder(), root / "numba" / source_digest())
+    for kind in ("hard", "smooth_comp", "hard_comp"):  # the copy has the smooth kind only
+        (root / "numba" / source_digest() / f"{kind}.json").unlink(missing_ok=True)
     return root
 
 
@@ -139,13 +141,13 @@ def _cfg(friction="lugre", comp=None, rig=None, t=0.5, theta=0.2):
 ], ids=["lugre", "coulomb", "lugre+integral", "coulomb+integral", "lugre+aad", "coulomb-rig"])
 def test_the_kinds_a_point_needs_are_known_before_it_runs(cfg, monkeypatch):
     used = set()
-    real = engine.kernel
+    real = build.kernel
 
     def spy(hard, with_comp=False):
         used.add((bool(hard), bool(with_comp)))
         return real(hard, with_comp)
 
-    monkeypatch.setattr(engine, "kernel", spy)
+    monkeypatch.setattr(build, "kernel", spy)
     run_batch_metrics([cfg])
     assert used == kernel_kinds(cfg)
 

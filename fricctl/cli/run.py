@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import List, Optional
 
@@ -178,7 +179,9 @@ def run(
     cfg, _ = load_config(config, merged, strict=strict, warn=warn)
     out = output or Path("results") / f"{cfg.name}.h5"
     check_output(out, config)
-    if not quiet:  # at once: a run takes seconds to minutes, and its summary comes only at the end
+    # at once on a terminal: a run takes seconds to minutes and its summary comes at the end (off a terminal
+    # stderr is kept for errors, one line each)
+    if not quiet and sys.stderr.isatty():
         typer.echo(f"running {cfg.name}: {cfg.simulation.t_final:g} s of simulated time, compensator "
                    f"{cfg.compensator_label} …", err=True)
     try:

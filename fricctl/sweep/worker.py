@@ -233,6 +233,6 @@ def worker_init(threads: int):
         row_threads.set_default(threads)
         preload()
         if not engine.is_loaded(False, False) and build.ready("smooth"):
-            engine.kernel(False)
+            build.kernel(False)
     except Exception:  # noqa: BLE001 - numba missing or the cache unreadable: the first chunk says so
         pass

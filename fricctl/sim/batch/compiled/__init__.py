@@ -7,7 +7,10 @@ See :mod:`fricctl.sim.batch` for the method. The package:
 * :mod:`.field` — the row's closed-loop vector field (control law of :mod:`fricctl.control.law`,
   smooth or stick/slip friction), the physics taken as first-class compiled functions;
 * :mod:`.stepper`, :mod:`.events`, :mod:`.stickslip` — one step, event location (Illinois), modes;
-* :mod:`.engine` — the row integrator and the parallel loop over rows;
+* :mod:`.engine` — the row integrator and its four entry points (rows lo ≤ b < hi, the GIL released);
+* :mod:`.threads` — the rows of a batch spread over threads;
+* :mod:`.build` — the entry points compiled once per install (announced, locked, verified), and
+  :func:`~.build.integrate`, the call of one from Python;
 * :mod:`.codegen` — the generated physics (sympy → source in the cache folder);
 * :mod:`.outcomes` — outcome codes → run status and message.
 
@@ -49,7 +52,7 @@ def _policy_table(policy, nd: int):
 def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_events):
     """Run the kernel on a batch; returns the per-row arrays and the (status, message) lists."""
     import fricctl.sim.batch.compiled.codegen as codegen  # noqa: PLR0402 (not through the package: no cycle)
-    from fricctl.sim.batch.compiled.engine import integrate
+    from fricctl.sim.batch.compiled.build import integrate
 
     R = loop.rows
     B, n = loop.B, loop.n

@@ -102,7 +102,7 @@ def _atomic_write(path: Path, text: str) -> None:
 
 
 def _entry(hard: bool, with_comp: bool):
-    from fricctl.sim.batch.compiled import engine
+    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
 
     return engine._ENTRIES[(bool(hard), bool(with_comp))]
 
@@ -243,7 +243,7 @@ class _Elapsed:
 
 
 def _compile(hard: bool, with_comp: bool, kind: str, why: str | None):
-    from fricctl.sim.batch.compiled import engine
+    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
 
     label = LABELS[kind]
     est = expected_seconds(kind)
@@ -274,7 +274,7 @@ def _compile(hard: bool, with_comp: bool, kind: str, why: str | None):
 
 def ensure(hard: bool, with_comp: bool = False):
     """The entry point of one kind, loaded from the verified cache or compiled (module docstring)."""
-    from fricctl.sim.batch.compiled import engine
+    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
 
     if engine.is_loaded(hard, with_comp):
         return engine.compile_entry(hard, with_comp)
@@ -289,7 +289,7 @@ def ensure(hard: bool, with_comp: bool = False):
 
 
 def _ensure(hard, with_comp, kind, t0):
-    from fricctl.sim.batch.compiled import engine
+    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
 
     with _file_lock(kind, LABELS[kind]):
         if engine.is_loaded(hard, with_comp):  # another thread of this process
@@ -320,7 +320,7 @@ def prepare(kind_keys, parallel: bool = True) -> list[str]:
     child process per kind and at most one per core (numba compiles holding the GIL, so not threads:
     ``python -m fricctl.sim.batch.compiled.build KIND``), the wall time that of the longest rather than the
     sum; this process then loads them from the cache (verified). Returns the kinds that were compiled."""
-    from fricctl.sim.batch.compiled import engine
+    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
     from fricctl.sim.batch.compiled.threads import usable_cpus
 
     keys = sorted({(bool(h), bool(c)) for h, c in kind_keys})
@@ -363,6 +363,38 @@ def build(kinds=None) -> dict:
     return {k: "cached" if was[k] else "compiled" for k in kinds}
 
 
+def kernel(hard: bool, with_comp: bool = False):
+    """The entry point of one kind (hard or smooth friction, with or without compensators), compiled or
+    loaded from the cache on first use only (announced when it compiles: :mod:`.build`)."""
+    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
+
+    if engine.is_loaded(hard, with_comp):
+        return engine._ENTRIES[(bool(hard), bool(with_comp))]
+    return ensure(hard, with_comp)
+
+
+def integrate(deriv, accel, level, hard, *args, comp=None):
+    """Integrate every row of X0 (B, n) on the save grid j·dts, j < n_save (see the module docstring).
+
+    ``args``: X0, parameters P (B, 16), gains K (B, nd), saturation umax, bounds thb, pb, rtol, atol,
+    hmax, dts, n_save, max_steps, max_events, control law ``ctrl`` (0 none, 1 LQR, 2 polynomial with
+    exps, coef), design size nd, index zi of the fed-back z, then the outputs (written in place):
+    samples out_x (B, n_save, n), out_u, out_st (stuck flags), outcome code, time and state reached,
+    attempted steps and mode switches per row. ``hard`` picks the stick/slip kernel. ``comp``: the
+    compensators' generated function (:mod:`fricctl.sim.batch.compgen`; None: the placeholder). The rows
+    are spread over :func:`fricctl.sim.batch.compiled.threads.get` threads; each row's numbers do not
+    depend on how."""
+    from fricctl.sim.batch.compiled.threads import run_rows
+
+    with_comp = comp is not None
+    if comp is None:
+        from fricctl.sim.batch.compiled.field import no_comp as comp
+    import numpy as np
+
+    stop = np.zeros(1, np.int64)  # set by run_rows on Ctrl-C / SIGTERM: the rows return within ~1024 steps
+    run_rows(kernel(hard, with_comp), args[0].shape[0], deriv, accel, level, comp, *args, stop, stop=stop)
+
+
 def _main(argv: list[str]) -> int:
     """``python -m fricctl.sim.batch.compiled.build KIND...``: compile into the cache (a child of prepare)."""
     for kind in argv:
@@ -386,5 +418,5 @@ def info() -> list[dict]:
     return rows
 
 
-__all__ = ["KINDS", "LABELS", "EXPECTED_S", "ensure", "prepare", "compile_seconds", "compile_estimate", "build", "info", "ready", "missing", "verify", "folder",
+__all__ = ["KINDS", "LABELS", "EXPECTED_S", "kernel", "integrate", "ensure", "prepare", "compile_seconds", "compile_estimate", "build", "info", "ready", "missing", "verify", "folder",
            "expected_seconds"]

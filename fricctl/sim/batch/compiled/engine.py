@@ -193,7 +193,7 @@ _F1, _F2, _F3, _I1, _I2 = (_arr(types.float64, 1), _arr(types.float64, 2), _arr(
                            _arr(types.int64, 1), _arr(types.int64, 2))
 _F, _I = types.float64, types.int64
 #: Signature of the entry points (the row arguments, the stop flag, then the block of rows lo ≤ b < hi).
-#: They are compiled for it explicitly (:func:`kernel`), so that the first-class function arguments are typed by their
+#: They are compiled for it explicitly (:func:`compile_entry`), so that the first-class function arguments are typed by their
 #: signatures, not by identity, and the one cache entry serves every structure.
 SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, COMP_T, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I,
                        _I, _I, _I, _I, _I, _I2, _F1, _F3, _F2, _arr(types.boolean, 2), _I1, _F1, _F2, _I1, _I1,
@@ -267,33 +267,3 @@ def compile_entry(hard: bool, with_comp: bool):
 def is_loaded(hard: bool, with_comp: bool) -> bool:
     """Whether this process already holds the entry point's machine code."""
     return bool(_ENTRIES[(bool(hard), bool(with_comp))].overloads)
-
-
-def kernel(hard: bool, with_comp: bool = False):
-    """The entry point of one kind (hard or smooth friction, with or without compensators), compiled or
-    loaded from the cache on first use only (announced when it compiles: :mod:`.build`)."""
-    if is_loaded(hard, with_comp):
-        return _ENTRIES[(bool(hard), bool(with_comp))]
-    from fricctl.sim.batch.compiled.build import ensure
-
-    return ensure(hard, with_comp)
-
-
-def integrate(deriv, accel, level, hard, *args, comp=None):
-    """Integrate every row of X0 (B, n) on the save grid j·dts, j < n_save (see the module docstring).
-
-    ``args``: X0, parameters P (B, 16), gains K (B, nd), saturation umax, bounds thb, pb, rtol, atol,
-    hmax, dts, n_save, max_steps, max_events, control law ``ctrl`` (0 none, 1 LQR, 2 polynomial with
-    exps, coef), design size nd, index zi of the fed-back z, then the outputs (written in place):
-    samples out_x (B, n_save, n), out_u, out_st (stuck flags), outcome code, time and state reached,
-    attempted steps and mode switches per row. ``hard`` picks the stick/slip kernel. ``comp``: the
-    compensators' generated function (:mod:`fricctl.sim.batch.compgen`; None: the placeholder). The rows
-    are spread over :func:`fricctl.sim.batch.compiled.threads.get` threads; each row's numbers do not
-    depend on how."""
-    from fricctl.sim.batch.compiled.threads import run_rows
-
-    with_comp = comp is not None
-    if comp is None:
-        from fricctl.sim.batch.compiled.field import no_comp as comp
-    stop = np.zeros(1, np.int64)  # set by run_rows on Ctrl-C / SIGTERM: the rows return within ~1024 steps
-    run_rows(kernel(hard, with_comp), args[0].shape[0], deriv, accel, level, comp, *args, stop, stop=stop)
