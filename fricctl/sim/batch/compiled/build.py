@@ -44,6 +44,15 @@ LABELS = {
 #: Compile time), the estimate until this machine has compiled the kind once
 EXPECTED_S = {"smooth": 60.0, "hard": 80.0, "smooth_comp": 70.0, "hard_comp": 90.0}
 
+# numba calls a first-class function type "experimental" on every compile and call site that types one; the
+# kernels take the generated physics as such functions by design (fricctl/sim/batch/compiled/field.py), and
+# the golden numbers check them: nothing a user can act on
+import warnings as _warnings  # noqa: E402
+
+from numba.core.errors import NumbaExperimentalFeatureWarning as _Experimental  # noqa: E402
+
+_warnings.filterwarnings("ignore", category=_Experimental, message="First-class function type")
+
 _say_lock = threading.Lock()
 #: seconds this process has spent compiling kernels or waiting for another process to (compile_seconds)
 _SPENT = [0.0]
