@@ -9,6 +9,7 @@ import typer
 
 from fricctl.cli.reproduce import QUICK_DOA_POINTS, discover_configs  # noqa: F401  (moved; kept importable here)
 from fricctl.errors import UserError
+from fricctl.io.paths import check_output_folder
 
 STYLE_OPTION = typer.Option("notebook", "--style", help="figure style: notebook (screen, 110 dpi) or paper "
                             "(75 % size, serif, small print, 300 dpi)")
@@ -32,5 +33,11 @@ def report(
     col = collect(results)  # read first: nothing is written for inputs without a readable result
     if not col.runs and not col.sweeps and not col.fits:
         raise UserError(f"{', '.join(map(str, results))}: no readable fricctl results found")
-    build_report(results, output, title=title, echo=typer.echo, collection=col, style=fig_style)
+    check_output_folder(output)  # a file, an unwritable or uncreatable folder: one line before any figure
+    try:
+        build_report(results, output, title=title, echo=typer.echo, collection=col, style=fig_style)
+    except OSError as exc:  # a full disk or a folder made read-only meanwhile: the inputs are untouched
+        where = exc.filename or output
+        raise UserError(f"{where}: cannot write the report ({exc.strerror or exc}); the result files are "
+                        "unchanged, rerun when it can be written") from None
 

@@ -99,7 +99,13 @@ def _read_csv(path: Path) -> Data:
     except UnicodeDecodeError:
         raise UserError(f"{path}: not a CSV file nor a fricctl result (not UTF-8 text)") from None
     lines = [ln for ln in text.splitlines()]
-    rows = list(csv.reader(io.StringIO("\n".join(lines))))
+    reader = csv.reader(io.StringIO("\n".join(lines)))
+    rows = []
+    try:
+        for r in reader:
+            rows.append(r)
+    except csv.Error as exc:  # a field over the csv module's limit (131072 characters), a stray NUL
+        raise UserError(f"{path}: row {reader.line_num}: not readable as CSV ({exc})") from None
     # blank lines and '#' comment lines are skipped; row numbers stay those of the file
     numbered = [(i + 1, r) for i, r in enumerate(rows) if r and any(c.strip() for c in r)
                 and not r[0].lstrip().startswith("#")]
@@ -126,7 +132,8 @@ def _read_csv(path: Path) -> Data:
             try:
                 val = float(cell)
             except ValueError:
-                raise UserError(f"{path}: row {lineno}, column {c!r}: {cell!r} is not a number") from None
+                shown = repr(cell) if len(cell) <= 40 else f"{cell[:30]!r}… ({len(cell)} characters)"
+                raise UserError(f"{path}: row {lineno}, column {c!r}: {shown} is not a number") from None
             if not math.isfinite(val):
                 raise UserError(f"{path}: row {lineno}, column {c!r}: {cell} is not a finite number")
             cols[c].append(val)

@@ -33,6 +33,7 @@ import numpy as np
 
 from fricctl.errors import Interrupted, SweepError, UserError
 from fricctl.io.lock import exclusive
+from fricctl.io.paths import check_output
 from fricctl.sim.status import FAILURES, Status
 from fricctl.sweep.stream import FileRows, file_state, finish, stream_chunk, stream_create
 from fricctl.sweep.grid import KEEP_CONFIGS, Grid, code_fingerprint, definition_key, grid_size, resolve
@@ -138,8 +139,10 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
     sweep on the same output is refused with one line instead of corrupting the first one's result.
     """
     out = Path(out)
-    if out.exists() and out.is_dir():
-        raise SweepError(f"{out}: output path is a directory")
+    try:  # a folder, a device or a FIFO as output, a name too long: the one check of every command
+        check_output(out, sweep.source, what="sweep file")
+    except UserError as exc:
+        raise SweepError(str(exc)) from None
     with exclusive(out):
         n_grid = math.prod(sweep.shape) if sweep.shape else 1
         nw = pool_size(options, n_grid)

@@ -40,6 +40,7 @@ from fricctl.errors import SweepError
 from fricctl.experiment.config import parse_set, read_yaml, set_dotted, validate
 from fricctl.experiment.config.loading import line_of
 from fricctl.experiment.config.suggest import did_you_mean
+from fricctl.io.paths import check_name
 
 SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip", "link", "study", "batch"}
 #: Largest grid accepted unless batch.max_points / --max-points says otherwise.
@@ -308,6 +309,10 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         key = sorted(unknown)[0]
         allowed = ("chunk", "rtol", "atol", "engine", "max_points")
         raise SweepError(f"{at('batch', key)}: batch.{key}: unknown key{did_you_mean(key, allowed)} ({', '.join(allowed)})")
+    try:  # the sweep's name is its default result file results/<name>.h5: the experiment config's rule
+        check_name(name)
+    except ValueError as exc:
+        raise SweepError(f"{at('name')}: name: {exc}") from None
     sw = SweepDef(name=name, base=base, axes=axes, zip_groups=zips, study=dict(study), batch=dict(batch),
                   source=src, description=desc, link={str(k): v for k, v in link.items()})
     limit = max_points if max_points is not None else batch.get("max_points", MAX_POINTS)

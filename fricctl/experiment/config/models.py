@@ -12,6 +12,7 @@ from fricctl.experiment.config.compensators import CANCELLING, NEEDS_DESIGN
 from fricctl.experiment.config.control import CompensatorConfig, ControllerConfig, LQRController, NoCompensator
 from fricctl.experiment.config.plant import BlockPlant, CartPolePlant, PlantConfig
 from fricctl.experiment.config.rig import RigConfig, apply_preset, rig_problems
+from fricctl.io.paths import check_name
 
 
 class SimulationConfig(_Model):
@@ -84,16 +85,9 @@ class Config(_Model):
     @field_validator("name")
     @classmethod
     def _name(cls, v: str) -> str:
-        # the name is the default result file name (results/<name>.h5) and an HDF5 attribute
-        if not v.strip() or v in (".", ".."):
-            raise ValueError("must be a non-empty file-name stem")
-        if any(c in v for c in "/\\") or any(ord(c) < 32 or ord(c) == 127 for c in v):
-            raise ValueError("must not contain path separators or control characters (it names the result file)")
-        try:
-            v.encode("utf-8")
-        except UnicodeEncodeError:
-            raise ValueError("must be valid Unicode text") from None
-        return v
+        # the name is the default result file name (results/<name>.h5) and an HDF5 attribute; one
+        # definition for experiment configs and sweep files (fricctl.io.paths.check_name)
+        return check_name(v)
 
     @model_validator(mode="before")
     @classmethod

@@ -1,0 +1,225 @@
+"""Issue 25: untrusted files and hostile environments.
+
+No write outside the asked place, no device node replaced, one line and exit 2 for names too long,
+unwritable folders, full disks and bad batch options; stale locks taken over; workers that die with
+their parent. Every case here is built in a temporary folder (no tmpfs, no root).
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import stat
+from pathlib import Path
+
+import pytest
+import yaml
+
+BASE = {
+    "plant": {"kind": "cartpole", "friction": {"model": "viscous"}, "initial": {"theta": 0.1}},
+    "controller": {"kind": "lqr", "design": {"model": "viscous"}},
+    "simulation": {"t_final": 0.2, "dt_save": 0.01},
+}
+
+
+def one_line_error(r, *words):
+    """Exit 2, one line on stderr naming each of ``words``, no traceback."""
+    assert r.rc == 2, (r.rc, r.err[-2000:])
+    lines = [ln for ln in r.err.splitlines() if ln.strip()]
+    assert len(lines) == 1, r.err[-2000:]
+    assert "Traceback" not in r.err
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
+
+
+def write_sweep(folder: Path, name="sw", base={**BASE, "name": "basecfg"}, fname="sw.yaml", **extra) -> Path:
+    d = {"base_config": base, "axes": {"plant.initial.theta": [0.1]}, **extra}
+    if name is not None:
+        d = {"name": name, **d}
+    p = folder / fname
+    p.write_text(yaml.safe_dump(d, sort_keys=False))
+    return p
+
+
+def write_config(folder: Path, name="cfg", **sets) -> Path:
+    d = {"name": name, **BASE}
+    p = folder / "cfg.yaml"
+    p.write_text(yaml.safe_dump(d, sort_keys=False))
+    return p
+
+
+# ------------------------------------------------------------------ 1. a sweep's name stays in results/
+
+@pytest.mark.parametrize("name", ["../../../sweep_escape", "/tmp/abs_escape", "a/b", "..", "x\\y"])
+def test_sweep_name_cannot_escape_the_output_folder(name, cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    p = write_sweep(tmp_path, name=name)
+    one_line_error(cli("validate", p), "name")
+    one_line_error(cli("sweep", p, "--dry-run"), "name")
+    one_line_error(cli("sweep", p, "-q", "--engine", "scipy"), "name")
+    assert not (tmp_path / "results").exists()
+    assert not Path("/tmp/abs_escape.h5").exists()
+
+
+def test_sweep_name_through_base_config_cannot_escape(cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    base = tmp_path / "base.yaml"
+    base.write_text(yaml.safe_dump({**BASE, "name": "ok_base"}))
+    p = tmp_path / "sw2.yaml"
+    p.write_text(yaml.safe_dump({"name": "../../escape_file_base", "base": "base.yaml",
+                                 "axes": {"plant.initial.theta": [0.1]}}))
+    one_line_error(cli("validate", p), "name")
+    one_line_error(cli("sweep", p, "-q", "--engine", "scipy"), "name")
+    p = write_sweep(tmp_path, name=None, base={**BASE, "name": "../../escape_base"})
+    one_line_error(cli("validate", p), "name")
+    one_line_error(cli("sweep", p, "-q", "--engine", "scipy"), "name")
+    assert not (tmp_path / "results").exists()
+
+
+def test_sweep_name_through_set_cannot_escape(cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    p = write_sweep(tmp_path, name=None, set={"name": "../escape_set"})  # the base's name, replaced
+    one_line_error(cli("validate", p), "name")
+    one_line_error(cli("sweep", p, "-q", "--engine", "scipy"), "name")
+    cfg = write_config(tmp_path)
+    one_line_error(cli("sweep", cfg, "--axis", "plant.initial.theta=[0.1]", "--set", "name=../x", "-q", "--engine", "scipy"), "name")
+    assert not (tmp_path / "results").exists()
+
+
+# ------------------------------------------------------------------ 2. outputs are regular files or new paths
+
+def special_file(kind: str, tmp_path: Path) -> Path:
+    """A FIFO, a folder or a character device (a copy of /dev/null's node, root only) in ``tmp_path``.
+
+    The real /dev/null is never used: a regression would turn the machine's /dev/null into a file."""
+    p = tmp_path / kind
+    if kind == "fifo":
+        os.mkfifo(p)
+    elif kind == "dir":
+        p.mkdir()
+    elif kind == "device":
+        try:
+            os.mknod(p, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+        except (PermissionError, AttributeError):
+            pytest.skip("creating a device node needs root")
+    return p
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo", "dir"])
+def test_run_output_must_be_a_regular_file(kind, cli, tmp_path):
+    out = special_file(kind, tmp_path)
+    cfg = write_config(tmp_path)
+    line = one_line_error(cli("run", cfg, "-o", out), str(out))
+    assert "regular file" in line or "directory" in line
+    if kind == "device":
+        assert stat.S_ISCHR(os.stat(out).st_mode)
+    assert not any(".tmp" in p.name for p in tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo"])
+def test_sweep_output_must_be_a_regular_file(kind, cli, tmp_path):
+    out = special_file(kind, tmp_path)
+    p = write_sweep(tmp_path)
+    one_line_error(cli("sweep", p, "-o", out, "-q", "--engine", "scipy"), str(out), "regular file")
+    assert not Path(f"{out}.lock").exists() and not Path(f"{out}.journal").exists()
+    if kind == "device":
+        assert stat.S_ISCHR(os.stat(out).st_mode)
+
+
+# ------------------------------------------------------------------ 5. names over 255 bytes
+
+def test_long_config_name_is_one_line(cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    cfg = write_config(tmp_path, name="n" * 300)
+    one_line_error(cli("run", cfg), "name", "bytes")
+    one_line_error(cli("validate", cfg), "name", "bytes")
+
+
+def test_long_sweep_name_is_one_line(cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    p = write_sweep(tmp_path, name="s" * 300)
+    one_line_error(cli("sweep", p, "-q", "--engine", "scipy"), "name", "bytes")
+    one_line_error(cli("validate", p), "name", "bytes")
+
+
+def test_long_output_paths_are_one_line(cli, tmp_path):
+    cfg = write_config(tmp_path)
+    long = tmp_path / ("o" * 300 + ".h5")
+    one_line_error(cli("run", cfg, "-o", long), "bytes")
+    one_line_error(cli("sweep", write_sweep(tmp_path), "-o", long, "-q", "--engine", "scipy"), "bytes")
+    deep = tmp_path / ("d" * 300) / "x.h5"
+    one_line_error(cli("run", cfg, "-o", deep), "bytes")
+    csv = tmp_path / "data.csv"
+    csv.write_text("t,v,F\n0,0,0\n0.1,0.1,0.2\n0.2,0.2,0.4\n0.3,0.3,0.6\n")
+    one_line_error(cli("identify", csv, "--model", "coulomb", "-o", tmp_path / ("f" * 300 + ".yaml")), "bytes")
+    assert not any(p.name.startswith("ooo") for p in tmp_path.iterdir())
+
+
+# ------------------------------------------------------------------ 6. report into an unwritable folder, huge CSV cells
+
+def test_identify_csv_field_over_the_csv_limit_is_one_line(cli, tmp_path):
+    csv = tmp_path / "huge.csv"
+    csv.write_text("t,v,F\n0,0," + "1" * 200_000 + "\n")
+    one_line_error(cli("identify", csv, "--model", "coulomb"), str(csv))
+    csv.write_text('t,v,F\n0,0,"' + "x" * 200_000 + '"\n')
+    one_line_error(cli("identify", csv, "--model", "coulomb"), str(csv))
+
+
+# ------------------------------------------------------------------ a run file for export and report
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory):
+    from conftest import invoke
+
+    d = tmp_path_factory.mktemp("run")
+    cfg = write_config(d)
+    r = invoke("run", cfg, "-o", d / "r.h5", "-q")
+    assert r.rc == 0, r.err
+    return d / "r.h5"
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo", "dir"])
+def test_export_output_must_be_a_regular_file(kind, run_file, cli, tmp_path):
+    out = special_file(kind, tmp_path)
+    line = one_line_error(cli("export", run_file, "-o", out), str(out))
+    assert "regular file" in line or "directory" in line
+    if kind == "device":
+        assert stat.S_ISCHR(os.stat(out).st_mode)
+
+
+def test_export_long_output_is_one_line(run_file, cli, tmp_path):
+    one_line_error(cli("export", run_file, "-o", tmp_path / ("e" * 300 + ".json")), "bytes")
+
+
+def test_report_into_an_unwritable_folder_is_one_line(run_file, cli, tmp_path, monkeypatch):
+    import fricctl.io.paths as P
+
+    real = os.access
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)  # root ignores the mode: os.access is told the truth a user would see
+    monkeypatch.setattr(P.os, "access", lambda p, m, **k: False if Path(p) == ro and m & os.W_OK else real(p, m, **k))
+    one_line_error(cli("report", run_file, "-o", ro), str(ro), "not writable")
+    assert list(ro.iterdir()) == []
+
+
+def test_report_write_failure_midway_is_one_line(run_file, cli, tmp_path, monkeypatch):
+    import fricctl.report.render as R
+
+    def refuse(*a, **k):
+        raise PermissionError(errno.EACCES, "Permission denied", str(tmp_path / "rep" / "report.md"))
+
+    import fricctl.report
+
+    monkeypatch.setattr(R, "build_report", refuse)
+    monkeypatch.setattr(fricctl.report, "build_report", refuse)
+    one_line_error(cli("report", run_file, "-o", tmp_path / "rep"), "report.md", "cannot write")
+    assert run_file.exists()
+
+
+def test_report_output_under_a_file_is_one_line(run_file, cli, tmp_path):
+    f = tmp_path / "afile"
+    f.write_text("x")
+    one_line_error(cli("report", run_file, "-o", f / "sub"), str(f / "sub"))
+    one_line_error(cli("report", run_file, "-o", f), str(f), "not a folder")
