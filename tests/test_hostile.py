@@ -223,3 +223,56 @@ def test_report_output_under_a_file_is_one_line(run_file, cli, tmp_path):
     f.write_text("x")
     one_line_error(cli("report", run_file, "-o", f / "sub"), str(f / "sub"))
     one_line_error(cli("report", run_file, "-o", f), str(f), "not a folder")
+
+
+# ------------------------------------------------------------------ 4. batch options: one rule, YAML and command line
+
+BAD_BATCH = [("chunk", -4), ("chunk", 0), ("chunk", 2.5), ("chunk", True), ("chunk", "many"),
+             ("rtol", ".nan"), ("rtol", 0), ("rtol", -1e-6), ("rtol", 1.5), ("rtol", 1e-20), ("rtol", ".inf"),
+             ("atol", -1), ("atol", ".nan"), ("atol", "abc"), ("max_points", 0), ("max_points", -3),
+             ("engine", "turbo"), ("engine", 3)]
+
+
+@pytest.mark.parametrize("key,value", BAD_BATCH)
+def test_bad_batch_option_in_the_sweep_file_is_one_line(key, value, cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    p = tmp_path / "sw.yaml"
+    p.write_text(yaml.safe_dump({"name": "sw", "base_config": BASE, "axes": {"plant.initial.theta": [0.1]}})
+                 + f"batch:\n  {key}: {value}\n")
+    line = one_line_error(cli("validate", p), f"batch.{key}", f"{p}:")
+    assert ":5:" in line or ":6:" in line or ":7:" in line or "batch" in line
+    one_line_error(cli("sweep", p, "-q", "--engine", "scipy") if key != "engine" else cli("sweep", p, "-q"),
+                   f"batch.{key}")
+    assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize("flag,value", [("--chunk", "0"), ("--chunk", "-4"), ("--rtol", "nan"), ("--rtol", "0"),
+                                        ("--rtol", "-1"), ("--rtol", "inf"), ("--atol", "-1"), ("--atol", "nan"),
+                                        ("--max-points", "0")])
+def test_bad_batch_option_on_the_command_line_is_one_line(flag, value, cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    p = write_sweep(tmp_path)
+    one_line_error(cli("sweep", p, "-q", "--engine", "scipy", flag, value), flag)
+    assert not (tmp_path / "results").exists()
+
+
+def test_the_api_and_sweep_options_get_the_same_rule(tmp_path):
+    from fricctl.errors import FricctlError
+    from fricctl.sweep import SweepOptions, load_sweep, run_sweep
+
+    sw = load_sweep(write_sweep(tmp_path))
+    for opts in (SweepOptions(rtol=float("nan")), SweepOptions(rtol=0.0), SweepOptions(atol=-1.0),
+                 SweepOptions(chunk=0)):
+        with pytest.raises(FricctlError, match="--(rtol|atol|chunk)"):
+            run_sweep(sw, tmp_path / "o.h5", opts)
+    assert not (tmp_path / "o.h5").exists()
+
+
+def test_valid_batch_values_still_load(tmp_path):
+    from fricctl.sweep import load_sweep
+
+    p = tmp_path / "sw.yaml"
+    p.write_text(yaml.safe_dump({"name": "sw", "base_config": BASE, "axes": {"plant.initial.theta": [0.1]}})
+                 + "batch: {chunk: 500, rtol: 1e-5, atol: 0, engine: scipy, max_points: 10}\n")
+    sw = load_sweep(p)
+    assert sw.batch == {"chunk": 500, "rtol": 1e-5, "atol": 0.0, "engine": "scipy", "max_points": 10}

@@ -42,7 +42,7 @@ def sweep(
     from fricctl.sim.status import Status
     from fricctl.sweep import SweepInterrupted, SweepOptions, check_options, load_sweep, run_sweep, summary_lines
 
-    check_options(workers, dask, traj_samples, chunk, max_points)
+    check_options(workers, dask, traj_samples, chunk, max_points, rtol, atol)
     study = None
     if convergence:
         ax, _, ref = convergence.partition(":")

@@ -141,6 +141,10 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
     out = Path(out)
     try:  # a folder, a device or a FIFO as output, a name too long: the one check of every command
         check_output(out, sweep.source, what="sweep file")
+        from fricctl.sweep.result import check_options  # (result imports this module)
+
+        check_options(options.workers, options.dask, options.traj_samples, options.chunk, None, options.rtol,
+                      options.atol)  # SweepOptions built by a caller: the command line's rules
     except UserError as exc:
         raise SweepError(str(exc)) from None
     with exclusive(out):
@@ -214,11 +218,12 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     if options.force:
         journal.clear()
     b = sweep.batch
-    wopts = {"engine": engine, "rtol": float(options.rtol or b.get("rtol", 1e-7)),
-             "atol": float(options.atol or b.get("atol", 1e-9)),
+    pick = lambda opt, key, default: opt if opt is not None else (b.get(key) if b.get(key) is not None else default)
+    wopts = {"engine": engine, "rtol": float(pick(options.rtol, "rtol", 1e-7)),
+             "atol": float(pick(options.atol, "atol", 1e-9)),
              "traj_samples": int(options.traj_samples) if need_traj else 0}
 
-    max_chunk = int(options.chunk or b.get("chunk") or 256)
+    max_chunk = int(pick(options.chunk, "chunk", 256))
 
     def chunk_for(n_todo: int) -> int:
         chunk = max_chunk

@@ -115,18 +115,23 @@ class Sweep:
                                 ax=ax, logx=logx)
 
 
-def check_options(workers, dask, traj_samples, chunk, max_points) -> None:
-    """The checks ``fricctl sweep`` makes on its options, with its messages."""
+def check_options(workers, dask, traj_samples, chunk, max_points, rtol=None, atol=None) -> None:
+    """The checks ``fricctl sweep`` makes on its options, with its messages (``--chunk``, ``--rtol``,
+    ``--atol``, ``--max-points``: the rule of a sweep file's ``batch:``, :func:`fricctl.sweep.spec.batch_value`)."""
+    from fricctl.sweep.spec import batch_value
+
     if workers is not None and workers < 0:
         raise UserError(f"--workers {workers}: must be ≥ 0 (0 or 1 runs in this process)")
     if workers and dask:
         raise UserError("--workers and --dask exclude each other")
     if traj_samples < 2:
         raise UserError("--traj-samples must be at least 2")
-    if chunk is not None and chunk < 1:
-        raise UserError("--chunk must be at least 1")
-    if max_points is not None and max_points < 1:
-        raise UserError("--max-points must be at least 1")
+    for key, value in (("chunk", chunk), ("max_points", max_points), ("rtol", rtol), ("atol", atol)):
+        if value is not None:
+            try:
+                batch_value(key, value)
+            except ValueError as exc:
+                raise UserError(f"--{key.replace('_', '-')} {value!r}: {exc}") from None
 
 
 def _definition_file(definition: dict, folder: Path) -> Path:
@@ -171,7 +176,7 @@ def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None
     Interrupted
         Ctrl-C: what was finished is kept; the same call resumes.
     """
-    check_options(workers, dask, traj_samples, chunk, max_points)
+    check_options(workers, dask, traj_samples, chunk, max_points, rtol, atol)
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,
                         save_trajectories=save_trajectories, traj_samples=traj_samples, engine=engine, rtol=rtol,
                         atol=atol, progress=progress)

@@ -45,6 +45,45 @@ from fricctl.io.paths import check_name
 SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip", "link", "study", "batch"}
 #: Largest grid accepted unless batch.max_points / --max-points says otherwise.
 MAX_POINTS = 200_000
+#: The keys of a sweep file's ``batch:`` mapping (each also a ``fricctl sweep`` option).
+BATCH_KEYS = ("chunk", "rtol", "atol", "engine", "max_points")
+#: Smallest relative tolerance of the batched integrator: 100 machine epsilons (scipy's floor too);
+#: below it no step of a double-precision Dormand–Prince pair is ever accepted.
+RTOL_MIN = 100 * float(np.finfo(float).eps)
+
+
+def batch_value(key: str, value):
+    """``value`` of batch option ``key`` normalised (int chunk / max_points, float rtol / atol), or a
+    ValueError saying what is wrong. The one rule for a sweep file's ``batch:`` and the command line's
+    ``--chunk``, ``--rtol``, ``--atol``, ``--max-points`` (and the Python API's arguments)."""
+    if key in ("chunk", "max_points"):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer)) or value != int(value):
+            raise ValueError(f"{value!r} is not a whole number (it must be an integer of at least 1)")
+        if value < 1:
+            raise ValueError(f"{value!r}: must be at least 1")
+        return int(value)
+    if key in ("rtol", "atol"):
+        v = value
+        if isinstance(v, str):  # YAML 1.1 reads 1e-5 (no dot) as text
+            try:
+                v = float(v)
+            except ValueError:
+                raise ValueError(f"{value!r} is not a number") from None
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
+            raise ValueError(f"{value!r} is not a number")
+        v = float(v)
+        if not math.isfinite(v):
+            raise ValueError(f"{value!r}: must be a finite number")
+        if key == "rtol" and not RTOL_MIN <= v < 1:
+            raise ValueError(f"{value!r}: must be at least {RTOL_MIN:.2g} (100 machine epsilons) and below 1")
+        if key == "atol" and v < 0:
+            raise ValueError(f"{value!r}: must be at least 0")
+        return v
+    if key == "engine":
+        if value is not None and not isinstance(value, str):
+            raise ValueError(f"{value!r} is not an engine name")
+        return value
+    raise ValueError("unknown batch option")
 
 
 @dataclass
@@ -304,20 +343,31 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         raise SweepError(f"{at('study', 'reference')}: study.reference: expected max, min or a mapping axis: value")
     if not isinstance(batch, dict):
         raise SweepError(f"{at('batch')}: batch must be a mapping")
-    unknown = set(batch) - {"chunk", "rtol", "atol", "engine", "max_points"}
+    unknown = set(batch) - set(BATCH_KEYS)
     if unknown:
         key = sorted(unknown)[0]
-        allowed = ("chunk", "rtol", "atol", "engine", "max_points")
+        allowed = BATCH_KEYS
         raise SweepError(f"{at('batch', key)}: batch.{key}: unknown key{did_you_mean(key, allowed)} ({', '.join(allowed)})")
+    batch = dict(batch)
+    for key in BATCH_KEYS:  # the command line's checks on --chunk, --rtol, ... (fricctl.sweep.result.check_options)
+        if key in batch and batch[key] is not None:
+            try:
+                batch[key] = batch_value(key, batch[key])
+            except ValueError as exc:
+                raise SweepError(f"{at('batch', key)}: batch.{key}: {exc}") from None
+    if batch.get("engine") is not None:
+        from fricctl.sweep.worker import engine_choice
+
+        engine_choice(batch["engine"], f"{at('batch', 'engine')}: batch.engine")
     try:  # the sweep's name is its default result file results/<name>.h5: the experiment config's rule
         check_name(name)
     except ValueError as exc:
         raise SweepError(f"{at('name')}: name: {exc}") from None
     sw = SweepDef(name=name, base=base, axes=axes, zip_groups=zips, study=dict(study), batch=dict(batch),
                   source=src, description=desc, link={str(k): v for k, v in link.items()})
-    limit = max_points if max_points is not None else batch.get("max_points", MAX_POINTS)
+    limit = max_points if max_points is not None else batch.get("max_points") or MAX_POINTS
     if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
-        raise SweepError(f"{at('batch', 'max_points')}: batch.max_points must be a positive integer")
+        raise SweepError(f"--max-points {limit!r}: must be a positive integer")
     n = math.prod(sw.shape) if sw.shape else 1
     if n > limit:
         raise SweepError(f"{at('axes')}: the grid has {n:.3g} points ({' x '.join(map(str, sw.shape))}), more than "
