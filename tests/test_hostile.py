@@ -276,3 +276,175 @@ def test_valid_batch_values_still_load(tmp_path):
                  + "batch: {chunk: 500, rtol: 1e-5, atol: 0, engine: scipy, max_points: 10}\n")
     sw = load_sweep(p)
     assert sw.batch == {"chunk": 500, "rtol": 1e-5, "atol": 0.0, "engine": "scipy", "max_points": 10}
+
+
+# ------------------------------------------------------------------ 3. a full disk: one line, exit 2, nothing lost
+
+def low_space(monkeypatch, free: int):
+    """The file systems report ``free`` bytes available (statvfs, what fricctl checks before HDF5 writes)."""
+    import fricctl.io.atomic as A
+
+    class St:
+        f_bavail, f_frsize = free, 1
+
+    monkeypatch.setattr(A.os, "statvfs", lambda p: St())
+
+
+class failing_module:
+    """An h5py low-level module whose ``name`` raises HDF5's RuntimeError (as after a failed write)."""
+
+    def __init__(self, real, name, message):
+        self._real, self._name, self._message = real, name, message
+
+    def __getattr__(self, n):
+        if n == self._name:
+            raise RuntimeError(self._message)
+        return getattr(self._real, n)
+
+
+def test_a_bug_in_the_writer_is_not_called_a_disk_problem(tmp_path):
+    from fricctl.io.atomic import atomic_h5
+
+    with pytest.raises(RuntimeError, match="a bug"):
+        with atomic_h5(tmp_path / "x.h5"):
+            raise RuntimeError("a bug")
+    assert list(tmp_path.iterdir()) == []
+
+
+def enospc(*a, **k):
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+@pytest.mark.parametrize("free", [0, 20_000, 60_000, 200_000, 900_000])
+def test_run_on_a_full_disk_is_one_line_and_keeps_the_old_file(free, cli, tmp_path, monkeypatch):
+    cfg = write_config(tmp_path)
+    out = tmp_path / "r.h5"
+    out.write_bytes(b"previous")
+    low_space(monkeypatch, free)
+    one_line_error(cli("run", cfg, "-o", out), str(out), "No space left")
+    assert out.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cfg.yaml", "r.h5"]
+
+
+@pytest.mark.parametrize("where", ["create_dataset", "attrs", "close", "runtime"])
+def test_run_whose_hdf5_write_fails_midway_is_one_line(where, cli, tmp_path, monkeypatch):
+    import h5py
+
+    cfg = write_config(tmp_path)
+    out = tmp_path / "r.h5"
+    if where == "create_dataset":
+        real = h5py.Group.create_dataset
+        calls = []
+
+        def flaky(self, *a, **k):
+            calls.append(1)
+            if len(calls) > 2:
+                raise OSError("Can't write data (file write failed: errno = 28, error message = 'No space left "
+                              "on device')")
+            return real(self, *a, **k)
+
+        monkeypatch.setattr(h5py.Group, "create_dataset", flaky)
+    elif where == "attrs":
+        monkeypatch.setattr(h5py.AttributeManager, "__setitem__", enospc)
+    elif where == "close":
+        import h5py._hl.files as F
+
+        monkeypatch.setattr(F, "h5f", failing_module(F.h5f, "OBJ_LOCAL", "Can't decrement id ref count"))
+    else:
+        import h5py._hl.group as G
+
+        monkeypatch.setattr(G, "h5g", failing_module(G.h5g, "create", "Slist already enabled?"))
+    r = cli("run", cfg, "-o", out)
+    monkeypatch.undo()
+    one_line_error(r, str(out))
+    assert not out.exists()
+    assert not any(".tmp" in p.name for p in tmp_path.iterdir()), list(tmp_path.iterdir())
+
+
+def test_sweep_on_a_full_disk_is_one_line_then_resumes(cli, tmp_path, monkeypatch):
+    import fricctl.sweep.stream as S
+
+    p = write_sweep(tmp_path, axes={"plant.initial.theta": [0.05, 0.1, 0.15]})
+    out = tmp_path / "s.h5"
+    args = ("sweep", p, "-o", out, "-q", "--engine", "scipy", "--chunk", "1")
+    calls = []
+    real = S._append
+
+    def fill_up(*a):  # the first chunk is written, then the disk is full
+        calls.append(1)
+        if len(calls) > 1:
+            enospc()
+        return real(*a)
+
+    monkeypatch.setattr(S, "_append", fill_up)
+    r = cli(*args)
+    monkeypatch.undo()
+    one_line_error(r, "No space left", "journal", "resume")
+    r = cli(*args)
+    assert r.rc == 0, r.err
+    from fricctl.sweep import load_table
+
+    t = load_table(out)
+    assert len(t) == 3 and (t["status"] != "pending").all()
+
+
+@pytest.mark.parametrize("free", [0, 20_000, 60_000, 500_000])
+def test_sweep_with_little_free_space_is_one_line(free, cli, tmp_path, monkeypatch):
+    p = write_sweep(tmp_path)
+    out = tmp_path / "s.h5"
+    low_space(monkeypatch, free)
+    one_line_error(cli("sweep", p, "-o", out, "-q", "--engine", "scipy"), "No space left")
+    monkeypatch.undo()
+    assert cli("sweep", p, "-o", out, "-q", "--engine", "scipy").rc == 0
+
+
+def test_sweep_whose_hdf5_raises_runtime_error_is_one_line(cli, tmp_path, monkeypatch):
+    import h5py
+
+    p = write_sweep(tmp_path)
+    out = tmp_path / "s.h5"
+    assert cli("sweep", p, "-o", out, "-q", "--engine", "scipy").rc == 0
+    import h5py._hl.attrs as A
+
+    monkeypatch.setattr(A, "h5a", failing_module(A.h5a, "create", "Can't decrement id ref count"))
+    one_line_error(cli("sweep", p, "-o", out, "-q", "--engine", "scipy", "--force"), str(out))
+
+
+def test_journal_write_failure_is_one_line(cli, tmp_path, monkeypatch):
+    from fricctl.sweep.journal import Journal
+
+    p = write_sweep(tmp_path)
+    monkeypatch.setattr(Journal, "_atomic_write", staticmethod(enospc))
+    one_line_error(cli("sweep", p, "-o", tmp_path / "s.h5", "-q", "--engine", "scipy"), "No space left")
+
+
+def test_lock_write_failure_leaves_no_lock(cli, tmp_path, monkeypatch):
+    import fricctl.io.lock as L
+
+    cfg = write_config(tmp_path)
+    monkeypatch.setattr(L.os, "write", enospc)
+    one_line_error(cli("run", cfg, "-o", tmp_path / "r.h5"), "No space left")
+    monkeypatch.undo()
+    assert not (tmp_path / "r.h5.lock").exists()
+
+
+def test_export_and_identify_on_a_full_disk_are_one_line(run_file, cli, tmp_path, monkeypatch):
+    import fricctl.io.atomic as A
+
+    csv = tmp_path / "data.csv"
+    csv.write_text("v,F\n" + "".join(f"{v},{0.5 * (1 if v > 0 else -1) + 0.1 * v}\n"
+                                      for v in (-2, -1.5, -1, -0.5, 0.5, 1, 1.5, 2)))
+    monkeypatch.setattr(A.os, "fsync", enospc)
+    one_line_error(cli("export", run_file, "-o", tmp_path / "c.json"), "No space left")
+    one_line_error(cli("identify", csv, "--model", "coulomb", "-o", tmp_path / "f.yaml"), "No space left")
+    monkeypatch.undo()
+    assert not (tmp_path / "c.json").exists() and not (tmp_path / "f.yaml").exists()
+
+
+def test_report_on_a_full_disk_is_one_line(run_file, cli, tmp_path, monkeypatch):
+    import matplotlib.figure
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", enospc)
+    monkeypatch.setattr(Path, "write_text", enospc)
+    one_line_error(cli("report", run_file, "-o", tmp_path / "rep"), "No space left")
+    assert run_file.exists()

@@ -47,10 +47,23 @@ def exclusive(path: str | Path):
     try:
         os.write(fd, str(os.getpid()).encode())
         os.close(fd)
+    except OSError as exc:  # a full disk: the empty lock is not left behind
+        _close(fd)
+        lock.unlink(missing_ok=True)
+        raise UserError(f"{path}: cannot write in {lock.parent} ({exc.strerror or exc}); nothing was "
+                        "written") from None
+    try:
         yield
     finally:
         if _holder(lock) == os.getpid():
             lock.unlink(missing_ok=True)
+
+
+def _close(fd: int) -> None:
+    try:
+        os.close(fd)
+    except OSError:
+        pass
 
 
 __all__ = ["exclusive"]

@@ -82,7 +82,7 @@ def write_run(path: str | Path, result) -> Path:
 
     cfg = result.config
     text = resolved_yaml(cfg)
-    with atomic_h5(path) as f:
+    with atomic_h5(path, need=run_bytes(result, text)) as f:
         write_attrs(f, provenance("run", text, cfg.name))
         f.create_dataset("config", data=text, dtype=h5py.string_dtype())
         ts = f.create_group("timeseries")
@@ -121,6 +121,16 @@ def write_run(path: str | Path, result) -> Path:
             if grp.get("metrics"):
                 write_attrs(g.require_group("metrics"), grp["metrics"])
     return Path(path)
+
+
+def run_bytes(result, text: str = "") -> int:
+    """About the bytes a run file takes (its arrays uncompressed, the config text, 64 kB of attributes)."""
+    sim = result.sim
+    arrays = [sim.t, sim.x, result.u, result.u_controller, result.u_compensator, sim.friction, sim.stuck]
+    arrays += [np.asarray(v) for v in (getattr(sim, "sampled", None) or {}).values() if isinstance(v, np.ndarray)]
+    for grp in result.extra.values():
+        arrays += [np.asarray(v) for v in grp.get("datasets", {}).values()]
+    return sum(int(getattr(a, "nbytes", 0)) for a in arrays) + len(text.encode()) + 65536
 
 
 def _write_measured(ts, sm: dict) -> None:

@@ -19,6 +19,7 @@ holding the file open never stops the sweep.
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +40,21 @@ def _open(path: Path, mode: str):
         return h5py.File(path, mode, locking=False)
     except TypeError:  # h5py without the locking keyword
         return h5py.File(path, mode)
+
+
+@contextmanager
+def _open_rw(path: Path):
+    """The file open for writing in place; closed quietly when the write fails (the first error is the
+    one reported: closing a file whose write failed raises again, or has crashed HDF5)."""
+    from fricctl.io.atomic import close_quietly
+
+    f = _open(path, "r+")
+    try:
+        yield f
+    except BaseException:
+        close_quietly(f)
+        raise
+    f.close()
 
 
 def _col(t, name: str, n: int, kind: str):
@@ -70,7 +86,8 @@ def create(out: Path, grid: Grid, fingerprint: str, definition: str, traj_sample
     base_text = resolved_yaml(grid.configs[0]) if grid.n else ""
     N = grid.n
     kind = sw.study.get("kind") or "grid"
-    with atomic_h5(out) as f:
+    need = N * (64 + 8 * len(ROW_NUMBERS)) + 2 * len(sweep_text) + len(base_text) + 65536
+    with atomic_h5(out, need=need) as f:
         write_attrs(f, provenance("sweep", sweep_text, sw.name))
         write_attrs(f, {
             "sweep_kind": kind, "axis_names": [a.name for a in sw.axes] or ["(none)"],
@@ -158,14 +175,40 @@ def _kind(v) -> str | None:
     return "f"
 
 
-def append(out: Path, result: dict, seq: int) -> None:
-    """Write one finished chunk (``run_chunk``'s result) into its rows; ``seq`` is its journal number."""
-    from fricctl.io.atomic import deferred_interrupts
+def chunk_bytes(result: dict) -> int:
+    """About the bytes one chunk's rows take in the file (numbers, text, a trajectory each)."""
+    n = len(result["rows"])
+    per_row = 8 * (len(ROW_NUMBERS) + 64) + 256
+    traj = sum(int(sum(np.asarray(a).nbytes for a in r["traj"])) for r in result["rows"] if r.get("traj") is not None)
+    return n * per_row + traj
 
+
+def append(out: Path, result: dict, seq: int) -> None:
+    """Write one finished chunk (``run_chunk``'s result) into its rows; ``seq`` is its journal number.
+
+    The file is written in place: HDF5 does not recover from a full disk mid-write, so the free space is
+    checked first (:func:`fricctl.io.atomic.ensure_space`) and a failing write closes the file and raises
+    one plain ``OSError`` (the chunk is in the journal already; a resume rebuilds the rows).
+    """
+    from fricctl.io.atomic import deferred_interrupts, ensure_space
+
+    ensure_space(out, chunk_bytes(result))
     with deferred_interrupts() as hits:  # Ctrl-C inside an HDF5 write would leave it half done
-        _append(out, result, seq)
+        _guarded(out, _append, out, result, seq)
     if hits:
         raise KeyboardInterrupt
+
+
+def _guarded(out: Path, fn, *args) -> None:
+    """``fn(*args)``, an HDF5 write in place, with h5py's failures as one plain OSError."""
+    from fricctl.io.atomic import as_write_error, is_write_failure
+
+    try:
+        fn(*args)
+    except (OSError, RuntimeError) as exc:
+        if not is_write_failure(exc):
+            raise
+        raise as_write_error(exc, out) from None
 
 
 def _append(out: Path, result: dict, seq: int) -> None:
@@ -173,7 +216,7 @@ def _append(out: Path, result: dict, seq: int) -> None:
     order = np.argsort(result["indices"], kind="stable")
     idx = np.asarray(result["indices"], np.int64)[order]
     rows = [rows[o] for o in order]
-    with _open(out, "r+") as f:
+    with _open_rw(out) as f:
         t = f["table"]
         before = [s.decode() if isinstance(s, bytes) else str(s)
                   for a, b, _ in _runs(idx) for s in t["status"][a:b]]
@@ -306,7 +349,15 @@ class FileRows:
 
 def finish(out: Path, study: dict, complete: bool) -> None:
     """Store the study (attribute ``study`` and its table columns) and the ``complete`` flag."""
-    with _open(out, "r+") as f:
+    from fricctl.io.atomic import ensure_space
+
+    cols = study.get("columns", {})
+    ensure_space(out, sum(np.asarray(a).size * 8 for a in cols.values()))
+    _guarded(out, _finish, out, study, complete)
+
+
+def _finish(out: Path, study: dict, complete: bool) -> None:
+    with _open_rw(out) as f:
         t = f["table"]
         for c, arr in study.get("columns", {}).items():
             arr = np.asarray(arr)
