@@ -448,3 +448,70 @@ def test_report_on_a_full_disk_is_one_line(run_file, cli, tmp_path, monkeypatch)
     monkeypatch.setattr(Path, "write_text", enospc)
     one_line_error(cli("report", run_file, "-o", tmp_path / "rep"), "No space left")
     assert run_file.exists()
+
+
+# ------------------------------------------------------------------ 7. locks: stale ones taken over, a live non-fricctl pid is not a writer
+
+def _dead_pid() -> int:
+    import subprocess
+    import sys
+
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+@pytest.mark.parametrize("holder", ["dead", "pid1", "empty_old", "reused"])
+def test_a_stale_lock_is_taken_over_with_one_line(holder, cli, tmp_path):
+    cfg = write_config(tmp_path)
+    out = tmp_path / "r.h5"
+    lock = Path(f"{out}.lock")
+    text = {"dead": str(_dead_pid()), "pid1": "1", "empty_old": "", "reused": f"{os.getpid()} 1"}[holder]
+    if holder == "reused":  # a live pid (this process) with another start time: the pid was reused
+        import subprocess
+        import sys
+
+        sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+        text = f"{sleeper.pid} 1"
+    lock.write_text(text)
+    if holder == "empty_old":
+        os.utime(lock, (0, 0))
+    try:
+        r = cli("run", cfg, "-o", out, "-q")
+    finally:
+        if holder == "reused":
+            sleeper.kill()
+            sleeper.wait()
+    assert r.rc == 0, r.err
+    notes = [ln for ln in r.err.splitlines() if ln.strip()]
+    assert len(notes) == 1 and "stale lock" in notes[0], r.err
+    assert out.exists() and not lock.exists()
+
+
+def test_a_live_fricctl_writer_is_still_refused(cli, tmp_path):
+    cfg = write_config(tmp_path)
+    out = tmp_path / "r.h5"
+    from fricctl.io.lock import _lock_text
+
+    import subprocess
+    import sys
+
+    # a live process with the lock in the current format (pid and start time): a writer
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        from fricctl.io.lock import _start_time
+
+        Path(f"{out}.lock").write_text(f"{holder.pid} {_start_time(holder.pid)}")
+        one_line_error(cli("run", cfg, "-o", out, "-q"), "another fricctl process", str(holder.pid))
+    finally:
+        holder.kill()
+        holder.wait()
+    assert _lock_text().split()[0] == str(os.getpid())
+
+
+def test_a_lock_being_taken_is_not_removed(cli, tmp_path):
+    cfg = write_config(tmp_path)
+    out = tmp_path / "r.h5"
+    Path(f"{out}.lock").write_text("")  # just created by another process, its pid not written yet
+    one_line_error(cli("run", cfg, "-o", out, "-q"), "starting to write")
+    assert Path(f"{out}.lock").exists()
