@@ -515,3 +515,107 @@ def test_a_lock_being_taken_is_not_removed(cli, tmp_path):
     Path(f"{out}.lock").write_text("")  # just created by another process, its pid not written yet
     one_line_error(cli("run", cfg, "-o", out, "-q"), "starting to write")
     assert Path(f"{out}.lock").exists()
+
+
+# ------------------------------------------------------------------ 7. pool workers: die with the parent, quiet on Ctrl-C
+
+def _pool_sweep(tmp_path, n=24):
+    import subprocess
+    import sys
+
+    base = {**BASE, "plant": {**BASE["plant"], "friction": {"model": "lugre"}},
+            "simulation": {"t_final": 4.0, "dt_save": 0.01}}
+    p = write_sweep(tmp_path, base=base, axes={"plant.initial.theta": {"linspace": [0.02, 0.2, n]}})
+    out = tmp_path / "pool.h5"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    proc = subprocess.Popen([sys.executable, "-m", "fricctl", "sweep", str(p), "-o", str(out), "--engine", "scipy",
+                             "--chunk", "1", "-j", "2", "-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env, start_new_session=True)
+    return proc, out
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+
+
+def _running(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/status").read_text().split("State:")[1].split()[0] not in ("Z", "X")
+    except (OSError, IndexError):
+        return False
+
+
+def _wait_for_chunks(proc, out, n=1, timeout=180):
+    import time
+
+    jdir = Path(f"{out}.journal")
+    t0 = time.time()
+    while time.time() - t0 < timeout and proc.poll() is None:
+        if len(list(jdir.glob("chunk-*.npz"))) >= n and len(_children(proc.pid)) >= 2:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_pool_workers_die_with_a_killed_parent(tmp_path):
+    import signal
+    import time
+
+    proc, out = _pool_sweep(tmp_path)
+    try:
+        if not _wait_for_chunks(proc, out):
+            pytest.skip("the sweep ended (or never started) before it could be killed")
+        workers = _children(proc.pid)
+        assert len(workers) >= 2
+        proc.send_signal(signal.SIGKILL)  # the main process alone
+        proc.wait(10)
+        t0 = time.time()
+        while time.time() - t0 < 5 and any(_running(w) for w in workers):
+            time.sleep(0.05)
+        alive = [w for w in workers if _running(w)]
+        assert not alive, f"workers {alive} outlived their parent by 5 s"
+    finally:
+        for w in _children(proc.pid):
+            os.kill(w, signal.SIGKILL)
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("to_group", [True, False])
+def test_ctrl_c_to_a_pool_sweep_is_one_line_fast_and_resumable(to_group, tmp_path, cli):
+    import signal
+    import time
+
+    proc, out = _pool_sweep(tmp_path)
+    if not _wait_for_chunks(proc, out):
+        proc.kill()
+        pytest.skip("the sweep ended (or never started) before it could be interrupted")
+    workers = _children(proc.pid)
+    t0 = time.time()
+    if to_group:  # a terminal's Ctrl-C: the whole foreground process group
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    took = time.time() - t0
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "interrupted" in lines[0], err
+    assert took < 4.0, f"took {took:.1f} s to end"  # the target is 2 s; margin for a loaded machine
+    assert not any(_running(w) for w in workers)
+    r = cli("sweep", *proc.args[4:])
+    assert r.rc == 0, r.err
+    from fricctl.sweep import load_table
+
+    assert (load_table(out)["status"] != "pending").all()

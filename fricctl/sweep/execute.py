@@ -153,11 +153,17 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
         # created first: spawned workers start while the grid resolves; a cluster is connected (or
         # refused) before anything is written
         pool = DaskRunner(options.dask) if options.dask else LocalPool(nw) if nw else None
+        finished = False
         try:
-            return _run_sweep(sweep, out, options, echo, pool)
+            outcome = _run_sweep(sweep, out, options, echo, pool)
+            finished = True
+            return outcome
         finally:
             if pool is not None:
-                pool.close()
+                if isinstance(pool, LocalPool):
+                    pool.close(abort=not finished)  # interrupted or failed: end the workers now
+                else:
+                    pool.close()
             gc.unfreeze()
 
 
@@ -374,8 +380,12 @@ class LocalPool:
         import concurrent.futures as cf
         import multiprocessing as mp
 
+        import threading
+
+        # the workers end with this process (even on SIGKILL), and leave Ctrl-C to it (worker_init)
+        main = threading.current_thread() is threading.main_thread()
         self.ex = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method), initializer=worker_init,
-                                         initargs=(self.threads,))
+                                         initargs=(self.threads, os.getpid(), main))
         self.ex.submit(os.getpid)  # starts the workers now
 
     def start(self, grid=None) -> None:
@@ -427,10 +437,38 @@ class LocalPool:
             for fut in pending:
                 fut.cancel()
 
-    def close(self):
+    def close(self, abort: bool = False):
+        """Shut the pool down; ``abort`` (an interrupt, an error): the workers are ended at once (SIGTERM,
+        then SIGKILL after :data:`WORKER_STOP_S`) instead of finishing the chunk they run."""
         if self.ex is not None:
+            procs = list((getattr(self.ex, "_processes", None) or {}).values())
             self.ex.shutdown(wait=False, cancel_futures=True)
+            if abort:
+                stop_processes(procs)
         INHERITED.pop(self.token, None)
+
+
+#: Seconds an aborted pool's workers get to end after SIGTERM before they are killed.
+WORKER_STOP_S = 1.0
+
+
+def stop_processes(procs) -> None:
+    """SIGTERM to every live process of ``procs``, SIGKILL to those alive :data:`WORKER_STOP_S` s later."""
+    for p in procs:
+        try:
+            if p.is_alive():
+                p.terminate()
+        except (OSError, ValueError, AttributeError):
+            pass
+    deadline = time.monotonic() + WORKER_STOP_S
+    for p in procs:
+        try:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+        except (OSError, ValueError, AttributeError, AssertionError):
+            pass
 
 
 def _numba_threads_started() -> bool:

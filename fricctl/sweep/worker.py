@@ -214,10 +214,66 @@ def keep_freed_memory() -> None:
         mallopt(M_TRIM_THRESHOLD, (1 << 31) - 1)
 
 
-def worker_init(threads: int):
-    """Process-pool initializer: freed memory kept for reuse (:func:`keep_freed_memory`), numba's thread
-    pool shared fairly between the workers, :func:`preload` (nothing left to import in a forked worker)
-    and the smooth-friction kernel loaded from numba's cache, before the first chunk arrives."""
+#: Seconds between two checks of a pool worker that its parent is still alive (where the kernel's
+#: parent-death signal is not available, or as a second guard).
+PARENT_CHECK_S = 1.0
+
+
+def die_with_parent(parent: int, pdeathsig: bool = True) -> None:
+    """End this worker when the sweep's process ``parent`` dies, even by SIGKILL.
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` (the kernel kills this process when the thread that
+    started it ends; ``pdeathsig`` False where that thread may end before the process: a pool started
+    outside the main thread). Everywhere: a daemon thread that checks every :data:`PARENT_CHECK_S` s
+    whether the parent changed (the worker was re-parented) and ends the process then. A parent that is
+    already gone when this runs ends it at once."""
+    import signal
+    import sys
+    import threading
+
+    if pdeathsig and sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            PR_SET_PDEATHSIG = 1
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:
+        os._exit(1)
+
+    def watch():
+        import time
+
+        while True:
+            time.sleep(PARENT_CHECK_S)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="fricctl-parent-watch", daemon=True).start()
+
+
+def quiet_signals() -> None:
+    """A pool worker leaves interrupts to the sweep's process: Ctrl-C (sent to the whole process group)
+    is ignored here, so no worker prints a KeyboardInterrupt traceback, and SIGTERM (the parent ends its
+    workers so) ends it at once, without the parent's Python handlers a forked worker inherits."""
+    import signal
+
+    for sig, how in ((signal.SIGINT, signal.SIG_IGN), (signal.SIGTERM, signal.SIG_DFL)):
+        try:
+            signal.signal(sig, how)
+        except (ValueError, OSError):
+            pass
+
+
+def worker_init(threads: int, parent: int | None = None, pdeathsig: bool = True):
+    """Process-pool initializer: interrupts left to the parent (:func:`quiet_signals`), the worker ends
+    with its parent (:func:`die_with_parent`), freed memory kept for reuse (:func:`keep_freed_memory`),
+    numba's thread pool shared fairly between the workers, :func:`preload` (nothing left to import in a
+    forked worker) and the smooth-friction kernel loaded from numba's cache, before the first chunk arrives."""
+    quiet_signals()
+    if parent is not None:
+        die_with_parent(parent, pdeathsig)
     keep_freed_memory()
     try:
         import numba
