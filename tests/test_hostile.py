@@ -619,3 +619,60 @@ def test_ctrl_c_to_a_pool_sweep_is_one_line_fast_and_resumable(to_group, tmp_pat
     from fricctl.sweep import load_table
 
     assert (load_table(out)["status"] != "pending").all()
+
+
+# ------------------------------------------------------------------ 8. checkpoints by time, not only by count
+
+def _fake_grid(n, batched=True):
+    from types import SimpleNamespace
+
+    return SimpleNamespace(groups=[0 if batched else -1] * n, keys=[f"k{i}" for i in range(n)], sweep=None)
+
+
+def _drain(stream, seconds_per_point):
+    sizes = []
+    for t in stream:
+        sizes.append(len(t["indices"]))
+        stream.observe({"rows": [{"engine": "batch-numba"}] * len(t["indices"]),
+                        "wall_time": seconds_per_point * len(t["indices"])})
+    return sizes
+
+
+def test_a_slow_grid_is_cut_into_chunks_of_about_ten_seconds():
+    from fricctl.sweep.worker import CHUNK_SECONDS, TaskStream
+
+    sizes = _drain(TaskStream(_fake_grid(16), list(range(16)), 256, {}), 1.6)  # 26 s of work: was one chunk
+    assert sum(sizes) == 16 and len(sizes) >= 3
+    assert max(sizes) * 1.6 <= CHUNK_SECONDS + 1e-9 or max(sizes) == 4
+    sizes = _drain(TaskStream(_fake_grid(2000), list(range(2000)), 256, {}), 60.0)  # a minute a point
+    assert set(sizes[1:]) == {1}
+
+
+def test_a_fast_grid_still_gets_large_chunks():
+    from fricctl.sweep.worker import TaskStream
+
+    sizes = _drain(TaskStream(_fake_grid(10_000), list(range(10_000)), 1000, {}), 1e-4)
+    assert sum(sizes) == 10_000 and sizes[:4] == [4, 16, 64, 256] and max(sizes) == 1000
+    assert len(sizes) <= 16
+
+
+def test_a_first_chunk_slowed_by_compilation_does_not_leave_the_chunks_tiny():
+    from fricctl.sweep.worker import TaskStream
+
+    st = TaskStream(_fake_grid(3000), list(range(3000)), 256, {})
+    sizes, first = [], True
+    for t in st:
+        n = len(t["indices"])
+        sizes.append(n)
+        st.observe({"rows": [{"engine": "batch-numba"}] * n, "wall_time": (120.0 if first else 0.0) + 1e-3 * n})
+        first = False
+    assert max(sizes) == 256 and len(sizes) < 30
+
+
+def test_pipelined_start_cuts_a_small_grid_for_every_worker(tmp_path):
+    from fricctl.sweep import load_sweep
+    from fricctl.sweep.pipeline import PipelinedStart
+
+    sw = load_sweep(write_sweep(tmp_path, axes={"plant.initial.theta": {"linspace": [0.02, 0.2, 16]}}))
+    ps = PipelinedStart(sw, pool=None, chunk=256, workers=2, options={})
+    assert ps.limit() <= 4  # was 32: the whole 16-point grid as one chunk on one of the two workers

@@ -43,7 +43,7 @@ from fricctl.sweep.progress import Progress
 from fricctl.sweep.spec import SweepDef
 from fricctl.sweep.studies import postprocess
 from fricctl.sweep.table import existing_rows
-from fricctl.sweep.worker import INHERITED, engine_choice, make_tasks, preload, run_chunk, with_configs, worker_init
+from fricctl.sweep.worker import INHERITED, TaskStream, engine_choice, make_tasks, preload, run_chunk, with_configs, worker_init
 
 
 @dataclass
@@ -279,8 +279,14 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     seq = journal.next_seq()
     try:
         if todo:
-            results = pipelined.results() if pipelined else _execute(make_tasks(grid, todo, chunk, wopts), grid, pool)
+            # chunks sized by time (a kill loses at most ~CHUNK_SECONDS of work a worker); Dask gets them all
+            # at once, cut by count as before
+            stream = None if pipelined or isinstance(pool, DaskRunner) else TaskStream(grid, todo, chunk, wopts)
+            results = (pipelined.results() if pipelined else
+                       _execute(stream if stream is not None else make_tasks(grid, todo, chunk, wopts), grid, pool))
             for res in results:
+                if stream is not None:
+                    stream.observe(res)
                 if pool is not None and res.get("code_fingerprint", fp) != fp:  # another process's code
                     raise SweepError(f"{out}: a worker on {res.get('host', '?')} (pid {res.get('pid')}) runs other "
                                      f"fricctl code (fingerprint {res['code_fingerprint']} ≠ {fp}); install the same "

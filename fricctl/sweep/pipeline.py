@@ -9,7 +9,7 @@ order, and a point that cannot be batched runs alone; rows do not depend on whic
 so every row is the one the ordinary path computes. The chunk sizes are guided (self-scheduling): a
 chunk takes ⌈R / 2W⌉ points, R the points not yet handed out and W the workers, within
 [``chunk``/8, ``chunk``]: large chunks while much is left (fewer chunks to journal and write), small ones
-at the end, so that the workers finish together.
+at the end, so that the workers finish together (the floor is lower for a grid of fewer than 8 chunks a worker).
 
 Nothing is written before the whole grid is resolved: an invalid point still stops the sweep with its
 one-line error before any file or journal exists (the chunks already running are dropped with the
@@ -45,11 +45,14 @@ class PipelinedStart:
         self.sweep, self.pool, self.options = sweep, pool, options
         self.chunk, self.workers = max(1, int(chunk)), max(1, int(workers))
         self.futures: list = []
-        self.left = grid_size(sweep)  # points not yet handed out
+        self.left = self.total = grid_size(sweep)  # points not yet handed out, of all
 
     def limit(self) -> int:
-        """Points of the next chunk: ⌈left / 2W⌉ within [chunk/8, chunk] (module docstring)."""
-        return max(max(1, self.chunk // 8), min(self.chunk, -(-self.left // (2 * self.workers))))
+        """Points of the next chunk: ⌈left / 2W⌉ within [chunk/8, chunk] (module docstring); the floor is
+        lower for a small grid, so that it still makes at least 8 chunks a worker (a 16-point grid of slow
+        points is not one chunk on one worker, the other idle, all lost to a kill)."""
+        floor = min(self.chunk // 8, -(-self.total // (8 * self.workers)))
+        return max(max(1, floor), min(self.chunk, -(-self.left // (2 * self.workers))))
 
     def _submit(self, idx: list, batch: bool, keys: list, configs: list) -> None:
         task = {"indices": idx, "keys": [keys[i] for i in idx], "batch": batch, "options": self.options,

@@ -66,6 +66,67 @@ def make_tasks(grid, todo: list[int], chunk: int, opts: dict) -> list[dict]:
              "sweep": grid.sweep} for part, batch in parts]
 
 
+#: A batched chunk is cut to about this much work (seconds), from the rate of the chunks finished so far:
+#: a kill or an interrupt loses at most one chunk per worker of that size (checkpoint by time).
+CHUNK_SECONDS = 10.0
+#: Points of the first batched chunks, run before any rate is measured.
+FIRST_CHUNK = 4
+#: A chunk holds at most this many times the points of the last measured one (the rate of a first chunk
+#: may include a kernel's compilation or loading: the sizes then grow back in a few chunks).
+CHUNK_GROWTH = 4
+
+
+class TaskStream:
+    """The chunks of :func:`make_tasks`, cut as they are asked for, sized by time: a batched chunk holds
+    about :data:`CHUNK_SECONDS` of work at the rate :meth:`observe` measured on the chunks finished so far
+    (:data:`FIRST_CHUNK` points before any is measured, never more than ``chunk``, and at most
+    :data:`CHUNK_GROWTH` times the last measured chunk). Rows do not depend on which rows share their
+    chunk, so the sizes change nothing but how much a kill can lose."""
+
+    def __init__(self, grid, todo: list[int], chunk: int, opts: dict, seconds: float = CHUNK_SECONDS):
+        self.grid, self.opts, self.cap, self.seconds = grid, opts, max(1, int(chunk)), float(seconds)
+        self.per_point: float | None = None  # seconds per point of the last measured batched chunk
+        self.last = min(self.cap, FIRST_CHUNK)
+        groups: dict = {}
+        self.singles = []
+        for i in todo:
+            g = grid.groups[i]
+            if g < 0:
+                self.singles.append(i)
+            else:
+                groups.setdefault(g, []).append(i)
+        self.groups = list(groups.values())
+
+    def size(self) -> int:
+        """Points of the next batched chunk."""
+        if self.per_point is None:
+            return min(self.cap, FIRST_CHUNK)
+        k = int(self.seconds / self.per_point) if self.per_point > 0 else self.cap
+        return max(1, min(self.cap, k, self.last * CHUNK_GROWTH))
+
+    def observe(self, result: dict) -> None:
+        """Take the rate of a finished chunk (``run_chunk``'s result) into the next sizes."""
+        rows, wall = result.get("rows") or [], result.get("wall_time")
+        if not rows or wall is None or not str(rows[0].get("engine", "")).startswith("batch"):
+            return
+        self.per_point = float(wall) / len(rows)
+        self.last = len(rows)
+
+    def _task(self, part: list[int], batch: bool) -> dict:
+        return {"indices": part, "keys": [self.grid.keys[i] for i in part], "batch": batch, "options": self.opts,
+                "sweep": self.grid.sweep}
+
+    def __iter__(self):
+        for idx in self.groups:
+            s = 0
+            while s < len(idx):
+                k = self.size()
+                yield self._task(idx[s:s + k], True)
+                s += k
+        for i in self.singles:
+            yield self._task([i], False)
+
+
 def with_configs(task: dict, grid) -> dict:
     """``task`` with the validated configs of its points when the grid keeps them (else as it is)."""
     if grid.kept is None or any(grid.kept[i] is None for i in task["indices"]):
