@@ -676,3 +676,58 @@ def test_pipelined_start_cuts_a_small_grid_for_every_worker(tmp_path):
     sw = load_sweep(write_sweep(tmp_path, axes={"plant.initial.theta": {"linspace": [0.02, 0.2, 16]}}))
     ps = PipelinedStart(sw, pool=None, chunk=256, workers=2, options={})
     assert ps.limit() <= 4  # was 32: the whole 16-point grid as one chunk on one of the two workers
+
+
+# ------------------------------------------------------------------ 10. the smaller items
+
+def test_a_boolean_is_not_a_number(cli, tmp_path):
+    cfg = tmp_path / "b.yaml"
+    cfg.write_text(yaml.safe_dump({"name": "b", **{**BASE, "plant": {**BASE["plant"], "M": True}}}, sort_keys=False))
+    one_line_error(cli("validate", cfg), "plant.M", "true is not a number", f"{cfg}:")
+    one_line_error(cli("run", write_config(tmp_path), "--set", "plant.M=true"), "plant.M", "not a number")
+    assert cli("run", write_config(tmp_path), "--set", "plant.friction.smooth_plant=true", "-o",
+               tmp_path / "x.h5").rc in (0, 2)  # a real boolean field is not this check's
+
+
+def test_a_sweep_with_both_base_and_base_config_is_refused(cli, tmp_path):
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump({**BASE, "name": "b"}))
+    p = tmp_path / "sw.yaml"
+    p.write_text(yaml.safe_dump({"name": "sw", "base": "base.yaml", "base_config": {**BASE, "name": "b"},
+                                 "axes": {"plant.initial.theta": [0.1]}}))
+    one_line_error(cli("validate", p), "base", "exactly one")
+
+
+def test_a_repeated_axis_option_is_refused(cli, tmp_path):
+    cfg = write_config(tmp_path)
+    one_line_error(cli("sweep", cfg, "--axis", "plant.M=[0.5]", "--axis", "plant.M=[0.6]", "--dry-run"),
+                   "--axis plant.M", "twice")
+
+
+def test_a_huge_sample_rate_is_blamed_on_the_rate(cli, tmp_path):
+    cfg = tmp_path / "rig.yaml"
+    cfg.write_text(yaml.safe_dump({"name": "rig", "rig": {"preset": "quanser_ip02", "sampling": {"rate_hz": 1e12}},
+                                   **{k: v for k, v in BASE.items()}}))
+    line = one_line_error(cli("validate", cfg), "rig.sampling.rate_hz")
+    assert "dt_save" not in line.split("rate_hz", 1)[0]
+
+
+def test_bootstrap_has_an_upper_bound(cli, tmp_path):
+    csv = tmp_path / "d.csv"
+    csv.write_text("v,F\n1,1\n2,2\n")
+    one_line_error(cli("identify", csv, "--bootstrap", "1000000000", "-o", tmp_path / "f.yaml"), "--bootstrap")
+
+
+def test_reproduce_only_matching_nothing_names_the_regex(cli, tmp_path):
+    root = Path(__file__).resolve().parent.parent / "configs"
+    line = one_line_error(cli("reproduce", "--configs", root, "--only", "zzzz", "-o", tmp_path / "rep"), "--only")
+    assert "zzzz" in line and "no configs found under paper/" not in line
+    assert not (tmp_path / "rep").exists()
+
+
+def test_a_timeout_of_an_explicit_method_hints_at_a_stiff_one(cli, tmp_path):
+    cfg = write_config(tmp_path)
+    r = cli("run", cfg, "-o", tmp_path / "s.h5", "--set", "plant.friction.model=lugre",
+            "--set", "plant.friction.sigma0=1000000", "--set", "simulation.method=RK45",
+            "--set", "simulation.max_wall_time=0.5", "--set", "simulation.t_final=5")
+    assert r.rc == 0, r.err
+    assert "timeout" in r.out and "Radau" in r.out, r.out

@@ -176,7 +176,7 @@ def run(config, *, overrides=None, output: str | Path | None = None) -> Run:
     except DesignError as exc:
         raise DesignError(f"{source}: {exc}") from None
     except MemoryError:
-        raise UserError(f"{source}: not enough memory for this run (simulation.t_final/dt_save too large?)") from None
+        raise UserError(f"{source}: not enough memory for this run (simulation.t_final/dt_save or rig.sampling.rate_hz too large?)") from None
     with tempfile.TemporaryDirectory(prefix="fricctl-run-") as tmp:
         path = out if out is not None else Path(tmp) / f"{cfg.name}.h5"
         try:

@@ -9,6 +9,9 @@ import typer
 
 from fricctl.errors import UserError
 
+#: Most bootstrap replicates ``--bootstrap`` takes (each refits the model; 10⁵ takes minutes already).
+MAX_BOOTSTRAP = 100_000
+
 
 def print_identification(ident, out: Path) -> None:
     """Each fitted model's parameters (value, standard error, 95 % interval), residual RMS and warnings."""
@@ -72,8 +75,9 @@ def identify(
     from fricctl.identify.pipeline import identify as run_identify
     from fricctl.io.paths import check_output
 
-    if n_boot < 0:
-        raise UserError(f"--bootstrap {n_boot}: must be ≥ 0")
+    if not 0 <= n_boot <= MAX_BOOTSTRAP:
+        raise UserError(f"--bootstrap {n_boot}: must be between 0 and {MAX_BOOTSTRAP} (a 95 % interval needs "
+                        "about 1000-10000 replicates)")
     out = output or Path("results") / f"{Path(data[0]).stem}.fit.yaml"
     for d in data:
         check_output(out, d, what="data file")

@@ -152,15 +152,18 @@ def reproduce(
     if not root.is_dir():
         raise UserError(f"{root}: configs folder not found (give --configs DIR)")
     items = _select_items(root, rig)
+    sweep_items = (_discover_sweeps(root) if rig in ("ideal", "all") else []) + _discover_benchmarks(root)
     if only:
         try:
             rx = re.compile(only)
         except re.error as exc:
             raise UserError(f"--only {only!r}: invalid regex ({exc})") from None
+        names = [it[1] for it in items + sweep_items]
         items = [it for it in items if rx.search(it[1])]
-    sweep_items = (_discover_sweeps(root) if rig in ("ideal", "all") else []) + _discover_benchmarks(root)
-    if only:
         sweep_items = [it for it in sweep_items if rx.search(it[1])]
+        if names and not items and not sweep_items:
+            shown = ", ".join(names[:8]) + (f", … ({len(names)} in all)" if len(names) > 8 else "")
+            raise UserError(f"--only {only!r}: matches none of the {len(names)} configs under {root} ({shown})")
     if not items and not sweep_items:
         raise UserError(f"{root}: no configs found under paper/ (nor lugre_aad.yaml, sweeps/, rig/ for --rig)")
     out = output or Path("results") / ("reproduce-quick" if quick else "reproduce")

@@ -92,7 +92,7 @@ def run(
     except DesignError as exc:
         raise UserError(f"{config}: {exc}") from None
     except MemoryError:
-        raise UserError(f"{config}: not enough memory for this run (simulation.t_final/dt_save too large?)") from None
+        raise UserError(f"{config}: not enough memory for this run (simulation.t_final/dt_save or rig.sampling.rate_hz too large?)") from None
     except OSError as exc:
         raise UserError(f"{out}: cannot write the result ({exc.strerror or exc}); nothing was written under this name") from None
     except KeyboardInterrupt:

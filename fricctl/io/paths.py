@@ -73,6 +73,8 @@ def check_output(out: Path, source: str | Path, what: str = "config file") -> No
         mode = os.stat(out).st_mode
     except FileNotFoundError:
         mode = None
+    except NotADirectoryError:
+        raise UserError(f"{out}: a parent of the output path is a file, not a folder") from None
     except OSError as exc:
         raise UserError(f"{out}: cannot use as output ({exc.strerror or exc})") from None
     if mode is not None and stat.S_ISDIR(mode):

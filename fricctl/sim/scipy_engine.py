@@ -40,6 +40,10 @@ class _Abort(Exception):
         self.message = message
 
 
+#: scipy's explicit Runge–Kutta methods: a timeout with one of them is often stiffness (the message says so).
+EXPLICIT_METHODS = ("RK45", "RK23", "DOP853")
+
+
 class _Guard:
     """Wraps a vector field: counts calls, checks the wall clock and finiteness.
 
@@ -340,6 +344,9 @@ def solve(
         if seen:  # e.g. BDF's LU factorisation refusing a NaN Jacobian
             status, message = Status.NONFINITE, f"{seen[-1]} ({message})"
 
+    if status is Status.TIMEOUT and str(options.method).upper() in EXPLICIT_METHODS:
+        message += (f"; {options.method} is an explicit method, which takes tiny steps on a stiff problem (a large "
+                    "LuGre sigma0, a stiff design): try simulation.method: Radau, BDF or LSODA")
     # a phase cut short by the guard or an exception reported no nfev of its own: count the calls
     if status in (Status.TIMEOUT, Status.NONFINITE, Status.FAILED):
         stats["nfev"] = max(stats["nfev"], sum(g.calls for g in guards))

@@ -249,6 +249,8 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
             key = sorted(unknown)[0]
             raise SweepError(f"{at(key)}: {key}: unknown sweep key{did_you_mean(key, SWEEP_KEYS)} "
                              f"(expected {', '.join(sorted(SWEEP_KEYS))})")
+        if "base" in data and "base_config" in data:
+            raise SweepError(f"{at('base_config')}: base and base_config: give exactly one (a file or a mapping)")
         if "base" in data:
             bp = (Path(path).parent / str(data["base"])).resolve()
             base, base_text = read_yaml(bp)
@@ -289,11 +291,15 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
     axes: list[Axis] = []
     for k, spec in axes_spec.items():
         axes.append(Axis(str(k), parse_axis_values(spec, f"{at('axes', k)}: axes.{k}", get_dotted(full, str(k)))))
+    cli_names: set = set()
     for expr in axes_cli or []:
         if "=" not in expr:
             raise SweepError(f"--axis {expr!r}: expected dotted.field=values")
         k, spec = expr.split("=", 1)
         k = k.strip()
+        if k in cli_names:
+            raise SweepError(f"--axis {k}: given twice (one --axis per field; list every value in one)")
+        cli_names.add(k)
         axes = [a for a in axes if a.name != k]
         axes.append(Axis(k, parse_axis_values(spec, f"--axis {k}", get_dotted(full, k))))
     if not isinstance(zips, list) or not all(isinstance(g, list) for g in zips):

@@ -220,8 +220,47 @@ def validate(data: dict, source: str = "<config>", text: str | None = None, pref
         raise ConfigError(format_validation_error(exc, source, text, prefix)) from None
     except (RecursionError, OverflowError, TypeError, ValueError) as exc:
         raise ConfigError(f"{source}: invalid config ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+    _check_bools(data, cfg, source, text, prefix)
     _check_design(cfg, source)
     return cfg
+
+
+def _bool_leaves(data, path=()):
+    """(path, value) of every true/false in a raw mapping (lists included)."""
+    if isinstance(data, dict):
+        for k, v in data.items():
+            yield from _bool_leaves(v, path + (k,))
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            yield from _bool_leaves(v, path + (i,))
+    elif isinstance(data, bool):
+        yield path, data
+
+
+def _check_bools(data: dict, cfg: Config, source: str, text: str | None, prefix: tuple) -> None:
+    """Refuse a true/false given for a number (``M: true`` would be read as 1.0): pydantic's lax mode
+    turns it into one, so the validated value at the same place is compared with the raw one."""
+    for path, raw in _bool_leaves(data):
+        cur = cfg
+        for key in path:
+            if isinstance(key, int):
+                cur = cur[key] if isinstance(cur, (list, tuple)) and key < len(cur) else None
+            else:
+                cur = getattr(cur, str(key), None) if not isinstance(cur, dict) else cur.get(key)
+            if cur is None:
+                break
+        if cur is None or isinstance(cur, bool) or not isinstance(cur, (int, float)):
+            continue
+        dotted = ".".join(map(str, path))
+        node = None
+        if text:
+            try:
+                node = yaml.compose(text)
+            except yaml.YAMLError:
+                node = None
+        ln = line_of(node, [str(p) for p in (*prefix, *path)]) if node is not None else None
+        where = f"{source}:{ln}" if ln else source
+        raise ConfigError(f"{where}: {dotted}: {str(raw).lower()} is not a number (give a number)")
 
 
 def _check_design(cfg: Config, source: str) -> None:

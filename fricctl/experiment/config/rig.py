@@ -177,7 +177,13 @@ def rig_problems(cfg) -> list[str]:
                 out.append(f"rig.{name}: needs a sampled loop (rig.sampling.rate_hz)")
         return out
     T = 1.0 / s.rate_hz
-    n_k = int(round(sim.t_final / T))
+    n_k = sim.t_final * s.rate_hz
+    if n_k > sim.max_samples:  # the sampled loop stores every controller sample: its memory, not dt_save's
+        out.append(f"rig.sampling.rate_hz: {s.rate_hz:g} Hz over simulation.t_final = {sim.t_final:g} s is "
+                   f"{n_k:.3g} controller samples, more than simulation.max_samples = {sim.max_samples}; lower "
+                   "the rate (a real rig samples at 1e2-1e4 Hz) or raise max_samples")
+        return out
+    n_k = int(round(n_k))
     if s.delay_samples >= max(n_k, 1):
         out.append(f"rig.sampling.delay_samples: {s.delay_samples} samples is not shorter than the run "
                    f"({sim.t_final:g} s = {n_k} samples)")
