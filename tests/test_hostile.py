@@ -731,3 +731,97 @@ def test_a_timeout_of_an_explicit_method_hints_at_a_stiff_one(cli, tmp_path):
             "--set", "simulation.max_wall_time=0.5", "--set", "simulation.t_final=5")
     assert r.rc == 0, r.err
     assert "timeout" in r.out and "Radau" in r.out, r.out
+
+
+# ------------------------------------------------------------------ generated: sweep files, batch options, outputs, CSV cells
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_SCALE = float(os.environ.get("FRICCTL_FUZZ_SCALE", "1"))
+HFUZZ = settings(deadline=None, derandomize=os.environ.get("FRICCTL_FUZZ_RANDOM", "0") != "1", database=None,
+                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
+                                        HealthCheck.data_too_large])
+
+_junk = st.one_of(st.none(), st.booleans(), st.integers(-10**12, 10**12), st.floats(allow_nan=True, allow_infinity=True),
+                  st.text(max_size=40), st.lists(st.integers(-3, 3), max_size=3),
+                  st.dictionaries(st.text(max_size=5), st.integers(), max_size=2))
+_names = st.one_of(st.text(min_size=0, max_size=300), st.sampled_from(["../x", "/abs", "..", "a/b", "n" * 256]))
+
+
+def _clean_or_one_line(r):
+    assert "Traceback" not in r.err, r.err
+    assert r.rc in (0, 2), (r.rc, r.err)
+    if r.rc == 2:
+        assert len([ln for ln in r.err.splitlines() if ln.strip()]) == 1, r.err
+
+
+@settings(HFUZZ, max_examples=max(1, int(60 * _SCALE)))
+@given(name=_names, batch=st.dictionaries(st.sampled_from(["chunk", "rtol", "atol", "engine", "max_points", "x"]),
+                                          _junk, max_size=3),
+       extra=st.dictionaries(st.sampled_from(["base", "zip", "link", "study", "set", "axes"]), _junk, max_size=2))
+def test_generated_sweep_files_are_valid_or_one_line(name, batch, extra, cli, tmp_path_factory):
+    d = tmp_path_factory.mktemp("gen")
+    data = {"name": name, "base_config": {**BASE, "name": "b"}, "axes": {"plant.initial.theta": [0.1]}, **extra}
+    if batch:
+        data["batch"] = batch
+    p = d / "sw.yaml"
+    try:
+        p.write_text(yaml.safe_dump(data, allow_unicode=True))
+    except (UnicodeEncodeError, yaml.YAMLError):
+        return
+    r = cli("validate", p)
+    _clean_or_one_line(r)
+    if r.rc == 0:  # what validate accepts stays inside results/ (the name is a plain file name)
+        from fricctl.sweep import load_sweep
+
+        sw = load_sweep(p)
+        out = (d / "results" / f"{sw.name}.h5").resolve()
+        assert out.parent == (d / "results").resolve()
+
+
+@settings(HFUZZ, max_examples=max(1, int(60 * _SCALE)))
+@given(flag=st.sampled_from(["--chunk", "--rtol", "--atol", "--max-points"]),
+       value=st.one_of(st.integers(-10**6, 10**6).map(str), st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                       st.sampled_from(["nan", "inf", "-0", "1e-400", "abc", ""])))
+def test_generated_batch_flags_are_taken_or_one_line(flag, value, cli, tmp_path_factory):
+    d = tmp_path_factory.mktemp("flag")
+    r = cli("sweep", write_sweep(d), "--dry-run", flag, value)
+    _clean_or_one_line(r)
+    if r.rc == 0:
+        from fricctl.sweep.spec import batch_value
+
+        batch_value(flag[2:].replace("-", "_"), float(value) if flag in ("--rtol", "--atol") else int(value))
+
+
+@settings(HFUZZ, max_examples=max(1, int(40 * _SCALE)))
+@given(parts=st.lists(st.one_of(st.sampled_from(["..", ".", "", "x" * 300, "\x00", "a\nb"]), st.text(max_size=20)),
+                      min_size=1, max_size=4))
+def test_generated_output_paths_stay_where_asked_or_one_line(parts, cli, tmp_path_factory):
+    d = tmp_path_factory.mktemp("out")
+    work = d / "work"
+    work.mkdir()
+    cfg = write_config(work)
+    target = "/".join(parts) or "."
+    r = cli("run", cfg, "-q", "-o", str(work / target)) if "\x00" not in target else None
+    if r is None:
+        return
+    _clean_or_one_line(r)
+    written = [p for p in d.rglob("*") if p.is_file() and p != cfg]
+    for p in written:  # nothing but the asked file, under the asked path
+        assert p.resolve() == (work / target).resolve(), (target, p)
+
+
+@settings(HFUZZ, max_examples=max(1, int(40 * _SCALE)))
+@given(cell=st.one_of(st.text(max_size=50), st.sampled_from(["1" * 140_000, "\x00", '"open', "nan", "1e999"])),
+       row=st.integers(1, 8), col=st.integers(0, 1))
+def test_generated_csv_cells_fit_or_one_line(cell, row, col, cli, tmp_path_factory):
+    d = tmp_path_factory.mktemp("csv")
+    rows = [["v", "F"]] + [[str(0.5 * i - 2), str(0.3 * (1 if i > 4 else -1) + 0.1 * i)] for i in range(9)]
+    rows[row][col] = cell
+    p = d / "d.csv"
+    try:
+        p.write_text("\n".join(",".join(r) for r in rows) + "\n")
+    except UnicodeEncodeError:
+        return
+    _clean_or_one_line(cli("identify", p, "--model", "coulomb", "-o", d / "f.yaml"))
