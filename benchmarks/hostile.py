@@ -75,7 +75,9 @@ class Sandbox:
     """``root/work`` (cwd, inputs) and ``root/outside`` (sentinels); what changed after each case."""
 
     def __init__(self):
-        self.root = Path(tempfile.mkdtemp(prefix="fricctl-hostile-"))
+        self.base = Path(tempfile.mkdtemp(prefix="fricctl-hostile-"))  # private: its listing is the sandbox's
+        self.root = self.base / "sandbox"
+        self.root.mkdir()
         self.work, self.outside = self.root / "work", self.root / "outside"
         self.work.mkdir()
         self.outside.mkdir()
@@ -111,7 +113,7 @@ class Sandbox:
         changed = [p for p in changed_all if not at_target(p)]
         replaced = len(changed_all) - len(changed)
         parent_new = set(os.listdir(self.root.parent)) - self.parent_before
-        parent_new = {p for p in parent_new if not p.startswith(("fricctl-hostile-", "tmp", "pytest", "fricctl-"))}
+        parent_new = {p for p in parent_new if p != "cases"}
         abs_esc = [p for p in ("/ABS", "/escape_abs.h5") if os.path.exists(p)]
         return len(new) + len(parent_new) + len(abs_esc), len(changed), replaced
 
@@ -128,7 +130,7 @@ class Sandbox:
                     pass
 
     def close(self):
-        shutil.rmtree(self.root, ignore_errors=True)
+        shutil.rmtree(self.base, ignore_errors=True)
 
 
 def _digest(p: Path) -> str:
@@ -170,14 +172,54 @@ def invoke(argv) -> tuple[int, str, str, str | None]:
     return rc, out.getvalue(), err.getvalue(), escaped
 
 
+#: Where the forked cases leave their results (set by main: beside the sandbox, not in it).
+CASES_DIR = None
+#: Seconds a case may take before it counts as a hang (and is killed).
+CASE_TIMEOUT = 60.0
+
+
+def invoke_forked(argv, patch=None, timeout: float = CASE_TIMEOUT):
+    """:func:`invoke` in a forked child (the patches applied there), killed after ``timeout`` s: a command
+    that never ends (HDF5 looping on a damaged file, in C, where no signal handler runs) is counted, and
+    the benchmark goes on. Returns (rc, stdout, stderr, escaped, hung)."""
+    import json
+
+    with tempfile.TemporaryDirectory(prefix="fricctl-case-", dir=CASES_DIR) as tmp:
+        res = Path(tmp) / "res.json"
+        pid = os.fork()
+        if pid == 0:  # the child: run the case, write what happened, end without cleanup
+            try:
+                with contextlib.ExitStack() as stack:
+                    if patch is not None:
+                        stack.enter_context(patch())
+                    rc, out, err, escaped = invoke(argv)
+                res.write_text(json.dumps([rc, out[-20000:], err[-20000:], escaped]))
+            finally:
+                os._exit(0)
+        t0 = time.monotonic()
+        while True:
+            done, _ = os.waitpid(pid, os.WNOHANG)
+            if done:
+                break
+            if time.monotonic() - t0 > timeout:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                return 1, "", "", None, True
+            time.sleep(0.01)
+        if not res.exists():
+            return 1, "", "(the case's process died)", "died", False
+        rc, out, err, escaped = json.loads(res.read_text())
+        return rc, out, err, escaped, False
+
+
 def run_case(box: Sandbox, tally: Tally, surface: str, argv: list, keep: set, allowed=(0, 2), patch=None):
     before = box.snapshot()
     argv = [str(a) for a in argv]
     target = argv[argv.index("-o") + 1] if "-o" in argv[:-1] else None
-    with contextlib.ExitStack() as stack:
-        if patch is not None:
-            stack.enter_context(patch())
-        rc, out, err, escaped = invoke(argv)
+    rc, out, err, escaped, hung = invoke_forked(argv, patch)
+    if hung:
+        tally.add(surface, "hangs", example=" ".join(a[:60] for a in argv))
+        rc = "hang"
     new, changed, replaced = box.outside_writes(before, target)
     if replaced:  # an existing file named by -o replaced: refused without --force on the issue-24 branch
         tally.add(surface, "replaced -o target", replaced, example=" ".join(a[:60] for a in argv))
@@ -186,7 +228,7 @@ def run_case(box: Sandbox, tally: Tally, surface: str, argv: list, keep: set, al
     tally.add(surface, f"rc {rc}")
     if escaped or "Traceback" in err:
         tally.add(surface, "tracebacks", example=f"{label}: {escaped or err.strip().splitlines()[-1]}")
-    if rc not in allowed:
+    if rc not in allowed and not hung:
         tally.add(surface, "bad exit codes", example=f"{label}: rc {rc}: {err.strip()[-200:]}")
     if rc == 2:
         lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("fricctl: note:")]
@@ -518,7 +560,11 @@ def main() -> int:
     ap.add_argument("--small-fs", type=Path, default=None, help="a small file system to fill (e.g. a tmpfs)")
     a = ap.parse_args()
     rng = random.Random(a.seed)
+    global CASES_DIR
     box = Sandbox()
+    CASES_DIR = box.base / "cases"
+    CASES_DIR.mkdir()
+    box.parent_before = set(os.listdir(box.root.parent))
     tally = Tally()
     t_start = time.time()
     old_cwd = os.getcwd()
@@ -613,20 +659,20 @@ def small_fs_cases(folder: Path, box: Sandbox, tally: Tally, keep: set) -> None:
 
 
 def report(tally: Tally, wall: float, times: list) -> int:
-    cols = ["cases", "rc 0", "rc 2", "rc 130", "other rc", "tracebacks", "multi-line errors", "written outside",
+    cols = ["cases", "rc 0", "rc 2", "other rc", "hangs", "tracebacks", "multi-line", "written outside",
             "files changed"]
     extra_cols = ["resumed", "resume failed", "orphans after 5 s", "exits over 2 s", "resumed complete",
                   "replaced -o target"]
-    print(f"{'surface':<16}" + "".join(f"{c:>18}" for c in cols))
+    print(f"{'surface':<16}" + "".join(f"{c:>16}" for c in cols))
     total = defaultdict(int)
     for surface, row in sorted(tally.rows.items()):
-        other = sum(v for k, v in row.items() if k.startswith("rc ") and k not in ("rc 0", "rc 2", "rc 130"))
-        vals = [row.get(c, 0) if c != "other rc" else other for c in cols]
+        other = sum(v for k, v in row.items() if k.startswith("rc ") and k not in ("rc 0", "rc 2", "rc 130", "rc hang"))
+        vals = [row.get(c if c != "multi-line" else "multi-line errors", 0) if c != "other rc" else other for c in cols]
         for c, v in zip(cols, vals):
             total[c] += v
-        print(f"{surface:<16}" + "".join(f"{v:>18}" for v in vals)
+        print(f"{surface:<16}" + "".join(f"{v:>16}" for v in vals)
               + "".join(f"  {k}={row[k]}" for k in extra_cols if row.get(k)))
-    print(f"{'all':<16}" + "".join(f"{total[c]:>18}" for c in cols))
+    print(f"{'all':<16}" + "".join(f"{total[c]:>16}" for c in cols))
     print(f"{total['cases']} cases in {wall:.0f} s")
     if times:
         print(f"Ctrl-C to exit: median {sorted(times)[len(times) // 2]:.2f} s, max {max(times):.2f} s over {len(times)}")
@@ -634,7 +680,7 @@ def report(tally: Tally, wall: float, times: list) -> int:
         for e in ex:
             print(f"  {surface} / {key}: {e}")
     bad = total["tracebacks"] + total["other rc"] + total["written outside"] + total["files changed"] + \
-        total["multi-line errors"] + sum(r.get("orphans after 5 s", 0) + r.get("resume failed", 0)
+        total["multi-line"] + total["hangs"] + sum(r.get("orphans after 5 s", 0) + r.get("resume failed", 0)
                                          for r in tally.rows.values())
     return 1 if bad else 0
 

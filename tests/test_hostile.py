@@ -825,3 +825,14 @@ def test_generated_csv_cells_fit_or_one_line(cell, row, col, cli, tmp_path_facto
     except UnicodeEncodeError:
         return
     _clean_or_one_line(cli("identify", p, "--model", "coulomb", "-o", d / "f.yaml"))
+
+
+def test_report_on_a_file_whose_btree_is_damaged_is_one_line(run_file, cli, tmp_path, monkeypatch):
+    """h5py raises RuntimeError (not OSError) on some damaged structures (found by benchmarks/hostile.py)."""
+    import fricctl.report.collect as C
+
+    def damaged(*a, **k):
+        raise RuntimeError("Unable to synchronously check link existence (bad symbol table node signature)")
+
+    monkeypatch.setattr(C, "load_run", damaged)
+    one_line_error(cli("report", run_file, "-o", tmp_path / "rep"), str(run_file), "bad symbol table")

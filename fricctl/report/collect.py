@@ -418,7 +418,7 @@ def _collect_one(path: Path, col: Collection, seen: set, strict: bool) -> None:
                 col.runs.append(load_run(f, path))
             else:
                 raise ResultFileError(f"{path}: result kind {kind!r} is not a run or a sweep")
-        except (KeyError, OSError, ValueError, TypeError) as exc:
+        except (KeyError, OSError, ValueError, TypeError, RuntimeError) as exc:  # RuntimeError: h5py on damaged B-trees
             raise ResultFileError(f"{path}: unreadable result ({type(exc).__name__}: {exc})") from None
         finally:
             try:
