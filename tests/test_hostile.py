@@ -829,7 +829,9 @@ def test_generated_csv_cells_fit_or_one_line(cell, row, col, cli, tmp_path_facto
 
 def test_report_on_a_file_whose_btree_is_damaged_is_one_line(run_file, cli, tmp_path, monkeypatch):
     """h5py raises RuntimeError (not OSError) on some damaged structures (found by benchmarks/hostile.py)."""
-    import fricctl.report.collect as C
+    import importlib
+
+    C = importlib.import_module("fricctl.report.collect")
 
     def damaged(*a, **k):
         raise RuntimeError("Unable to synchronously check link existence (bad symbol table node signature)")
