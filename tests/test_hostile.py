@@ -838,3 +838,32 @@ def test_report_on_a_file_whose_btree_is_damaged_is_one_line(run_file, cli, tmp_
 
     monkeypatch.setattr(C, "load_run", damaged)
     one_line_error(cli("report", run_file, "-o", tmp_path / "rep"), str(run_file), "bad symbol table")
+
+
+def test_a_file_on_which_hdf5_loops_for_ever_is_refused(run_file, cli, tmp_path, monkeypatch):
+    """Some damaged files make HDF5 loop in C (no signal honoured; found by benchmarks/hostile.py): their
+    metadata is walked in a forked child first, killed after PROBE_S. The loop is played by visititems
+    sleeping (the child inherits the patch)."""
+    import shutil
+    import threading
+    import time
+
+    import h5py
+
+    import fricctl.io.store as S
+
+    if not hasattr(os, "fork") or threading.active_count() > 1:
+        pytest.skip("needs fork in a single-threaded process")
+    f = tmp_path / "loops.h5"
+    shutil.copyfile(run_file, f)
+    monkeypatch.setattr(S, "PROBE_S", 1.0)
+    monkeypatch.setattr(h5py.Group, "visititems", lambda self, fn: time.sleep(3600))
+    t0 = time.monotonic()
+    for argv in (["export", f, "-o", tmp_path / "c.json"], ["report", f, "-o", tmp_path / "rep"],
+                 ["identify", f, "--model", "coulomb", "-o", tmp_path / "f.yaml"]):
+        S._probed.clear()
+        one_line_error(cli(*argv), str(f), "did not end")
+    assert time.monotonic() - t0 < 30
+    monkeypatch.undo()
+    S._probed.clear()
+    assert cli("export", f, "-o", tmp_path / "c.json").rc == 0  # a sound file passes the probe

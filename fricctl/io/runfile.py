@@ -67,7 +67,7 @@ def _datasets(g) -> dict:
 def read_run(path: str | Path) -> RunFile:
     """Read a run file whole (ResultFileError if it is missing, foreign, a sweep or incomplete)."""
     path = Path(path)
-    with open_result(path, expect="run") as f:
+    with open_result(path, expect="run", probe=True) as f:
         try:
             text = f["config"][()]
             text = text.decode() if isinstance(text, bytes) else str(text)
@@ -109,7 +109,7 @@ def read_run(path: str | Path) -> RunFile:
 
 def file_kind(path: str | Path) -> str:
     """``"run"`` or ``"sweep"`` (ResultFileError if the file is not a readable fricctl result)."""
-    with open_result(path) as f:
+    with open_result(path, probe=True) as f:
         kind = f.attrs.get("kind", "run")
     return kind.decode() if isinstance(kind, bytes) else str(kind)
 

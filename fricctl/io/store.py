@@ -154,13 +154,78 @@ READ_RETRIES = 3
 READ_RETRY_WAIT = 0.2
 
 
-def open_result(path: str | Path, expect: str | None = None) -> h5py.File:
-    """Open a fricctl result read-only, checking it is one and of a compatible layout."""
+#: Seconds a forked reader may take to walk a file's metadata before the file is called damaged.
+PROBE_S = 30.0
+_probed: set = set()
+
+
+def probe_metadata(path: Path, timeout: float | None = None) -> None:
+    """Walk the metadata of ``path`` (the attributes of every object) in a forked child first, and refuse
+    the file with one line if that does not end within ``timeout`` (:data:`PROBE_S`) seconds.
+
+    HDF5 loops for ever on some damaged files (a cycle in a damaged B-tree), inside C, where neither
+    Ctrl-C nor SIGTERM is honoured (found by ``benchmarks/hostile.py``); the child is killed instead of
+    the command hanging. A child that fails otherwise is ignored (the real open reports the error). Each
+    file (path, size, mtime) is probed once per process; nothing is done where ``fork`` is missing or
+    other threads run (a fork could then deadlock in the child)."""
+    import os
+    import signal
+    import threading
+
+    try:
+        st = path.stat()
+    except OSError:
+        return
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    if key in _probed or not hasattr(os, "fork") or threading.active_count() > 1:
+        return
+    pid = os.fork()
+    if pid == 0:  # the child: read, then leave without any clean-up of the parent's state
+        code = 3
+        try:
+            with h5py.File(path, "r") as f:
+                dict(f.attrs)
+                f.visititems(lambda name, obj: len(obj.attrs) and None)
+            code = 0
+        except BaseException:  # noqa: BLE001 - any failure: the parent's own open reports it
+            pass
+        os._exit(code)
+    limit = PROBE_S if timeout is None else timeout
+    t0 = time.monotonic()
+    try:
+        while True:
+            done, _ = os.waitpid(pid, os.WNOHANG)
+            if done:
+                break
+            if time.monotonic() - t0 > limit:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                raise ResultFileError(f"{path}: damaged HDF5 file (reading its metadata did not end within "
+                                      f"{limit:g} s)")
+            time.sleep(0.002)
+    except BaseException:
+        try:  # an interrupt while waiting: the child goes too
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        except (OSError, ChildProcessError):
+            pass
+        raise
+    _probed.add(key)
+
+
+def open_result(path: str | Path, expect: str | None = None, probe: bool = False) -> h5py.File:
+    """Open a fricctl result read-only, checking it is one and of a compatible layout.
+
+    ``probe``: a file from elsewhere (report, export, identify) has its metadata walked in a forked child
+    first (:func:`probe_metadata`): a damaged file on which HDF5 would loop for ever is refused instead.
+    """
     path = Path(path)
     if not path.exists():
         raise ResultFileError(f"{path}: file not found")
     if path.is_dir():
         raise ResultFileError(f"{path}: is a directory")
+    if probe:
+        probe_metadata(path)
     for attempt in range(READ_RETRIES + 1):  # a sweep file in the milliseconds of a chunk write: retry
         try:
             f = h5py.File(path, "r")

@@ -409,7 +409,7 @@ def _collect_one(path: Path, col: Collection, seen: set, strict: bool) -> None:
         _collect_fit(path, col, strict)
         return
     try:
-        f = open_result(path, expect=None)
+        f = open_result(path, expect=None, probe=True)
         try:
             kind = decode(f.attrs.get("kind", "run"))
             if kind == "sweep":
