@@ -867,3 +867,10 @@ def test_a_file_on_which_hdf5_loops_for_ever_is_refused(run_file, cli, tmp_path,
     monkeypatch.undo()
     S._probed.clear()
     assert cli("export", f, "-o", tmp_path / "c.json").rc == 0  # a sound file passes the probe
+
+
+def test_an_absurd_worker_count_is_one_line(cli, tmp_path):
+    """--workers 99999999999999999999 was an OverflowError traceback (found by benchmarks/hostile.py)."""
+    one_line_error(cli("sweep", write_sweep(tmp_path), "--engine", "scipy", "-q", "--workers",
+                       "99999999999999999999"), "--workers")
+    one_line_error(cli("sweep", write_sweep(tmp_path), "--engine", "scipy", "-q", "--workers", "100000"), "--workers")

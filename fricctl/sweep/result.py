@@ -115,6 +115,10 @@ class Sweep:
                                 ax=ax, logx=logx)
 
 
+#: Most worker processes ``--workers`` starts.
+MAX_WORKERS = 256
+
+
 def check_options(workers, dask, traj_samples, chunk, max_points, rtol=None, atol=None) -> None:
     """The checks ``fricctl sweep`` makes on its options, with its messages (``--chunk``, ``--rtol``,
     ``--atol``, ``--max-points``: the rule of a sweep file's ``batch:``, :func:`fricctl.sweep.spec.batch_value`)."""
@@ -122,6 +126,8 @@ def check_options(workers, dask, traj_samples, chunk, max_points, rtol=None, ato
 
     if workers is not None and workers < 0:
         raise UserError(f"--workers {workers}: must be ≥ 0 (0 or 1 runs in this process)")
+    if workers is not None and workers > MAX_WORKERS:
+        raise UserError(f"--workers {workers}: at most {MAX_WORKERS} (a worker per core is the fastest)")
     if workers and dask:
         raise UserError("--workers and --dask exclude each other")
     if traj_samples < 2:
