@@ -34,6 +34,7 @@ import numpy as np
 from fricctl.errors import Interrupted, SweepError, UserError
 from fricctl.io.lock import exclusive
 from fricctl.io.overwrite import check_replace
+from fricctl.io.paths import check_output
 from fricctl.sim.status import FAILURES, Status
 from fricctl.sweep.stream import FileRows, file_state, finish, stream_chunk, stream_create
 from fricctl.sweep.grid import KEEP_CONFIGS, Grid, code_fingerprint, definition_key, grid_size, resolve
@@ -43,7 +44,7 @@ from fricctl.sweep.progress import Progress
 from fricctl.sweep.spec import SweepDef
 from fricctl.sweep.studies import postprocess
 from fricctl.sweep.table import existing_rows
-from fricctl.sweep.worker import INHERITED, engine_choice, make_tasks, preload, run_chunk, with_configs, worker_init
+from fricctl.sweep.worker import INHERITED, TaskStream, engine_choice, make_tasks, preload, run_chunk, with_configs, worker_init
 
 
 @dataclass
@@ -141,8 +142,14 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
     sweep on the same output is refused with one line instead of corrupting the first one's result.
     """
     out = Path(out)
-    if out.exists() and out.is_dir():
-        raise SweepError(f"{out}: output path is a directory")
+    try:  # a folder, a device or a FIFO as output, a name too long: the one check of every command
+        check_output(out, sweep.source, what="sweep file")
+        from fricctl.sweep.result import check_options  # (result imports this module)
+
+        check_options(options.workers, options.dask, options.traj_samples, options.chunk, None, options.rtol,
+                      options.atol)  # SweepOptions built by a caller: the command line's rules
+    except UserError as exc:
+        raise SweepError(str(exc)) from None
     with exclusive(out):
         # a run or another sweep's result is not this sweep's to resume or replace (fricctl.io.overwrite);
         # a torn file of its own is rebuilt from the journal
@@ -152,11 +159,17 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
         # created first: spawned workers start while the grid resolves; a cluster is connected (or
         # refused) before anything is written
         pool = DaskRunner(options.dask) if options.dask else LocalPool(nw) if nw else None
+        finished = False
         try:
-            return _run_sweep(sweep, out, options, echo, pool)
+            outcome = _run_sweep(sweep, out, options, echo, pool)
+            finished = True
+            return outcome
         finally:
             if pool is not None:
-                pool.close()
+                if isinstance(pool, LocalPool):
+                    pool.close(abort=not finished)  # interrupted or failed: end the workers now
+                else:
+                    pool.close()
             gc.unfreeze()
 
 
@@ -217,11 +230,12 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     if options.force:
         journal.clear()
     b = sweep.batch
-    wopts = {"engine": engine, "rtol": float(options.rtol or b.get("rtol", 1e-7)),
-             "atol": float(options.atol or b.get("atol", 1e-9)),
+    pick = lambda opt, key, default: opt if opt is not None else (b.get(key) if b.get(key) is not None else default)
+    wopts = {"engine": engine, "rtol": float(pick(options.rtol, "rtol", 1e-7)),
+             "atol": float(pick(options.atol, "atol", 1e-9)),
              "traj_samples": int(options.traj_samples) if need_traj else 0}
 
-    max_chunk = int(options.chunk or b.get("chunk") or 256)
+    max_chunk = int(pick(options.chunk, "chunk", 256))
 
     def chunk_for(n_todo: int) -> int:
         chunk = max_chunk
@@ -273,8 +287,14 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     seq = journal.next_seq()
     try:
         if todo:
-            results = pipelined.results() if pipelined else _execute(make_tasks(grid, todo, chunk, wopts), grid, pool)
+            # chunks sized by time (a kill loses at most ~CHUNK_SECONDS of work a worker); Dask gets them all
+            # at once, cut by count as before
+            stream = None if pipelined or isinstance(pool, DaskRunner) else TaskStream(grid, todo, chunk, wopts)
+            results = (pipelined.results() if pipelined else
+                       _execute(stream if stream is not None else make_tasks(grid, todo, chunk, wopts), grid, pool))
             for res in results:
+                if stream is not None:
+                    stream.observe(res)
                 if pool is not None and res.get("code_fingerprint", fp) != fp:  # another process's code
                     raise SweepError(f"{out}: a worker on {res.get('host', '?')} (pid {res.get('pid')}) runs other "
                                      f"fricctl code (fingerprint {res['code_fingerprint']} ≠ {fp}); install the same "
@@ -397,8 +417,12 @@ class LocalPool:
         import concurrent.futures as cf
         import multiprocessing as mp
 
+        import threading
+
+        # the workers end with this process (even on SIGKILL), and leave Ctrl-C to it (worker_init)
+        main = threading.current_thread() is threading.main_thread()
         self.ex = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method), initializer=worker_init,
-                                         initargs=(self.threads,))
+                                         initargs=(self.threads, os.getpid(), main))
         self.ex.submit(os.getpid)  # starts the workers now
 
     def start(self, grid=None) -> None:
@@ -450,10 +474,38 @@ class LocalPool:
             for fut in pending:
                 fut.cancel()
 
-    def close(self):
+    def close(self, abort: bool = False):
+        """Shut the pool down; ``abort`` (an interrupt, an error): the workers are ended at once (SIGTERM,
+        then SIGKILL after :data:`WORKER_STOP_S`) instead of finishing the chunk they run."""
         if self.ex is not None:
+            procs = list((getattr(self.ex, "_processes", None) or {}).values())
             self.ex.shutdown(wait=False, cancel_futures=True)
+            if abort:
+                stop_processes(procs)
         INHERITED.pop(self.token, None)
+
+
+#: Seconds an aborted pool's workers get to end after SIGTERM before they are killed.
+WORKER_STOP_S = 1.0
+
+
+def stop_processes(procs) -> None:
+    """SIGTERM to every live process of ``procs``, SIGKILL to those alive :data:`WORKER_STOP_S` s later."""
+    for p in procs:
+        try:
+            if p.is_alive():
+                p.terminate()
+        except (OSError, ValueError, AttributeError):
+            pass
+    deadline = time.monotonic() + WORKER_STOP_S
+    for p in procs:
+        try:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+        except (OSError, ValueError, AttributeError, AssertionError):
+            pass
 
 
 def _numba_threads_started() -> bool:

@@ -66,6 +66,67 @@ def make_tasks(grid, todo: list[int], chunk: int, opts: dict) -> list[dict]:
              "sweep": grid.sweep} for part, batch in parts]
 
 
+#: A batched chunk is cut to about this much work (seconds), from the rate of the chunks finished so far:
+#: a kill or an interrupt loses at most one chunk per worker of that size (checkpoint by time).
+CHUNK_SECONDS = 10.0
+#: Points of the first batched chunks, run before any rate is measured.
+FIRST_CHUNK = 4
+#: A chunk holds at most this many times the points of the last measured one (the rate of a first chunk
+#: may include a kernel's compilation or loading: the sizes then grow back in a few chunks).
+CHUNK_GROWTH = 4
+
+
+class TaskStream:
+    """The chunks of :func:`make_tasks`, cut as they are asked for, sized by time: a batched chunk holds
+    about :data:`CHUNK_SECONDS` of work at the rate :meth:`observe` measured on the chunks finished so far
+    (:data:`FIRST_CHUNK` points before any is measured, never more than ``chunk``, and at most
+    :data:`CHUNK_GROWTH` times the last measured chunk). Rows do not depend on which rows share their
+    chunk, so the sizes change nothing but how much a kill can lose."""
+
+    def __init__(self, grid, todo: list[int], chunk: int, opts: dict, seconds: float = CHUNK_SECONDS):
+        self.grid, self.opts, self.cap, self.seconds = grid, opts, max(1, int(chunk)), float(seconds)
+        self.per_point: float | None = None  # seconds per point of the last measured batched chunk
+        self.last = min(self.cap, FIRST_CHUNK)
+        groups: dict = {}
+        self.singles = []
+        for i in todo:
+            g = grid.groups[i]
+            if g < 0:
+                self.singles.append(i)
+            else:
+                groups.setdefault(g, []).append(i)
+        self.groups = list(groups.values())
+
+    def size(self) -> int:
+        """Points of the next batched chunk."""
+        if self.per_point is None:
+            return min(self.cap, FIRST_CHUNK)
+        k = int(self.seconds / self.per_point) if self.per_point > 0 else self.cap
+        return max(1, min(self.cap, k, self.last * CHUNK_GROWTH))
+
+    def observe(self, result: dict) -> None:
+        """Take the rate of a finished chunk (``run_chunk``'s result) into the next sizes."""
+        rows, wall = result.get("rows") or [], result.get("wall_time")
+        if not rows or wall is None or not str(rows[0].get("engine", "")).startswith("batch"):
+            return
+        self.per_point = float(wall) / len(rows)
+        self.last = len(rows)
+
+    def _task(self, part: list[int], batch: bool) -> dict:
+        return {"indices": part, "keys": [self.grid.keys[i] for i in part], "batch": batch, "options": self.opts,
+                "sweep": self.grid.sweep}
+
+    def __iter__(self):
+        for idx in self.groups:
+            s = 0
+            while s < len(idx):
+                k = self.size()
+                yield self._task(idx[s:s + k], True)
+                s += k
+        for i in self.singles:
+            yield self._task([i], False)
+
+
 def with_configs(task: dict, grid) -> dict:
     """``task`` with the validated configs of its points when the grid keeps them (else as it is)."""
     if grid.kept is None or any(grid.kept[i] is None for i in task["indices"]):
@@ -218,13 +279,69 @@ def keep_freed_memory() -> None:
         mallopt(M_TRIM_THRESHOLD, (1 << 31) - 1)
 
 
-def worker_init(threads: int):
-    """Process-pool initializer: freed memory kept for reuse (:func:`keep_freed_memory`), the CPUs shared
-    fairly between the workers (``threads`` each), :func:`preload` (nothing left to import in a forked
-    worker) and the smooth-friction kernel loaded from the cache where it is compiled already, before
-    the first chunk arrives. A worker never compiles here: the parent compiles what the sweep needs
+#: Seconds between two checks of a pool worker that its parent is still alive (where the kernel's
+#: parent-death signal is not available, or as a second guard).
+PARENT_CHECK_S = 1.0
+
+
+def die_with_parent(parent: int, pdeathsig: bool = True) -> None:
+    """End this worker when the sweep's process ``parent`` dies, even by SIGKILL.
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` (the kernel kills this process when the thread that
+    started it ends; ``pdeathsig`` False where that thread may end before the process: a pool started
+    outside the main thread). Everywhere: a daemon thread that checks every :data:`PARENT_CHECK_S` s
+    whether the parent changed (the worker was re-parented) and ends the process then. A parent that is
+    already gone when this runs ends it at once."""
+    import signal
+    import sys
+    import threading
+
+    if pdeathsig and sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            PR_SET_PDEATHSIG = 1
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:
+        os._exit(1)
+
+    def watch():
+        import time
+
+        while True:
+            time.sleep(PARENT_CHECK_S)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="fricctl-parent-watch", daemon=True).start()
+
+
+def quiet_signals() -> None:
+    """A pool worker leaves interrupts to the sweep's process: Ctrl-C (sent to the whole process group)
+    is ignored here, so no worker prints a KeyboardInterrupt traceback, and SIGTERM (the parent ends its
+    workers so) ends it at once, without the parent's Python handlers a forked worker inherits."""
+    import signal
+
+    for sig, how in ((signal.SIGINT, signal.SIG_IGN), (signal.SIGTERM, signal.SIG_DFL)):
+        try:
+            signal.signal(sig, how)
+        except (ValueError, OSError):
+            pass
+
+
+def worker_init(threads: int, parent: int | None = None, pdeathsig: bool = True):
+    """Process-pool initializer: interrupts left to the parent (:func:`quiet_signals`), the worker ends
+    with its parent (:func:`die_with_parent`), freed memory kept for reuse (:func:`keep_freed_memory`),
+    the CPUs shared fairly between the workers (``threads`` each), :func:`preload` (nothing left to import
+    in a forked worker) and the smooth-friction kernel loaded from the cache where it is compiled already,
+    before the first chunk arrives. A worker never compiles here: the parent compiles what the sweep needs
     before it starts the workers (:func:`fricctl.sweep.execute.precompile`), and a kernel another process
     is compiling is waited for, not compiled twice (:mod:`fricctl.sim.batch.compiled.build`)."""
+    quiet_signals()
+    if parent is not None:
+        die_with_parent(parent, pdeathsig)
     keep_freed_memory()
     try:
         from fricctl.sim.batch.compiled import build, engine
