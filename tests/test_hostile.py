@@ -319,9 +319,9 @@ def enospc(*a, **k):
 def test_run_on_a_full_disk_is_one_line_and_keeps_the_old_file(free, cli, tmp_path, monkeypatch):
     cfg = write_config(tmp_path)
     out = tmp_path / "r.h5"
-    out.write_bytes(b"previous")
+    out.write_bytes(b"previous")  # not a fricctl result: replaced only with --force (issue 24), kept on ENOSPC
     low_space(monkeypatch, free)
-    one_line_error(cli("run", cfg, "-o", out), str(out), "No space left")
+    one_line_error(cli("run", cfg, "-o", out, "--force"), str(out), "No space left")
     assert out.read_bytes() == b"previous"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cfg.yaml", "r.h5"]
 

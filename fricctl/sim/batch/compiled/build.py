@@ -300,6 +300,11 @@ def ensure(hard: bool, with_comp: bool = False):
 def _ensure(hard, with_comp, kind, t0):
     import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
 
+    if verify(kind) is None:  # compiled and intact: loaded without the lock (numba's files are replaced
+        try:                  # atomically, and only a compile takes the lock)
+            return engine.compile_entry(hard, with_comp)
+        except Exception:  # noqa: BLE001 - rebuilt under the lock below, with its reason
+            pass
     with _file_lock(kind, LABELS[kind]):
         if engine.is_loaded(hard, with_comp):  # another thread of this process
             return engine.compile_entry(hard, with_comp)
