@@ -100,7 +100,7 @@ def dry_run_lines(sw, engine: str | None, out: Path) -> list:
 
     from fricctl.cli.reproduce import _fmt_s, _sweep_estimate
     from fricctl.sweep import resolve
-    from fricctl.sweep.worker import engine_choice
+    from fricctl.sweep.engines import engine_choice
 
     eng = engine_choice(engine or sw.batch.get("engine"), "--engine" if engine else "batch.engine")
     grid = resolve(sw)  # every point validated, as the real run does first

@@ -26,7 +26,8 @@ from fricctl.sweep.studies import postprocess, summary_lines
 from fricctl.sweep.table import existing_rows as _existing_rows
 from fricctl.sweep.stream import write_sweep
 from fricctl.sweep.table import load_table
-from fricctl.sweep.result import Sweep, check_options
+from fricctl.sweep.options import check_options
+from fricctl.sweep.result import Sweep
 from fricctl.sweep.result import sweep as _sweep_call
 
 

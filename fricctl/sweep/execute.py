@@ -36,15 +36,17 @@ from fricctl.io.lock import exclusive
 from fricctl.io.overwrite import check_replace
 from fricctl.io.paths import check_output
 from fricctl.sim.status import FAILURES, Status
-from fricctl.sweep.stream import FileRows, file_state, finish, stream_chunk, stream_create
+from fricctl.sweep.engines import engine_choice
 from fricctl.sweep.grid import KEEP_CONFIGS, Grid, code_fingerprint, definition_key, grid_size, resolve
 from fricctl.sweep.journal import Journal
+from fricctl.sweep.options import check_options
 from fricctl.sweep.pipeline import PipelinedStart
 from fricctl.sweep.progress import Progress
 from fricctl.sweep.spec import SweepDef
+from fricctl.sweep.stream import FileRows, file_state, finish, stream_chunk, stream_create
 from fricctl.sweep.studies import postprocess
 from fricctl.sweep.table import existing_rows
-from fricctl.sweep.worker import INHERITED, TaskStream, engine_choice, make_tasks, preload, run_chunk, with_configs, worker_init
+from fricctl.sweep.worker import INHERITED, TaskStream, make_tasks, preload, run_chunk, with_configs, worker_init
 
 
 @dataclass
@@ -144,8 +146,6 @@ def run_sweep(sweep: SweepDef, out: str | Path, options: SweepOptions = SweepOpt
     out = Path(out)
     try:  # a folder, a device or a FIFO as output, a name too long: the one check of every command
         check_output(out, sweep.source, what="sweep file")
-        from fricctl.sweep.result import check_options  # (result imports this module)
-
         check_options(options.workers, options.dask, options.traj_samples, options.chunk, None, options.rtol,
                       options.atol)  # SweepOptions built by a caller: the command line's rules
     except UserError as exc:

@@ -19,6 +19,7 @@ import yaml
 
 from fricctl.errors import FricctlError, Interrupted, SweepError, UserError
 from fricctl.sweep.execute import SweepInterrupted, SweepOptions, run_sweep
+from fricctl.sweep.options import check_options
 from fricctl.sweep.spec import load_sweep
 from fricctl.sweep.table import load_table
 
@@ -162,31 +163,6 @@ class Sweep:
                 continue  # an alias of an axis (theta0 next to theta)
             data[col] = (dims, values.reshape(shape))
         return xr.Dataset(data, coords=coords, attrs={"name": self.name, "kind": self.kind, "path": str(self.path)})
-
-
-#: Most worker processes ``--workers`` starts.
-MAX_WORKERS = 256
-
-
-def check_options(workers, dask, traj_samples, chunk, max_points, rtol=None, atol=None) -> None:
-    """The checks ``fricctl sweep`` makes on its options, with its messages (``--chunk``, ``--rtol``,
-    ``--atol``, ``--max-points``: the rule of a sweep file's ``batch:``, :func:`fricctl.sweep.spec.batch_value`)."""
-    from fricctl.sweep.spec import batch_value
-
-    if workers is not None and workers < 0:
-        raise UserError(f"--workers {workers}: must be ≥ 0 (0 or 1 runs in this process)")
-    if workers is not None and workers > MAX_WORKERS:
-        raise UserError(f"--workers {workers}: at most {MAX_WORKERS} (a worker per core is the fastest)")
-    if workers and dask:
-        raise UserError("--workers and --dask exclude each other")
-    if traj_samples < 2:
-        raise UserError("--traj-samples must be at least 2")
-    for key, value in (("chunk", chunk), ("max_points", max_points), ("rtol", rtol), ("atol", atol)):
-        if value is not None:
-            try:
-                batch_value(key, value)
-            except ValueError as exc:
-                raise UserError(f"--{key.replace('_', '-')} {value!r}: {exc}") from None
 
 
 def _definition_file(definition: dict, folder: Path) -> Path:

@@ -360,14 +360,14 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         allowed = BATCH_KEYS
         raise SweepError(f"{at('batch', key)}: batch.{key}: unknown key{did_you_mean(key, allowed)} ({', '.join(allowed)})")
     batch = dict(batch)
-    for key in BATCH_KEYS:  # the command line's checks on --chunk, --rtol, ... (fricctl.sweep.result.check_options)
+    for key in BATCH_KEYS:  # the command line's checks on --chunk, --rtol, ... (fricctl.sweep.options.check_options)
         if key in batch and batch[key] is not None:
             try:
                 batch[key] = batch_value(key, batch[key])
             except ValueError as exc:
                 raise SweepError(f"{at('batch', key)}: batch.{key}: {exc}") from None
     if batch.get("engine") is not None:
-        from fricctl.sweep.worker import engine_choice
+        from fricctl.sweep.engines import engine_choice
 
         engine_choice(batch["engine"], f"{at('batch', 'engine')}: batch.engine")
     try:  # the sweep's name is its default result file results/<name>.h5: the experiment config's rule

@@ -21,28 +21,12 @@ import time
 
 import numpy as np
 
-from fricctl.errors import DesignError, SweepError
+from fricctl.errors import DesignError
 from fricctl.experiment.config import validate
 from fricctl.sim.status import Status
+from fricctl.sweep.engines import ENGINES, engine_choice  # noqa: F401 (re-exported: the old place)
 from fricctl.sweep.grid import point_config
 from fricctl.sweep.table import TRAJ_COLS, downsample
-
-#: --engine / batch.engine: the batched compiled integrator (auto = numba) or one run_experiment per
-#: point (scipy). The fixed-step numpy RK4 engine was removed (numba is a required dependency).
-ENGINES = ("auto", "numba", "scipy")
-
-
-def engine_choice(engine: str | None, where: str) -> str:
-    """``engine`` if it is one of :data:`ENGINES` (``None`` → ``"auto"``), else a one-line SweepError."""
-    if engine is None:
-        return "auto"
-    if engine == "numpy":
-        raise SweepError(f"{where} 'numpy': the numpy RK4 engine was removed; use auto or numba (the compiled "
-                         "Dormand–Prince engine) or scipy (one event-driven run per point)")
-    if engine not in ENGINES:
-        raise SweepError(f"{where} {engine!r}: expected {', '.join(ENGINES[:-1])} or {ENGINES[-1]}")
-    return engine
-
 
 def make_tasks(grid, todo: list[int], chunk: int, opts: dict) -> list[dict]:
     """Chunks of at most ``chunk`` points of equal ``batch_key``; a point that cannot be batched is a chunk alone.
