@@ -105,13 +105,20 @@ def test_the_estimate_counts_only_kinds_not_compiled(private):
 
 
 def test_a_second_process_waits_for_the_compile_and_says_so(private, monkeypatch, capsys):
-    """The lock of a kind held by another process (as while it compiles): ensure() waits, with one line."""
+    """Another process compiling a kind (its lock held, no manifest yet): ensure() waits, with one line,
+    then loads what that process wrote (its manifest appears just before it lets go of the lock). A kind
+    whose manifest verifies is loaded without the lock (test below)."""
+    mp = build.manifest_path("smooth")
+    written = mp.read_text()
+    mp.unlink()
+    assert build.verify("smooth") == "not compiled"
     holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
-        import fcntl, os, sys, time
+        import fcntl, os, pathlib, sys, time
         fd = os.open({str(build.folder() / 'smooth.lock')!r}, os.O_RDWR | os.O_CREAT)
         fcntl.flock(fd, fcntl.LOCK_EX)
         print("locked", flush=True)
         time.sleep(1.5)
+        pathlib.Path({str(mp)!r}).write_text({written!r})  # "compiled"
         """)], stdout=subprocess.PIPE, text=True)
     assert holder.stdout.readline().strip() == "locked"
     calls = _stub_compile(monkeypatch)
@@ -122,6 +129,28 @@ def test_a_second_process_waits_for_the_compile_and_says_so(private, monkeypatch
     assert calls == [] and waited > 0.5
     assert "waiting for another fricctl process" in capsys.readouterr().err
     assert build.compile_seconds() >= 0.5  # the wait is left out of a sweep's rate
+
+
+def test_a_verified_kind_is_loaded_while_another_process_holds_its_lock(private, monkeypatch, capsys):
+    """Pool workers load a compiled kind while another process compiles a different structure under the
+    same lock: a verified cache needs no lock (numba replaces its files atomically), so no wait, no line."""
+    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+        import fcntl, os, time
+        fd = os.open({str(build.folder() / 'smooth.lock')!r}, os.O_RDWR | os.O_CREAT)
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        print("locked", flush=True)
+        time.sleep(3)
+        """)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        calls = _stub_compile(monkeypatch)
+        t0 = time.perf_counter()
+        assert build.ensure(False, False) == "loaded"
+        assert calls == [] and time.perf_counter() - t0 < 1.0
+        assert "waiting" not in capsys.readouterr().err
+    finally:
+        holder.kill()
+        holder.wait()
 
 
 def _cfg(friction="lugre", comp=None, rig=None, t=0.5, theta=0.2):
@@ -221,7 +250,8 @@ def test_a_generated_kernel_that_does_not_match_its_seal_is_regenerated(tmp_path
 
 
 def test_an_interrupt_stops_a_long_kernel_within_a_second(tmp_path):
-    """SIGINT to a one-process sweep inside one long compiled chunk (σ0 = 1e6, 60 s trajectories): the
+    """SIGINT to a one-process sweep inside one long compiled chunk (σ0 = 1e6, 8000 s trajectories: about
+    2 min uninterrupted on an idle machine, 9 s measured for 600 s): the
     kernel checks its stop flag every 1024 steps, so the command ends at once with exit 130 (measured well
     under a second; the bound here is loose for a loaded machine: the chunk itself would take minutes)."""
     import os
@@ -234,7 +264,7 @@ def test_an_interrupt_stops_a_long_kernel_within_a_second(tmp_path):
         base_config:
           plant: {kind: cartpole, friction: {model: lugre, sigma0: 1.0e6}, initial: {theta: 0.2}}
           controller: {kind: lqr}
-          simulation: {t_final: 60, dt_save: 0.01}
+          simulation: {t_final: 8000, dt_save: 1.0}
         axes:
           plant.initial.theta: [0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.24]
         """))
