@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
+
+# Output is fitted to the terminal's width (fricctl.term): the tests read it at the width of a pipe, whatever
+# COLUMNS the developer's shell or a test runner (pytest-xdist's workers) exports.
+os.environ["COLUMNS"] = "100"
 
 
 @dataclass
@@ -80,13 +86,34 @@ def _checkout_status(root) -> set | None:
 
 
 def _checkout_root():
-    from pathlib import Path
-
     return Path(__file__).resolve().parent.parent
+
+
+def _whole_suite(config) -> bool:
+    """A run of the whole suite (no file or test named), not a developer's single file."""
+    root = _checkout_root()
+    args = [a for a in config.args if not a.startswith("-")]
+    return all(Path(a).resolve() in (root, root / "tests") for a in args) if args else True
+
+
+def _precompile(config) -> None:
+    """Compile the batched integrator's missing kernels first, all at once (one child process per core),
+    instead of one after another inside the first tests that need them: on a fresh machine that is
+    about 80 s instead of 150 s (benchmarks/compile_time.py). ``FRICCTL_TEST_PRECOMPILE=0`` skips it."""
+    if os.environ.get("FRICCTL_TEST_PRECOMPILE", "1") == "0" or hasattr(config, "workerinput"):
+        return
+    if not _whole_suite(config):
+        return
+    from fricctl.sim.batch.compiled import build
+
+    keys = [(h, c) for h in (False, True) for c in (False, True)]
+    if build.missing([build.KINDS[k] for k in keys]):
+        build.prepare(keys)
 
 
 def pytest_sessionstart(session):
     session.config._fricctl_status_before = _checkout_status(_checkout_root())
+    _precompile(session.config)
 
 
 def pytest_sessionfinish(session, exitstatus):

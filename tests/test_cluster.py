@@ -50,8 +50,9 @@ def test_a_local_cluster_without_workers_is_one_line(spec, tmp_path, cli):
     assert not list(tmp_path.glob("x.h5*"))
 
 
-def test_an_unreachable_scheduler_fails_within_the_timeout(tmp_path, cli):
+def test_an_unreachable_scheduler_fails_within_the_timeout(tmp_path, cli, monkeypatch):
     pytest.importorskip("distributed")
+    monkeypatch.setattr(S, "DASK_CONNECT_TIMEOUT", 2.0)  # (10 s by default: the wait is the same code)
     with socket.socket() as s:  # a port nobody listens on
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]

@@ -431,7 +431,7 @@ def corrupt(raw: bytes, spec) -> bytes:
 COUNTS_CORRUPT = {"opened": 0, "refused": 0}
 
 
-@settings(_CORRUPT, max_examples=max(1, int(60 * _SCALE)))
+@settings(_CORRUPT, max_examples=max(1, int(20 * _SCALE)))  # 0.4 s each (a forked metadata walk): 60 with FRICCTL_FUZZ_SCALE=3
 @given(spec=damage)
 def test_open_result_on_corrupted_bytes_raises_only_result_file_error(spec, good_run, tmp_path_factory):
     """Random byte damage: open_result either opens the file or raises ResultFileError (never a

@@ -165,20 +165,23 @@ def run(
                                "another config's run) or a file fricctl did not write"),
 ):
     """Run one experiment and write an HDF5 result."""
-    from fricctl.cli.validate import warn
-    from fricctl.experiment.config import load_config
-    from fricctl.experiment.run import run_experiment
-    from fricctl.io.lock import exclusive
-    from fricctl.io.store import write_run
+    try:  # imports, the config, the checks: Ctrl-C here leaves nothing behind (nothing is written yet)
+        from fricctl.cli.validate import warn
+        from fricctl.experiment.config import load_config
+        from fricctl.experiment.run import run_experiment
+        from fricctl.io.lock import exclusive
+        from fricctl.io.store import write_run
 
-    merged = list(set_)
-    if set_file:  # imported only when used: the interrupt window of a plain run stays as it was
-        from fricctl.identify.fitfile import fragment_overrides
+        merged = list(set_)
+        if set_file:  # imported only when used: the interrupt window of a plain run stays as it was
+            from fricctl.identify.fitfile import fragment_overrides
 
-        merged = [expr for f in set_file for expr in fragment_overrides(f)] + merged
-    cfg, _ = load_config(config, merged, strict=strict, warn=warn)
-    out = output or Path("results") / f"{cfg.name}.h5"
-    check_output(out, config)
+            merged = [expr for f in set_file for expr in fragment_overrides(f)] + merged
+        cfg, _ = load_config(config, merged, strict=strict, warn=warn)
+        out = output or Path("results") / f"{cfg.name}.h5"
+        check_output(out, config)
+    except KeyboardInterrupt:
+        raise Interrupted("interrupted before the run started; nothing was written") from None
     # at once on a terminal: a run takes seconds to minutes and its summary comes at the end (off a terminal
     # stderr is kept for errors, one line each)
     if not quiet and sys.stderr.isatty():
