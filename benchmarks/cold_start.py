@@ -72,7 +72,7 @@ def timed(cmd: list[str], cwd: Path, env: dict) -> dict:
         t.join()
     wall = time.perf_counter() - t0
     return {"wall": wall, "first_t": first[0][0] if first else float("nan"), "first": first[0][1] if first else "",
-            "rc": rc, "compiling": [ln for ln in lines if "compil" in ln], "tail": lines[-3:]}
+            "rc": rc, "compiling": [ln for ln in lines if "compil" in ln], "tail": lines[-3:], "lines": lines}
 
 
 def main(argv=None) -> int:
@@ -94,6 +94,11 @@ def main(argv=None) -> int:
         ld = load()
         r = timed(cmd, cwd, env)
         rows.append((name, r, ld, target))
+        log = work / f"step{len(rows)}.log"  # the whole output, to read a failure
+        log.write_text("\n".join(r["lines"]) + "\n")
+        if r["rc"] != 0:
+            print(f"  {name} FAILED (rc {r['rc']}); its output: {log}; last lines:", *r["tail"], sep="\n    ",
+                  flush=True)
         print(f"  {name}: {r['wall']:.1f} s (rc {r['rc']}), first line at {r['first_t']:.1f} s: {r['first'][:90]}",
               flush=True)
         return r
