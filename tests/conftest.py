@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import signal
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -13,6 +14,13 @@ import pytest
 # Output is fitted to the terminal's width (fricctl.term): the tests read it at the width of a pipe, whatever
 # COLUMNS the developer's shell or a test runner (pytest-xdist's workers) exports.
 os.environ["COLUMNS"] = "100"
+
+# The interrupt tests send SIGINT to fricctl processes they start. A suite started with SIGINT ignored (a
+# background job of a non-interactive shell, nohup) passes SIG_IGN on to every child, whose Python then
+# never raises KeyboardInterrupt: those tests would see a finished run instead of an interrupted one. A
+# handler (not SIG_IGN) here makes the children start with the default disposition again.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @dataclass
