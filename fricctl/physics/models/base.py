@@ -1,0 +1,196 @@
+r"""What a friction model declares: its parameters, its state, its force and state rate, its stick/slip.
+
+A friction model is one object (an instance of a subclass of :class:`FrictionModel`, one module per
+model, found by name in :mod:`fricctl.physics.models.registry`). In the manner of Drake's
+``LeafSystem``, it *declares* what it has and then computes:
+
+* its parameters (:class:`Param`: name, unit, bound, default, description), which the config model,
+  ``fricctl schema``, the "has no effect" warnings and the report's names read;
+* its state (``states``: the names of z; none for a memoryless model) and its initial value;
+* its force :math:`F(v, z)` (:meth:`FrictionModel.force`) and state rate :math:`\dot z(v, z)`
+  (:meth:`FrictionModel.rate`), written once over an ``ops`` namespace (:mod:`fricctl.physics.ops`) so the
+  same lines build numpy arrays (scipy engine), sympy expressions (design model, batched engine's code);
+* whether it is set-valued at v = 0 (:meth:`FrictionModel.is_set_valued`: a hard sign(v), resolved by
+  stick/slip events), its sliding level L(v) (:meth:`FrictionModel.level`, for F = L(v) sign(v) + F_v v)
+  and the largest force it holds at rest (:meth:`FrictionModel.breakaway`);
+* the smooth approximation an augmented design uses (:meth:`FrictionModel.design_smoothing`).
+
+``p`` below is any record with the parameters as attributes (:class:`fricctl.physics.friction.FrictionParams`;
+its values may be sympy symbols), ``z`` the model's state (a scalar for a one-state model, ignored for a
+memoryless one).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from fricctl.errors import DesignError
+from fricctl.physics.ops import NUMPY, Smoothing
+
+
+@dataclass(frozen=True)
+class Param:
+    """One declared parameter of a friction model.
+
+    Parameters
+    ----------
+    name : str
+        Field name (of the parameter record and of ``plant.friction``).
+    unit : str
+        SI unit, as the config reference prints it.
+    default : float
+        Default value (Table 1 of docs/physics.md § Friction).
+    description : str
+        What it is, for the config reference.
+    lower, upper : float
+        Bounds; ``strict`` makes the lower one exclusive (value > lower instead of ≥).
+    why : str
+        The reason of a bound a model tightens (said in the error message).
+    """
+
+    name: str
+    unit: str
+    default: float
+    description: str
+    lower: float = 0.0
+    strict: bool = False
+    upper: float = math.inf
+    why: str = ""
+
+    @property
+    def bound(self) -> str:
+        """The bound as a reader writes it, e.g. ``sigma0 > 0 N/m`` or ``0 ≤ F_c ≤ 10 N``."""
+        op = ">" if self.strict else "≥"
+        if math.isfinite(self.upper):
+            lo = "<" if self.strict else "≤"
+            return f"{self.lower:g} {lo} {self.name} ≤ {self.upper:g} {self.unit}".rstrip()
+        return f"{self.name} {op} {self.lower:g} {self.unit}".rstrip()
+
+    def violation(self, value: float, model: str | None = None) -> str | None:
+        """None when ``value`` is within the bounds, else the one-line reason (value, unit, bound)."""
+        low = value > self.lower if self.strict else value >= self.lower
+        if low and value <= self.upper:
+            return None
+        whose = f" of the {model} model" if model and self.why else ""
+        why = self.why or self.description
+        return f"{value:g} {self.unit} is outside the bound{whose}: {self.bound} ({why})".replace("  ", " ")
+
+    def tightened(self, **bounds) -> Param:
+        """This parameter with a model's own bound (e.g. LuGre's F_c > 0) and its reason ``why``."""
+        return replace(self, **bounds)
+
+
+class FrictionModel:
+    """Base of the friction models: the declarations with their defaults and the methods to override.
+
+    Class attributes a model sets:
+
+    ``name``, ``aliases``
+        the config's ``plant.friction.model`` values that select it;
+    ``label``
+        its name in tables and figures;
+    ``params``
+        the :class:`Param` it reads (its own bounds applied); the other fields of the record change nothing;
+    ``states``, ``state_units``
+        names (and units) of its internal state z, empty for a memoryless model;
+    ``smoothing_fields``
+        the fields of :class:`fricctl.physics.ops.Smoothing` its force reads (``sign``/``a`` or ``abs``/``eps``);
+    ``hard_sign``
+        True when F holds sign(v): set-valued at v = 0 unless the plant's smoothing replaces the sign;
+    ``stiff``
+        True when its state makes the ODE stiff (``simulation.method: auto`` picks LSODA);
+    ``design_as``
+        the design kind an augmented design of it amounts to (``nominal``, ``viscous``), None if its own;
+    ``batchable``
+        whether the batched engine's generated code knows it (else sweeps run it on the scipy engine);
+    ``seconds_per_second``
+        wall time per simulated second of one run (``fricctl reproduce``'s estimate).
+    """
+
+    name: str = ""
+    aliases: tuple[str, ...] = ()
+    label: str = ""
+    params: tuple[Param, ...] = ()
+    states: tuple[str, ...] = ()
+    state_units: tuple[str, ...] = ()
+    smoothing_fields: frozenset[str] = frozenset()
+    hard_sign: bool = False
+    stiff: bool = False
+    design_as: str | None = None
+    batchable: bool = True
+    seconds_per_second: float = 0.015
+
+    # ------------------------------------------------------------------ declarations, derived
+    @property
+    def n_states(self) -> int:
+        return len(self.states)
+
+    @property
+    def field_names(self) -> tuple[str, ...]:
+        """Names of the parameters it reads, in declaration order."""
+        return tuple(q.name for q in self.params)
+
+    def param(self, name: str) -> Param | None:
+        """The declaration of parameter ``name`` (None: the model does not read it)."""
+        return next((q for q in self.params if q.name == name), None)
+
+    def initial_state(self, z0: float = 0.0) -> tuple[float, ...]:
+        """z(0): the config's ``plant.initial.z`` for a one-state model, nothing for a memoryless one."""
+        return (float(z0),) * self.n_states
+
+    def check(self, p) -> str | None:
+        """A cross-field condition the parameters break (one line), or None. Single bounds: :class:`Param`."""
+        return None
+
+    # ------------------------------------------------------------------ the laws
+    def force(self, v, z, p, ops=NUMPY, smoothing: Smoothing | None = None):
+        """F(v, z): the force of the track on the body (it opposes motion)."""
+        raise NotImplementedError
+
+    def rate(self, v, z, p, ops=NUMPY, smoothing: Smoothing | None = None):
+        """ż(v, z) of the internal state (models with ``states`` only)."""
+        raise ValueError(f"friction model {self.name!r} has no internal state")
+
+    def level(self, v, p, ops=NUMPY):
+        """Sliding level L(v) of F = L(v) sign(v) + F_v v (0 for a model without a sign term)."""
+        return 0 * v
+
+    def is_set_valued(self, p) -> bool:
+        """True when F has a hard sign at v = 0 (stick/slip must be resolved by the engine)."""
+        return self.hard_sign and p.smoothing.sign == "exact"
+
+    def breakaway(self, p) -> float:
+        """Largest force the contact holds at v = 0 (0 for a model that does not stick)."""
+        return 0.0
+
+    # ------------------------------------------------------------------ design
+    def design_smoothing(self, sm: Smoothing) -> Smoothing:
+        """The smoothing an augmented design applies to this model (its own fields of ``sm``).
+
+        Raises DesignError when a piece the model needs smoothed (a sign, |v|) is left exact: the design
+        model must be differentiable at the origin.
+        """
+        if "sign" in self.smoothing_fields:
+            if sm.sign == "exact":
+                raise DesignError("augmented design of a hard sign needs smoothing.sign = sigmoid or dirac")
+            return Smoothing(sign=sm.sign, a=sm.a)
+        if "abs" in self.smoothing_fields:
+            if sm.abs == "exact":
+                raise DesignError(f"augmented {self.label} design needs smoothing.abs = sqrt (|v| → sqrt(v²+ε))")
+            return Smoothing(abs="sqrt", eps=sm.eps)
+        return Smoothing()
+
+    def design_needs(self) -> tuple[str, str] | None:
+        """(smoothing field, what it must be) for an augmented design, or None (nothing to smooth)."""
+        if "sign" in self.smoothing_fields:
+            return "sign", "sigmoid or dirac"
+        if "abs" in self.smoothing_fields:
+            return "abs", "sqrt (|v| ≈ sqrt(v²+ε))"
+        return None
+
+    def __repr__(self) -> str:
+        return f"<friction model {self.name}>"
+
+
+__all__ = ["Param", "FrictionModel"]

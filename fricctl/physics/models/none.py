@@ -1,0 +1,20 @@
+"""No friction: F = 0."""
+
+from __future__ import annotations
+
+from fricctl.physics.models.base import FrictionModel
+from fricctl.physics.ops import NUMPY
+
+
+class NoFriction(FrictionModel):
+    """F = 0 (a frictionless track). An augmented design of it is the nominal design."""
+
+    name = "none"
+    label = "none"
+    design_as = "nominal"
+
+    def force(self, v, z, p, ops=NUMPY, smoothing=None):
+        return 0 * v
+
+
+MODEL = NoFriction()
