@@ -21,7 +21,7 @@ import numpy as np
 import sympy as sp
 
 from fricctl.errors import DesignError
-from fricctl.physics.friction import SYMPY, FrictionParams, Smoothing, lugre_force, lugre_zdot, static_friction
+from fricctl.physics.friction import SYMPY, FrictionParams, Smoothing
 from fricctl.physics.plant import CartPoleParams, cartpole_accel
 
 DesignKind = Literal["nominal", "viscous", "augmented"]
@@ -77,37 +77,29 @@ def cartpole_design_model(
         error (DesignError), because the model must be differentiable at the origin.
     """
     fr = friction if friction is not None else FrictionParams(model="none")
-    p, th, v, om, z, u = sp.symbols("p theta v omega z u", real=True)
+    p, th, v, om, u = sp.symbols("p theta v omega u", real=True)
     states = [p, th, v, om]
     names = ["p", "theta", "v", "omega"]
     sm = smoothing if smoothing is not None else Smoothing()
     extra = []
     label = "exact"
-    if kind == "nominal" or fr.model == "none":
+    law = fr.law
+    if kind == "nominal" or law.frictionless:
         F = sp.Integer(0)
     elif kind == "viscous":
         F = fr.F_v * v
     elif kind == "augmented":
-        if fr.model == "viscous":
-            F = fr.F_v * v
-        elif fr.model in ("coulomb", "exponential"):
-            if sm.sign == "exact":
-                raise DesignError(
-                    "augmented design of a hard sign needs smoothing.sign = sigmoid or dirac"
-                )
-            F = static_friction(v, replace(fr, smoothing=sm), SYMPY)
-            label = Smoothing(sign=sm.sign, a=sm.a).label
-        elif fr.model == "lugre":
-            if sm.abs == "exact":
-                raise DesignError("augmented LuGre design needs smoothing.abs = sqrt (|v| → sqrt(v²+ε))")
-            frs = replace(fr, smoothing=Smoothing(abs="sqrt", eps=sm.eps))
-            F = lugre_force(v, z, frs, SYMPY)
-            extra = [lugre_zdot(v, z, frs, SYMPY)]
-            states.append(z)
-            names.append("z")
-            label = Smoothing(abs="sqrt", eps=sm.eps).label
-        else:  # pragma: no cover - guarded by the config
-            raise DesignError(f"unknown friction model {fr.model!r}")
+        # the plant's own model, its sign or |v| smoothed (DesignError if left exact), its state z a design state
+        frs = replace(fr, smoothing=law.design_smoothing(sm))
+        zs = [sp.Symbol(name, real=True) for name in law.states]
+        z_arg = zs[0] if len(zs) == 1 else (tuple(zs) if zs else None)
+        F = law.force(v, z_arg, frs, SYMPY)
+        if zs:
+            rate = law.rate(v, z_arg, frs, SYMPY)
+            extra = [rate] if len(zs) == 1 else list(rate)
+            states += zs
+            names += list(law.states)
+        label = frs.smoothing.label
     else:
         raise DesignError(f"unknown design model kind {kind!r}")
     pdd, thdd = cartpole_accel(th, om, u, F, params, SYMPY)

@@ -73,7 +73,7 @@ def _signals(problem, sim, block: AADBlock, disturbance):
     F = sim.friction
     if problem.sampled is not None:  # the sampled result stores no friction force: the plant's law at x(t)
         fp = problem.plant.friction
-        F = true_friction(fp, xp[:, 2], xp[:, -1] if fp.model == "lugre" else 0.0)
+        F = true_friction(fp, xp[:, 2], problem.plant.friction_state(xp))
     d_true = F + dext - fd
     theta = xs[:, : block.n_theta]
     bias = xs[:, block.n_theta] if block.n_bias else np.zeros(sim.t.size)

@@ -64,9 +64,9 @@ def batch_key(cfg: Config) -> tuple:
     sp = f.smooth_plant.model_dump(mode="json") if f.smooth_plant else None
     n_design, z_source = 0, None
     if c.kind in ("lqr", "noc"):
-        aug_lugre = c.design.model == "augmented" and f.model == "lugre"
-        n_design = 5 if aug_lugre else 4
-        z_source = c.design.z_source if aug_lugre else None
+        aug_z = c.design.model == "augmented" and f.law.n_states > 0  # the design has the friction state z
+        n_design = 4 + f.law.n_states if aug_z else 4
+        z_source = c.design.z_source if aug_z else None
     s = cfg.simulation
     key = (f.model, json.dumps(sp, sort_keys=True), c.kind, n_design, z_source, s.t_final, s.dt_save)
     if c.kind == "noc":

@@ -192,14 +192,13 @@ def build_controller(cfg: Config) -> tuple[object | None, ControllerInfo]:
 
 
 def plant_initial_state(cfg: Config) -> np.ndarray:
-    """[p, θ, v, ω] or [x, v] (+ z for a LuGre plant) from ``plant.initial``."""
+    """[p, θ, v, ω] or [x, v], then the friction model's state z(0) (LuGre's z), from ``plant.initial``."""
     ic = cfg.plant.initial
     if isinstance(cfg.plant, CartPolePlant):
         x = [ic.p, ic.theta, ic.v, ic.omega]
     else:
         x = [ic.x, ic.v]
-    if cfg.plant.friction.model == "lugre":
-        x.append(ic.z)
+    x += cfg.plant.friction.law.initial_state(ic.z)
     return np.array(x, dtype=float)
 
 
@@ -207,7 +206,7 @@ def solver_options(cfg: Config) -> SolverOptions:
     s = cfg.simulation
     method = s.method
     if method == "auto":
-        method = "LSODA" if cfg.plant.friction.model == "lugre" else "DOP853"
+        method = "LSODA" if cfg.plant.friction.law.stiff else "DOP853"  # a stiff friction state (LuGre's z)
     return SolverOptions(method=method, rtol=s.rtol, atol=s.atol, max_step=s.max_step,
                          max_events=s.max_events, max_wall_time=s.max_wall_time)
 

@@ -24,7 +24,7 @@ def _vel_index(cfg) -> int:
 def design_viscous(cfg, info) -> float:
     """F_v of the controller's design model (N·s/m): the plant's for a viscous design, else 0."""
     dm = getattr(info, "design_model", None)
-    if dm is None or dm.kind == "nominal" or cfg.plant.friction.model == "none":
+    if dm is None or dm.kind == "nominal" or cfg.plant.friction.law.frictionless:
         return 0.0
     return float(cfg.plant.friction.F_v)
 
@@ -65,7 +65,7 @@ def plant_acceleration(cfg) -> Callable[[float, np.ndarray, float, float], float
 
 def _adaptive_coulomb(cfg, comp, ctrl, info):
     F_v = cfg.plant.friction.F_v if comp.F_v is None else comp.F_v
-    if cfg.plant.friction.model == "none" and comp.F_v is None:
+    if cfg.plant.friction.law.frictionless and comp.F_v is None:
         F_v = 0.0
     return AdaptiveCoulomb(gain=comp.gain, v_eps=comp.v_eps, F_v=float(F_v), accel=plant_acceleration(cfg),
                            Fc0=comp.Fc0, v0=_initial_velocity(cfg), vel_index=_vel_index(cfg),

@@ -79,11 +79,12 @@ def metrics_for_rows(cfgs: list, sims: list, us: list, infos: list) -> list[dict
 
 
 def _slow(cfg: Config):
-    """(column, speed) of the LuGre plant's stuck samples: contact velocity below 1e-4 m/s (else None).
+    """(column, speed) of the stuck samples of a plant whose friction has a state: contact velocity below
+    1e-4 m/s (else None).
 
-    LuGre has no stick phase in the solver (the bristles carry the load): the time the contact velocity
-    is below 1e-4 m/s counts as stuck."""
-    if cfg.plant.friction.model != "lugre":
+    A model with a presliding state (LuGre) has no stick phase in the solver (the bristles carry the load):
+    the time the contact velocity is below 1e-4 m/s counts as stuck."""
+    if not cfg.plant.friction.law.n_states:
         return None
     return (2 if cfg.plant.kind == "cartpole" else 1, 1e-4)
 

@@ -2,7 +2,7 @@
 
 The full state is ``X = [plant | controller | compensators…]`` (``Problem.layout``):
 
-* plant: cart-pole [p, θ, v, ω] (+ z for LuGre), or block [x, v] (+ z);
+* plant: cart-pole [p, θ, v, ω] or block [x, v], then the friction model's state (LuGre's z);
 * controller: e.g. the LuGre observer state ẑ of :class:`fricctl.control.feedback.StateFeedback`;
 * compensators: e.g. the AAD's parameters θ and observer filter (:mod:`fricctl.control.aad`).
 
@@ -19,7 +19,6 @@ from typing import Callable
 
 import numpy as np
 
-import fricctl.physics.friction as fr
 from fricctl.control import law
 from fricctl.control.feedback import StateFeedback  # noqa: F401  (re-exported)
 from fricctl.control.open_loop import OpenLoop  # noqa: F401  (re-exported)
@@ -60,6 +59,11 @@ class ClosedLoop:
         self.vel_index = pl.vel_index
         self.pos_index = pl.pos_index
         self._comp_slices = [self.layout[k] for k in list(self.layout)[2:]]
+        self.law = pl.friction.law  # the friction model object
+        zs = pl.friction_states
+        if zs.stop - zs.start > 1:
+            raise NotImplementedError(f"friction model {self.law.name}: more than one state in the scipy loop")
+        self._zi = zs.start if zs.stop > zs.start else None  # index of its state z in X (the plant comes first)
 
     @property
     def n_plant(self) -> int:
@@ -92,8 +96,8 @@ class ClosedLoop:
             dX[0] = xp[1]
             dX[1] = block_accel(t, xp[0], u, F, self.params)
             vi = 1
-        if self.friction.model == "lugre":
-            dX[vi + (2 if self.kind == "cartpole" else 1)] = fr.lugre_zdot(xp[vi], xp[-1], self.friction)
+        if self._zi is not None:  # ż of the friction model's state (LuGre's bristles)
+            dX[self._zi] = self.law.rate(xp[vi], xp[self._zi], self.friction)
         if self.controller is not None and self.controller.n_states:
             dX[self.layout["controller"]] = self.controller.derivative(t, xp, xc, u)
         for blk, sl in zip(self.compensators, self._comp_slices):
@@ -102,13 +106,13 @@ class ClosedLoop:
         return dX
 
     def friction_spec(self) -> SetValuedFriction | SmoothFriction:
-        p = self.friction
-        vi = self.vel_index
-        if p.is_set_valued:
-            return SetValuedFriction(level=lambda v: float(fr.stribeck_level(v, p)), F_v=p.F_v, breakaway=p.breakaway)
-        if p.model == "lugre":
-            return SmoothFriction(lambda t, X: float(fr.lugre_force(X[vi], X[self.n_plant - 1], p)))
-        return SmoothFriction(lambda t, X: float(fr.static_friction(X[vi], p)))
+        p, law = self.friction, self.law
+        vi, zi = self.vel_index, self._zi
+        if p.is_set_valued:  # F ∈ L(v) Sign(v) + F_v v
+            return SetValuedFriction(level=lambda v: float(law.level(v, p)), F_v=p.F_v, breakaway=p.breakaway)
+        if zi is not None:  # F(v, z)
+            return SmoothFriction(lambda t, X: float(law.force(X[vi], X[zi], p)))
+        return SmoothFriction(lambda t, X: float(law.force(X[vi], None, p)))
 
 
 __all__ = ["ClosedLoop", "SetValuedFriction", "SmoothFriction", "StateFeedback", "OpenLoop"]

@@ -62,9 +62,9 @@ class ContinuousBlock(Protocol):
 
 @dataclass
 class Plant:
-    """The truth plant: cart-pole [p, θ, v, ω] or block [x, v] (+ the LuGre bristle z).
+    """The truth plant: cart-pole [p, θ, v, ω] or block [x, v] (+ the friction model's state, as LuGre's z).
 
-    ``x0`` is the plant's initial state in that order (z included for LuGre). ``disturbance``
+    ``x0`` is the plant's initial state in that order (the friction state included: :attr:`friction_states`). ``disturbance``
     d_ext(t) is an external force acting on the contact like friction (F + d_ext in the plant
     equation), e.g. an injected test signal; None for none.
     """
@@ -82,9 +82,29 @@ class Plant:
                              f"({', '.join(self.state_names)})")
 
     @property
+    def mechanical_names(self) -> tuple[str, ...]:
+        """The mechanical states: cart-pole [p, θ, v, ω] or block [x, v]."""
+        return ("p", "theta", "v", "omega") if self.kind == "cartpole" else ("x", "v")
+
+    @property
     def state_names(self) -> tuple[str, ...]:
-        base = ("p", "theta", "v", "omega") if self.kind == "cartpole" else ("x", "v")
-        return base + (("z",) if self.friction.model == "lugre" else ())
+        """The mechanical states, then the friction model's own (its ``states``: LuGre's z)."""
+        return self.mechanical_names + tuple(self.friction.law.states)
+
+    @property
+    def friction_states(self) -> slice:
+        """Where the friction model's internal state sits in x_p (an empty slice for a memoryless model)."""
+        n = len(self.mechanical_names)
+        return slice(n, n + self.friction.law.n_states)
+
+    def friction_state(self, xp):
+        """The friction state of x_p (rows or one state) as the model's laws take it: x_p[…, z] for one
+        state, the slice for several, 0.0 for none."""
+        sl = self.friction_states
+        n = sl.stop - sl.start
+        if n == 0:
+            return 0.0
+        return xp[..., sl.start] if n == 1 else xp[..., sl]
 
     @property
     def vel_index(self) -> int:

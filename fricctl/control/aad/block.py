@@ -29,13 +29,14 @@ def design_friction(info, plant_friction: fr.FrictionParams, smoothing: fr.Smoot
     """
     dm = info.design_model
     kind = dm.kind if dm is not None else "nominal"
-    if kind == "nominal" or plant_friction.model == "none":
+    law = plant_friction.law
+    if kind == "nominal" or law.design_as == "nominal":
         return DesignFriction("zero")
-    if kind == "viscous" or plant_friction.model == "viscous":
+    if kind == "viscous" or law.design_as == "viscous":
         return DesignFriction("viscous", plant_friction)
-    if plant_friction.model == "lugre":
-        raise DesignError("compensator: aad is not supported with an augmented LuGre design (its friction "
-                         "depends on the design model's z state); use controller.design.model viscous or nominal")
+    if law.n_states:
+        raise DesignError(f"compensator: aad is not supported with an augmented {law.label} design (its friction "
+                          "depends on the design model's z state); use controller.design.model viscous or nominal")
     return DesignFriction("static", replace(plant_friction, smoothing=fr.Smoothing(sign=smoothing.sign, a=smoothing.a)))
 
 

@@ -29,10 +29,9 @@ from fricctl.control.compensators.base import Stateless
 
 
 def estimate_level(v, est: fr.FrictionParams, ops=fr.NUMPY):
-    """Sliding level L̂(v) of the estimate: F̂_c (Coulomb), the Stribeck curve (exponential, LuGre), 0 else."""
-    if est.model in ("coulomb", "exponential", "lugre"):
-        return fr.stribeck_level(v, est, ops)
-    return 0 * v
+    """Sliding level L̂(v) of the estimate: F̂_c (Coulomb), the Stribeck curve (exponential, LuGre), 0 else
+    (the model's :meth:`~fricctl.physics.models.base.FrictionModel.level`)."""
+    return est.law.level(v, est, ops)
 
 
 def blended_sign(v, u_c, v_eps, u_eps, assist: bool, ops=fr.NUMPY):
@@ -45,7 +44,7 @@ def blended_sign(v, u_c, v_eps, u_eps, assist: bool, ops=fr.NUMPY):
 
 def feedforward_force(v, u_c, est: fr.FrictionParams, v_eps, u_eps, assist: bool, design_F_v, ops=fr.NUMPY):
     r"""û = L̂(v) s(v, u_c) + (F̂_v − F_v,design) v (module docstring)."""
-    viscous = est.F_v if est.model != "none" else 0.0
+    viscous = 0.0 if est.law.frictionless else est.F_v
     return (estimate_level(v, est, ops) * blended_sign(v, u_c, v_eps, u_eps, assist, ops)
             + (viscous - design_F_v) * v)
 

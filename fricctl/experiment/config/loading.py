@@ -269,16 +269,11 @@ def _check_design(cfg: Config, source: str) -> None:
     if c.kind not in ("lqr", "noc") or not isinstance(cfg.plant, CartPolePlant):
         return
     d = c.design
-    fm = cfg.plant.friction.model
-    if d.model == "augmented":
-        if fm in ("coulomb", "exponential") and d.smoothing.sign == "exact":
-            raise ConfigError(
-                f"{source}: controller.design.smoothing.sign: augmented design of the {fm} model needs sigmoid or dirac"
-            )
-        if fm == "lugre" and d.smoothing.abs == "exact":
-            raise ConfigError(
-                f"{source}: controller.design.smoothing.abs: augmented LuGre design needs sqrt (|v| ≈ sqrt(v²+ε))"
-            )
+    law = cfg.plant.friction.law
+    need = law.design_needs()  # (smoothing field, what it must be) the model's augmented design needs
+    if d.model == "augmented" and need is not None and getattr(d.smoothing, need[0]) == "exact":
+        raise ConfigError(f"{source}: controller.design.smoothing.{need[0]}: augmented design of the {law.name} model "
+                          f"needs {need[1]}")
 
 
 def load_config(path: str | Path, overrides: list[str] | None = None, strict: bool = False,

@@ -8,20 +8,28 @@ makes them errors.
 
 from __future__ import annotations
 
+import fricctl.physics.models.registry as models
 from fricctl.experiment.config.models import Config
 
 __all__ = ["ineffective_options", "USED_FRICTION_FIELDS"]
 
-#: Friction fields each model reads (docs/physics.md § Friction); the others change nothing.
-USED_FRICTION_FIELDS = {
-    "none": set(),
-    "viscous": {"F_v"},
-    "coulomb": {"F_c", "F_v", "smooth_plant"},
-    "exponential": {"F_c", "F_s", "v_s", "F_v", "smooth_plant"},
-    "lugre": {"F_c", "F_s", "v_s", "F_v", "sigma0", "sigma1", "smooth_plant"},
-}
+#: Friction fields each model reads (its declared parameters, and ``smooth_plant`` where it has something to
+#: smooth: :mod:`fricctl.physics.models`); the others change nothing.
+USED_FRICTION_FIELDS = {n: set(m.field_names) | ({"smooth_plant"} if m.smoothing_fields else set())
+                        for n, m in models.MODELS.items()}
 #: Smoothing fields each friction model's force uses: the sign (memoryless models), |v| (LuGre).
-_USED_SMOOTHING = {"coulomb": {"sign", "a"}, "exponential": {"sign", "a"}, "lugre": {"abs", "eps"}}
+_USED_SMOOTHING = {n: set(m.smoothing_fields) for n, m in models.MODELS.items() if m.smoothing_fields}
+
+
+def _with_z() -> str:
+    """The friction models with a state z, for a message ("lugre")."""
+    return " or ".join(models.with_state())
+
+
+def _readers(field: str) -> str:
+    """`` (a field of lugre)``: the models that read friction field ``field`` (empty if none does)."""
+    who = [n for n, used in USED_FRICTION_FIELDS.items() if field in used]
+    return f" (a field of {', '.join(who)})" if who else ""
 
 
 def _given(raw, *path) -> bool:
@@ -65,10 +73,10 @@ def ineffective_options(cfg: Config, raw: dict) -> list[str]:
     """``field: why it changes nothing`` for every explicitly given field ``raw`` holds that ``cfg`` ignores."""
     out = []
     fr = cfg.plant.friction
-    model = fr.model
+    model, law = fr.model, fr.law
     for k in _keys(raw, "plant", "friction"):
         if k != "model" and k not in USED_FRICTION_FIELDS.get(model, set()):
-            out.append(f"plant.friction.{k}: has no effect with friction model {model}")
+            out.append(f"plant.friction.{k}: has no effect with friction model {model}{_readers(k)}")
     if fr.smooth_plant is not None and model in _USED_SMOOTHING:
         for k in _keys(raw, "plant", "friction", "smooth_plant"):
             if k not in _USED_SMOOTHING[model]:
@@ -83,8 +91,8 @@ def ineffective_options(cfg: Config, raw: dict) -> list[str]:
                     out.append(f"controller.design.{k}: has no effect with design model {d.model} "
                                "(only an augmented design model is smoothed or has z)")
         else:
-            if model in ("none", "viscous"):
-                same = "nominal" if model == "none" else "viscous"
+            same = law.design_as  # the design kind an augmented design of this model amounts to
+            if same is not None:
                 out.append(f"controller.design.model: augmented with friction model {model} is the {same} design "
                            "(there is nothing to smooth)")
             used = _USED_SMOOTHING.get(model, set())
@@ -92,12 +100,12 @@ def ineffective_options(cfg: Config, raw: dict) -> list[str]:
                 if used and k not in used:
                     out.append(f"controller.design.smoothing.{k}: has no effect on the augmented {model} design "
                                f"(it uses only {', '.join(sorted(used))})")
-            if model != "lugre":
+            if not law.n_states:
                 for k in ("z_source", "observer_gain"):
                     if _given(raw, "controller", "design", k):
-                        out.append(f"controller.design.{k}: has no effect: only an augmented LuGre design has z")
-        if _given(raw, "controller", "q_z") and not (d.model == "augmented" and model == "lugre"):
-            out.append("controller.q_z: has no effect: only an augmented LuGre design has z")
+                        out.append(f"controller.design.{k}: has no effect: only an augmented design of {_with_z()} has z")
+        if _given(raw, "controller", "q_z") and not (d.model == "augmented" and law.n_states):
+            out.append(f"controller.q_z: has no effect: only an augmented design of {_with_z()} has z")
     out += _rig_ineffective(cfg, raw)
     stack = isinstance(cfg.compensator, (list, tuple))
     raw_comp = raw.get("compensator") if isinstance(raw, dict) else None

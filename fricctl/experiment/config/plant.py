@@ -13,9 +13,11 @@ import functools
 import math
 from typing import Annotated, Literal, Union
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, create_model, field_validator, model_validator
 
 import fricctl.physics.friction as fr
+import fricctl.physics.models.registry as models
+from fricctl.physics.models import params as _PR
 from fricctl.experiment.config.base import FiniteFloat, NonNegFloat, PositiveFloat, _Model, described
 from fricctl.physics.plant import QUANSER_ROD_COM, QUANSER_ROD_LENGTH, BlockParams, CartPoleParams, rod_inertia
 
@@ -48,36 +50,69 @@ class SmoothingConfig(_Model):
         return _build(fr.Smoothing, self)
 
 
-class FrictionConfig(_Model):
-    """Friction of the track on the cart (Table 1 defaults)."""
+def _bounded(q):
+    """The number type of a declared friction parameter: finite, within its declared bounds (JSON Schema)."""
+    kw = {"gt" if q.strict else "ge": q.lower}
+    if math.isfinite(q.upper):
+        kw["le"] = q.upper
+    return Annotated[float, Field(allow_inf_nan=False, **kw)]
 
-    model: Literal["none", "viscous", "coulomb", "davinci", "exponential", "stribeck", "lugre"] = described(
-        _FR.model, "friction model of the plant (docs/physics.md § Friction); davinci = coulomb, stribeck = exponential")
-    F_c: NonNegFloat = described(_FR.F_c, "Coulomb (sliding) friction level", "N")
-    F_s: NonNegFloat = described(_FR.F_s, "static (break-away) friction level, ≥ F_c (exponential, LuGre)", "N")
-    v_s: PositiveFloat = described(_FR.v_s, "Stribeck velocity: L(v) = F_c + (F_s − F_c) exp(−(v/v_s)²)", "m/s")
-    F_v: NonNegFloat = described(_FR.F_v, "viscous coefficient (σ2 of LuGre)", "N s/m")
-    sigma0: PositiveFloat = described(_FR.sigma0, "LuGre bristle stiffness σ0", "N/m")
-    sigma1: NonNegFloat = described(_FR.sigma1, "LuGre bristle damping σ1", "N s/m")
-    smooth_plant: SmoothingConfig | None = described(
-        None, "smooth the plant's (truth) friction too; by default the plant keeps the hard nonlinearity")
 
-    @field_validator("model")
+class _FrictionBase(_Model):
+    """Validators and methods of :class:`FrictionConfig`, whose fields are the models' declarations."""
+
+    @field_validator("model", check_fields=False)
     @classmethod
     def _alias(cls, v: str) -> str:
-        return {"davinci": "coulomb", "stribeck": "exponential"}.get(v, v)
+        return models.canonical(v)
+
+    @field_validator(*_PR.PARAMS, mode="before", check_fields=False)
+    @classmethod
+    def _bound(cls, v, info):
+        """A number outside its declared bound (the chosen model's own, as LuGre's F_c > 0): field, unit, bound."""
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            return v  # not a number: pydantic's own message
+        law = models.MODELS.get(info.data.get("model"))
+        own = law.param(info.field_name) if law is not None else None
+        why = (own or _PR.PARAMS[info.field_name]).violation(float(v), law.name if own is not None else None)
+        if why:
+            raise ValueError(why)
+        return v
 
     @model_validator(mode="after")
     def _levels(self):
-        if self.model in ("exponential", "lugre") and self.F_s < self.F_c:
-            raise ValueError(f"F_s ({self.F_s:g}) must be ≥ F_c ({self.F_c:g})")
-        if self.model == "lugre" and self.F_c <= 0:
-            raise ValueError("LuGre needs F_c > 0 (g(v) = F_c/σ0 must stay positive)")
+        why = self.law.check(self)  # the model's cross-field conditions (F_s ≥ F_c)
+        if why:
+            raise ValueError(why)
         return self
+
+    @property
+    def law(self):
+        """The friction model object (:mod:`fricctl.physics.models`) of ``model``."""
+        return models.get(self.model)
 
     def to_params(self) -> fr.FrictionParams:
         sm = self.smooth_plant.to_smoothing() if self.smooth_plant else fr.Smoothing()
         return _build(fr.FrictionParams, self, smoothing=sm)
+
+
+def _model_field():
+    names = models.names(aliases=True)
+    aliases = ", ".join(f"{a} = {m}" for a, m in models.ALIASES.items())
+    return (Literal[names], described(
+        _FR.model, f"friction model of the plant (docs/physics.md § Friction); {aliases}"))
+
+
+#: Friction of the track on the cart: ``model`` and every declared parameter of the models
+#: (:data:`fricctl.physics.models.params.PARAMS`: unit, bound, default and description from the declaration).
+FrictionConfig = create_model(
+    "FrictionConfig", __base__=_FrictionBase, __module__=__name__,
+    __doc__="Friction of the track on the cart (Table 1 defaults).",
+    model=_model_field(),
+    **{q.name: (_bounded(q), described(getattr(_FR, q.name), q.description, q.unit)) for q in _PR.PARAMS.values()},
+    smooth_plant=(SmoothingConfig | None, described(
+        None, "smooth the plant's (truth) friction too; by default the plant keeps the hard nonlinearity")),
+)
 
 
 # --------------------------------------------------------------------------- plants

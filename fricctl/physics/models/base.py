@@ -53,7 +53,7 @@ class Param:
     unit: str
     default: float
     description: str
-    lower: float = 0.0
+    lower: float = 0  # an int: the JSON Schema prints "minimum": 0, as before
     strict: bool = False
     upper: float = math.inf
     why: str = ""
@@ -130,6 +130,11 @@ class FrictionModel:
     def field_names(self) -> tuple[str, ...]:
         """Names of the parameters it reads, in declaration order."""
         return tuple(q.name for q in self.params)
+
+    @property
+    def frictionless(self) -> bool:
+        """True for the model of no friction (F = 0 whatever the parameters)."""
+        return self.design_as == "nominal"
 
     def param(self, name: str) -> Param | None:
         """The declaration of parameter ``name`` (None: the model does not read it)."""
