@@ -93,7 +93,8 @@ class StateFeedback:
             return np.zeros(0)
         v, zh = xp[2], xc[0]
         e = xp[0] - self.p_ref
-        return np.array([fr.lugre_zdot(v, zh, self.friction) - self.observer_gain * e])
+        # ẑ' = ż(v, ẑ) − k e, ż the friction model's own state rate (LuGre: v − |v| ẑ / g(v))
+        return np.array([self.friction.law.rate(v, zh, self.friction) - self.observer_gain * e])
 
 
 __all__ = ["StateFeedback"]

@@ -52,6 +52,9 @@ def check_batchable(problem: Problem) -> None:
     """Raise NotBatchable for a problem the compiled engine cannot integrate."""
     if problem.plant.kind != "cartpole":
         raise NotBatchable("block plant")
+    law = problem.plant.friction.law
+    if not law.batchable:
+        raise NotBatchable(f"friction model {law.name} (the batched engine's generated code does not know it yet)")
     if problem.compensators:
         if problem.sampled is not None:
             raise NotBatchable("compensator in a sampled loop (run at the samples: fricctl.sim.sampled)")
@@ -107,7 +110,6 @@ class BatchLoop:
         self.model = fps[0].model
         self.smoothing = fps[0].smoothing
         self.set_valued = fps[0].is_set_valued
-        self.lugre = self.model == "lugre"
         ctrls = [p.controller for p in problems]
         c0 = ctrls[0]
         self.ctrl_kind = "none" if c0 is None else c0.kind
@@ -207,7 +209,7 @@ def friction_samples(problem: Problem, x: np.ndarray, u: np.ndarray, stuck: np.n
     fp = problem.plant.friction
     v = x[:, 2]
     if not fp.is_set_valued:
-        return np.broadcast_to(np.asarray(fr.friction_force(v, x[:, 4] if fp.has_state else 0.0, fp), float),
+        return np.broadcast_to(np.asarray(fr.friction_force(v, problem.plant.friction_state(x), fp), float),
                                v.shape).copy()
     F = np.sign(v) * fr.stribeck_level(v, fp) + fp.F_v * v
     if stuck.any():

@@ -25,6 +25,7 @@ from typing import Callable
 import numpy as np
 
 import fricctl.physics.friction as fr
+import fricctl.physics.models.registry as models
 from fricctl.control.aad import AADBlock
 from fricctl.control.aad.law import DesignFriction, aad_force, aad_rates
 from fricctl.control.compensators import AdaptiveCoulomb, Dither, IntegralAction, LuGreObserver, ModelFeedforward
@@ -219,13 +220,14 @@ def comp_source(cl: CompLayout, model: str, smoothing: fr.Smoothing, hard: bool,
     uc, u, Fin = sp.symbols("uc_in u_in F_in", real=True)
     xp = x[:n_plant]
     t = x[-1] if cl.time else sp.Integer(0)
+    law = models.get(model)  # the plant's friction model object
     if hard:
         F = Fin
-    elif model == "none":
+    elif law.frictionless:
         F = sp.Integer(0)
-    else:
+    else:  # F(v, z), z the friction state at the end of the plant's states (LuGre's z)
         fp = codegen.plant_friction(model, smoothing, S)
-        F = fr.friction_force(xp[2], xp[4] if model == "lugre" else 0, fp, SYM)
+        F = fr.friction_force(xp[2], xp[n_plant - 1] if law.n_states else 0, fp, SYM)
     force, rates = 0, []
     k = n_plant + n_ctrl
     for i, (spec, ns) in enumerate(zip(cl.specs, block_sizes)):

@@ -49,7 +49,7 @@ class DiscreteCompensators:
         self.states = [[np.asarray(b.initial_state(), float).copy() for b in row] for row in self.blocks]
         self.names = tuple(nm for b in (self.blocks[0] if self.active else ()) for nm in b.state_names)
         self.oracle = [any(getattr(b, "source", None) == "oracle" for b in row) for row in self.blocks]
-        self.friction = [(p.plant.friction, p.plant.vel_index) for p in problems]
+        self.friction = [(p.plant.friction, p.plant.vel_index, p.plant) for p in problems]
 
     def output(self, t: float, xhat) -> np.ndarray:
         """u_s,k (B,) of x̂_k (B, 4)."""
@@ -60,8 +60,8 @@ class DiscreteCompensators:
 
     def true_friction(self, b: int, xp) -> float:
         """F_k of row b (:func:`true_friction` at x(t_k))."""
-        fp, vi = self.friction[b]
-        return float(true_friction(fp, xp[vi], xp[-1]))
+        fp, vi, plant = self.friction[b]
+        return float(true_friction(fp, xp[vi], plant.friction_state(xp)))
 
     def advance(self, t: float, xhat, u, xp, rows) -> None:
         """Forward Euler x_s ← x_s + T·derivative(t_k, x̂_k, x_s, u_k, F_k) for the running rows."""

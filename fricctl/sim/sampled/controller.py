@@ -95,7 +95,8 @@ class DiscreteController:
         u = self.law(xhat, xp)
         if self.z_source == "observer":
             vh = xhat[:, 2]
-            zdot = fr.lugre_zdot(vh, self.zhat, self.fp) - self.k_obs * (xhat[:, 0] - self.p_ref)
+            # ẑ' = ż(v̂, ẑ) − k e with the friction model's own state rate (LuGre: v − |v| ẑ / g(v))
+            zdot = self.fp.law.rate(vh, self.zhat, self.fp) - self.k_obs * (xhat[:, 0] - self.p_ref)
             self.zhat = self.zhat + self.T * zdot
         if u_comp is not None:
             u_tot = u + (u_comp / self.a if self.motor and self.voltage else u_comp)
