@@ -55,9 +55,9 @@ _SWEEP_RATE_AAD = 0.2
 #: measured 420 s for 90 points × 20 s on the shared box (0.23 s per point and simulated second)
 _SWEEP_RATE_BENCH = 0.25
 
-#: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model,
-#: plus a design cost for NOC (measured on the 2-core reference box; the printed ETA is refined as runs finish)
-_RATE = {"none": 0.015, "viscous": 0.015, "coulomb": 0.02, "exponential": 0.02, "lugre": 0.05}
+#: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model (its
+#: ``seconds_per_second``, fricctl/physics/models/), plus a design cost for NOC (measured on the 2-core
+#: reference box; the printed ETA is refined as runs finish)
 _NOC_DESIGN = 1.0
 _REPORT = 20.0  # tables + figures
 
@@ -112,9 +112,17 @@ def _select_items(root: Path, rig: str) -> list:
         (discover_rig_configs(root) if rig != "ideal" else [])
 
 
+def _hard_sign(name: str) -> bool:
+    """True for a friction model with a hard sign (stick/slip), False for another or an unknown name."""
+    import fricctl.physics.models.registry as models
+
+    m = models.MODELS.get(models.canonical(name))
+    return m is not None and m.hard_sign
+
+
 def _estimate(cfg) -> float:
     T = cfg.simulation.t_final
-    rate = _RATE.get(cfg.plant.friction.model, 0.08)
+    rate = cfg.plant.friction.law.seconds_per_second
     est = rate * T * (1.0 + 0.002 / cfg.simulation.dt_save)
     if cfg.controller.kind == "noc":
         est += _NOC_DESIGN * max(1.0, (getattr(cfg.controller, "order", 3) / 5.0) ** 2)
@@ -424,7 +432,7 @@ def _sweep_estimate(sd, npts: int) -> float:
     for ax in getattr(sd, "axes", []):
         if ax.name == "plant.friction.model":
             models |= {str(v) for v in ax.values}
-    hard = bool(models & {"coulomb", "davinci", "exponential", "stribeck"})
+    hard = any(_hard_sign(m) for m in models)
     f_noc = _axis_fraction(sd, "controller.kind", "noc", (base.get("controller") or {}).get("kind", "lqr"))
     f_aad = _axis_fraction(sd, "compensator.kind", "aad", (base.get("compensator") or {}).get("kind", "none"))
     rate = _SWEEP_RATE_HARD if hard else (1 - f_noc) * _SWEEP_RATE_SMOOTH + f_noc * _SWEEP_RATE_NOC

@@ -15,6 +15,7 @@ import numpy as np
 import scipy.signal
 
 import fricctl.physics.friction as fr
+import fricctl.physics.models.registry as models
 from fricctl.identify.data import Data
 
 U_FILTER_HZ = 25.0  # low-pass of the measured u fed to the output-error simulation (Hz)
@@ -77,7 +78,7 @@ def simulate_static(t: np.ndarray, u: np.ndarray, mass: float, model: str, param
     from fricctl.sim.result import SolverOptions
     from fricctl.sim.scipy_engine import simulate
 
-    names = ("F_c", "F_v") if model == "coulomb" else ("F_c", "F_s", "v_s", "F_v")
+    names = models.get(model).field_names  # the parameters the static model declares
     plant = Plant("block", BlockParams(mass=mass), fr.FrictionParams(model=model, **{k: params[k] for k in names}),
                   np.array([x0, 0.0]))
     dt = float(np.median(np.diff(t)))

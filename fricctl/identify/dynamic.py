@@ -40,6 +40,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.signal
 
+import fricctl.physics.models.registry as registry
 from fricctl.errors import UserError
 from fricctl.identify.blocksim import demean, filtered_u, lowpass, record_slices, simulate_lugre, simulate_static
 from fricctl.identify.data import Data, check_mass
@@ -47,6 +48,7 @@ from fricctl.identify.lsq import fit_lsq
 from fricctl.identify.oecov import (contact_band, covariance, noise_sd, quantisation_errors, resolution, static_cov,
                                    trajectory)
 from fricctl.identify.result import ModelFit, Step, finish, map_step
+from fricctl.identify.static import MAP_PARAMS, state_params, steady_map
 from fricctl.identify.uncertainty import mean_variance, summarize
 
 WINDOW_S = 0.05  # Savitzky–Golay window (s)
@@ -265,6 +267,8 @@ def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: i
     mass = check_mass(mass, datas[0].path)
     notes = [n for d in datas for n in d.notes]
     V, F, SD, sliding, records, still, methods = [], [], [], [], [], [], set()
+    # the parameters of the model's state (LuGre: σ0 and σ1), which only a pre-sliding record determines
+    dyn = " and ".join(q.sym for q in state_params(model)) if model != "auto" else ""
     for d in datas:
         v, Fp, ranges, dropped, sd = plateaus(d, mass)
         methods.add(derivatives(d)[2])
@@ -282,10 +286,10 @@ def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: i
     if still:
         notes.append(f"{', '.join(still)}: p moves by fewer than 20 steps of its resolution: a contact too stiff "
                      "(or a force below break-away of a static model) for σ0, σ1 to be determined from it")
-        if model == "lugre" and not records:
-            raise UserError(f"{still[0]}: --model lugre: the body does not move measurably in this record "
-                            "(p spans fewer than 20 resolution steps), so σ0 and σ1 cannot be determined; use a "
-                            "larger force below break-away, or --model exponential")
+        if dyn and not records:
+            raise UserError(f"{still[0]}: --model {model}: the body does not move measurably in this record "
+                            f"(p spans fewer than 20 resolution steps), so {dyn} cannot be determined; use a "
+                            f"larger force below break-away, or --model {steady_map(model)}")
     if not V:
         raise UserError(f"{datas[0].path}: no steady sliding plateaus (≥ {MIN_PLATEAUS} runs of one velocity sign "
                         f"longer than {T_MIN:g} s): the static map cannot be fitted; give the velocity staircase "
@@ -294,12 +298,14 @@ def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: i
     SD = SD if np.all(SD > 0) else None  # noise-free data: unweighted
     method = "plateaus of steady sliding → (v̄, F̄ = mean(u − m â)) → nonlinear least squares; " + "; ".join(sorted(methods))
     src = sliding[0]
-    if model == "lugre" and not records:
-        raise UserError(f"{src}: --model lugre: these records slide only (velocity plateaus); σ0 and σ1 need a "
+    if dyn and not records:
+        raise UserError(f"{src}: --model {model}: these records slide only (velocity plateaus); {dyn} need a "
                         "pre-sliding or break-away record without plateaus (configs/identify/presliding_sine.yaml, "
-                        "breakaway_ramp.yaml): give it as a further DATA file, or use --model exponential")
+                        f"breakaway_ramp.yaml): give it as a further DATA file, or use --model {steady_map(model)}")
     if model == "auto":
-        cands = ("coulomb", "exponential") + (("lugre",) if records else ())
+        # the static maps; a model with a state only with a record that determines its state's parameters
+        with_state = tuple(n for n, m in registry.MODELS.items() if m.identifiable and state_params(n))
+        cands = tuple(MAP_PARAMS) + (with_state if records else ())
         if not records:
             notes.append("auto: no pre-sliding / break-away record: LuGre is not a candidate (its steady-state map "
                          "is the exponential one; σ0, σ1 are not determined by sliding plateaus)")

@@ -22,14 +22,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+import fricctl.physics.models.registry as models
 from fricctl.errors import ConfigError
 from fricctl.identify.lsq import LSQ_OPTIONS
 from fricctl.identify.static import UNITS
 from fricctl.version import __version__
 
-#: Friction fields each model uses (the others would warn "has no effect" in a config).
-MODEL_FIELDS = {"coulomb": ("F_c", "F_v"), "exponential": ("F_c", "F_s", "v_s", "F_v"),
-                "lugre": ("F_c", "F_s", "v_s", "F_v", "sigma0", "sigma1")}
+#: Friction fields each identifiable model reads: its declared parameters (the others would warn "has no
+#: effect" in a config).
+MODEL_FIELDS = {n: m.field_names for n, m in models.MODELS.items() if m.identifiable}
 
 
 def _f(x):

@@ -15,19 +15,21 @@ from __future__ import annotations
 
 import numpy as np
 
+import fricctl.physics.models.registry as registry
 from fricctl.errors import UserError
 from fricctl.identify.data import Data, check_mass, read_data
 from fricctl.identify.dynamic import identify_series
 from fricctl.identify.result import Identification, ModelFit, Step, finish, map_step
-from fricctl.identify.static import MAP_PARAMS
+from fricctl.identify.static import MAP_PARAMS, state_params, steady_map
 
-MODELS = ("coulomb", "exponential", "lugre")
+#: the models ``fricctl identify`` fits (their declaration's ``identifiable``)
+MODELS = tuple(n for n, m in registry.MODELS.items() if m.identifiable)
 
 
 def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int = 0, seed: int = 0) -> Identification:
     """Identify friction from the data files ``paths`` (see the module docstring)."""
     if model not in MODELS + ("auto",):
-        raise UserError(f"--model {model}: expected one of coulomb, exponential, lugre, auto")
+        raise UserError(f"--model {model}: expected one of {', '.join(MODELS)}, auto")
     if mass is not None:
         check_mass(mass, paths[0])
     datas = [read_data(p) for p in paths]
@@ -45,11 +47,12 @@ def _identify_maps(datas: list[Data], model: str, n_boot: int, seed: int) -> Ide
     F = np.concatenate([d["F"] for d in datas])
     src = str(datas[0].path)
     names = [str(d.path) for d in datas]
-    if model == "lugre":
-        raise UserError(f"{src}: --model lugre: a steady-state map determines only the exponential part "
-                        "(F_c, F_s, v_s, F_v), not σ0, σ1; give time series with pre-sliding "
-                        "(configs/identify/) or use --model exponential")
-    cands = ("coulomb", "exponential") if model == "auto" else (model,)
+    if model != "auto" and state_params(model):  # a model with a state: the map fixes its steady map only
+        sm = steady_map(model)
+        raise UserError(f"{src}: --model {model}: a steady-state map determines only the {sm} part "
+                        f"({', '.join(MAP_PARAMS[sm])}), not {', '.join(q.sym for q in state_params(model))}; "
+                        f"give time series with pre-sliding (configs/identify/) or use --model {sm}")
+    cands = tuple(MAP_PARAMS) if model == "auto" else (model,)
     fits = {}
     for m in cands:
         st = map_step(v, F, m, n_boot, seed, src, "nonlinear least squares on the map rows", names)

@@ -22,19 +22,32 @@ from __future__ import annotations
 import numpy as np
 
 import fricctl.physics.friction as fr
+import fricctl.physics.models.registry as models
 from fricctl.errors import UserError
 from fricctl.identify.lsq import LsqResult, bootstrap, fit_lsq
 from fricctl.identify.uncertainty import summarize
+from fricctl.physics.models.params import PARAMS
 
-#: Parameters of each static map (LuGre's steady state is the exponential map).
-MAP_PARAMS = {"coulomb": ("F_c", "F_v"), "exponential": ("F_c", "F_s", "v_s", "F_v")}
-UNITS = {"F_c": "N", "F_s": "N", "v_s": "m/s", "F_v": "N s/m", "sigma0": "N/m", "sigma1": "N s/m"}
+#: Parameters of each static map: the declared parameters of each identifiable memoryless model
+#: (a model with a state is fitted through its steady map: LuGre's is the exponential map).
+MAP_PARAMS = {n: m.field_names for n, m in models.MODELS.items() if m.identifiable and not m.n_states}
+#: unit of each parameter (its declaration, fricctl/physics/models/params.py)
+UNITS = {n: q.unit for n, q in PARAMS.items()}
+
+
+def steady_map(model: str) -> str:
+    """The static map a model is fitted through: its own, or its steady-sliding one (LuGre: exponential)."""
+    return models.get(model).steady_model
+
+
+def state_params(model: str) -> tuple:
+    """The declared parameters of ``model`` its steady map does not determine (LuGre: σ0, σ1)."""
+    return tuple(q for q in models.get(model).params if q.name not in MAP_PARAMS[steady_map(model)])
 
 
 def map_force(v, model: str, theta: dict):
     """F(v) of the static ``model`` with parameters ``theta`` (arrays broadcast: many candidates at once)."""
-    m = "exponential" if model == "lugre" else model
-    return fr.static_friction(v, fr.FrictionParams(model=m, **theta))
+    return fr.static_friction(v, fr.FrictionParams(model=steady_map(model), **theta))
 
 
 def _theta(model: str, phi) -> dict:
@@ -83,7 +96,7 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
         notes.append(f"{int((~keep).sum())} row(s) with v = 0 dropped (the friction force is set-valued there)")
     v, F = v[keep], F[keep]
     w = np.ones_like(F) if sigma is None else 1.0 / np.asarray(sigma, float)[keep]
-    m = "exponential" if model == "lugre" else model
+    m = steady_map(model)
     names = MAP_PARAMS[m]
     if v.size <= len(names):
         raise UserError(f"{source}: {v.size} usable row(s) for {len(names)} parameters of the {m} map "
@@ -167,7 +180,7 @@ def map_band(v_grid: np.ndarray, model: str, values: dict, cov: np.ndarray, dof:
     """
     import scipy.stats
 
-    m = "exponential" if model == "lugre" else model
+    m = steady_map(model)
     names = MAP_PARAMS[m]
     th = np.asarray([values[n] for n in names], float)
 

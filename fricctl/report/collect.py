@@ -154,11 +154,11 @@ class RunData:
     def label(self) -> str:
         """Legend label: what the run is (controller, friction, design, compensator), not its file name."""
         if self.cfg("plant", "kind") == "block":
-            return f"block, {_MODEL_NAMES.get(self.friction_model, self.friction_model)} friction"
+            return f"block, {_model_label(self.friction_model)} friction"
         ctrl = self.controller_kind.upper()
         if self.controller_kind == "noc":
             ctrl += f"{self.order}"
-        bits = [ctrl, f"{_MODEL_NAMES.get(self.friction_model, self.friction_model)} friction"]
+        bits = [ctrl, f"{_model_label(self.friction_model)} friction"]
         if self.design_model == "augmented":
             bits.append(f"augmented design, {self.smoothing}")
         if self.compensator.startswith("aad"):
@@ -166,8 +166,12 @@ class RunData:
         return ", ".join(bits)
 
 
-_MODEL_NAMES = {"lugre": "LuGre", "coulomb": "Coulomb", "exponential": "exponential", "viscous": "viscous",
-                "none": "no"}
+def _model_label(name: str) -> str:
+    """How a friction model reads in a legend: its declared ``label`` ("LuGre"; "no" friction), else the name."""
+    import fricctl.physics.models.registry as models
+
+    m = models.MODELS.get(models.canonical(name))
+    return m.label if m is not None else name
 
 
 def legend_labels(runs) -> list:

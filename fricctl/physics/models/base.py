@@ -47,6 +47,8 @@ class Param:
         Bounds; ``strict`` makes the lower one exclusive (value > lower instead of ≥).
     why : str
         The reason of a bound a model tightens (said in the error message).
+    symbol : str
+        How messages and reports write it (σ0); the name if empty.
     """
 
     name: str
@@ -57,6 +59,12 @@ class Param:
     strict: bool = False
     upper: float = math.inf
     why: str = ""
+    symbol: str = ""
+
+    @property
+    def sym(self) -> str:
+        """The symbol messages write (σ0), else the name."""
+        return self.symbol or self.name
 
     @property
     def bound(self) -> str:
@@ -105,7 +113,11 @@ class FrictionModel:
     ``batchable``
         whether the batched engine's generated code knows it (else sweeps run it on the scipy engine);
     ``seconds_per_second``
-        wall time per simulated second of one run (``fricctl reproduce``'s estimate).
+        wall time per simulated second of one run (``fricctl reproduce``'s estimate);
+    ``identifiable``
+        whether ``fricctl identify`` fits it;
+    ``steady_map``
+        the memoryless model its steady-sliding force is (LuGre: ``exponential``), None for its own name.
     """
 
     name: str = ""
@@ -120,6 +132,8 @@ class FrictionModel:
     design_as: str | None = None
     batchable: bool = True
     seconds_per_second: float = 0.015
+    identifiable: bool = False
+    steady_map: str | None = None
 
     # ------------------------------------------------------------------ declarations, derived
     @property
@@ -135,6 +149,11 @@ class FrictionModel:
     def frictionless(self) -> bool:
         """True for the model of no friction (F = 0 whatever the parameters)."""
         return self.design_as == "nominal"
+
+    @property
+    def steady_model(self) -> str:
+        """The memoryless model whose force is this one's in steady sliding (its own name if memoryless)."""
+        return self.steady_map or self.name
 
     def param(self, name: str) -> Param | None:
         """The declaration of parameter ``name`` (None: the model does not read it)."""

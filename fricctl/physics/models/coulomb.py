@@ -19,6 +19,7 @@ class Coulomb(FrictionModel):
     params = (P.F_c, P.F_v)
     smoothing_fields = frozenset({"sign", "a"})
     hard_sign = True
+    identifiable = True
     seconds_per_second = 0.02
 
     def level(self, v, p, ops=NUMPY):

@@ -53,6 +53,8 @@ class LuGre(FrictionModel):
     state_units = ("m",)
     smoothing_fields = frozenset({"abs", "eps"})
     stiff = True
+    identifiable = True
+    steady_map = "exponential"  # ż = 0: z = g(v) sign(v), F = the Stribeck force
     seconds_per_second = 0.05
 
     def check(self, p) -> str | None:

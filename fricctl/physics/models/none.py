@@ -10,7 +10,7 @@ class NoFriction(FrictionModel):
     """F = 0 (a frictionless track). An augmented design of it is the nominal design."""
 
     name = "none"
-    label = "none"
+    label = "no"  # "no friction" in a legend
     design_as = "nominal"
 
     def force(self, v, z, p, ops=NUMPY, smoothing=None):

@@ -21,6 +21,7 @@ class Stribeck(FrictionModel):
     params = (P.F_c, P.F_s, P.v_s, P.F_v)
     smoothing_fields = frozenset({"sign", "a"})
     hard_sign = True
+    identifiable = True
     seconds_per_second = 0.02
 
     def check(self, p) -> str | None:

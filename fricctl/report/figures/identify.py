@@ -49,7 +49,7 @@ def _cov(step: dict, names) -> np.ndarray:
 
 
 def _draw(doc: dict, title: str):
-    from fricctl.identify.static import MAP_PARAMS, map_band
+    from fricctl.identify.static import MAP_PARAMS, map_band, steady_map
 
     model = doc["plant"]["friction"]["model"]
     steps = fit_steps(doc)
@@ -60,7 +60,7 @@ def _draw(doc: dict, title: str):
     pts = st.get("points") or {}
     v = np.asarray(pts.get("v", []), float)
     F = np.asarray(pts.get("F", []), float)
-    names = MAP_PARAMS["exponential" if model == "lugre" else model]
+    names = MAP_PARAMS[steady_map(model)]
     vals = {n: st["parameters"][n]["value"] for n in names}
     cov = _cov(st, names)
     s_abs = np.abs(v[v != 0]) if v.size else np.array([1e-3, 1.0])
