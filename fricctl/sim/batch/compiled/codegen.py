@@ -78,16 +78,19 @@ def deriv_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
     S, cp = _symbols()
     p, th, v, om, z, zh, u = sp.symbols("x_p x_th x_v x_om x_z x_zh u_in", real=True)
     fp = plant_friction(model, smoothing, S)
+    law = fp.law  # the friction model object (fricctl/physics/models/): its force, its state's rate
     if fp.is_set_valued:
         raise NotBatchable("set-valued friction has no smooth vector field")
-    F = fr.friction_force(v, z, fp, fr.SYMPY) if model != "none" else sp.Integer(0)
+    if law.n_states > 1:
+        raise NotBatchable(f"friction model {model}: more than one friction state")
+    F = sp.Integer(0) if law.frictionless else fr.friction_force(v, z, fp, fr.SYMPY)
     pdd, thdd = cartpole_accel(th, om, u, F, cp, fr.SYMPY)
     exprs = [v, om, pdd, thdd]
-    if model == "lugre":
-        exprs.append(fr.lugre_zdot(v, z, fp, fr.SYMPY))
-    if observer:
-        exprs.append(fr.lugre_zdot(v, zh, fp, fr.SYMPY) - S["k_obs"] * (p - S["p_ref"]))
-    xs = ["x_p", "x_th", "x_v", "x_om"] + (["x_z"] if model == "lugre" else []) + (["x_zh"] if observer else [])
+    if law.n_states:  # ż of the friction state
+        exprs.append(law.rate(v, z, fp, fr.SYMPY))
+    if observer:  # ẑ' = ż(v, ẑ) − k (p − p_ref)
+        exprs.append(law.rate(v, zh, fp, fr.SYMPY) - S["k_obs"] * (p - S["p_ref"]))
+    xs = ["x_p", "x_th", "x_v", "x_om"] + (["x_z"] if law.n_states else []) + (["x_zh"] if observer else [])
     head = "def deriv(x, u_in, P, K, s):\n" + "\n".join(f"    {name} = x[{i}]" for i, name in enumerate(xs))
     outputs = [f"    K[s, {i}] = {{{i}}}" for i in range(len(exprs))]
     return _HEADER.format(sigs="DERIV_SIG") + "\n".join(_function(head, "DERIV_SIG", exprs, outputs, S))
@@ -166,13 +169,14 @@ def load(src: str):
 
 @functools.lru_cache(maxsize=1)
 def _inputs_digest() -> str:
-    """SHA-256 (16 hex digits) of what a generated source is made from: this module, the physics modules
-    it evaluates over sympy, sympy's and Python's versions."""
-    import fricctl.physics.plant as plant
-
+    """SHA-256 (16 hex digits) of what a generated source is made from: this module, every module of
+    fricctl/physics/ it evaluates over sympy (the friction models of fricctl/physics/models/ included: an edit
+    of a model's law must not reuse a kernel generated from the old one), sympy's and Python's versions."""
     h = hashlib.sha256(f"{metadata.version('sympy')} {sys.version_info[:2]}".encode())
-    for mod in (sys.modules[__name__], fr, plant):
-        h.update(Path(mod.__file__).read_bytes())
+    physics = Path(fr.__file__).resolve().parent
+    for path in [Path(__file__).resolve()] + sorted(physics.rglob("*.py")):
+        h.update(path.relative_to(physics.parent).as_posix().encode())
+        h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
 
