@@ -54,6 +54,8 @@ def batch_key(cfg: Config) -> tuple:
         raise NotBatchable("block plant")
     if cfg.simulation.roundoff_check == "on":  # the check re-runs the point: the single-run path does that
         raise NotBatchable("simulation.roundoff_check: on")
+    if not cfg.plant.friction.law.batchable:  # the model's declaration: the generated code does not know it yet
+        raise NotBatchable(f"friction model {cfg.plant.friction.model}")
     kinds = tuple(c.kind for c in cfg.compensators)
     if kinds and cfg.rig.sampled and "aad" in kinds:  # sampled: the blocks run at the samples, per row
         raise NotBatchable("compensator " + " + ".join(kinds) + " in a sampled loop")

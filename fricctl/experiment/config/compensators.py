@@ -14,13 +14,14 @@ from typing import Literal
 from pydantic import model_validator
 
 import fricctl.physics.friction as fr
+import fricctl.physics.models.registry as models
 from fricctl.experiment.config.base import FiniteFloat, NonNegFloat, PositiveFloat, _Model, described
 
 
 class FrictionEstimate(_Model):
     """The friction model a compensator assumes (defaults: the plant's)."""
 
-    model: Literal["none", "viscous", "coulomb", "exponential", "lugre"] | None = described(
+    model: Literal[models.names()] | None = described(
         None, "friction model of the estimate (default: the plant's)")
     F_c: NonNegFloat | None = described(None, "Coulomb level of the estimate (default: the plant's)", "N")
     F_s: NonNegFloat | None = described(None, "break-away level of the estimate (default: the plant's)", "N")
