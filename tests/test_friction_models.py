@@ -95,7 +95,7 @@ def test_a_field_of_another_model_says_which_model_reads_it(tmp_path, cli):
     p = tmp_path / "c.yaml"
     p.write_text("plant:\n  friction: {model: coulomb, sigma0: 100}\n")
     r = cli("validate", p)
-    assert "plant.friction.sigma0: has no effect with friction model coulomb (a field of lugre)" in r.err, r.err
+    assert "plant.friction.sigma0: has no effect with friction model coulomb (a field of lugre, dahl)" in r.err, r.err
 
 
 def test_the_friction_state_has_its_own_slice_of_the_plant_state():

@@ -13,7 +13,8 @@ F_c = Param("F_c", "N", 0.431, "Coulomb (sliding) friction level")
 F_s = Param("F_s", "N", 0.844, "static (break-away) friction level, ≥ F_c (exponential, LuGre)")
 v_s = Param("v_s", "m/s", 0.105, "Stribeck velocity: L(v) = F_c + (F_s − F_c) exp(−(v/v_s)²)", strict=True)
 F_v = Param("F_v", "N s/m", 3.0, "viscous coefficient (σ2 of LuGre)")
-sigma0 = Param("sigma0", "N/m", 121.0, "LuGre bristle stiffness σ0", strict=True, symbol="σ0")
+sigma0 = Param("sigma0", "N/m", 121.0, "bristle (presliding) stiffness σ0 of LuGre and Dahl", strict=True,
+               symbol="σ0")
 sigma1 = Param("sigma1", "N s/m", 70.0, "LuGre bristle damping σ1", symbol="σ1")
 
 #: every declared parameter by name, in the order of the parameter record

@@ -11,11 +11,11 @@ from __future__ import annotations
 import difflib
 
 from fricctl.errors import ConfigError
-from fricctl.physics.models import coulomb, lugre, none, stribeck, viscous
+from fricctl.physics.models import coulomb, dahl, lugre, none, stribeck, viscous
 from fricctl.physics.models.base import FrictionModel
 
 #: name → model, in the order the config reference lists them
-MODELS: dict[str, FrictionModel] = {m.MODEL.name: m.MODEL for m in (none, viscous, coulomb, stribeck, lugre)}
+MODELS: dict[str, FrictionModel] = {m.MODEL.name: m.MODEL for m in (none, viscous, coulomb, stribeck, lugre, dahl)}
 #: alias → name
 ALIASES: dict[str, str] = {a: m.name for m in MODELS.values() for a in m.aliases}
 

@@ -1,0 +1,62 @@
+r"""Dahl friction (Dahl 1968; α = 1): the presliding spring that saturates at the Coulomb level.
+
+Dahl's law dF/dx = σ0 (1 − (F/F_c) sgn ẋ)^α, with α = 1 (the usual choice; the only one implemented), written
+with the deflection z = F_D/σ0 (m) as the state:
+
+.. math::
+
+    F = σ_0 z + F_v v,\qquad \dot z = v - \frac{σ_0 |v|}{F_c} z
+
+It is LuGre with g(v) = F_c/σ0 (no Stribeck drop, F_s = F_c) and σ1 = 0 (DESIGN §13). From rest under
+monotone loading F_D(x) = F_c (1 − e^{−σ0 x/F_c}); in steady sliding z = (F_c/σ0) sign(v) and F is the
+Coulomb force F_c sign(v) + F_v v, the limit the model tends to as σ0 → ∞ (tests/test_dahl.py). No stiction:
+the contact never sticks (no stick/slip events), it creeps in presliding. |v| may be smoothed as
+sqrt(v² + ε) (``smoothing.abs``).
+
+The batched engine does not run it yet (``batchable = False``: sweeps run its points on the scipy engine).
+"""
+
+from __future__ import annotations
+
+from fricctl.physics.models import params as P
+from fricctl.physics.models.base import FrictionModel
+from fricctl.physics.ops import NUMPY, smooth_abs
+
+
+def dahl_zdot(v, z, p, ops=NUMPY, smoothing=None):
+    """ż = v − σ0 |v| z / F_c (m/s): the deflection relaxes to (F_c/σ0) sign(v) over a distance F_c/σ0."""
+    s = p.smoothing if smoothing is None else smoothing
+    return v - smooth_abs(v, s, ops) * z / (p.F_c / p.sigma0)
+
+
+def dahl_force(v, z, p, ops=NUMPY, smoothing=None):
+    """F = σ0 z + F_v v (N)."""
+    return p.sigma0 * z + p.F_v * v
+
+
+class Dahl(FrictionModel):
+    """The Dahl model with α = 1: one state z, smooth, its steady-sliding force the Coulomb model's."""
+
+    name = "dahl"
+    label = "Dahl"
+    params = (P.F_c.tightened(strict=True, why="the presliding force saturates at F_c: ż divides by F_c"),
+              P.sigma0, P.F_v)
+    states = ("z",)
+    state_units = ("m",)
+    smoothing_fields = frozenset({"abs", "eps"})
+    stiff = True  # rate σ0 |v| / F_c: about 2e4 1/s at σ0 = 1e5 N/m, v = 0.1 m/s
+    steady_map = "coulomb"  # ż = 0: z = (F_c/σ0) sign(v), F = F_c sign(v) + F_v v
+    batchable = False
+    seconds_per_second = 0.05
+
+    def level(self, v, p, ops=NUMPY):
+        return p.F_c + 0 * v  # steady-sliding level σ0 |z_ss| = F_c
+
+    def force(self, v, z, p, ops=NUMPY, smoothing=None):
+        return dahl_force(v, z, p, ops, smoothing)
+
+    def rate(self, v, z, p, ops=NUMPY, smoothing=None):
+        return dahl_zdot(v, z, p, ops, smoothing)
+
+
+MODEL = Dahl()
