@@ -23,7 +23,7 @@ def _run(tmp_path, capsys, text, *extra):
     ("{kind: dither, amplitude: -0.5}", "compensator.amplitude"),
     ("{kind: aad, sigma: -0.1}", "compensator.sigma"),
     ("{kind: lugre_observer, gain: -3}", "compensator.gain"),
-    ("{kind: model_feedforward, estimate: {model: dahl}}", "compensator.estimate.model"),
+    ("{kind: model_feedforward, estimate: {model: maxwell}}", "compensator.estimate.model"),
     ("{kind: model_feedforward, estimate: {scale: -0.3}}", "compensator.estimate.scale"),
     ("[{kind: integral}, {kind: integral}]", "integral is given 2 times"),
     ("[{kind: dither, amplitude: 1}, {kind: dither, amplitude: 2}]", "dither is given 2 times"),

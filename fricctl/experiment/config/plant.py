@@ -70,11 +70,17 @@ class _FrictionBase(_Model):
     @classmethod
     def _bound(cls, v, info):
         """A number outside its declared bound (the chosen model's own, as LuGre's F_c > 0): field, unit, bound."""
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
             return v  # not a number: pydantic's own message
+        try:
+            x = float(v)
+        except OverflowError:  # an int beyond a float: pydantic's own message
+            return v
+        if not math.isfinite(x):
+            return v
         law = models.MODELS.get(info.data.get("model"))
         own = law.param(info.field_name) if law is not None else None
-        why = (own or _PR.PARAMS[info.field_name]).violation(float(v), law.name if own is not None else None)
+        why = (own or _PR.PARAMS[info.field_name]).violation(x, law.name if own is not None else None)
         if why:
             raise ValueError(why)
         return v
