@@ -26,6 +26,7 @@ BASE = {
 
 AUG_SIG = {"model": "augmented", "smoothing": {"sign": "sigmoid", "a": 100.0}}
 AUG_LUGRE = {"model": "augmented", "smoothing": {"abs": "sqrt", "eps": 1e-4}, "z_source": "oracle"}
+AUG_DAHL = {**AUG_LUGRE}  # |v| → sqrt(v² + ε) in ż; z a design state
 
 CASES = {
     "none": ("none", None, {}),
@@ -38,6 +39,10 @@ CASES = {
     "exponential": ("exponential", None, {}),
     "exponential-augmented": ("exponential", {**AUG_SIG, "smoothing": {"sign": "dirac", "a": 0.01}}, {}),
     "coulomb-smoothed-plant": ("coulomb", None, {"plant.friction.smooth_plant": {"sign": "sigmoid", "a": 300.0}}),
+    "dahl": ("dahl", None, {}),
+    "dahl-stiff": ("dahl", None, {"plant.friction.sigma0": 1e4}),
+    "dahl-augmented-oracle": ("dahl", AUG_DAHL, {}),
+    "dahl-augmented-observer": ("dahl", {**AUG_DAHL, "z_source": "observer", "observer_gain": 1.0}, {}),
 }
 
 

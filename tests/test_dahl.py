@@ -96,9 +96,15 @@ def test_on_the_scipy_engine_a_stiff_dahl_contact_moves_as_the_coulomb_stick_sli
     assert errs[-1] < 5e-4, errs
 
 
-def test_the_batched_engine_refuses_dahl_in_one_line():
+def test_a_model_declared_not_batchable_is_refused_in_one_line(monkeypatch):
+    """``batchable = False`` (a model the batched engine is not checked against yet): check_batchable and
+    batch_key refuse it in one line, and sweeps run its points on the scipy engine."""
     from fricctl.errors import NotBatchable
+    from fricctl.experiment.batching import batch_key
+    from fricctl.experiment.config import load_config
     from fricctl.sim.batch import check_batchable
+
+    monkeypatch.setattr(type(DAHL), "batchable", False)
 
     from fricctl.physics.plant import CartPoleParams
     from fricctl.sim.problem import Horizon, Plant, Problem
@@ -107,17 +113,15 @@ def test_the_batched_engine_refuses_dahl_in_one_line():
     with pytest.raises(NotBatchable) as e:
         check_batchable(Problem(plant=cartpole, controller=None, horizon=Horizon(1.0, 0.01)))
     assert "friction model dahl" in str(e.value) and "\n" not in str(e.value)
+    with pytest.raises(NotBatchable, match="friction model dahl"):
+        batch_key(load_config("configs/dahl.yaml")[0])
 
 
-def test_the_shipped_dahl_config_runs_on_scipy_and_sweeps_leave_the_batched_engine(tmp_path, cli):
-    from fricctl.errors import NotBatchable
-    from fricctl.experiment.batching import batch_key
+def test_the_shipped_dahl_config_runs(tmp_path, cli):
     from fricctl.experiment.config import load_config
 
     cfg, _ = load_config("configs/dahl.yaml")
     assert cfg.plant.friction.law is DAHL
-    with pytest.raises(NotBatchable, match="friction model dahl"):
-        batch_key(cfg)
     r = cli("run", "configs/dahl.yaml", "-o", tmp_path / "d.h5", "--set", "simulation.t_final=2")
     assert r.rc == 0, r.err
 

@@ -111,7 +111,8 @@ class FrictionModel:
     ``design_as``
         the design kind an augmented design of it amounts to (``nominal``, ``viscous``), None if its own;
     ``batchable``
-        whether the batched engine's generated code knows it (else sweeps run it on the scipy engine);
+        whether the batched engine runs it (set once tests/test_batch.py shows it agrees with the scipy
+        engine; until then ``check_batchable`` and ``batch_key`` refuse it and sweeps run it on scipy);
     ``seconds_per_second``
         wall time per simulated second of one run (``fricctl reproduce``'s estimate);
     ``identifiable``
@@ -130,7 +131,7 @@ class FrictionModel:
     hard_sign: bool = False
     stiff: bool = False
     design_as: str | None = None
-    batchable: bool = True
+    batchable: bool = False
     seconds_per_second: float = 0.015
     identifiable: bool = False
     steady_map: str | None = None

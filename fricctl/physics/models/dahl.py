@@ -13,7 +13,8 @@ Coulomb force F_c sign(v) + F_v v, the limit the model tends to as σ0 → ∞ (
 the contact never sticks (no stick/slip events), it creeps in presliding. |v| may be smoothed as
 sqrt(v² + ε) (``smoothing.abs``).
 
-The batched engine does not run it yet (``batchable = False``: sweeps run its points on the scipy engine).
+Both engines run it from this declaration alone: the scipy engine's loop and the batched engine's generated
+vector field ask the model object for F and ż (tests/test_batch.py checks that they agree).
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ class Dahl(FrictionModel):
     smoothing_fields = frozenset({"abs", "eps"})
     stiff = True  # rate σ0 |v| / F_c: about 2e4 1/s at σ0 = 1e5 N/m, v = 0.1 m/s
     steady_map = "coulomb"  # ż = 0: z = (F_c/σ0) sign(v), F = F_c sign(v) + F_v v
-    batchable = False
+    batchable = True  # tests/test_batch.py
     seconds_per_second = 0.05
 
     def level(self, v, p, ops=NUMPY):

@@ -53,6 +53,7 @@ class LuGre(FrictionModel):
     state_units = ("m",)
     smoothing_fields = frozenset({"abs", "eps"})
     stiff = True
+    batchable = True  # tests/test_batch.py
     identifiable = True
     steady_map = "exponential"  # ż = 0: z = g(v) sign(v), F = the Stribeck force
     seconds_per_second = 0.05

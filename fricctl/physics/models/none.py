@@ -12,6 +12,7 @@ class NoFriction(FrictionModel):
     name = "none"
     label = "no"  # "no friction" in a legend
     design_as = "nominal"
+    batchable = True  # tests/test_batch.py
 
     def force(self, v, z, p, ops=NUMPY, smoothing=None):
         return 0 * v

@@ -21,6 +21,7 @@ class Stribeck(FrictionModel):
     params = (P.F_c, P.F_s, P.v_s, P.F_v)
     smoothing_fields = frozenset({"sign", "a"})
     hard_sign = True
+    batchable = True  # tests/test_batch.py
     identifiable = True
     seconds_per_second = 0.02
 

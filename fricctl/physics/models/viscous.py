@@ -14,6 +14,7 @@ class Viscous(FrictionModel):
     label = "viscous"
     params = (P.F_v,)
     design_as = "viscous"
+    batchable = True  # tests/test_batch.py
 
     def force(self, v, z, p, ops=NUMPY, smoothing=None):
         return p.F_v * v
