@@ -59,10 +59,10 @@ class ClosedLoop:
         self.vel_index = pl.vel_index
         self.pos_index = pl.pos_index
         self._comp_slices = [self.layout[k] for k in list(self.layout)[2:]]
-        self.law = pl.friction.law  # the friction model object
+        self.friction_law = pl.friction.law  # the friction model object (fricctl/physics/models/)
         zs = pl.friction_states
         if zs.stop - zs.start > 1:
-            raise NotImplementedError(f"friction model {self.law.name}: more than one state in the scipy loop")
+            raise NotImplementedError(f"friction model {self.friction_law.name}: more than one state in the scipy loop")
         self._zi = zs.start if zs.stop > zs.start else None  # index of its state z in X (the plant comes first)
 
     @property
@@ -97,7 +97,7 @@ class ClosedLoop:
             dX[1] = block_accel(t, xp[0], u, F, self.params)
             vi = 1
         if self._zi is not None:  # ż of the friction model's state (LuGre's bristles)
-            dX[self._zi] = self.law.rate(xp[vi], xp[self._zi], self.friction)
+            dX[self._zi] = self.friction_law.rate(xp[vi], xp[self._zi], self.friction)
         if self.controller is not None and self.controller.n_states:
             dX[self.layout["controller"]] = self.controller.derivative(t, xp, xc, u)
         for blk, sl in zip(self.compensators, self._comp_slices):
@@ -106,13 +106,13 @@ class ClosedLoop:
         return dX
 
     def friction_spec(self) -> SetValuedFriction | SmoothFriction:
-        p, law = self.friction, self.law
+        p, fl = self.friction, self.friction_law
         vi, zi = self.vel_index, self._zi
         if p.is_set_valued:  # F ∈ L(v) Sign(v) + F_v v
-            return SetValuedFriction(level=lambda v: float(law.level(v, p)), F_v=p.F_v, breakaway=p.breakaway)
+            return SetValuedFriction(level=lambda v: float(fl.level(v, p)), F_v=p.F_v, breakaway=p.breakaway)
         if zi is not None:  # F(v, z)
-            return SmoothFriction(lambda t, X: float(law.force(X[vi], X[zi], p)))
-        return SmoothFriction(lambda t, X: float(law.force(X[vi], None, p)))
+            return SmoothFriction(lambda t, X: float(fl.force(X[vi], X[zi], p)))
+        return SmoothFriction(lambda t, X: float(fl.force(X[vi], None, p)))
 
 
 __all__ = ["ClosedLoop", "SetValuedFriction", "SmoothFriction", "StateFeedback", "OpenLoop"]
