@@ -128,3 +128,40 @@ def test_generated_kernels_are_keyed_by_every_friction_model_module(monkeypatch)
         monkeypatch.undo()
         codegen._inputs_digest.cache_clear()
     assert codegen._inputs_digest() == before
+
+
+#: The places outside fricctl/physics/models/ that still name a friction model in code, with the reason each
+#: is left (issue 21); any other is a new name branch, which the model object should answer instead.
+#: ``none`` and ``viscous`` are not searched: they are also design-model and compensator kinds.
+NAMED = {
+    "fricctl/analysis/claims.py": 8,  # the seed paper's claims pick its LuGre and static-friction figures
+    "fricctl/analysis/registry.py": 1,  # legend names of category values ("LuGre"; coulomb stays lower case)
+    "fricctl/design/models.py": 1,  # example_lugre_augmented(), a named example
+    "fricctl/experiment/compensate.py": 1,  # the lugre_observer compensator's model is LuGre by definition
+    "fricctl/experiment/config/compensators.py": 1,  # … and its config says so
+    "fricctl/identify/blocksim.py": 1,  # the time-series (output-error) step simulates the LuGre block
+    "fricctl/identify/dynamic.py": 1,  # … and runs for LuGre only
+    "fricctl/identify/static.py": 6,  # each static map's own fit parameterisation (F_s = F_c + φ, start points)
+}
+
+
+def test_no_new_friction_model_name_branch_outside_the_models():
+    import ast
+
+    root = Path(__file__).resolve().parent.parent
+    names = set(models.names(aliases=True)) - {"none", "viscous"}
+    found = {}
+    for f in sorted((root / "fricctl").rglob("*.py")):
+        rel = f.relative_to(root).as_posix()
+        if rel.startswith("fricctl/physics/models/"):
+            continue
+        tree = ast.parse(f.read_text())
+        docs = {id(n.body[0].value) for n in ast.walk(tree)
+                if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+                and n.body and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+        hits = [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Constant) and n.value in names
+                and id(n) not in docs]
+        if hits:
+            found[rel] = len(hits)
+    assert found == NAMED, {k: (found.get(k), NAMED.get(k)) for k in set(found) | set(NAMED)
+                            if found.get(k) != NAMED.get(k)}
