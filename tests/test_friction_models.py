@@ -141,7 +141,6 @@ NAMED = {
     "fricctl/experiment/config/compensators.py": 1,  # … and its config says so
     "fricctl/identify/blocksim.py": 1,  # the time-series (output-error) step simulates the LuGre block
     "fricctl/identify/dynamic.py": 1,  # … and runs for LuGre only
-    "fricctl/identify/static.py": 6,  # each static map's own fit parameterisation (F_s = F_c + φ, start points)
 }
 
 

@@ -50,18 +50,24 @@ def map_force(v, model: str, theta: dict):
     return fr.static_friction(v, fr.FrictionParams(model=steady_map(model), **theta))
 
 
+def _offsets(model: str) -> dict:
+    """{i: j}: map parameter i is declared at least parameter j (F_s ≥ F_c), so it is fitted as θ_i = φ_j + φ_i
+    with φ_i ≥ 0 (indices in :data:`MAP_PARAMS` order)."""
+    names = MAP_PARAMS[model]
+    return {i: names.index(q.at_least) for i, q in enumerate(models.get(model).params) if q.at_least in names}
+
+
 def _theta(model: str, phi) -> dict:
-    if model == "coulomb":
-        return {"F_c": phi[0], "F_v": phi[1]}
-    return {"F_c": phi[0], "F_s": phi[0] + phi[1], "v_s": phi[2], "F_v": phi[3]}
+    """θ of φ: each parameter its φ, an ``at_least`` one its base's φ plus its own (F_s = F_c + φ_Fs)."""
+    off = _offsets(model)
+    return {n: phi[off[i]] + phi[i] if i in off else phi[i] for i, n in enumerate(MAP_PARAMS[model])}
 
 
 def _A(model: str) -> np.ndarray:
     """θ = A φ."""
-    if model == "coulomb":
-        return np.eye(2)
-    A = np.eye(4)
-    A[1, 0] = 1.0
+    A = np.eye(len(MAP_PARAMS[model]))
+    for i, j in _offsets(model).items():
+        A[i, j] = 1.0
     return A
 
 
@@ -74,12 +80,13 @@ def _starts(model: str, v, F) -> list:
     else:
         F_v, F_c = 0.0, float(np.mean(np.abs(F)))
     F_v, F_c = max(F_v, 0.0), max(F_c, 1e-6)
-    if model == "coulomb":
-        return [[F_c, F_v]]
+    names = MAP_PARAMS[model]
+    if not {"F_s", "v_s"} & set(names):  # no Stribeck drop in the map: one start
+        return [[{"F_c": F_c, "F_v": F_v}[n] for n in names]]
     slow = s <= np.quantile(s, 0.25)
-    dF = max(float(np.max(np.abs(F[slow]) - F_v * s[slow])) - F_c, 1e-3 * F_c)
+    dF = max(float(np.max(np.abs(F[slow]) - F_v * s[slow])) - F_c, 1e-3 * F_c)  # the drop F_s − F_c
     vs = np.geomspace(max(s.min(), 1e-6), max(s.max(), 1e-5), 5)
-    return [[F_c, dF, x, F_v] for x in vs]
+    return [[{"F_c": F_c, "F_s": dF, "v_s": x, "F_v": F_v}[n] for n in names] for x in vs]
 
 
 def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: int = 0, source: str = "data",
@@ -103,8 +110,9 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
                         f"({', '.join(names)}): need more rows than parameters")
     lower = np.zeros(len(names))
     upper = np.full(len(names), np.inf)
-    if m == "exponential":
-        lower[2] = 1e-9
+    for i, q in enumerate(models.get(m).params):
+        if q.strict:  # a declared bound q > 0 (v_s)
+            lower[i] = 1e-9
 
     def make_residual(y):  # y: the weighted data w F
         return lambda phi: w * map_force(v, m, _theta(m, phi)) - y
@@ -123,16 +131,16 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
     th = A @ phi
     resid = make_residual(w * F)(phi)
     Jphi = _jacobian(make_residual(w * F), phi, lower)
-    at_bound = []
-    if m == "exponential" and phi[1] <= 1e-9 * max(phi[0], 1e-12):
-        at_bound = ["F_s"]
+    off = _offsets(m)
+    at_bound = [names[i] for i, j in off.items() if phi[i] <= 1e-9 * max(phi[j], 1e-12)]  # F_s = F_c
     stats = summarize(resid, Jphi @ np.linalg.inv(A), names, th, at_bound=at_bound)
     if sigma is not None:  # report the residuals in N (the weights only shape the fit)
         stats.rss = float(np.sum((resid / w) ** 2))
         stats.rms = float(np.sqrt(stats.rss / resid.size))
-    if m == "exponential" and "F_s" in at_bound:
-        stats.warnings.append("F_s = F_c: no Stribeck drop in these data (v_s is then undetermined); "
-                              "the coulomb model may fit as well (try --model auto)")
+    for i, j in off.items():
+        if names[i] in at_bound:
+            q = models.get(m).params[i]
+            stats.warnings.append(f"{q.name} = {q.at_least}: {q.at_least_note}")
     if n_boot:
         stats.bootstrap = bootstrap(make_residual, w * F, w * F - resid, best, lower, upper, n_boot, seed,
                                     transform=lambda x: A @ x)

@@ -49,6 +49,11 @@ class Param:
         The reason of a bound a model tightens (said in the error message).
     symbol : str
         How messages and reports write it (σ0); the name if empty.
+    at_least : str
+        Another parameter (same unit) this one may not fall below (F_s ≥ F_c): the config refuses the
+        pair, and identification fits it as that one plus a non-negative offset.
+    at_least_note : str
+        What it means when the fit puts it at that bound (said as a warning).
     """
 
     name: str
@@ -60,6 +65,8 @@ class Param:
     upper: float = math.inf
     why: str = ""
     symbol: str = ""
+    at_least: str = ""
+    at_least_note: str = ""
 
     @property
     def sym(self) -> str:
@@ -165,7 +172,12 @@ class FrictionModel:
         return (float(z0),) * self.n_states
 
     def check(self, p) -> str | None:
-        """A cross-field condition the parameters break (one line), or None. Single bounds: :class:`Param`."""
+        """A cross-field condition the parameters break (one line), or None: a declared ``at_least`` pair
+        (F_s ≥ F_c) of parameters this model reads. Single bounds: :meth:`Param.violation`."""
+        read = set(self.field_names)
+        for q in self.params:
+            if q.at_least in read and getattr(p, q.name) < getattr(p, q.at_least):
+                return f"{q.name} ({getattr(p, q.name):g}) must be ≥ {q.at_least} ({getattr(p, q.at_least):g})"
         return None
 
     # ------------------------------------------------------------------ the laws

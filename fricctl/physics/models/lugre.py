@@ -15,7 +15,6 @@ import numpy as np
 
 from fricctl.physics.models import params as P
 from fricctl.physics.models.base import FrictionModel
-from fricctl.physics.models.stribeck import MODEL as STRIBECK
 from fricctl.physics.models.stribeck import stribeck_curve
 from fricctl.physics.ops import NUMPY, smooth_abs
 
@@ -57,9 +56,6 @@ class LuGre(FrictionModel):
     identifiable = True
     steady_map = "exponential"  # ż = 0: z = g(v) sign(v), F = the Stribeck force
     seconds_per_second = 0.05
-
-    def check(self, p) -> str | None:
-        return STRIBECK.check(p)
 
     def level(self, v, p, ops=NUMPY):
         return stribeck_curve(v, p, ops)  # the steady-sliding level σ0 g(v)

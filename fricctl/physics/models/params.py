@@ -10,7 +10,9 @@ from __future__ import annotations
 from fricctl.physics.models.base import Param
 
 F_c = Param("F_c", "N", 0.431, "Coulomb (sliding) friction level")
-F_s = Param("F_s", "N", 0.844, "static (break-away) friction level, ≥ F_c (exponential, LuGre)")
+F_s = Param("F_s", "N", 0.844, "static (break-away) friction level, ≥ F_c (exponential, LuGre)", at_least="F_c",
+            at_least_note="no Stribeck drop in these data (v_s is then undetermined); the coulomb model may fit "
+                          "as well (try --model auto)")
 v_s = Param("v_s", "m/s", 0.105, "Stribeck velocity: L(v) = F_c + (F_s − F_c) exp(−(v/v_s)²)", strict=True)
 F_v = Param("F_v", "N s/m", 3.0, "viscous coefficient (σ2 of LuGre)")
 sigma0 = Param("sigma0", "N/m", 121.0, "bristle (presliding) stiffness σ0 of LuGre and Dahl", strict=True,

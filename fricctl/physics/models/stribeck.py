@@ -25,9 +25,6 @@ class Stribeck(FrictionModel):
     identifiable = True
     seconds_per_second = 0.02
 
-    def check(self, p) -> str | None:
-        return None if p.F_s >= p.F_c else f"F_s ({p.F_s:g}) must be ≥ F_c ({p.F_c:g})"
-
     def level(self, v, p, ops=NUMPY):
         return stribeck_curve(v, p, ops)
 
