@@ -54,6 +54,8 @@ def batch_key(cfg: Config) -> tuple:
         raise NotBatchable("block plant")
     if cfg.simulation.roundoff_check == "on":  # the check re-runs the point: the single-run path does that
         raise NotBatchable("simulation.roundoff_check: on")
+    if not cfg.plant.friction.law.batchable:  # the model's declaration: the generated code does not know it yet
+        raise NotBatchable(f"friction model {cfg.plant.friction.model}")
     kinds = tuple(c.kind for c in cfg.compensators)
     if kinds and cfg.rig.sampled and "aad" in kinds:  # sampled: the blocks run at the samples, per row
         raise NotBatchable("compensator " + " + ".join(kinds) + " in a sampled loop")
@@ -64,9 +66,9 @@ def batch_key(cfg: Config) -> tuple:
     sp = f.smooth_plant.model_dump(mode="json") if f.smooth_plant else None
     n_design, z_source = 0, None
     if c.kind in ("lqr", "noc"):
-        aug_lugre = c.design.model == "augmented" and f.model == "lugre"
-        n_design = 5 if aug_lugre else 4
-        z_source = c.design.z_source if aug_lugre else None
+        aug_z = c.design.model == "augmented" and f.law.n_states > 0  # the design has the friction state z
+        n_design = 4 + f.law.n_states if aug_z else 4
+        z_source = c.design.z_source if aug_z else None
     s = cfg.simulation
     key = (f.model, json.dumps(sp, sort_keys=True), c.kind, n_design, z_source, s.t_final, s.dt_save)
     if c.kind == "noc":
