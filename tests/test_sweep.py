@@ -450,3 +450,16 @@ def test_a_second_sweep_on_the_same_output_is_refused_and_the_first_completes(tm
     df = load_table(out)
     assert len(df) == 8 and set(df["status"]) == {"success"}
     assert not lock.exists()  # released by the first
+
+
+def test_engine_numba_named_says_which_points_it_cannot_batch(tmp_path, cli):
+    """``--engine numba`` on points the batched engine cannot take (a velocity PI loop): they run on scipy,
+    and the sweep says so in one line instead of quietly switching engines."""
+    sw = tmp_path / "s.yaml"
+    sw.write_text("name: engtest\nbase_config:\n  plant: {kind: cartpole_locked, friction: {model: coulomb}}\n"
+                  "  controller: {kind: velocity_pi}\n  simulation: {t_final: 0.3}\naxes:\n  plant.M: [1.0, 1.2]\n")
+    r = cli("sweep", sw, "-o", tmp_path / "s.h5", "--engine", "numba")
+    assert r.rc == 0, r.err
+    assert "note: engine numba: 2 of 2 points cannot be batched" in r.err
+    r = cli("sweep", sw, "-o", tmp_path / "t.h5")  # auto: the choice is fricctl's, nothing to say
+    assert r.rc == 0 and "cannot be batched" not in r.err

@@ -267,6 +267,11 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
         raise SweepError(_write_failed(out, exc, journal, None)) from None
     todo = np.flatnonzero(~done).tolist()
     n_kept = grid.n - len(todo)
+    if engine == "numba" and grid.groups is not None:  # asked for by name: say what it cannot take
+        n_scipy = sum(1 for i in todo if grid.groups[i] < 0)
+        if n_scipy:
+            msgs.append(f"note: engine numba: {n_scipy} of {len(todo)} points cannot be batched (their friction "
+                        "model, controller or compensators) and run on scipy, one event-driven run each")
     # the resolved grid (a validated config per point) lives to the end: out of the collector's sight, so
     # that the collections the chunks' allocations trigger do not walk it again and again (0.1 ms a point
     # in a worker), nor touch its pages in forked workers (copy on write); unfrozen at the end (run_sweep)
