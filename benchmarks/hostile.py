@@ -553,6 +553,8 @@ def _running(pid: int) -> bool:
 # ------------------------------------------------------------------------------------------------ main
 
 def main() -> int:
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:  # started as a background job (SIGINT ignored): its
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C cases' sweeps would inherit that
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1500, help="generated cases (spread over the surfaces)")
     ap.add_argument("--seed", type=int, default=25)
