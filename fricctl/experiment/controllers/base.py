@@ -14,7 +14,11 @@ by ``controller.kind`` in :mod:`fricctl.experiment.controllers.registry`), as a 
   ``field.law_control`` takes: 0 none, 1 linear u = K x, 2 polynomial policy; the engine chooses it in
   ``fricctl/sim/batch/compiled/__init__.py``, which this declaration mirrors), ``keys_on_design`` (the
   batch shares one design, so rows key on it: the NOC policy) and :meth:`Controller.batch_structure`;
-* :meth:`Controller.identification`: what an identification run of it feeds ``fricctl identify``.
+* for the config's checks: :meth:`Controller.check` (the plant it runs on), ``lqi`` (the design the
+  ``integral`` compensator augments), ``zoh`` (designed on the ZOH model when the rig asks), ``unsampled``
+  (why a sampled rig does not run it);
+* :meth:`Controller.identification`: what an identification run of it feeds ``fricctl identify``, and
+  :meth:`Controller.design_estimate`: its design time in ``fricctl reproduce``'s estimate.
 
 ``cfg`` below is a validated :class:`fricctl.experiment.config.Config` (read by attribute: this package
 does not import the config models, so the config's checks can ask the registry).
@@ -54,6 +58,12 @@ class Controller:
     law_code: int | None = None
     #: rows of a batch share the design, so the batch key holds the design's hash
     keys_on_design: bool = False
+    #: the design the ``integral`` compensator augments (LQI: ξ = ∫(p − p_ref) dt as a design state)
+    lqi: bool = False
+    #: ``rig.sampling.discretize: zoh`` designs it on the ZOH model (None: nothing designed to discretize)
+    zoh: bool | None = None
+    #: why a sampled rig does not run it (``""``: it runs sampled)
+    unsampled: str = ""
 
     def design(self, cfg) -> ControllerInfo:
         """The data to store of the configured controller (nothing designed by default)."""
@@ -66,6 +76,15 @@ class Controller:
     def batch_structure(self, cfg) -> tuple[int, str | None]:
         """(n_design, z_source) of the batch key: the design's state size (0: no feedback) and the z source."""
         return 0, None
+
+    def check(self, cfg) -> str | None:
+        """The config's cross-section condition on this controller (the plant it runs on), as the error
+        message after ``controller:``; None when it holds."""
+        return None
+
+    def design_estimate(self, c) -> float:
+        """Seconds of design time ``fricctl reproduce`` adds to a run's estimate (config section ``c``)."""
+        return 0.0
 
     def identification(self, c) -> str:
         """What a block / locked-cart run of config section ``c`` feeds ``fricctl identify`` (``""``: nothing)."""

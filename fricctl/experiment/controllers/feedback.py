@@ -22,6 +22,11 @@ class FeedbackController(Controller):
     batchable = True
     law_code = 1  # u = K x
 
+    def check(self, cfg) -> str | None:
+        if cfg.plant.kind != "cartpole":  # designed on the cart-pole's model
+            return f"the {cfg.plant.kind} plant takes only 'open_loop', 'velocity_pi' or 'none' controllers"
+        return None
+
     def policy(self, cfg, dm, Q, R, attrs: dict, groups: dict):
         """The policy replacing u = K x (None: the linear law); may add to ``attrs`` and ``groups``."""
         return None

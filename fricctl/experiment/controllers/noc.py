@@ -14,6 +14,12 @@ class NOCController(FeedbackController):
     name = "noc"
     law_code = 2  # the policy's monomial table
     keys_on_design = True
+    zoh = False  # the policy keeps its continuous design
+    #: design seconds of an order-5 policy in fricctl reproduce's estimate (it grows as order²)
+    design_seconds = 1.0
+
+    def design_estimate(self, c) -> float:
+        return self.design_seconds * max(1.0, (getattr(c, "order", 3) / 5.0) ** 2)
 
     def policy(self, cfg, dm, Q, R, attrs: dict, groups: dict):
         from fricctl.design.noc import design as noc_design

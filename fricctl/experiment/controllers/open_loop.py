@@ -9,6 +9,7 @@ class OpenLoopKind(Controller):
     """u(t) = offset + signal(t): constant, step, ramp or sine; scipy engine only."""
 
     name = "open_loop"
+    unsampled = "an open-loop signal is not sampled"
 
     def design(self, cfg) -> ControllerInfo:
         return ControllerInfo(self.name, attrs={"signal": cfg.controller.signal})

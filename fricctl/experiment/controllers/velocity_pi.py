@@ -10,6 +10,12 @@ class VelocityPIKind(Controller):
 
     name = "velocity_pi"
 
+    def check(self, cfg) -> str | None:
+        if cfg.plant.kind == "cartpole":  # it holds the cart's speed: the pendulum would fall
+            return ("velocity_pi runs on the block plant or the cart with its pendulum locked "
+                    "(plant.kind: cartpole_locked), not on the swinging cart-pole")
+        return None
+
     def design(self, cfg) -> ControllerInfo:
         c = cfg.controller
         return ControllerInfo(self.name, attrs={"kp": c.kp, "ki": c.ki})
