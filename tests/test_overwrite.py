@@ -137,3 +137,29 @@ def test_identify_and_export_do_not_write_over_a_result_file(tmp_path, cli):
     assert other.read_bytes() == before
     assert cli("export", out, "-o", tmp_path / "ctrl.json", "-q").rc == 0  # anything else: as before
     assert cli("identify", data, "-o", tmp_path / "fit.yaml", "-q").rc == 0
+
+
+def test_export_and_identify_do_not_write_over_a_file_they_did_not_write(tmp_path, cli):
+    """``export -o`` / ``identify -o`` onto a config or a CSV (found by benchmarks/hostile.py: both were
+    replaced): one line, exit 2, the file unchanged; their own earlier output is replaced; --force replaces."""
+    run = tmp_path / "r.h5"
+    assert cli("run", "configs/lqr_lugre.yaml", "-o", run, "-q", "--set", "simulation.t_final=0.5").rc == 0
+    cfg = tmp_path / "mine.yaml"
+    cfg.write_text("plant: {kind: cartpole}\n")
+    for fmt in ("json", "c", "mat"):
+        r = cli("export", run, "--format", fmt, "-o", cfg, "-q")
+        assert r.rc == 2 and "did not write" in r.err and r.err.strip().count("\n") == 0, r.err
+        assert cfg.read_text() == "plant: {kind: cartpole}\n"
+        own = tmp_path / f"k.{fmt}"
+        assert cli("export", run, "--format", fmt, "-o", own, "-q").rc == 0
+        assert cli("export", run, "--format", fmt, "-o", own, "-q").rc == 0, fmt  # its own earlier export
+    assert cli("export", run, "-o", cfg, "-q", "--force").rc == 0 and '"fricctl-controller"' in cfg.read_text()
+    data = tmp_path / "map.csv"
+    data.write_text("v,F\n" + "".join(f"{v},{0.5 * (1 if v > 0 else -1) + 0.1 * v}\n" for v in (-2, -1, -0.5, 0.5, 1, 2)))
+    other = tmp_path / "other.csv"
+    other.write_text("keep me\n")
+    r = cli("identify", data, "--model", "coulomb", "-o", other, "-q")
+    assert r.rc == 2 and "did not write" in r.err and other.read_text() == "keep me\n", r.err
+    fit = tmp_path / "f.yaml"
+    assert cli("identify", data, "--model", "coulomb", "-o", fit, "-q").rc == 0
+    assert cli("identify", data, "--model", "coulomb", "-o", fit, "-q").rc == 0

@@ -141,8 +141,9 @@ class Run:
                             f"design model; only lqr and noc runs have a linearisation")
         return self.controller.statespace(closed_loop)
 
-    def export(self, format: str = "json", output: str | Path | None = None) -> Path:
-        """Write the controller as ``json``, ``c`` or ``mat`` (as ``fricctl export``)."""
+    def export(self, format: str = "json", output: str | Path | None = None, force: bool = False) -> Path:
+        """Write the controller as ``json``, ``c`` or ``mat`` (as ``fricctl export``; an existing file that is
+        not an earlier export is replaced only with ``force=True``)."""
         from fricctl.export import FORMATS, write
 
         if self.controller is None:
@@ -152,7 +153,7 @@ class Run:
             if self.path is None:
                 raise UserError("export: give output= (this run has no result file to name it after)")
             output = self.path.with_suffix(FORMATS.get(format, (None, ""))[1])
-        return write(self.controller, format, output, self.path or Path())
+        return write(self.controller, format, output, self.path or Path(), force)
 
 
 def run(config, *, overrides=None, output: str | Path | None = None, force: bool = False) -> Run:

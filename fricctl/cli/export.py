@@ -18,6 +18,7 @@ def export(
     output: Optional[Path] = typer.Option(None, "-o", "--output",
                                           help="output file (default RESULT with .json/.h/.mat; - for stdout, json and c only)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
+    force: bool = typer.Option(False, "--force", help="replace an output file that is not an earlier export"),
 ):
     """Export a run's state-feedback controller (gains, NOC polynomial, units, signs) for a rig."""
     from fricctl.export import FORMATS, default_output, load_controller, render, write
@@ -33,7 +34,7 @@ def export(
         sys.stdout.write(render(ctrl, fmt).decode())
         sys.stdout.flush()
         return
-    out = write(ctrl, fmt, output if output is not None else default_output(result, fmt), result)
+    out = write(ctrl, fmt, output if output is not None else default_output(result, fmt), result, force)
     if quiet:
         typer.echo(str(out))
         return

@@ -70,6 +70,7 @@ def identify(
     figure: Optional[Path] = typer.Option(None, "--figure", help="also draw the fit (F–v map, p and v with residuals) "
                                           "to this file (.png/.svg/.pdf)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
+    force: bool = typer.Option(False, "--force", help="replace an output file that is not an earlier FIT file"),
 ):
     """Fit friction parameters (Coulomb, Stribeck, LuGre) to measured data; write FIT.yaml."""
     from fricctl.identify.fitfile import write_fit
@@ -82,9 +83,9 @@ def identify(
     out = output or Path("results") / f"{Path(data[0]).stem}.fit.yaml"
     for d in data:
         check_output(out, d, what="data file")
-    from fricctl.io.overwrite import refuse_result
+    from fricctl.io.overwrite import check_replace_file
 
-    refuse_result(out, "a FIT file")  # before the fit: a result file is never replaced by one
+    check_replace_file(out, "identify", "a FIT file", force)  # before the fit: a result never, another file with --force
     ident = run_identify([Path(d) for d in data], model.lower(), mass, n_boot, seed)
     if figure is not None:
         from fricctl.report.figures.identify import plot_identification

@@ -47,24 +47,24 @@ def load_controller(result: str | Path) -> Controller:
     return Controller.from_run(read_run(result))
 
 
-def write(ctrl: Controller, fmt: str, out: str | Path, source: str | Path) -> Path:
-    """Write ``ctrl`` as ``fmt`` to ``out`` atomically (``source``, the run file, is never overwritten)."""
+def write(ctrl: Controller, fmt: str, out: str | Path, source: str | Path, force: bool = False) -> Path:
+    """Write ``ctrl`` as ``fmt`` to ``out`` atomically (``source``, the run file, is never overwritten; an
+    existing file that is not an earlier export only with ``force``)."""
     from fricctl.io.atomic import atomic_write_bytes
+    from fricctl.io.overwrite import check_replace_file
     from fricctl.io.paths import check_output
-
-    from fricctl.io.overwrite import refuse_result
 
     data = render(ctrl, fmt)
     out = Path(out)
     check_output(out, source, what="result file")
-    refuse_result(out, f"an exported controller ({fmt})")
+    check_replace_file(out, "export", f"an exported controller ({fmt})", force)
     try:
         return atomic_write_bytes(out, data)
     except OSError as exc:
         raise UserError(f"{out}: cannot write ({exc.strerror or exc}); nothing was written") from None
 
 
-def export(result: str | Path, fmt: str, output: str | Path | None = None) -> Path:
+def export(result: str | Path, fmt: str, output: str | Path | None = None, force: bool = False) -> Path:
     """Write the controller of run file ``result`` as ``fmt`` to ``output`` (default: next to it).
 
     The input is checked first, and the file is renamed into place only when complete, so a bad
@@ -73,7 +73,7 @@ def export(result: str | Path, fmt: str, output: str | Path | None = None) -> Pa
     if fmt not in FORMATS:
         raise UserError(f"--format {fmt}: unknown format (expected one of {', '.join(FORMATS)})")
     ctrl = load_controller(result)
-    return write(ctrl, fmt, output if output is not None else default_output(result, fmt), result)
+    return write(ctrl, fmt, output if output is not None else default_output(result, fmt), result, force)
 
 
 __all__ = [

@@ -72,4 +72,45 @@ def refuse_result(out: Path, what: str) -> None:
                         "write to another file")
 
 
-__all__ = ["check_replace", "existing_result", "refuse_result"]
+#: How a file written by ``fricctl export`` or ``fricctl identify`` begins (a .mat export: the variables it
+#: holds): such a file is that command's own earlier output and is replaced like a rerun's target.
+OWN_TEXT = {"export": (b"/* fricctl controller export", b'"format": "fricctl-controller"'),
+            "identify": (b"# fricctl identify:",)}
+MAT_EXPORT_VARIABLES = {"K", "law", "sign_convention"}
+
+
+def _own_output(path: Path, command: str) -> bool:
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(512)
+    except OSError:
+        return False
+    if any(m in head for m in OWN_TEXT[command]):
+        return True
+    if command == "export" and head.startswith(b"MATLAB 5.0 MAT-file"):
+        try:
+            import scipy.io
+
+            return MAT_EXPORT_VARIABLES <= {name for name, _, _ in scipy.io.whosmat(str(path))}
+        except Exception:  # noqa: BLE001 - an unreadable .mat is not ours
+            return False
+    return False
+
+
+def check_replace_file(out: Path, command: str, what: str, force: bool) -> None:
+    """Refuse (UserError, one line) to write ``what`` over a fricctl run or sweep result (never, as
+    :func:`refuse_result`), or over an existing file ``fricctl <command>`` did not write (a config, a CSV,
+    a user's own file) unless ``force``; the command's own earlier output is replaced."""
+    refuse_result(out, what)
+    out = Path(out)
+    try:
+        if force or not out.is_file() or out.stat().st_size == 0:
+            return
+    except OSError:
+        return
+    if not _own_output(out, command):
+        raise UserError(f"{out}: already holds a file that fricctl {command} did not write; write to another "
+                        "file or use --force to replace it")
+
+
+__all__ = ["check_replace", "check_replace_file", "existing_result", "refuse_result"]
