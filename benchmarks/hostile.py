@@ -519,8 +519,8 @@ def signal_cases(n: int, tally: Tally, box: Sandbox):
                 took = time.time() - t1
                 times.append(took)
                 tally.add(surface, f"rc {proc.returncode}")
-                if "Traceback" in err:
-                    tally.add(surface, "tracebacks", example=err.strip().splitlines()[-1])
+                if "Traceback" in err:  # the whole traceback, to place it (a rare one: 1 in 50 on 2026-12-23)
+                    tally.add(surface, "tracebacks", example=" | ".join(err.strip().splitlines()[-25:]))
                 if len([ln for ln in err.splitlines() if ln.strip()]) != 1:
                     tally.add(surface, "multi-line errors", example=err[:300])
                 if took > 2.0:
