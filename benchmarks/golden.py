@@ -6,7 +6,7 @@
 
 The golden files of the layout change (recorded from the commit before it) are
 ``tests/golden/quick.json`` (``--quick``; compared by ``tests/test_cli.py`` on every test run) and
-``tests/golden/full.json.gz`` (full horizons and ``fricctl reproduce --quick``; about 5 min here).
+``tests/golden/full.json.gz`` (full horizons and ``fricctl reproduce --quick``; 12–15 min here at load 2).
 
 ``record``/``compare`` run, with the ``fricctl`` importable from the current interpreter:
 
