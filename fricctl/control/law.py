@@ -90,6 +90,35 @@ def polynomial_law(exps, coef, xd):
     return u
 
 
+def polynomial_law_gradient(exps, coef, xd, out):
+    r"""Gradient of :func:`polynomial_law`, :math:`\partial u / \partial x_{d,i} = \sum_k c_k e_{ki}
+    x_{d,i}^{e_{ki} - 1} \prod_{j \ne i} x_{d,j}^{e_{kj}}`, into ``out[:n_design]`` (the implicit
+    batched method's Jacobian, :mod:`fricctl.sim.batch.compiled.rodas`; the LQR's gradient is K itself).
+
+    Parameters
+    ----------
+    exps, coef : as :func:`polynomial_law`
+    xd : ndarray, shape (n_design,)
+    out : ndarray, shape (≥ n_design,)
+        Written in place.
+    """
+    nd = exps.shape[1]
+    for i in range(nd):
+        out[i] = 0.0
+    for k in range(coef.shape[0]):
+        for i in range(nd):
+            e = exps[k, i]
+            if e == 0:
+                continue
+            term = coef[k] * e
+            for j in range(nd):
+                ej = exps[k, j] - 1 if j == i else exps[k, j]
+                if ej > 0:
+                    term *= xd[j] ** ej
+            out[i] += term
+    return out
+
+
 def saturate(u, u_max):
     r"""Actuator limit :math:`\mathrm{sat}(u) = \min(\max(u, -u_{max}), u_{max})` (u_max = ∞: none)."""
     if u > u_max:
@@ -126,4 +155,5 @@ def monomial_table(policy):
     return exps, coef
 
 
-__all__ = ["design_state", "holding_force", "linear_law", "monomial_table", "polynomial_law", "saturate"]
+__all__ = ["design_state", "holding_force", "linear_law", "monomial_table", "polynomial_law", "polynomial_law_gradient",
+           "saturate"]

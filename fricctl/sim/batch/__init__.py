@@ -171,6 +171,8 @@ class BatchResult:
     options: dict = field(default_factory=dict)  # method, rtol, atol, max_step actually used
     loop: BatchLoop = field(repr=False, default=None)
     engine: str = "numba"
+    n_jac: np.ndarray | None = None  # (B,) Jacobian evaluations per row (the implicit method; None: explicit)
+    n_lu: np.ndarray | None = None  # (B,) LU factorisations per row
     info: list = field(default_factory=list)  # per row, e.g. the track side and time of hit_track_limit
 
     @property
@@ -195,10 +197,13 @@ class BatchResult:
         fric = np.full(tt.size, np.nan)
         if self.loop is not None and self.loop.comp is not None:  # an oracle compensator's F, as the scipy engine stores it
             fric = friction_samples(self.loop.problems[b], xx, uu, ss)
+        opts = dict(self.options)
+        if self.n_jac is not None:  # the implicit method's work on this row
+            opts.update(n_jac=int(self.n_jac[b]), n_lu=int(self.n_lu[b]))
         return SimResult(t=tt, x=xx, friction=fric, stuck=ss, status=st,
                          message=self.message[b], t_end=float(self.t_end[b]), n_steps=int(self.n_steps[b]),
                          n_switches=int(self.n_switches[b]), wall_time=self.wall_time / max(len(self.status), 1),
-                         options=dict(self.options), names=self.names, u=uu, x_end=self.x_end[b].copy(),
+                         options=opts, names=self.names, u=uu, x_end=self.x_end[b].copy(),
                          info=dict(self.info[b]) if self.info else {})
 
 
@@ -220,8 +225,8 @@ def friction_samples(problem: Problem, x: np.ndarray, u: np.ndarray, stuck: np.n
     return F
 
 
-def run_batch(problems: list[Problem], *, engine: str = "auto", rtol: float = 1e-7, atol: float = 1e-9
-              ) -> BatchResult:
+def run_batch(problems: list[Problem], *, engine: str = "auto", rtol: float = 1e-7, atol: float = 1e-9,
+              method: str = "auto") -> BatchResult:
     """Integrate problems of one structure on their (shared) save grid.
 
     Parameters
@@ -231,8 +236,12 @@ def run_batch(problems: list[Problem], *, engine: str = "auto", rtol: float = 1e
     engine : {"auto", "numba"}
         The compiled Dormand–Prince engine (both names; "numpy" was removed).
     rtol, atol : float
-        Tolerances of the Dormand–Prince error control (the problems' own ``solver.rtol/atol``
-        belong to the scipy engine; sweeps pass ``batch.rtol/atol``).
+        Tolerances of the error control (the problems' own ``solver.rtol/atol`` belong to the scipy
+        engine; sweeps pass ``batch.rtol/atol``).
+    method : {"auto", "dopri5", "rodas4"}
+        The explicit Dormand–Prince 5(4) or the implicit Rodas4 (smooth friction without compensators);
+        ``auto`` picks by the stiffness estimate of :func:`fricctl.sim.batch.stiffness.choose` (stored
+        with the result: ``options["method"]``, ``options["stiffness"]``).
 
     Returns
     -------
@@ -246,6 +255,9 @@ def run_batch(problems: list[Problem], *, engine: str = "auto", rtol: float = 1e
         raise UserError(f"engine must be auto or numba, not {engine!r}")
     t0 = time.perf_counter()
     loop = BatchLoop(problems)
+    from fricctl.sim.batch.stiffness import choose
+
+    method, stiff = choose(loop, method, rtol)
     hz = loop.horizon
     T, dts, n_save = hz.t_final, hz.dt_save, hz.n_save
     hmax = loop.max_step
@@ -255,8 +267,10 @@ def run_batch(problems: list[Problem], *, engine: str = "auto", rtol: float = 1e
         out_x, out_u, out_st, status, message, t_end, x_end, nst, nsw = _run_batch_numba_hard(
             loop, dts, n_save, T, rtol, atol, hmax)
     else:
-        out_x, out_u, status, message, t_end, x_end, nst = _run_batch_numba(loop, dts, n_save, T, rtol, atol, hmax)
-    method = "dopri5(4)-numba" + ("+stick/slip" if loop.set_valued else "")
+        out_x, out_u, status, message, t_end, x_end, nst = _run_batch_numba(loop, dts, n_save, T, rtol, atol, hmax,
+                                                                            method=method)
+    label = ("rodas4(3)-numba" if method == "rodas4" else "dopri5(4)-numba") + ("+stick/slip" if loop.set_valued else "")
+    counts = getattr(loop, "implicit_counts", None)
     status, message, info = [Status.of(s) for s in status], list(message), [{} for _ in problems]
     for b, pb in enumerate(problems):  # |p| stopped at an end stop of the track: hit_track_limit
         hit = pb.bounds.track_hit(x_end[b, 0], t_end[b], x_end[b, 1]) if status[b] is Status.DIVERGED else None
@@ -265,9 +279,10 @@ def run_batch(problems: list[Problem], *, engine: str = "auto", rtol: float = 1e
     return BatchResult(t=hz.t_save, x=out_x, u=out_u, stuck=out_st, status=status, info=info,
                        message=message, t_end=t_end, x_end=x_end, n_switches=np.asarray(nsw),
                        n_steps=np.asarray(nst), names=loop.names, wall_time=time.perf_counter() - t0,
-                       options={"method": method, "rtol": float(rtol), "atol": float(atol), "max_step": float(hmax),
-                                "max_events": loop.max_events},
-                       loop=loop, engine="numba")
+                       options={"method": label, "rtol": float(rtol), "atol": float(atol), "max_step": float(hmax),
+                                "max_events": loop.max_events, **stiff.options()},
+                       loop=loop, engine="numba", n_jac=None if counts is None else counts[0],
+                       n_lu=None if counts is None else counts[1])
 
 
 def simulate_batch(problems: list[Problem], **kw) -> list[SimResult]:

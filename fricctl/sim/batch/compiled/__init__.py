@@ -49,18 +49,43 @@ def _policy_table(policy, nd: int):
     return exps, coef
 
 
-def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_events):
-    """Run the kernel on a batch; returns the per-row arrays and the (status, message) lists."""
+def param_rows(loop, hard: bool) -> np.ndarray:
+    """(B, 16) parameter rows of a batch in the order of codegen.PARAM_NAMES."""
+    R, B, smooth = loop.rows, loop.B, loop.smoothing
+    a, eps = (0.0, 0.0) if hard else (float(smooth.a), float(smooth.eps))
+    cols = [R.cp.M, R.cp.m, R.cp.l, R.cp.J, R.cp.g, R.cp.b_p, R.fp.F_c, R.fp.F_s, R.fp.v_s, R.fp.F_v,
+            R.fp.sigma0, R.fp.sigma1, np.full(B, a), np.full(B, eps), R.p_ref, R.k_obs]
+    return np.stack([np.broadcast_to(np.asarray(c, float), (B,)) for c in cols], axis=1)
+
+
+def law_arrays(loop):
+    """``(ctrl, K (B, nd), exps, coef)`` of a batch's control law: ctrl 0 none, 1 LQR, 2 polynomial, 3 held."""
+    B, nd = loop.B, loop.n_design
+    if loop.ctrl_kind == "none":
+        ctrl, K = 0, np.zeros((B, 1))
+    elif loop.ctrl_kind == "held":  # u = K_0 + K_1 v between two samples (fricctl.sim.sampled)
+        ctrl, K = 3, np.ascontiguousarray(loop.rows.K.T, dtype=float)
+    elif loop.policy is not None:
+        ctrl, K = 2, np.zeros((B, nd))
+    else:
+        ctrl, K = 1, np.ascontiguousarray(loop.rows.K.T, dtype=float)
+    if ctrl == 2:
+        exps, coef = _policy_table(loop.policy, nd)
+    else:
+        exps, coef = np.zeros((1, max(nd, 1)), np.int64), np.zeros(1)
+    return ctrl, K, exps, coef
+
+
+def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_events, method="dopri5"):
+    """Run the kernel on a batch; returns the per-row arrays and the (status, message) lists (and, for the
+    implicit ``method``, the per-row Jacobian and LU counts in ``loop.implicit_counts``)."""
     import fricctl.sim.batch.compiled.codegen as codegen  # noqa: PLR0402 (not through the package: no cycle)
-    from fricctl.sim.batch.compiled.build import integrate
+    from fricctl.sim.batch.compiled.build import integrate, integrate_implicit
 
     R = loop.rows
     B, n = loop.B, loop.n
     smooth = loop.smoothing
-    a, eps = (0.0, 0.0) if hard else (float(smooth.a), float(smooth.eps))
-    cols = [R.cp.M, R.cp.m, R.cp.l, R.cp.J, R.cp.g, R.cp.b_p, R.fp.F_c, R.fp.F_s, R.fp.v_s, R.fp.F_v,
-            R.fp.sigma0, R.fp.sigma1, np.full(B, a), np.full(B, eps), R.p_ref, R.k_obs]
-    P = np.stack([np.broadcast_to(np.asarray(c, float), (B,)) for c in cols], axis=1)
+    P = param_rows(loop, hard)
     X0 = loop.initial_state().T
     cl = getattr(loop, "comp", None)  # the compensators (fricctl.sim.batch.compgen), None: none
     umax = R.u_max
@@ -75,18 +100,7 @@ def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_even
     P = np.ascontiguousarray(P)
     X0 = np.ascontiguousarray(X0)
     nd = loop.n_design
-    if loop.ctrl_kind == "none":
-        ctrl, K = 0, np.zeros((B, 1))
-    elif loop.ctrl_kind == "held":  # u = K_0 + K_1 v between two samples (fricctl.sim.sampled)
-        ctrl, K = 3, np.ascontiguousarray(R.K.T, dtype=float)
-    elif loop.policy is not None:
-        ctrl, K = 2, np.zeros((B, nd))
-    else:
-        ctrl, K = 1, np.ascontiguousarray(R.K.T, dtype=float)
-    if ctrl == 2:
-        exps, coef = _policy_table(loop.policy, nd)
-    else:
-        exps, coef = np.zeros((1, max(nd, 1)), np.int64), np.zeros(1)
+    ctrl, K, exps, coef = law_arrays(loop)
     observer = bool(loop.observer) and not hard
     deriv, accel, level = codegen.physics(loop.model, smooth, observer, hard)
     out_x = np.full((B, n_save, n), np.nan)
@@ -98,10 +112,21 @@ def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_even
     n_steps = np.zeros(B, np.int64)
     n_sw = np.zeros(B, np.int64)
     c = np.ascontiguousarray
-    integrate(deriv, accel, level, hard, X0, P, K, c(umax, dtype=float), c(R.theta_bound, dtype=float),
-              c(R.pos_bound, dtype=float), float(rtol), float(atol), float(hmax), float(dts), int(n_save),
-              int(max_steps), int(max_events), int(ctrl), int(max(nd, 1)), 5 if observer else 4, c(exps),
-              c(coef, dtype=float), out_x, out_u, out_st, code, t_end, x_end, n_steps, n_sw, comp=comp)
+    if method == "rodas4":
+        if hard or comp is not None:
+            raise NotBatchable("the implicit method integrates smooth friction without compensators")
+        jac = codegen.jacobian(loop.model, smooth, observer)
+        n_jac, n_lu = np.zeros(B, np.int64), np.zeros(B, np.int64)
+        integrate_implicit(deriv, jac, X0, P, K, c(umax, dtype=float), c(R.theta_bound, dtype=float),
+                           c(R.pos_bound, dtype=float), float(rtol), float(atol), float(hmax), float(dts), int(n_save),
+                           int(max_steps), int(ctrl), int(max(nd, 1)), 5 if observer else 4, c(exps),
+                           c(coef, dtype=float), out_x, out_u, code, t_end, x_end, n_steps, n_jac, n_lu)
+        loop.implicit_counts = (n_jac, n_lu)
+    else:
+        integrate(deriv, accel, level, hard, X0, P, K, c(umax, dtype=float), c(R.theta_bound, dtype=float),
+                  c(R.pos_bound, dtype=float), float(rtol), float(atol), float(hmax), float(dts), int(n_save),
+                  int(max_steps), int(max_events), int(ctrl), int(max(nd, 1)), 5 if observer else 4, c(exps),
+                  c(coef, dtype=float), out_x, out_u, out_st, code, t_end, x_end, n_steps, n_sw, comp=comp)
     if n != loop.n:  # the time state is not part of the result
         out_x, x_end = out_x[:, :, :loop.n], x_end[:, :loop.n]
     statuses, messages = [], []
@@ -116,10 +141,11 @@ def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_even
 
 
 def _run_batch_numba(loop, dts: float, n_save: int, T: float, rtol: float, atol: float, hmax: float,
-                     max_steps: int = 2_000_000):
-    """Smooth friction, compiled. Returns (x, u, statuses, messages, t_end, x_end, n_steps)."""
+                     max_steps: int = 2_000_000, method: str = "dopri5"):
+    """Smooth friction, compiled (``method`` dopri5 or rodas4). Returns (x, u, statuses, messages, t_end,
+    x_end, n_steps)."""
     out_x, out_u, _, statuses, messages, t_end, x_end, n_steps, _ = _run(
-        loop, False, dts, n_save, T, rtol, atol, hmax, max_steps, 0)
+        loop, False, dts, n_save, T, rtol, atol, hmax, max_steps, 0, method)
     return out_x, out_u, statuses, messages, t_end, x_end, n_steps
 
 

@@ -31,18 +31,33 @@ from pathlib import Path
 
 from fricctl.sim.batch.compiled.cache import source_digest, trusted_root
 
-#: (hard friction, with compensators) -> kind
-KINDS = {(False, False): "smooth", (True, False): "hard", (False, True): "smooth_comp", (True, True): "hard_comp"}
+#: (hard friction, with compensators) -> kind of the explicit method; (…, "rodas4") -> the implicit one's
+KINDS = {(False, False): "smooth", (True, False): "hard", (False, True): "smooth_comp", (True, True): "hard_comp",
+         (False, False, "rodas4"): "smooth_rodas"}
 #: what each kind integrates, for the user
 LABELS = {
     "smooth": "smooth friction (LuGre, smoothed Coulomb/Stribeck, viscous)",
     "hard": "stick/slip friction (exact Coulomb/Stribeck)",
     "smooth_comp": "smooth friction with compensators",
     "hard_comp": "stick/slip friction with compensators",
+    "smooth_rodas": "smooth friction, implicit Rodas4 (stiff LuGre)",
 }
 #: cold compile of each kind on the 2-core development machine at load ≈ 1 (s; docs/performance.md §
 #: Compile time), the estimate until this machine has compiled the kind once
-EXPECTED_S = {"smooth": 60.0, "hard": 80.0, "smooth_comp": 70.0, "hard_comp": 90.0}
+EXPECTED_S = {"smooth": 60.0, "hard": 80.0, "smooth_comp": 70.0, "hard_comp": 90.0, "smooth_rodas": 60.0}
+
+
+def kind_key(key) -> tuple:
+    """A kind's key normalised: ``(hard, with_comp)`` for the explicit method (a third entry "dopri5" or None
+    is dropped), ``(hard, with_comp, method)`` for an implicit one."""
+    if len(key) == 2 or key[2] in (None, "dopri5"):
+        return (bool(key[0]), bool(key[1]))
+    return (bool(key[0]), bool(key[1]), str(key[2]))
+
+
+def kind_name(key) -> str:
+    """The name of the kind of ``key`` (:data:`KINDS`)."""
+    return KINDS[kind_key(key)]
 
 # numba calls a first-class function type "experimental" on every compile and call site that types one; the
 # kernels take the generated physics as such functions by design (fricctl/sim/batch/compiled/field.py), and
@@ -110,10 +125,35 @@ def _atomic_write(path: Path, text: str) -> None:
             tmp.unlink()
 
 
-def _entry(hard: bool, with_comp: bool):
+def _entry(*key):
+    key = kind_key(key)
+    if len(key) == 3:
+        import fricctl.sim.batch.compiled.implicit as implicit  # noqa: PLR0402
+
+        return implicit.integrate_smooth_rodas
     import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
 
-    return engine._ENTRIES[(bool(hard), bool(with_comp))]
+    return engine._ENTRIES[key]
+
+
+def _is_loaded(key) -> bool:
+    if len(key) == 3:
+        import fricctl.sim.batch.compiled.implicit as implicit  # noqa: PLR0402
+
+        return implicit.is_loaded()
+    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
+
+    return engine.is_loaded(*key)
+
+
+def _compile_entry(key):
+    if len(key) == 3:
+        import fricctl.sim.batch.compiled.implicit as implicit  # noqa: PLR0402
+
+        return implicit.compile_entry()
+    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
+
+    return engine.compile_entry(*key)
 
 
 def _cache_files(kind: str) -> list[Path]:
@@ -251,9 +291,7 @@ class _Elapsed:
         return False
 
 
-def _compile(hard: bool, with_comp: bool, kind: str, why: str | None):
-    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
-
+def _compile(key, kind: str, why: str | None):
     label = LABELS[kind]
     est = expected_seconds(kind)
     lead = f"{why}; " if why else ""
@@ -261,7 +299,7 @@ def _compile(hard: bool, with_comp: bool, kind: str, why: str | None):
         f"fricctl's kernels), ≈ {est:.0f} s")
     t0 = time.perf_counter()
     with _Elapsed(f"compiling {kind}"):
-        k = engine.compile_entry(hard, with_comp)
+        k = _compile_entry(key)
     dt = time.perf_counter() - t0
     files = {}
     for p in _cache_files(kind):
@@ -281,37 +319,34 @@ def _compile(hard: bool, with_comp: bool, kind: str, why: str | None):
     return k
 
 
-def ensure(hard: bool, with_comp: bool = False):
+def ensure(hard: bool, with_comp: bool = False, method: str = "dopri5"):
     """The entry point of one kind, loaded from the verified cache or compiled (module docstring)."""
-    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
-
-    if engine.is_loaded(hard, with_comp):
-        return engine.compile_entry(hard, with_comp)
-    kind = KINDS[(bool(hard), bool(with_comp))]
+    key = kind_key((hard, with_comp, method))
+    if _is_loaded(key):
+        return _compile_entry(key)
+    kind = KINDS[key]
     t0 = time.perf_counter()
     try:
-        return _ensure(hard, with_comp, kind, t0)
+        return _ensure(key, kind, t0)
     finally:
         spent = time.perf_counter() - t0
         if spent > 1.0:  # a load from the cache takes well under a second; more is a compile or a wait
             _SPENT[0] += spent
 
 
-def _ensure(hard, with_comp, kind, t0):
-    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
-
+def _ensure(key, kind, t0):
     if verify(kind) is None:  # compiled and intact: loaded without the lock (numba's files are replaced
         try:                  # atomically, and only a compile takes the lock)
-            return engine.compile_entry(hard, with_comp)
+            return _compile_entry(key)
         except Exception:  # noqa: BLE001 - rebuilt under the lock below, with its reason
             pass
     with _file_lock(kind, LABELS[kind]):
-        if engine.is_loaded(hard, with_comp):  # another thread of this process
-            return engine.compile_entry(hard, with_comp)
+        if _is_loaded(key):  # another thread of this process
+            return _compile_entry(key)
         why = verify(kind)
         if why is None:
             try:
-                return engine.compile_entry(hard, with_comp)  # numba loads it from the cache
+                return _compile_entry(key)  # numba loads it from the cache
             except Exception as e:  # noqa: BLE001 - an unloadable cache entry is rebuilt, whatever numba raised
                 why = f"the cached {kind} kernel could not be loaded ({type(e).__name__}: {str(e)[:80]})"
         elif why == "not compiled":
@@ -319,12 +354,12 @@ def _ensure(hard, with_comp, kind, t0):
         else:
             why = f"the cached {kind} kernel is not used ({why})"
         _purge(kind)
-        return _compile(hard, with_comp, kind, why)
+        return _compile(key, kind, why)
 
 
 def compile_estimate(kind_keys) -> tuple[list[str], float]:
     """``(kinds not compiled yet, expected seconds to compile them)`` for ``(hard, with_comp)`` keys."""
-    todo = missing(sorted({KINDS[(bool(h), bool(c))] for h, c in kind_keys}))
+    todo = missing(sorted({kind_name(k) for k in kind_keys}))
     return todo, sum(expected_seconds(k) for k in todo)
 
 
@@ -334,11 +369,10 @@ def prepare(kind_keys, parallel: bool = True) -> list[str]:
     child process per kind and at most one per core (numba compiles holding the GIL, so not threads:
     ``python -m fricctl.sim.batch.compiled.build KIND``), the wall time that of the longest rather than the
     sum; this process then loads them from the cache (verified). Returns the kinds that were compiled."""
-    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
     from fricctl.sim.batch.compiled.threads import usable_cpus
 
-    keys = sorted({(bool(h), bool(c)) for h, c in kind_keys})
-    todo = [KINDS[k] for k in keys if not engine.is_loaded(*k) and not ready(KINDS[k])]
+    keys = sorted({kind_key(k) for k in kind_keys})
+    todo = [KINDS[k] for k in keys if not _is_loaded(k) and not ready(KINDS[k])]
     cores = usable_cpus()
     if parallel and len(todo) > 1 and cores > 1:
         import subprocess
@@ -377,14 +411,13 @@ def build(kinds=None) -> dict:
     return {k: "cached" if was[k] else "compiled" for k in kinds}
 
 
-def kernel(hard: bool, with_comp: bool = False):
-    """The entry point of one kind (hard or smooth friction, with or without compensators), compiled or
-    loaded from the cache on first use only (announced when it compiles: :mod:`.build`)."""
-    import fricctl.sim.batch.compiled.engine as engine  # noqa: PLR0402 (not through the package: no cycle)
-
-    if engine.is_loaded(hard, with_comp):
-        return engine._ENTRIES[(bool(hard), bool(with_comp))]
-    return ensure(hard, with_comp)
+def kernel(hard: bool, with_comp: bool = False, method: str = "dopri5"):
+    """The entry point of one kind (hard or smooth friction, with or without compensators, the explicit or
+    the implicit method), compiled or loaded from the cache on first use only (announced when it compiles)."""
+    key = kind_key((hard, with_comp, method))
+    if _is_loaded(key):
+        return _entry(*key)
+    return ensure(*key)
 
 
 def integrate(deriv, accel, level, hard, *args, comp=None):
@@ -407,6 +440,19 @@ def integrate(deriv, accel, level, hard, *args, comp=None):
 
     stop = np.zeros(1, np.int64)  # set by run_rows on Ctrl-C / SIGTERM: the rows return within ~1024 steps
     run_rows(kernel(hard, with_comp), args[0].shape[0], deriv, accel, level, comp, *args, stop, stop=stop)
+
+
+def integrate_implicit(deriv, jac, *args):
+    """Integrate every row of X0 with the implicit method (Rodas4, :mod:`.implicit`): ``args`` as
+    :func:`integrate`'s without max_events and the stuck flags, plus the per-row Jacobian and LU counts
+    after the step counts. Smooth friction without compensators."""
+    import numpy as np
+
+    from fricctl.sim.batch.compiled.field import no_accel, no_level
+    from fricctl.sim.batch.compiled.threads import run_rows
+
+    stop = np.zeros(1, np.int64)
+    run_rows(kernel(False, False, "rodas4"), args[0].shape[0], deriv, no_accel, no_level, jac, *args, stop, stop=stop)
 
 
 def _main(argv: list[str]) -> int:
@@ -432,5 +478,5 @@ def info() -> list[dict]:
     return rows
 
 
-__all__ = ["KINDS", "LABELS", "EXPECTED_S", "kernel", "integrate", "ensure", "prepare", "compile_seconds", "compile_estimate", "build", "info", "ready", "missing", "verify", "folder",
+__all__ = ["KINDS", "LABELS", "EXPECTED_S", "kernel", "kind_key", "kind_name", "integrate", "integrate_implicit", "ensure", "prepare", "compile_seconds", "compile_estimate", "build", "info", "ready", "missing", "verify", "folder",
            "expected_seconds"]

@@ -142,6 +142,7 @@ def _locator_class(caching):
         """numba cache locator for this package's functions (see the module docstring)."""
 
         def __init__(self, py_func, py_file, metrics=False):
+            self._py_file = py_file  # numba's "cannot cache" warning names it
             self._lineno = py_func.__code__.co_firstlineno
             self._digest = metrics_digest() if metrics else source_digest()
             self._path = str(trusted_root() / "numba" / (("metrics-" if metrics else "") + self._digest))

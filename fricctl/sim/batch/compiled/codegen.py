@@ -71,8 +71,9 @@ def plant_friction(model: str, smoothing: fr.Smoothing, S: dict) -> fr.FrictionP
                              sigma0=S["sigma0"], sigma1=S["sigma1"], smoothing=sm)
 
 
-def deriv_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
-    """Python source of ``deriv(x, u, P, K, s)`` (ẋ into K[s]) for a smooth-friction cart-pole loop."""
+def _smooth_field(model: str, smoothing: fr.Smoothing, observer: bool):
+    """The smooth closed loop's right-hand side over sympy: ``(exprs, state symbols, u, S)`` with
+    ``exprs[i]`` = ẋ_i of the state ``[p, θ, v, ω (, z) (, ẑ)]`` at the input force u."""
     import sympy as sp
 
     S, cp = _symbols()
@@ -90,10 +91,40 @@ def deriv_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
         exprs.append(law.rate(v, z, fp, fr.SYMPY))
     if observer:  # ẑ' = ż(v, ẑ) − k (p − p_ref)
         exprs.append(law.rate(v, zh, fp, fr.SYMPY) - S["k_obs"] * (p - S["p_ref"]))
-    xs = ["x_p", "x_th", "x_v", "x_om"] + (["x_z"] if law.n_states else []) + (["x_zh"] if observer else [])
-    head = "def deriv(x, u_in, P, K, s):\n" + "\n".join(f"    {name} = x[{i}]" for i, name in enumerate(xs))
+    xs = [p, th, v, om] + ([z] if law.n_states else []) + ([zh] if observer else [])
+    return exprs, xs, u, S
+
+
+def _unpack(xs) -> str:
+    return "\n".join(f"    {x.name} = x[{i}]" for i, x in enumerate(xs))
+
+
+def deriv_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
+    """Python source of ``deriv(x, u, P, K, s)`` (ẋ into K[s]) for a smooth-friction cart-pole loop."""
+    exprs, xs, _u, S = _smooth_field(model, smoothing, observer)
+    head = "def deriv(x, u_in, P, K, s):\n" + _unpack(xs)
     outputs = [f"    K[s, {i}] = {{{i}}}" for i in range(len(exprs))]
     return _HEADER.format(sigs="DERIV_SIG") + "\n".join(_function(head, "DERIV_SIG", exprs, outputs, S))
+
+
+def jac_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
+    r"""Python source of ``jac(x, u, P, J)``: the exact Jacobian of the open-loop field of
+    :func:`deriv_source`, :math:`J_{ik} = \partial f_i / \partial x_k` (k < n) and
+    :math:`J_{in} = \partial f_i / \partial u`, differentiated by sympy from the same expressions (so
+    the same physics definition; the implicit method closes the loop with the law's gradient,
+    :func:`fricctl.sim.batch.compiled.rodas.closed_loop_jacobian`). Zero entries are written too (J is
+    filled whole). NotBatchable where sympy leaves a derivative unevaluated (no exact Jacobian)."""
+    import sympy as sp
+
+    exprs, xs, u, S = _smooth_field(model, smoothing, observer)
+    n = len(exprs)
+    wrt = list(xs) + [u]
+    entries = [sp.diff(e, w) for e in exprs for w in wrt]
+    if any(e.has(sp.Derivative, sp.Subs) for e in entries):
+        raise NotBatchable(f"friction model {model}: sympy gives no closed-form Jacobian of its field")
+    head = "def jac(x, u_in, P, J):\n" + _unpack(xs)
+    outputs = [f"    J[{i}, {k}] = {{{i * (n + 1) + k}}}" for i in range(n) for k in range(n + 1)]
+    return _HEADER.format(sigs="JAC_SIG") + "\n".join(_function(head, "JAC_SIG", entries, outputs, S))
 
 
 def hard_source(model: str) -> str:
@@ -210,3 +241,12 @@ def _physics(key, model, smoothing, observer, hard):
             mod = load_structure(("smooth", model, smoothing, observer), lambda: deriv_source(model, smoothing, observer))
             _LOADED[key] = (mod.deriv, field.no_accel, field.no_level)
     return _LOADED[key]
+
+
+def jacobian(model: str, smoothing: fr.Smoothing, observer: bool):
+    """Compiled ``jac(x, u, P, J)`` (:func:`jac_source`) of one smooth structure."""
+    key = ("jac", model, smoothing, observer)
+    with _LOAD_LOCK:
+        if key not in _LOADED:
+            _LOADED[key] = load_structure(key, lambda: jac_source(model, smoothing, observer)).jac
+        return _LOADED[key]

@@ -16,6 +16,7 @@ STEP_BUDGET = 4
 UNDERFLOW = 5
 EVENT_BUDGET = 6
 INTERRUPTED = 7
+SINGULAR = 8
 
 #: code → (status, message template); the template's fields are those of :func:`outcome`.
 OUTCOMES = {
@@ -26,6 +27,7 @@ OUTCOMES = {
     STEP_BUDGET: (Status.FAILED, "step budget of {max_steps} exhausted at t = {t:.4g} s"),
     UNDERFLOW: (Status.FAILED, "step size underflow at t = {t:.4g} s"),
     EVENT_BUDGET: (Status.EVENT_BUDGET, "more than {max_events} stick/slip switches by t = {t:.4g} s"),
+    SINGULAR: (Status.FAILED, "the implicit method's matrix I/(h gamma) - J is singular at t = {t:.4g} s (h < 1e-10 s)"),
     INTERRUPTED: (Status.PENDING, "interrupted at t = {t:.4g} s (Ctrl-C or SIGTERM): not computed"),
 }
 

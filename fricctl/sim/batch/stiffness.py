@@ -1,0 +1,131 @@
+r"""Which method a batch runs: the stiffness estimate behind ``batch.method: auto``.
+
+The explicit Dormand–Prince 5(4) method is stable for :math:`h\lambda` inside a region that reaches
+about −3.3 on the negative real axis, so a loop whose closed-loop Jacobian has spectral radius ρ cannot
+take steps longer than about 3.3/ρ, whatever the accuracy asks. For LuGre the large eigenvalues are the
+bristles': :math:`\sqrt{\sigma_0/M}` (the bristle spring against the cart mass) and, while sliding,
+:math:`\sigma_0 |v| / g(v)` (the bristle relaxation) — 10⁴–10⁵ s⁻¹ for σ0 = 10⁵–10⁶ N/m.
+
+The estimate (:func:`spectral_radius`): ρ = the largest :math:`|\lambda|` of the exact closed-loop
+Jacobian (the generated one, :func:`fricctl.sim.batch.compiled.codegen.jac_source`, closed with the
+law's gradient) over the batch's rows, at each row's initial state and at the same state sliding at
+v = ±:data:`V_PROBE`. ``auto`` takes the implicit Rodas4 when ρ > :data:`RHO_STIFF` and the structure
+allows it (smooth friction, no compensators), else Dormand–Prince. The threshold is measured
+(``benchmarks/stiff.py``: the σ0 at which Rodas4 becomes the cheaper method; docs/solvers.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fricctl.errors import UserError
+
+#: the batched methods (``batch.method``)
+METHODS = ("auto", "dopri5", "rodas4")
+#: sliding speed of the probe states (m/s): a cart's typical speed in the paper's runs
+V_PROBE = 0.1
+#: rows probed in a large batch (evenly spaced): the rows of one structure differ in their initial states
+MAX_PROBED = 32
+#: ρ above which ``auto`` takes Rodas4 (s⁻¹): Dormand–Prince's stable step is then below 3.3/ρ ≈ 1.7 ms
+RHO_STIFF = 2.0e3
+
+
+@dataclass(frozen=True)
+class Stiffness:
+    """The choice made for a batch and why (stored with every row: :meth:`options`)."""
+
+    method: str
+    rho: float | None  # spectral-radius estimate (s⁻¹); None: not estimated (the method was given)
+    reason: str
+
+    def options(self) -> dict:
+        out = {"method_choice": self.reason}
+        if self.rho is not None:
+            out["stiffness_rho"] = float(self.rho)
+        return out
+
+
+def implicit_refusal(loop) -> str | None:
+    """Why the implicit method cannot integrate this batch (None: it can)."""
+    if loop.set_valued:
+        return ("set-valued friction runs on the event-driven explicit kernel (exact stick/slip has no "
+                "Jacobian)")
+    if getattr(loop, "comp", None) is not None:
+        return "compensators have no generated Jacobian yet"
+    return None
+
+
+def spectral_radius(loop) -> float:
+    """ρ of the closed-loop Jacobian over the rows' probe states (module docstring)."""
+    import fricctl.sim.batch.compiled.codegen as codegen  # noqa: PLR0402
+    from fricctl.control import law as L
+    from fricctl.sim.batch.compiled import law_arrays, param_rows
+
+    jac = codegen.jacobian(loop.model, loop.smoothing, bool(loop.observer))
+    P = param_rows(loop, False)
+    ctrl, K, exps, coef = law_arrays(loop)
+    X0 = loop.initial_state().T
+    n = X0.shape[1]
+    nd = max(loop.n_design, 1)
+    zi = 5 if loop.observer else 4
+    umax = loop.rows.u_max
+    rho = 0.0
+    Jf = np.zeros((n, n + 1))
+    for b in np.unique(np.linspace(0, loop.B - 1, min(loop.B, MAX_PROBED)).round().astype(int)):
+        for v in (None, V_PROBE, -V_PROBE):
+            x = X0[b].copy()
+            if v is not None:
+                x[2] = v
+            xd = np.zeros(nd)
+            g = np.zeros(n)
+            if ctrl == 0:
+                u = 0.0
+            elif ctrl == 3:
+                u = K[b, 0] + K[b, 1] * x[2]
+                g[2] = K[b, 1]
+            else:
+                L.design_state(x, P[b, 14], loop.n_design, zi, xd)
+                if ctrl == 1:
+                    u = L.linear_law(K[b], xd)
+                    gd = K[b]
+                else:
+                    u = L.polynomial_law(exps, coef, xd)
+                    gd = L.polynomial_law_gradient(exps, coef, xd, np.zeros(nd))
+                g[:4] = gd[:4]
+                if loop.n_design == 5:
+                    g[zi] += gd[4]
+            if abs(u) > umax[b]:
+                u, g = float(np.sign(u) * umax[b]), np.zeros(n)
+            jac(np.ascontiguousarray(x), float(u), np.ascontiguousarray(P[b]), Jf)
+            J = Jf[:, :n] + np.outer(Jf[:, n], g)
+            if np.all(np.isfinite(J)):
+                rho = max(rho, float(np.max(np.abs(np.linalg.eigvals(J)))))
+    return rho
+
+
+def choose(loop, method: str, rtol: float) -> tuple[str, Stiffness]:
+    """``(method, Stiffness)`` for a batch: ``method`` as given (checked), or ``auto``'s choice."""
+    if method not in METHODS:
+        import difflib
+
+        near = difflib.get_close_matches(str(method), METHODS, n=1)
+        hint = f" (did you mean {near[0]}?)" if near else ""
+        raise UserError(f"batch.method {method!r}: must be one of {', '.join(METHODS)}{hint}")
+    refusal = implicit_refusal(loop)
+    if method == "rodas4":
+        if refusal is not None:
+            raise UserError(f"batch.method rodas4 cannot run this structure: {refusal}; use dopri5 or auto")
+        return "rodas4", Stiffness("rodas4", None, "given")
+    if method == "dopri5":
+        return "dopri5", Stiffness("dopri5", None, "given")
+    if refusal is not None:
+        return "dopri5", Stiffness("dopri5", None, f"auto: {refusal}")
+    rho = spectral_radius(loop)
+    if rho > RHO_STIFF:
+        return "rodas4", Stiffness("rodas4", rho, f"auto: stiff (rho = {rho:.3g} 1/s > {RHO_STIFF:g})")
+    return "dopri5", Stiffness("dopri5", rho, f"auto: not stiff (rho = {rho:.3g} 1/s <= {RHO_STIFF:g})")
+
+
+__all__ = ["METHODS", "RHO_STIFF", "V_PROBE", "Stiffness", "choose", "implicit_refusal", "spectral_radius"]
