@@ -32,6 +32,8 @@ def sweep(
     engine: Optional[str] = typer.Option(None, "--engine", help="auto | numba (batched compiled integrator) | scipy (one event-driven run per point)"),
     rtol: Optional[float] = typer.Option(None, "--rtol", help="tolerance of the batched (numba) integrator (default 1e-7)"),
     atol: Optional[float] = typer.Option(None, "--atol", help="absolute tolerance of the batched integrator (default 1e-9)"),
+    method: Optional[str] = typer.Option(None, "--method", help="batched integrator: auto (by a stiffness estimate) | dopri5 "
+                                         "(explicit) | rodas4 (implicit, stiff LuGre); docs/solvers.md"),
     convergence: Optional[str] = typer.Option(None, "--convergence", help="study: AXIS[:max|min] — deviation from the extreme point's trajectory"),
     doa: Optional[str] = typer.Option(None, "--doa", help="study: THETA_AXIS[,OMEGA_AXIS] — domain of attraction"),
     max_points: Optional[int] = typer.Option(None, "--max-points", help="refuse grids larger than this (default 200000)"),
@@ -44,7 +46,7 @@ def sweep(
     from fricctl.sim.status import Status
     from fricctl.sweep import SweepInterrupted, SweepOptions, check_options, load_sweep, run_sweep, summary_lines
 
-    check_options(workers, dask, traj_samples, chunk, max_points, rtol, atol)
+    check_options(workers, dask, traj_samples, chunk, max_points, rtol, atol, method)
     study = None
     if convergence:
         ax, _, ref = convergence.partition(":")
@@ -70,7 +72,7 @@ def sweep(
         return
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,
                         save_trajectories=save_trajectories, traj_samples=traj_samples, engine=engine, rtol=rtol,
-                        atol=atol, progress=not quiet)
+                        atol=atol, method=method, progress=not quiet)
     progress = (lambda s: None) if quiet else (lambda s: echo(s, err=True))
     try:
         outcome = run_sweep(sw, out, opts, echo=progress)

@@ -194,7 +194,7 @@ class SampledBatch:
     engine: str = "numba-sampled"
 
 
-def _run_sampled(problems, rtol: float = 1e-7, atol: float = 1e-9):
+def _run_sampled(problems, rtol: float = 1e-7, atol: float = 1e-9, method: str = "auto"):
     t0 = time.perf_counter()
     sims = run_sampled(problems, engine="batch", rtol=rtol, atol=atol)
     return sims, SampledBatch(time.perf_counter() - t0)

@@ -63,6 +63,8 @@ class SweepOptions:
     engine: str | None = None
     rtol: float | None = None
     atol: float | None = None
+    #: the batched integrator's method: auto | dopri5 | rodas4 (None: the sweep file's batch.method, else auto)
+    method: str | None = None
     progress: bool = True
     #: how the caller spells --force in a message (the Python API: ``force=True``)
     force_flag: str = "--force"
@@ -232,7 +234,7 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
     b = sweep.batch
     pick = lambda opt, key, default: opt if opt is not None else (b.get(key) if b.get(key) is not None else default)
     wopts = {"engine": engine, "rtol": float(pick(options.rtol, "rtol", 1e-7)),
-             "atol": float(pick(options.atol, "atol", 1e-9)),
+             "atol": float(pick(options.atol, "atol", 1e-9)), "method": str(pick(options.method, "method", "auto")),
              "traj_samples": int(options.traj_samples) if need_traj else 0}
 
     max_chunk = int(pick(options.chunk, "chunk", 256))

@@ -10,7 +10,7 @@ from fricctl.sweep.spec import batch_value
 MAX_WORKERS = 256
 
 
-def check_options(workers, dask, traj_samples, chunk, max_points, rtol=None, atol=None) -> None:
+def check_options(workers, dask, traj_samples, chunk, max_points, rtol=None, atol=None, method=None) -> None:
     """The checks ``fricctl sweep`` makes on its options, with its messages (``--chunk``, ``--rtol``,
     ``--atol``, ``--max-points``: the rule of a sweep file's ``batch:``, :func:`fricctl.sweep.spec.batch_value`)."""
     if workers is not None and workers < 0:
@@ -21,7 +21,7 @@ def check_options(workers, dask, traj_samples, chunk, max_points, rtol=None, ato
         raise UserError("--workers and --dask exclude each other")
     if traj_samples < 2:
         raise UserError("--traj-samples must be at least 2")
-    for key, value in (("chunk", chunk), ("max_points", max_points), ("rtol", rtol), ("atol", atol)):
+    for key, value in (("chunk", chunk), ("max_points", max_points), ("rtol", rtol), ("atol", atol), ("method", method)):
         if value is not None:
             try:
                 batch_value(key, value)

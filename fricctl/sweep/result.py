@@ -179,7 +179,7 @@ def _definition_file(definition: dict, folder: Path) -> Path:
 def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None, study: dict | None = None,
           max_points: int | None = None, workers: int | None = None, dask: str | None = None, chunk: int | None = None,
           fail_fast: bool = False, force: bool = False, save_trajectories: bool = False, traj_samples: int = 1001,
-          engine: str | None = None, rtol: float | None = None, atol: float | None = None,
+          engine: str | None = None, rtol: float | None = None, atol: float | None = None, method: str | None = None,
           progress: bool = False) -> Sweep:
     """Run (or resume) a sweep and write it to ``output``, as ``fricctl sweep DEFINITION -o OUTPUT``.
 
@@ -195,7 +195,7 @@ def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None
     study : dict
         As the YAML's ``study:`` (``{"kind": "convergence", "axis": ..., "reference": "max"}``,
         ``{"kind": "doa", "theta": ..., "omega": ...}``).
-    max_points, workers, dask, chunk, fail_fast, force, save_trajectories, traj_samples, engine, rtol, atol
+    max_points, workers, dask, chunk, fail_fast, force, save_trajectories, traj_samples, engine, rtol, atol, method
         The ``fricctl sweep`` options of the same names.
     progress : bool
         Print the progress line and messages on stderr (default: quiet).
@@ -207,10 +207,10 @@ def sweep(definition, output: str | Path, *, axes=None, zip=None, overrides=None
     Interrupted
         Ctrl-C: what was finished is kept; the same call resumes.
     """
-    check_options(workers, dask, traj_samples, chunk, max_points, rtol, atol)
+    check_options(workers, dask, traj_samples, chunk, max_points, rtol, atol, method)
     opts = SweepOptions(workers=workers, dask=dask, chunk=chunk, fail_fast=fail_fast, force=force,
                         save_trajectories=save_trajectories, traj_samples=traj_samples, engine=engine, rtol=rtol,
-                        atol=atol, progress=progress, force_flag="force=True")
+                        atol=atol, method=method, progress=progress, force_flag="force=True")
     echo = (lambda s: print(s, file=sys.stderr)) if progress else (lambda s: None)
     out = Path(output)
     as_list = lambda v: [v] if isinstance(v, str) else list(v or [])

@@ -19,7 +19,7 @@ Sweep definition (YAML, ``configs/sweeps/*.yaml``)
     # or {kind: convergence, axis: controller.design.smoothing.a, reference: max}  (max | min, or
     #    a mapping {other.axis: value} selecting the reference runs, e.g. the exact plant)
     # or {kind: robustness, M: plant.M, m: plant.m}
-    batch: {chunk: 500, rtol: 1.0e-7, atol: 1.0e-9, engine: auto}
+    batch: {chunk: 500, rtol: 1.0e-7, atol: 1.0e-9, engine: auto, method: auto}   # method: auto | dopri5 | rodas4
 
 On the command line: ``fricctl sweep BASE.yaml --axis controller.design.smoothing.a=logspace(0,4,9)``
 (``linspace(a,b,n)``, ``logspace(a,b,n)``, ``[v1, v2]`` or ``v1,v2``; ``--zip a,b``).
@@ -46,7 +46,7 @@ SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip"
 #: Largest grid accepted unless batch.max_points / --max-points says otherwise.
 MAX_POINTS = 200_000
 #: The keys of a sweep file's ``batch:`` mapping (each also a ``fricctl sweep`` option).
-BATCH_KEYS = ("chunk", "rtol", "atol", "engine", "max_points")
+BATCH_KEYS = ("chunk", "rtol", "atol", "engine", "method", "max_points")
 #: Smallest relative tolerance of the batched integrator: 100 machine epsilons (scipy's floor too);
 #: below it no step of a double-precision Dormand–Prince pair is ever accepted.
 RTOL_MIN = 100 * float(np.finfo(float).eps)
@@ -82,6 +82,12 @@ def batch_value(key: str, value):
     if key == "engine":
         if value is not None and not isinstance(value, str):
             raise ValueError(f"{value!r} is not an engine name")
+        return value
+    if key == "method":  # the batched integrator's method (fricctl.sim.batch.stiffness)
+        from fricctl.sim.batch.stiffness import METHODS
+
+        if value is not None and value not in METHODS:
+            raise ValueError(f"{value!r} is not a method{did_you_mean(str(value), METHODS)} ({', '.join(METHODS)})")
         return value
     raise ValueError("unknown batch option")
 

@@ -154,7 +154,7 @@ def simulate_batch(cfgs: list, opts: dict):
     from fricctl.experiment.batching import run_batch_metrics
 
     return run_batch_metrics(cfgs, engine=opts.get("engine", "auto"), rtol=opts.get("rtol", 1e-7),
-                             atol=opts.get("atol", 1e-9))
+                             atol=opts.get("atol", 1e-9), method=opts.get("method", "auto"))
 
 
 def simulate_one(cfg):
