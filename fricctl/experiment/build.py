@@ -229,7 +229,7 @@ def build_problem(cfg: Config, controller, compensators=(), *, t_final: float | 
     s = cfg.simulation
     kind = "cartpole" if isinstance(cfg.plant, CartPolePlant) else "block"  # cartpole_locked: a block of mass M + m
     plant = Plant(kind, cfg.plant.to_params(), cfg.plant.friction.to_params(), plant_initial_state(cfg), disturbance)
-    return Problem(
+    problem = Problem(
         plant=plant, controller=controller, compensators=tuple(compensators),
         actuator=Actuator(getattr(cfg.controller, "u_max", None)),
         horizon=Horizon(s.t_final if t_final is None else t_final, s.dt_save),
@@ -237,6 +237,13 @@ def build_problem(cfg: Config, controller, compensators=(), *, t_final: float | 
                       track=cfg.rig.track.half_length if cfg.rig.track.half_length is not None else np.inf),
         solver=solver_options(cfg), sampled=sampled_spec(cfg),
     )
+    if s.method == "auto" and problem.sampled is None:  # a stiff friction state: Radau, by the batched engine's rule
+        from fricctl.sim.batch.stiffness import scipy_method
+
+        stiff = scipy_method(problem)
+        if stiff is not None:
+            problem = replace(problem, solver=replace(problem.solver, method=stiff))
+    return problem
 
 
 def build_loop(cfg: Config, controller, compensator=None, disturbance=None) -> Problem:

@@ -21,7 +21,8 @@ class SimulationConfig(_Model):
     t_final: PositiveFloat = described(20.0, "simulated horizon", "s")
     dt_save: PositiveFloat = described(0.002, "sampling of the stored time series, ≤ t_final/2", "s")
     method: Literal["auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = described(
-        "auto", "scipy solve_ivp method; auto: LSODA for LuGre, DOP853 otherwise")
+        "auto", "scipy solve_ivp method; auto: Radau for a stiff friction state (LuGre or Dahl with a closed-loop spectral "
+        "radius above 2000 1/s, docs/solvers.md), else LSODA for LuGre and Dahl, DOP853 otherwise")
     rtol: PositiveFloat = described(1e-8, "relative tolerance of the solver")
     atol: PositiveFloat = described(1e-10, "absolute tolerance of the solver (state units)")
     max_step: PositiveFloat | None = described(None, "largest solver step (none: the solver's choice)", "s")

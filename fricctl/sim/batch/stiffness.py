@@ -128,4 +128,26 @@ def choose(loop, method: str, rtol: float) -> tuple[str, Stiffness]:
     return "dopri5", Stiffness("dopri5", rho, f"auto: not stiff (rho = {rho:.3g} 1/s <= {RHO_STIFF:g})")
 
 
-__all__ = ["METHODS", "RHO_STIFF", "V_PROBE", "Stiffness", "choose", "implicit_refusal", "spectral_radius"]
+def scipy_method(problem) -> str | None:
+    """The scipy engine's ``simulation.method: auto`` under the same rule: ``"Radau"`` for a loop with a
+    stiff friction state (LuGre, Dahl) whose estimate ρ exceeds :data:`RHO_STIFF`, None otherwise (the
+    engine's own choice stands: LSODA for a friction state, DOP853 without one). The estimate needs the
+    generated Jacobian, so it is made for the structures the batched engine knows (a cart-pole, smooth
+    friction, no compensators); for any other the engine's choice stands."""
+    from fricctl.errors import NotBatchable
+
+    if not problem.plant.friction.law.stiff or problem.compensators or problem.plant.kind != "cartpole":
+        return None
+    try:
+        from fricctl.sim.batch import BatchLoop
+
+        loop = BatchLoop([problem])
+        if implicit_refusal(loop) is not None:
+            return None
+        rho = spectral_radius(loop)
+    except (NotBatchable, ImportError):
+        return None
+    return "Radau" if rho > RHO_STIFF else None
+
+
+__all__ = ["METHODS", "RHO_STIFF", "V_PROBE", "Stiffness", "choose", "implicit_refusal", "scipy_method", "spectral_radius"]
