@@ -175,7 +175,7 @@ def test_rodas4_kernel_matches_scipy_radau_on_stiff_lugre():
     the issue's accuracy target is 100 × rtol × the state scale."""
     from fricctl.sim.scipy_engine import simulate
 
-    pbs = [_problem({**_stiff(1e5), "simulation.t_final": 1.5}, theta=-0.25)]  # the reference costs ~5 s a second
+    pbs = [_problem({**_stiff(1e5), "simulation.t_final": 0.8}, theta=-0.25)]  # the reference costs ~5 s a simulated second
     res = run_batch(pbs, method="rodas4", rtol=1e-6, atol=1e-8)
     assert res.options["method"] == "rodas4(3)-numba"
     for b, pb in enumerate(pbs):
@@ -189,6 +189,21 @@ def test_rodas4_kernel_matches_scipy_radau_on_stiff_lugre():
         assert sim.options["n_jac"] >= 1 and sim.options["n_lu"] >= sim.options["n_jac"]
     # the step count does not grow with the stiffness the way the explicit method's does
     assert res.n_steps.max() < 2000
+
+
+def test_a_diverging_row_keeps_its_saved_states_up_to_the_bound():
+    """A row that falls (θ0 = 1, ω0 = 3) stops at |θ| = θ_b inside a step: the states saved in that step come
+    from the step's extension (its end, not the crossing: a fault this test was written for) and the crossing
+    time from the same extension; checked against dopri5 at a tight tolerance."""
+    pbs = [_problem({**_stiff(1e5), "plant.initial.omega": 3.0}, theta=1.0)]
+    a = run_batch(pbs, method="rodas4", rtol=1e-6, atol=1e-8).sim_result(0)
+    b = run_batch(pbs, method="dopri5", rtol=1e-10, atol=1e-12).sim_result(0)
+    assert a.status.name == b.status.name == "DIVERGED"
+    assert a.t_end == pytest.approx(b.t_end, abs=1e-6)
+    n = a.t.size - 1  # the last sample is the crossing itself
+    scale = np.max(np.abs(b.x[:n, :4]), axis=0)
+    assert np.max(np.abs(a.x[:n, :4] - b.x[:n, :4]) / scale) < 100 * 1e-6  # (4.4e-4 with the fault)
+    assert np.max(np.abs(a.x[-1, :4] - b.x[-1, :4]) / scale) < 1e-3
 
 
 def test_rodas4_and_dopri5_agree_on_the_paper_lugre_loop():

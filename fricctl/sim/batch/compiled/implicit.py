@@ -137,14 +137,12 @@ def integrate_row_rodas(b, deriv, accel, level, jac, X0, P, K, umax, thb, pb, rt
         fc = rodas.first_crossing(x, xn, D, thb[b], pb[b], tmp)
         if fc <= 1.0:  # a divergence bound is crossed inside the step: stop there
             t_new = t + fc * hh
-            rodas.dense(x, xn, D, fc, tmp)
-            for i in range(n):
-                xn[i] = tmp[i]
-            st = BOUND_THETA if abs(xn[1]) >= thb[b] else BOUND_P
+            rodas.dense(x, xn, D, fc, xt)  # the state at the crossing (xn stays the step's end: the extension needs it)
+            st = BOUND_THETA if abs(xt[1]) >= thb[b] else BOUND_P
         j = rodas.fill_save(vf, b, x, xn, D, hh, t, t_new, j, dts, n_save, tmp, out_x, out_u)
         t = t_new
         for i in range(n):
-            x[i] = xn[i]
+            x[i] = xt[i] if st != SUCCESS else xn[i]
         fresh = False
         if st != SUCCESS:
             break
