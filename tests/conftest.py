@@ -114,7 +114,7 @@ def _precompile(config) -> None:
         return
     from fricctl.sim.batch.compiled import build
 
-    keys = [(h, c) for h in (False, True) for c in (False, True)]
+    keys = list(build.KINDS)  # every kind, the implicit method's too
     if build.missing([build.KINDS[k] for k in keys]):
         build.prepare(keys)
 

@@ -233,6 +233,19 @@ def test_bad_methods_are_refused_in_one_line():
     assert choose(hard, "auto", 1e-7)[0] == "dopri5"  # auto never picks what cannot run
 
 
+def test_explicit_method_asked_for_stiff_bristles_warns_once(capsys):
+    import fricctl.sim.batch.stiffness as stiffness
+
+    stiffness._WARNED.clear()
+    loop = BatchLoop([_problem(_stiff(1e6))])
+    choose(loop, "dopri5", 1e-7)
+    choose(loop, "dopri5", 1e-7)
+    err = capsys.readouterr().err
+    assert err.count("warning: the closed loop is stiff") == 1 and "batch.method: rodas4" in err
+    choose(BatchLoop([_problem()]), "dopri5", 1e-7)
+    assert "stiff" not in capsys.readouterr().err  # sigma0 = 121: no warning
+
+
 def test_scipy_auto_takes_radau_for_stiff_bristles_only():
     assert _problem().solver.method == "LSODA"  # the paper's sigma0 = 121: as before
     assert _problem(_stiff(1e5)).solver.method == "Radau"

@@ -105,8 +105,28 @@ def spectral_radius(loop) -> float:
     return rho
 
 
+#: ρ above which dopri5, given explicitly, is warned about (its stable step below 3.3/ρ = 0.33 ms)
+RHO_HOPELESS = 1.0e4
+_WARNED: set = set()
+
+
+def _warn_explicit(loop, rho: float) -> None:
+    """One line on stderr (once per structure and process) when dopri5 was asked for a loop it can only
+    creep through."""
+    key = (loop.model, loop.smoothing, bool(loop.observer), round(float(np.log10(rho)), 1))
+    if key in _WARNED:
+        return
+    _WARNED.add(key)
+    from fricctl.sim.batch.compiled.build import say
+
+    say(f"fricctl: warning: the closed loop is stiff (spectral radius {rho:.3g} 1/s): the explicit dopri5 steps "
+        f"below about {3.3e3 / rho:.2g} ms and may take minutes per point; batch.method: rodas4 (or auto) "
+        "integrates it implicitly (docs/solvers.md)")
+
+
 def choose(loop, method: str, rtol: float) -> tuple[str, Stiffness]:
-    """``(method, Stiffness)`` for a batch: ``method`` as given (checked), or ``auto``'s choice."""
+    """``(method, Stiffness)`` for a batch: ``method`` as given (checked), or ``auto``'s choice. dopri5 asked
+    for a loop with ρ > :data:`RHO_HOPELESS` that rodas4 could integrate: a warning before the run."""
     if method not in METHODS:
         import difflib
 
@@ -119,7 +139,10 @@ def choose(loop, method: str, rtol: float) -> tuple[str, Stiffness]:
             raise UserError(f"batch.method rodas4 cannot run this structure: {refusal}; use dopri5 or auto")
         return "rodas4", Stiffness("rodas4", None, "given")
     if method == "dopri5":
-        return "dopri5", Stiffness("dopri5", None, "given")
+        rho = spectral_radius(loop) if refusal is None else None
+        if rho is not None and rho > RHO_HOPELESS:
+            _warn_explicit(loop, rho)
+        return "dopri5", Stiffness("dopri5", rho, "given")
     if refusal is not None:
         return "dopri5", Stiffness("dopri5", None, f"auto: {refusal}")
     rho = spectral_radius(loop)
