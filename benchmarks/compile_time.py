@@ -1,6 +1,6 @@
 """Cold compile time of each kind of the batched integrator, and where it goes (numba's compile events).
 
-    python benchmarks/compile_time.py [KIND ...]      (default: smooth hard smooth_comp hard_comp)
+    python benchmarks/compile_time.py [KIND ...]      (default: smooth hard smooth_comp hard_comp smooth_rodas)
 
 Each kind is compiled in a child process with an empty ``FRICCTL_CACHE`` (nothing loaded from a cache),
 one after the other, so the numbers add up to what a first sweep needing every kind pays on one core.
@@ -22,10 +22,10 @@ import json, sys, time
 from numba.core import event
 from fricctl.sim.batch.compiled import build, engine
 kind = sys.argv[1]
-hard, comp = {v: k for k, v in build.KINDS.items()}[kind]
+key = {v: k for k, v in build.KINDS.items()}[kind]
 with event.install_recorder("numba:compile") as rec:
     t, c = time.perf_counter(), time.process_time()
-    engine.compile_entry(hard, comp)
+    build._compile_entry(key)
     dt, cpu = time.perf_counter() - t, time.process_time() - c
 starts, durs = {}, {}
 for ts, ev in rec.buffer:
@@ -40,7 +40,7 @@ print(json.dumps({"seconds": dt, "cpu": cpu, "top": sorted(durs.items(), key=lam
 
 
 def main(argv=None) -> int:
-    kinds = (argv if argv is not None else sys.argv[1:]) or ["smooth", "hard", "smooth_comp", "hard_comp"]
+    kinds = (argv if argv is not None else sys.argv[1:]) or ["smooth", "hard", "smooth_comp", "hard_comp", "smooth_rodas"]
     rows = []
     for kind in kinds:
         with tempfile.TemporaryDirectory(prefix="fricctl-ct-") as cache:

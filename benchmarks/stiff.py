@@ -131,7 +131,7 @@ def doa_table(args):
             import h5py
 
             with h5py.File(out) as f:
-                stab = np.asarray(f["table/metrics/stabilized"][...]) if "table/metrics/stabilized" in f else None
+                stab = np.asarray(f["table/stabilized"][...]) if "table/stabilized" in f else None
                 used = sorted({x.decode() if isinstance(x, bytes) else str(x) for x in f["table/method"][...]})
             maps[(m, rtol)] = stab
             ref = maps[("dopri5", 1e-7)]

@@ -166,8 +166,11 @@ def test_batch_provenance_is_the_method_actually_used():
     """The stored options name the adaptive Dormand–Prince engine and its real tolerances and step bound."""
     smooth = run_batch([_problem(_cfg("lugre"))], rtol=1e-8, atol=1e-10)
     hard = run_batch([_problem(_cfg("coulomb", extra={"simulation.max_step": 0.01}))], rtol=1e-7, atol=1e-9)
-    assert smooth.sim_result(0).options == {"method": "dopri5(4)-numba", "rtol": 1e-8, "atol": 1e-10,
-                                            "max_step": 0.1, "max_events": 20000}
+    o = smooth.sim_result(0).options
+    rho = o.pop("stiffness_rho")  # batch.method auto's estimate (docs/solvers.md): the paper's LuGre is not stiff
+    assert 0 < rho < 2000
+    assert o == {"method": "dopri5(4)-numba", "rtol": 1e-8, "atol": 1e-10, "max_step": 0.1, "max_events": 20000,
+                 "method_choice": f"auto: not stiff (rho = {rho:.3g} 1/s <= 2000)"}
     o = hard.sim_result(0).options
     assert o["method"] == "dopri5(4)-numba+stick/slip" and (o["rtol"], o["atol"], o["max_step"]) == (1e-7, 1e-9, 0.01)
     assert 0 < hard.sim_result(0).n_steps < 4.0 / 1e-4  # adaptive steps counted per row, not t/h of a fixed step

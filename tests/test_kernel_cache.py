@@ -28,7 +28,7 @@ def smooth_cache(tmp_path_factory):
     assert build.ready("smooth"), build.verify("smooth")
     root = tmp_path_factory.mktemp("cache")
     shutil.copytree(build.folder(), root / "numba" / source_digest())
-    for kind in ("hard", "smooth_comp", "hard_comp"):  # the copy has the smooth kind only
+    for kind in ("hard", "smooth_comp", "hard_comp", "smooth_rodas"):  # the copy has the smooth kind only
         (root / "numba" / source_digest() / f"{kind}.json").unlink(missing_ok=True)
     return root
 
@@ -48,7 +48,7 @@ def _stub_compile(monkeypatch):
     unloaded, so that ensure() goes to the cache."""
     calls = []
     monkeypatch.setattr(engine, "is_loaded", lambda hard, comp: False)
-    monkeypatch.setattr(build, "_compile", lambda hard, comp, kind, why: calls.append((kind, why)) or "compiled")
+    monkeypatch.setattr(build, "_compile", lambda key, kind, why: calls.append((kind, why)) or "compiled")
     monkeypatch.setattr(engine, "compile_entry", lambda hard, comp: "loaded")
     return calls
 

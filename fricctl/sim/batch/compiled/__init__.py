@@ -8,6 +8,8 @@ See :mod:`fricctl.sim.batch` for the method. The package:
   smooth or stick/slip friction), the physics taken as first-class compiled functions;
 * :mod:`.stepper`, :mod:`.events`, :mod:`.stickslip` — one step, event location (Illinois), modes;
 * :mod:`.engine` — the row integrator and its four entry points (rows lo ≤ b < hi, the GIL released);
+* :mod:`.rodas_tableau`, :mod:`.rodas`, :mod:`.implicit` — the implicit Rodas4 method for stiff smooth
+  loops (docs/solvers.md): coefficients, Jacobian/LU/step arithmetic, its row integrator and entry point;
 * :mod:`.threads` — the rows of a batch spread over threads;
 * :mod:`.build` — the entry points compiled once per install (announced, locked, verified), and
   :func:`~.build.integrate`, the call of one from Python;

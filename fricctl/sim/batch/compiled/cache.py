@@ -15,7 +15,7 @@ package's compiled sources (not :data:`NOT_COMPILED`), of ``fricctl/control/law.
 version. Any edit gives a new folder (nothing stale is ever loaded); the same code anywhere on the
 machine shares one.
 
-Only the four entry points of :mod:`.engine` and the functions compiled for an explicit signature (the
+Only the entry points of :mod:`.engine` and :mod:`.implicit` and the functions compiled for an explicit signature (the
 placeholders, the generated physics and compensators) are cached; the functions they call are not. An
 entry point's cache entry holds its whole machine code, callees included, so nothing is lost; and numba
 updates a function's index by read–modify–write, so two processes compiling *different* kinds at once
