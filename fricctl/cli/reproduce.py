@@ -35,6 +35,7 @@ from pathlib import Path
 import typer
 
 from fricctl.errors import Interrupted, UserError
+from fricctl.experiment.controllers import registry as controllers
 from fricctl.term import echo
 
 #: --quick: single runs longer than this are shortened (the paper runs are 20–60 s and cost seconds, so
@@ -56,9 +57,9 @@ _SWEEP_RATE_AAD = 0.2
 _SWEEP_RATE_BENCH = 0.25
 
 #: rough wall-time model for the up-front estimate: seconds per simulated second, per friction model (its
-#: ``seconds_per_second``, fricctl/physics/models/), plus a design cost for NOC (measured on the 2-core
-#: reference box; the printed ETA is refined as runs finish)
-_NOC_DESIGN = 1.0
+#: ``seconds_per_second``, fricctl/physics/models/), plus a controller's design cost (its ``design_estimate``,
+#: fricctl/experiment/controllers/: the NOC's; measured on the 2-core reference box; the printed ETA is refined
+#: as runs finish)
 _REPORT = 20.0  # tables + figures
 
 
@@ -124,8 +125,7 @@ def _estimate(cfg) -> float:
     T = cfg.simulation.t_final
     rate = cfg.plant.friction.law.seconds_per_second
     est = rate * T * (1.0 + 0.002 / cfg.simulation.dt_save)
-    if cfg.controller.kind == "noc":
-        est += _NOC_DESIGN * max(1.0, (getattr(cfg.controller, "order", 3) / 5.0) ** 2)
+    est += controllers.get(cfg.controller.kind).design_estimate(cfg.controller)  # the NOC's design
     if any(c.kind == "aad" for c in cfg.compensators):
         est *= 4.0  # identification run + compensated run with observer states
     return est

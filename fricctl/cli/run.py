@@ -10,6 +10,7 @@ import typer
 
 from fricctl.analysis.registry import fmt, label
 from fricctl.errors import DesignError, Interrupted, UserError
+from fricctl.experiment.controllers import registry as controllers
 from fricctl.experiment.roundoff import FOOTNOTE, flagged_keys
 from fricctl.io.overwrite import check_replace
 from fricctl.io.paths import check_output
@@ -53,14 +54,7 @@ def summary_formats(cfg) -> list:
 
 def identification_kind(cfg) -> str:
     """What a block / locked-cart experiment feeds ``fricctl identify`` (``""``: not an identification run)."""
-    c = cfg.controller
-    if c.kind == "velocity_pi":
-        return "the F–v map (held speeds)"
-    if c.kind == "open_loop" and getattr(c, "signal", "") == "ramp":
-        return "break-away (force ramp)"
-    if c.kind == "open_loop" and getattr(c, "signal", "") == "sine":
-        return "pre-sliding (sinusoidal force)"
-    return ""
+    return controllers.get(cfg.controller.kind).identification(cfg.controller)
 
 
 def _si(x: float, unit: str) -> str:
@@ -126,7 +120,7 @@ def print_summary(res, out: Path) -> None:
     cfg = res.config
     c = cfg.controller
     ctrl = c.kind
-    if c.kind in ("lqr", "noc"):
+    if controllers.get(c.kind).feedback:
         ctrl += f" (order {getattr(c, 'order', 1)}, design {c.design.model}"
         ctrl += f", {res.controller.attrs.get('smoothing', 'exact')})"
     echo(f"run {cfg.name}: plant {cfg.plant.kind}, friction {cfg.plant.friction.model}")  # short lines: each

@@ -20,6 +20,7 @@ from fricctl.errors import DesignError, NotBatchable
 from fricctl.experiment.compensate import build_blocks
 from fricctl.experiment.build import ControllerInfo, build_problem, controller_block, design_controller
 from fricctl.experiment.config import CartPolePlant, Config
+from fricctl.experiment.controllers import registry as controllers
 from fricctl.experiment.measure import metrics_for, metrics_for_rows
 from fricctl.sim.batch import BatchResult, compgen, run_batch
 from fricctl.sim.problem import structure_key
@@ -60,18 +61,15 @@ def batch_key(cfg: Config) -> tuple:
     if kinds and cfg.rig.sampled and "aad" in kinds:  # sampled: the blocks run at the samples, per row
         raise NotBatchable("compensator " + " + ".join(kinds) + " in a sampled loop")
     c = cfg.controller
-    if c.kind not in ("lqr", "noc", "none"):
+    ctrl = controllers.get(c.kind)
+    if not ctrl.batchable:  # the declaration: the compiled law has no code for it
         raise NotBatchable(f"controller {c.kind}")
     f = cfg.plant.friction
     sp = f.smooth_plant.model_dump(mode="json") if f.smooth_plant else None
-    n_design, z_source = 0, None
-    if c.kind in ("lqr", "noc"):
-        aug_z = c.design.model == "augmented" and f.law.n_states > 0  # the design has the friction state z
-        n_design = 4 + f.law.n_states if aug_z else 4
-        z_source = c.design.z_source if aug_z else None
+    n_design, z_source = ctrl.batch_structure(cfg)
     s = cfg.simulation
     key = (f.model, json.dumps(sp, sort_keys=True), c.kind, n_design, z_source, s.t_final, s.dt_save)
-    if c.kind == "noc":
+    if ctrl.keys_on_design:  # one design (the NOC policy) for the whole batch
         key = key + (_design_key(cfg),)
     if cfg.rig.sampled:  # the sampled loop's structure: rate, estimator, motor, command, delay
         r = cfg.rig
@@ -122,7 +120,8 @@ def run_batch_metrics(cfgs: list[Config], engine: str = "auto", **kw) -> tuple[l
     (e.g. a feedforward with and without the break-away assist) run as separate batches; with the AAD
     the identification runs are one batched pass and the adaptive runs another (:mod:`fricctl.experiment.aad`).
     """
-    infos = [design_for(c) if c.controller.kind in ("lqr", "noc") else ControllerInfo(c.controller.kind) for c in cfgs]
+    infos = [design_for(c) if controllers.get(c.controller.kind).feedback else ControllerInfo(c.controller.kind)
+             for c in cfgs]
     ctrls = [controller_block(c, i) for c, i in zip(cfgs, infos)]
     stacks = [build_blocks(c, ctrl, i) if c.compensators else [] for c, ctrl, i in zip(cfgs, ctrls, infos)]
     if any(c.kind == "aad" for c in cfgs[0].compensators):

@@ -7,6 +7,7 @@ import numpy as np
 from fricctl.analysis.metrics import compute_metrics, compute_metrics_rows
 from fricctl.experiment.build import ControllerInfo
 from fricctl.experiment.config import Config
+from fricctl.experiment.controllers import registry as controllers
 from fricctl.sim.scipy_engine import SimResult
 
 
@@ -14,7 +15,7 @@ def _weights(cfg: Config, info: ControllerInfo):
     """(Q, R) of the cost metric: the design's, else the controller's Q for LQR/NOC."""
     Q = info.arrays.get("Q")
     R = info.arrays.get("R")
-    if Q is None and cfg.controller.kind in ("lqr", "noc"):
+    if Q is None and controllers.get(cfg.controller.kind).feedback:
         Q = cfg.controller.Q_matrix(4)
     return Q, R
 

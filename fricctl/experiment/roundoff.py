@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 from fricctl.analysis.registry import fmt, label
+from fricctl.experiment.controllers import registry as controllers
 
 #: Tail metrics compared, with their absolute floor (metric units): 1 mm, 1 mrad, 0.02 Hz.
 TAIL_METRICS = {
@@ -49,7 +50,7 @@ def wanted(cfg, in_sweep: bool = False) -> tuple[bool, str]:
     hard = cfg.plant.friction.to_params().is_set_valued
     if not hard:
         return False, "auto: off (smooth friction: no stick point whose break-away round-off decides)"
-    if cfg.plant.kind != "cartpole" or cfg.controller.kind not in ("lqr", "noc"):
+    if cfg.plant.kind != "cartpole" or not controllers.get(cfg.controller.kind).feedback:
         return False, "auto: off (no stabilising feedback of the cart-pole: no unstable stuck-cart loop)"
     if cfg.rig.sampled:
         return False, "auto: off (sampled-data loop: sampling and sensors, not round-off, perturb the stick phase)"

@@ -13,6 +13,7 @@ from pydantic import ValidationError
 from fricctl.errors import ConfigError
 from fricctl.experiment.config.models import Config
 from fricctl.experiment.config.plant import CartPolePlant
+from fricctl.experiment.controllers import registry as controllers
 from fricctl.experiment.config.suggest import allowed_keys, did_you_mean, kinds_with_key, literal_choices
 
 
@@ -266,7 +267,7 @@ def _check_bools(data: dict, cfg: Config, source: str, text: str | None, prefix:
 def _check_design(cfg: Config, source: str) -> None:
     """Cross-field checks that need the physics (design model must be differentiable)."""
     c = cfg.controller
-    if c.kind not in ("lqr", "noc") or not isinstance(cfg.plant, CartPolePlant):
+    if not controllers.get(c.kind).feedback or not isinstance(cfg.plant, CartPolePlant):
         return
     d = c.design
     law = cfg.plant.friction.law

@@ -12,6 +12,7 @@ from fricctl.experiment.config.compensators import CANCELLING, NEEDS_DESIGN
 from fricctl.experiment.config.control import CompensatorConfig, ControllerConfig, LQRController, NoCompensator
 from fricctl.experiment.config.plant import BlockPlant, CartPolePlant, PlantConfig
 from fricctl.experiment.config.rig import RigConfig, apply_preset, rig_problems
+from fricctl.experiment.controllers import registry as controllers
 from fricctl.io.paths import check_name
 
 
@@ -146,12 +147,10 @@ class Config(_Model):
 
     @model_validator(mode="after")
     def _consistency(self):
-        if not isinstance(self.plant, CartPolePlant) and self.controller.kind in ("lqr", "noc"):
-            raise ValueError(f"controller: the {self.plant.kind} plant takes only 'open_loop', 'velocity_pi' or 'none' "
-                             "controllers")
-        if isinstance(self.plant, CartPolePlant) and self.controller.kind == "velocity_pi":
-            raise ValueError("controller: velocity_pi runs on the block plant or the cart with its pendulum locked "
-                             "(plant.kind: cartpole_locked), not on the swinging cart-pole")
+        ctrl = controllers.get(self.controller.kind)
+        why = ctrl.check(self)  # the plant it runs on
+        if why:
+            raise ValueError(f"controller: {why}")
         items = self.compensator if isinstance(self.compensator, (list, tuple)) else [self.compensator]
         kinds = [c.kind for c in items]
         if "none" in kinds and len(kinds) > 1:
@@ -167,12 +166,12 @@ class Config(_Model):
             where = self._comp_path(i)
             if c.kind in NEEDS_DESIGN and not isinstance(self.plant, CartPolePlant):
                 raise ValueError(f"{where}: {c.kind} needs the cart-pole (a designed lqr/noc controller)")
-            if c.kind == "aad" and self.controller.kind not in ("lqr", "noc"):
+            if c.kind == "aad" and not ctrl.feedback:
                 raise ValueError(f"{where}: aad needs an lqr or noc controller")
-            if c.kind == "integral" and self.controller.kind != "lqr":
+            if c.kind == "integral" and not ctrl.lqi:
                 raise ValueError(f"{where}: integral needs an lqr controller (the LQI design augments the LQR; "
                                  "a NOC with integral state is not implemented)")
-            if c.kind in CANCELLING and self.controller.kind in ("lqr", "noc") \
+            if c.kind in CANCELLING and ctrl.feedback \
                     and self.controller.design.model == "augmented":
                 raise ValueError(f"{where}: {c.kind} with an augmented design would cancel the friction the design "
                                  "already contains; use controller.design.model viscous or nominal")

@@ -9,6 +9,7 @@ makes them errors.
 from __future__ import annotations
 
 import fricctl.physics.models.registry as models
+from fricctl.experiment.controllers import registry as controllers
 from fricctl.experiment.config.models import Config
 
 __all__ = ["ineffective_options", "USED_FRICTION_FIELDS"]
@@ -83,7 +84,7 @@ def ineffective_options(cfg: Config, raw: dict) -> list[str]:
                 out.append(f"plant.friction.smooth_plant.{k}: has no effect on {model} friction "
                            f"(it uses only {', '.join(sorted(_USED_SMOOTHING[model]))})")
     c = cfg.controller
-    if c.kind in ("lqr", "noc") and cfg.plant.kind == "cartpole":
+    if controllers.get(c.kind).feedback and cfg.plant.kind == "cartpole":
         d = c.design
         if d.model != "augmented":
             for k in ("smoothing", "z_source", "observer_gain"):

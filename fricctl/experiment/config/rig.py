@@ -16,6 +16,7 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 
 from fricctl.experiment.config.base import NonNegFloat, PositiveFloat, _Model, described
+from fricctl.experiment.controllers import registry as controllers
 from fricctl.physics.rig import PRESETS, MotorParams
 
 _MP = MotorParams  # the motor defaults live there
@@ -191,11 +192,12 @@ def rig_problems(cfg) -> list[str]:
     if abs(hi / lo - round(hi / lo)) > 1e-9 * hi / lo:
         out.append(f"rig.sampling.rate_hz: the sample period {T:g} s and simulation.dt_save {sim.dt_save:g} s must "
                    "be whole multiples of one another")
-    if s.discretize == "zoh" and c.kind == "noc":
+    ctrl = controllers.get(c.kind)
+    if s.discretize == "zoh" and ctrl.zoh is False:
         out.append("rig.sampling.discretize: zoh applies to the LQR only; the NOC keeps its continuous design "
                    "(use discretize: none)")
-    if c.kind == "open_loop":
-        out.append("rig.sampling: an open-loop signal is not sampled (use rig: ideal)")
+    if ctrl.unsampled:
+        out.append(f"rig.sampling: {ctrl.unsampled} (use rig: ideal)")
     if any(x.kind == "integral" for x in cfg.compensators):  # the LQI is designed continuous, on force input
         if s.discretize == "zoh":
             out.append("rig.sampling.discretize: zoh applies to the plain LQR; with the integral compensator the "
