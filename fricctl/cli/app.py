@@ -20,10 +20,8 @@ import typer
 
 from fricctl.errors import FricctlError, Interrupted
 
-# The matrices here are small (n ≤ a few thousand monomials); multithreaded BLAS costs 20–35 ms
-# per LAPACK call on a busy 2-core machine instead of 0.5 ms. One thread unless the user says so.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+# BLAS runs on one thread unless the user says so: set in fricctl/cli/__init__.py, before any command module
+# is imported (numpy reads it once, when it is first imported).
 
 app = typer.Typer(
     add_completion=False,

@@ -22,6 +22,12 @@ by ``controller.kind`` in :mod:`fricctl.experiment.controllers.registry`), as a 
 
 ``cfg`` below is a validated :class:`fricctl.experiment.config.Config` (read by attribute: this package
 does not import the config models, so the config's checks can ask the registry).
+
+Importing the registry imports no numpy, scipy or sympy (a declaration imports them in the method that
+uses them): the CLI imports it at start-up, and ``fricctl`` (:mod:`fricctl.cli`) must set the BLAS thread
+count before numpy is first imported, or the identification fit of a long AAD window
+(:func:`fricctl.control.aad.identify`) runs multithreaded and moves at round-off
+(``tests/test_api.py::test_import_fricctl_is_light``).
 """
 
 from __future__ import annotations

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
 from fricctl.errors import DesignError
 from fricctl.experiment.controllers.base import Controller, ControllerInfo
 
@@ -83,6 +81,8 @@ class FeedbackController(Controller):
     def block(self, cfg, info: ControllerInfo):
         """:class:`fricctl.control.feedback.StateFeedback`; p_ref and the observer's plant friction are the
         run's (``cfg``), so one design (``info``) serves configs that differ only in those."""
+        import numpy as np
+
         from fricctl.control.feedback import StateFeedback
 
         c = cfg.controller

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from fricctl.errors import DesignError
 from fricctl.experiment.controllers.feedback import FeedbackController
 
@@ -22,6 +20,8 @@ class NOCController(FeedbackController):
         return self.design_seconds * max(1.0, (getattr(c, "order", 3) / 5.0) ** 2)
 
     def policy(self, cfg, dm, Q, R, attrs: dict, groups: dict):
+        import numpy as np
+
         from fricctl.design.noc import design as noc_design
 
         c = cfg.controller
