@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -172,9 +173,46 @@ def test_import_fricctl_is_light():
             "if m in sys.modules]; print(heavy); print(callable(fricctl.sweep), fricctl.__version__)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True).stdout
     assert out.split("\n")[:2] == ["[]", "True 0.1.0"]
-    code = "import sys, fricctl.cli; print([m for m in ('pandas', 'matplotlib') if m in sys.modules])"
+    # the CLI's start-up imports no numpy either (the controller registry included): it sets one BLAS thread,
+    # which numpy reads once, when it is first imported (fricctl/cli/__init__.py)
+    code = "import sys, fricctl.cli; print([m for m in ('numpy', 'pandas', 'matplotlib') if m in sys.modules])"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
                           check=True).stdout.strip() == "[]"
+
+
+BLAS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+#: the AAD's identification fit (fricctl.control.aad.identify) over a 30 s window of 15 001 samples, as in
+#: configs/lugre_aad.yaml; its least squares take dot products (BLAS ddot) over the window, which OpenBLAS splits
+#: over its threads above 10 000 samples: measured on 2 cores, 5 of these 12 signals give other bits on 2 threads
+_IDENTIFY = """
+import os, sys
+import fricctl.cli
+import numpy as np
+from fricctl.control.aad import identify
+print(os.environ.get("OPENBLAS_NUM_THREADS"))
+t = np.arange(30001) * 0.002
+for seed in range(12):
+    y = 0.8 * np.sin(2 * np.pi * 0.142 * t + 0.3) + 0.05 * np.random.default_rng(seed).standard_normal(t.size)
+    r = identify(t, y, (30.0, 60.0), 1, 0.05, lowpass=50.0)
+    print(r.frequencies_hz[0].hex(), r.phases[0].hex(), r.amplitudes[0].hex())
+"""
+
+
+def test_the_cli_computes_on_one_blas_thread():
+    """``fricctl`` sets one BLAS thread before numpy is loaded, so its numbers are those of one thread.
+
+    The merge of the controller registry (fbfa51a, reverted in 9678d66) imported numpy before the setting
+    (fricctl/cli/reproduce.py → the registry → numpy): configs/lugre_aad.yaml's identification fit then ran on
+    every core and its adapted run moved by up to 2e-6 relative, while the 3 s golden runs (1.5 s windows) saw
+    nothing. Here: the identification fit after ``import fricctl.cli`` in a clean environment equals the one
+    of a process told to use one thread (on a 1-core machine only the first check can fail)."""
+    env = {k: v for k, v in os.environ.items() if k not in BLAS_VARS}
+    out = subprocess.run([sys.executable, "-c", _IDENTIFY], capture_output=True, text=True, cwd=ROOT, env=env,
+                         check=True).stdout.split("\n")
+    assert out[0] == "1"
+    one = subprocess.run([sys.executable, "-c", _IDENTIFY], capture_output=True, text=True, cwd=ROOT,
+                         env={**env, **dict.fromkeys(BLAS_VARS, "1")}, check=True).stdout.split("\n")
+    assert out == one
 
 
 SWEEP = {"name": "api_sweep", "base": str(LQR), "set": {"simulation.t_final": 0.5},
