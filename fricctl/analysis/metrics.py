@@ -248,3 +248,49 @@ def compute_metrics_batch(t, X, u, *, Q=None, R=None, p_ref=0.0, tail_fraction=0
     return compute_metrics_rows([t] * len(X), X, u, Q=Q, R=R, p_ref=p_ref, tail_fraction=tail_fraction,
                                 ball_theta=ball_theta, ball_p=ball_p, converged_tol=converged_tol,
                                 reached_end=reached_end, kind=kind)
+
+
+#: Contact speed below which a sample counts as stuck in the stick metrics (m/s): the LuGre plant's
+#: ``stuck_fraction`` threshold (:func:`fricctl.experiment.measure._slow`), applied to every plant alike
+STICK_SPEED = 1e-4
+#: Shortest stick phase the breakaway metrics count (s, first to last slow sample): a velocity that only
+#: passes through zero (a sign reversal while sliding, a bristle ring-down) is not a stick phase
+STICK_MIN_DURATION = 0.01
+
+
+def stick_phases(t, v, speed: float = STICK_SPEED, min_duration: float = STICK_MIN_DURATION) -> list:
+    """The stick phases of a velocity record: ``(i0, i1)`` index ranges (i1 exclusive) of the maximal runs of
+    samples with |v| < ``speed`` whose first and last samples are at least ``min_duration`` apart."""
+    t = np.asarray(t, dtype=float)
+    slow = np.abs(np.asarray(v, dtype=float)) < speed
+    if slow.size == 0:
+        return []
+    d = np.diff(np.r_[0, slow.astype(np.int8), 0])
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+    return [(int(a), int(b)) for a, b in zip(starts, ends) if t[b - 1] - t[a] >= min_duration]
+
+
+def stick_metrics(t, v, speed: float = STICK_SPEED, min_duration: float = STICK_MIN_DURATION) -> dict:
+    """Stick/slip metrics of a contact velocity record v(t), one definition for every friction model.
+
+    * ``slow_fraction``: share of the samples with |v| < ``speed`` (a set-valued plant's stick phases and
+      a LuGre plant's presliding alike; for LuGre it equals ``stuck_fraction``);
+    * ``breakaway_times``: when |v| rises through ``speed`` at the end of each stick phase
+      (:func:`stick_phases`; a phase that lasts to the end has none), interpolated linearly in |v| between the
+      phase's last sample and the next, so that a time is not rounded to the save grid;
+    * ``n_breakaways``, ``first_breakaway_time`` (NaN: none) and ``stick_slip_period``, the median interval
+      between successive breakaways (NaN: fewer than two).
+    """
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v, dtype=float)
+    n = t.size
+    slow = int(np.count_nonzero(np.abs(v) < speed)) if n else 0
+    av = np.abs(v)
+    times = []
+    for _, b in stick_phases(t, v, speed, min_duration):
+        if b < n:  # av[b - 1] < speed ≤ av[b]
+            times.append(float(t[b - 1] + (speed - av[b - 1]) / (av[b] - av[b - 1]) * (t[b] - t[b - 1])))
+    return {"slow_fraction": slow / n if n else 0.0, "n_breakaways": len(times),
+            "first_breakaway_time": times[0] if times else float("nan"),
+            "stick_slip_period": float(np.median(np.diff(times))) if len(times) > 1 else float("nan"),
+            "breakaway_times": times}

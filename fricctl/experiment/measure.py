@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fricctl.analysis.metrics import compute_metrics, compute_metrics_rows
+from fricctl.analysis.metrics import compute_metrics, compute_metrics_rows, stick_metrics
 from fricctl.experiment.build import ControllerInfo
 from fricctl.experiment.config import Config
 from fricctl.sim.scipy_engine import SimResult
@@ -112,6 +112,10 @@ def _run_metrics(cfg: Config, sim: SimResult, u: np.ndarray, info: ControllerInf
         met["stuck_fraction"] = _fraction(sim.stuck) if sim.stuck.dtype == bool else float(np.mean(sim.stuck))
     else:
         met["stuck_fraction"] = 0.0
+    if sim.x.size:  # one definition of stuck for every model: |v| < 1e-4 m/s (docs/physics.md § Metrics)
+        sm = stick_metrics(sim.t, sim.x[:, 2 if cfg.plant.kind == "cartpole" else 1])
+        del sm["breakaway_times"]
+        met.update(sm)
     if info.policy is not None and hasattr(info.policy, "value") and sim.x.size:
         x0 = sim.x[0, : info.design_model.n].copy()
         x0[0] -= m.p_ref

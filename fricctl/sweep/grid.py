@@ -101,13 +101,45 @@ def point_config(sweep: SweepDef, i: int):
     return _resolver(sweep).config(i)
 
 
+def _derived(sweep: SweepDef, items: list) -> list:
+    """``items`` (field, value) of a point followed by its derived fields (``derive:``), each computed from
+    the items, the earlier derived fields, else the base (after ``set``), else the defaults."""
+    if not sweep.derive:
+        return items
+    from fricctl.sweep.derive import Expression
+    from fricctl.sweep.spec import get_dotted
+
+    exprs = _EXPRESSIONS.get(id(sweep))
+    if exprs is None or exprs[0] is not sweep:
+        if len(_EXPRESSIONS) > 16:
+            _EXPRESSIONS.clear()
+        exprs = _EXPRESSIONS[id(sweep)] = (sweep, [(t, Expression(x, f"{sweep.source}: derive.{t}"))
+                                                   for t, x in sweep.derive.items()])
+    known = dict(items)
+    out = list(items)
+
+    def lookup(name):
+        if name in known:
+            return known[name]
+        v = get_dotted(sweep.base, name)
+        return get_dotted(sweep.defaults, name) if v is None else v
+
+    for tgt, ex in exprs[1]:
+        known[tgt] = v = ex.evaluate(lookup)
+        out.append((tgt, v))
+    return out
+
+
+_EXPRESSIONS: dict = {}
+
+
 def _point_data(sweep: SweepDef, vals: dict) -> dict:
-    """The raw mapping of a point: the base with its axis and linked values set.
+    """The raw mapping of a point: the base with its axis, linked and derived values set.
 
     Only the mappings on the set paths are copied (the others are the base's own, shared by every point:
     validation does not modify its input); a path through a non-mapping goes to
     :func:`~fricctl.experiment.config.set_dotted`, which names the problem."""
-    items = list(vals.items()) + [(tgt, vals[axn]) for tgt, axn in sweep.link.items()]
+    items = _derived(sweep, list(vals.items()) + [(tgt, vals[axn]) for tgt, axn in sweep.link.items()])
     out = dict(sweep.base)
     fresh = {id(out)}  # the mappings copied for this point (set in place)
     for name, v in items:
@@ -136,6 +168,9 @@ def _point_data_dotted(sweep: SweepDef, vals: dict) -> dict:
         data = set_dotted(data, name, v, what=f"{sweep.source}: axes.")
     for tgt, axn in sweep.link.items():
         data = set_dotted(data, tgt, vals[axn])
+    for tgt, v in _derived(sweep, [(k, v) for k, v in vals.items()]
+                           + [(t, vals[a]) for t, a in sweep.link.items()])[len(vals) + len(sweep.link):]:
+        data = set_dotted(data, tgt, v)
     return data
 
 
@@ -165,7 +200,7 @@ class _Resolver:
         self.sweep = sweep
         self.label = sweep.source
         self.paths: dict = {}
-        for name in [ax.name for d in sweep.dims for ax in d] + list(sweep.link):
+        for name in [ax.name for d in sweep.dims for ax in d] + list(sweep.link) + list(sweep.derive):
             node = self.paths  # a tree of the set paths: mapping → its keys on a path; None: set whole
             *inner, leaf = name.split(".")
             for k in inner:

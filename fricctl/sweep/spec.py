@@ -15,9 +15,12 @@ Sweep definition (YAML, ``configs/sweeps/*.yaml``)
       # multiplies the base value of the field (robustness grids: plant.M over ±50 %)
     zip: [[controller.kind, compensator.kind]]   # axes that vary together (equal lengths)
     link: {plant.friction.smooth_plant.a: controller.design.smoothing.a}   # field := axis value
+    derive: {plant.friction.sigma1: "2 * 0.5 * sqrt(plant.friction.sigma0 * plant.mass)"}  # field := f(fields)
     study: {kind: doa, theta: plant.initial.theta, omega: plant.initial.omega}
     # or {kind: convergence, axis: controller.design.smoothing.a, reference: max}  (max | min, or
-    #    a mapping {other.axis: value} selecting the reference runs, e.g. the exact plant)
+    #    a mapping {other.axis: value} selecting the reference runs, e.g. the exact plant;
+    #    metrics: [lc_amplitude, ...] also compares those metrics with the reference's, and
+    #    fit: {min: 1.0e4, max: .inf} sets the axis range of the fitted log-log slopes)
     # or {kind: robustness, M: plant.M, m: plant.m}
     batch: {chunk: 500, rtol: 1.0e-7, atol: 1.0e-9, engine: auto}
 
@@ -42,7 +45,7 @@ from fricctl.experiment.config.loading import line_of
 from fricctl.experiment.config.suggest import did_you_mean
 from fricctl.io.paths import check_name
 
-SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip", "link", "study", "batch"}
+SWEEP_KEYS = {"name", "description", "base", "base_config", "set", "axes", "zip", "link", "derive", "study", "batch"}
 #: Largest grid accepted unless batch.max_points / --max-points says otherwise.
 MAX_POINTS = 200_000
 #: The keys of a sweep file's ``batch:`` mapping (each also a ``fricctl sweep`` option).
@@ -110,6 +113,9 @@ class SweepDef:
     source: str = "<sweep>"
     description: str = ""
     link: dict = field(default_factory=dict)  # target field -> axis whose value it copies
+    derive: dict = field(default_factory=dict)  # target field -> expression text (fricctl.sweep.derive)
+    #: the base with every default filled, where a derive expression reads a field no axis or base sets
+    defaults: dict = field(default_factory=dict, repr=False, compare=False)
     #: where each part was given, for warnings with a file line (not part of the definition: never hashed)
     places: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -136,9 +142,12 @@ class SweepDef:
         return tuple(len(d[0]) for d in self.dims)
 
     def to_mapping(self) -> dict:
-        return {"name": self.name, "description": self.description, "base_config": self.base,
-                "axes": {a.name: a.values for a in self.axes}, "zip": self.zip_groups, "link": self.link,
-                "study": self.study, "batch": self.batch}
+        out = {"name": self.name, "description": self.description, "base_config": self.base,
+               "axes": {a.name: a.values for a in self.axes}, "zip": self.zip_groups, "link": self.link,
+               "study": self.study, "batch": self.batch}
+        if self.derive:  # only when given: the definitions (and keys) of sweeps without it are unchanged
+            out["derive"] = self.derive
+        return out
 
 
 _FN = re.compile(r"^\s*(linspace|logspace|range)\s*\((.*)\)\s*$")
@@ -275,13 +284,14 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
             raise SweepError(f"{at('axes')}: axes must be a mapping of dotted.field: values")
         zips = data.get("zip") or []
         link = data.get("link") or {}
+        derive = data.get("derive") or {}
         study = data.get("study") or {}
         batch = data.get("batch") or {}
         desc = str(data.get("description", ""))
     else:
         base, base_src, name, axes_spec, zips, study, batch, desc = data, src, Path(path).stem, {}, [], {}, {}, ""
         base_text = text
-        link = {}
+        link, derive = {}, {}
         if "name" in base:
             name = str(base["name"])
     places = {"sweep": (src, text if is_sweep else None), "base": (base_src, base_text, base_prefix),
@@ -345,6 +355,29 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
     for tgt, axn in link.items():
         if axn not in names:
             raise SweepError(f"{at('link', tgt)}: link.{tgt}: {axn} is not an axis{did_you_mean(axn, names)}")
+    from fricctl.sweep.derive import parse_derive
+
+    exprs = parse_derive(derive, names, at)
+    known = set(names) | set(link)
+    for tgt, ex in exprs.items():
+        for f in ex.fields:
+            if f not in known and get_dotted(full, f) is None:
+                raise SweepError(f"{ex.where}: {f} is not an axis, a linked or earlier derived field, nor a field "
+                                 "of the base config")
+        known.add(tgt)
+    if study.get("metrics") is not None and (not isinstance(study["metrics"], list)
+                                             or not all(isinstance(m, str) for m in study["metrics"])):
+        raise SweepError(f"{at('study', 'metrics')}: study.metrics: expected a list of metric names")
+    fit = study.get("fit")
+    if fit is not None:
+        ok = isinstance(fit, dict) and set(fit) <= {"min", "max"}
+        try:
+            ok = ok and all(not isinstance(v, bool) and float(v) == float(v) for v in fit.values())
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise SweepError(f"{at('study', 'fit')}: study.fit: expected {{min: number, max: number}} (either may be "
+                             "left out)")
     ref = study.get("reference", "max") if study else "max"
     if isinstance(ref, dict):
         for k in ref:
@@ -375,7 +408,8 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
     except ValueError as exc:
         raise SweepError(f"{at('name')}: name: {exc}") from None
     sw = SweepDef(name=name, base=base, axes=axes, zip_groups=zips, study=dict(study), batch=dict(batch),
-                  source=src, description=desc, link={str(k): v for k, v in link.items()}, places=places)
+                  source=src, description=desc, link={str(k): v for k, v in link.items()}, places=places,
+                  derive={k: str(ex.text) for k, ex in exprs.items()}, defaults=full)
     limit = max_points if max_points is not None else batch.get("max_points") or MAX_POINTS
     if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
         raise SweepError(f"--max-points {limit!r}: must be a positive integer")

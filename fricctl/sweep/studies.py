@@ -79,6 +79,10 @@ def _convergence(grid: Grid, rows, st) -> dict:
     The rate is the least-squares slope of log dev against log(axis value) over the non-reference
     points; ``slope_successive`` uses max_t |p_{k+1} − p_k| between neighbouring axis values
     instead (no reference needed).
+
+    ``metrics: [name, …]`` also compares those metrics of each point with its reference run's: per group
+    and metric, the values, the reference's, |value − reference| and its log-log slope. ``fit: {min, max}``
+    limits every fitted slope to the axis values in [min, max] (where the deviation is a power law).
     """
     ax = st["axis"]
     ref_mode = st.get("reference", "max")
@@ -92,6 +96,7 @@ def _convergence(grid: Grid, rows, st) -> dict:
         return float(np.nanmax(np.abs(a[:, 0] - b[:, 0]))), float(np.nanmax(np.abs(a[:, 1] - b[:, 1])))
 
     groups_out = {}
+    ref_of: dict = {}  # point → its reference point (both succeeded or not)
     excl = {ax} | (set(ref_mode) if isinstance(ref_mode, dict) else set())
     for key, idx in _group_rows(grid, excl).items():
         if isinstance(ref_mode, dict):
@@ -101,6 +106,8 @@ def _convergence(grid: Grid, rows, st) -> dict:
             by_val = {grid.values[i][ax]: i for i in cand}
             for i in test:
                 j = by_val.get(grid.values[i][ax])
+                if j is not None:
+                    ref_of[i] = j
                 if j is not None and ok[i] and ok[j]:
                     dev_p[i], dev_th[i] = dev(i, j)
             idx = test
@@ -116,12 +123,16 @@ def _convergence(grid: Grid, rows, st) -> dict:
             if ref is not None:
                 is_ref[ref] = True
             for i in idx:
+                if ref is not None:
+                    ref_of[i] = ref
                 if ref is not None and ok[i]:
                     dev_p[i], dev_th[i] = dev(i, ref)
         succ = np.array([dev(i, j)[0] if ok[i] and ok[j] and not isinstance(ref_mode, dict) else np.nan
                          for i, j in zip(idx[:-1], idx[1:])])
         mid = np.sqrt(vals[:-1] * vals[1:]) if np.all(vals > 0) else (vals[:-1] + vals[1:]) / 2
-        fit = [k for k, i in enumerate(idx) if isinstance(ref_mode, dict) or float(grid.values[i][ax]) != ref_value]
+        lo, hi = (float((st.get("fit") or {}).get(k, d)) for k, d in (("min", -np.inf), ("max", np.inf)))
+        fit = [k for k, i in enumerate(idx) if (isinstance(ref_mode, dict) or float(grid.values[i][ax]) != ref_value)
+               and lo <= vals[k] <= hi]
         groups_out[_label(key)] = {
             "axis": ax, "values": vals.tolist(), "reference": ref_mode if isinstance(ref_mode, dict) else ref_mode,
             "reference_value": ref_value,
@@ -130,9 +141,39 @@ def _convergence(grid: Grid, rows, st) -> dict:
             "slope_vs_reference": _loglog_slope(vals[fit], dev_p[np.array(idx, int)[fit]] if idx else []),
             "slope_theta_vs_reference": _loglog_slope(vals[fit], dev_th[np.array(idx, int)[fit]] if idx else []),
             "status": [rows[i]["status"] for i in idx],
+            "fit": {"min": lo, "max": hi, "values": vals[fit].tolist()},
         }
+        if st.get("metrics"):
+            groups_out[_label(key)]["metrics"] = _metric_convergence(rows, idx, ref_of, ok, vals, fit, st["metrics"])
     return {"kind": "convergence", "axis": ax, "reference": ref_mode, "groups": groups_out,
             "columns": {"dev_p": dev_p, "dev_theta": dev_th, "is_reference": is_ref}}
+
+
+def _metric_convergence(rows, idx, ref_of, ok, vals, fit, names) -> dict:
+    """Per metric: its value at the points ``idx`` (sorted along the axis), their reference runs' value,
+    |value − reference| and the log-log slope of that against the axis values ``vals[fit]`` (NaN where
+    either run did not succeed or a metric is missing)."""
+    refs = [ref_of.get(i) for i in idx]
+    out = {}
+    for name in names:
+        mine = [float(x) if registry_number(x) is not None else np.nan for x in _metric(rows, idx, name, np.nan)]
+        have = [j for j in refs if j is not None]
+        rv = dict(zip(have, _metric(rows, have, name, np.nan))) if have else {}
+        ref = [float(rv[j]) if j is not None and ok[j] and registry_number(rv[j]) is not None else np.nan for j in refs]
+        mine = [m if ok[i] else np.nan for m, i in zip(mine, idx)]
+        d = np.abs(np.array(mine, float) - np.array(ref, float)) if idx else np.zeros(0)
+        out[name] = {"values": mine, "reference": ref, "abs_dev": d.tolist(),
+                     "slope": _loglog_slope(vals[fit], d[fit]) if idx else float("nan")}
+    return out
+
+
+def registry_number(x):
+    """A metric value as a finite float, or None (bool counts as a number: 0/1)."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if np.isfinite(v) else None
 
 
 def _loglog_slope(x, y) -> float:
@@ -187,6 +228,11 @@ def summary_lines(outcome) -> list[str]:
             lines.append(f"  log-log slope d log(dev) / d log({d['axis'].split('.')[-1]}): max|p − p_ref| "
                          f"{d['slope_vs_reference']:.3f}, max|θ − θ_ref| {d['slope_theta_vs_reference']:.3f}; "
                          f"successive differences max|p_k+1 − p_k|: {d['slope_successive']:.3f}")
+            for name, md in (d.get("metrics") or {}).items():
+                ref = [r for r in md["reference"] if np.isfinite(r)]
+                vals = " ".join(f"{x:.4g}" for x in md["values"])
+                lines.append(f"  {name}: reference {ref[0] if ref else float('nan'):.6g}; values {vals}; "
+                             f"slope of |value − reference| {md['slope']:.3f}")
     elif st.get("kind") == "robustness":
         lines.append("robustness (true-plant masses varied, design nominal):")
         for g, d in st["groups"].items():
