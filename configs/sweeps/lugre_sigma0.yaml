@@ -19,6 +19,8 @@ set:
   plant.J: 0.007882592391666667     # the default rod's m L^2 / 12 (unchanged), written so derive can read it
   simulation.t_final: 20
   simulation.dt_save: 0.002
+  simulation.rtol: 1.0e-10           # the tail metrics differ from the exact plant by ~1e-9 m at sigma0 = 1e7
+  simulation.atol: 1.0e-12
 axes:
   plant.friction.model: [exponential, lugre]
   plant.friction.sigma0: {logspace: [2, 7, 11]}
@@ -29,6 +31,6 @@ study:
   kind: convergence
   axis: plant.friction.sigma0
   reference: {plant.friction.model: exponential}
-  metrics: [lc_amplitude, steady_state_error, slow_fraction, first_breakaway_time, stick_slip_period]
+  metrics: [lc_amplitude, steady_state_error, slow_fraction, first_breakaway_time, n_breakaways, stuck_fraction]
   fit: {min: 1.0e4}
 batch: {engine: scipy}

@@ -10,6 +10,9 @@ description: >
   force reaches F_s at t = F_s / (k 0.1 m/s) = 7.5 s), stick-slip period, and the limit cycle of p over
   the last 7.5 s; slopes fitted from sigma0 = 1e4 N/m up. The cart-pole half of the study is lugre_sigma0.yaml.
 base: ../benchmarks/stick_slip.yaml
+set:
+  simulation.rtol: 1.0e-9     # the benchmark's 1e-7 / 1e-10, tightened: the deviations reach 1e-3 of the signals
+  simulation.atol: 1.0e-12
 axes:
   plant.friction.model: [exponential, lugre]
   plant.friction.sigma0: {logspace: [2, 7, 11]}
@@ -19,6 +22,6 @@ study:
   kind: convergence
   axis: plant.friction.sigma0
   reference: {plant.friction.model: exponential}
-  metrics: [slow_fraction, first_breakaway_time, stick_slip_period, lc_amplitude, steady_state_error]
+  metrics: [slow_fraction, first_breakaway_time, stick_slip_period, n_breakaways, lc_amplitude, steady_state_error, stuck_fraction]
   fit: {min: 1.0e4}
 batch: {engine: scipy}

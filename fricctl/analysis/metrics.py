@@ -270,11 +270,32 @@ def stick_phases(t, v, speed: float = STICK_SPEED, min_duration: float = STICK_M
     return [(int(a), int(b)) for a, b in zip(starts, ends) if t[b - 1] - t[a] >= min_duration]
 
 
+def slow_time(t, v, speed: float = STICK_SPEED) -> float:
+    """Time (s) with |v| < ``speed``, v linear between the samples: on each interval the length of the part
+    where the line from v_k to v_k+1 lies strictly inside (−speed, speed)."""
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if t.size < 2:
+        return 0.0
+    v0, v1 = v[:-1], v[1:]
+    dv = v1 - v0
+    flat = dv == 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(flat, 0.0, (-speed - v0) / dv)
+        b = np.where(flat, 0.0, (speed - v0) / dv)
+    lo = np.clip(np.minimum(a, b), 0.0, 1.0)
+    hi = np.clip(np.maximum(a, b), 0.0, 1.0)
+    share = np.where(flat, (np.abs(v0) < speed).astype(float), hi - lo)
+    share = np.where(np.isfinite(share), share, 0.0)
+    return float(np.sum(share * np.diff(t)))
+
+
 def stick_metrics(t, v, speed: float = STICK_SPEED, min_duration: float = STICK_MIN_DURATION) -> dict:
     """Stick/slip metrics of a contact velocity record v(t), one definition for every friction model.
 
-    * ``slow_fraction``: share of the samples with |v| < ``speed`` (a set-valued plant's stick phases and
-      a LuGre plant's presliding alike; for LuGre it equals ``stuck_fraction``);
+    * ``slow_fraction``: share of the time with |v| < ``speed``, v linear between samples (:func:`slow_time`;
+      a set-valued plant's stick phases and a LuGre plant's presliding alike; for LuGre it is
+      ``stuck_fraction`` without the rounding to whole samples);
     * ``breakaway_times``: when |v| rises through ``speed`` at the end of each stick phase
       (:func:`stick_phases`; a phase that lasts to the end has none), interpolated linearly in |v| between the
       phase's last sample and the next, so that a time is not rounded to the save grid;
@@ -284,13 +305,14 @@ def stick_metrics(t, v, speed: float = STICK_SPEED, min_duration: float = STICK_
     t = np.asarray(t, dtype=float)
     v = np.asarray(v, dtype=float)
     n = t.size
-    slow = int(np.count_nonzero(np.abs(v) < speed)) if n else 0
+    span = float(t[-1] - t[0]) if n > 1 else 0.0
     av = np.abs(v)
     times = []
     for _, b in stick_phases(t, v, speed, min_duration):
         if b < n:  # av[b - 1] < speed ≤ av[b]
             times.append(float(t[b - 1] + (speed - av[b - 1]) / (av[b] - av[b - 1]) * (t[b] - t[b - 1])))
-    return {"slow_fraction": slow / n if n else 0.0, "n_breakaways": len(times),
+    return {"slow_fraction": slow_time(t, v, speed) / span if span > 0 else float(n == 1 and abs(v[0]) < speed),
+            "n_breakaways": len(times),
             "first_breakaway_time": times[0] if times else float("nan"),
             "stick_slip_period": float(np.median(np.diff(times))) if len(times) > 1 else float("nan"),
             "breakaway_times": times}

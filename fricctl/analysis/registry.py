@@ -49,7 +49,8 @@ _ALL = [
     Metric("lc_frequency_hz", "limit-cycle freq", "Hz", "f_lc[Hz]", "dominant frequency of p over the tail"),
     Metric("stuck_fraction", "time stuck", "fraction", "stuck", "share of the save grid spent in a stick phase"),
     Metric("slow_fraction", "time at |v| < 1e-4 m/s", "fraction", "slow",
-           "share of the save grid with contact speed below 1e-4 m/s: stuck, one definition for every friction model"),
+           "share of the time with contact speed below 1e-4 m/s (v linear between samples): stuck, one definition "
+           "for every friction model"),
     Metric("n_breakaways", "breakaways", short="n_brk", description="number of stick phases (|v| < 1e-4 m/s for "
            "≥ 0.01 s) that end before t_final"),
     Metric("first_breakaway_time", "first breakaway", "s", "t_brk[s]",

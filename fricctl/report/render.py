@@ -260,6 +260,8 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
         b.append(("table", ["sweep", "kind", "points", "complete", "file"],
                   [[s.name, s.sweep_kind, str(len(s.table)), sweep_incomplete(s) or "yes", str(s.path)]
                    for s in col.sweeps]))
+        for sw in col.sweeps:
+            b.extend(convergence_blocks(sw))
     ranked = [(sw, r) for sw in col.sweeps for r in compensator_ranking(sw.table, sw.rig)]
     if ranked:
         b.append(("h2", "Compensator ranking"))
@@ -285,6 +287,51 @@ def _blocks(title, col, claims, claim_headers, claim_rows, headers, rows, figure
     for i, f in enumerate(figures, 1):
         b.append(("figure", f, i))
     return b
+
+
+def convergence_blocks(sw) -> list:
+    """The text of a convergence study with ``metrics:`` (lugre_sigma0): per group a table of each metric's
+    reference value, its value and |value − reference| at the two ends of the axis, the fitted log-log slope
+    over the fit range and the local slope between the two largest axis values; [] for other sweeps."""
+    import math
+
+    from fricctl.analysis import registry
+    from fricctl.report.figures.sweeps import local_slope, study_of
+
+    st = study_of(sw)
+    groups = {g: d for g, d in (st.get("groups") or {}).items() if isinstance(d, dict) and d.get("metrics")}
+    if st.get("kind") != "convergence" or not groups:
+        return []
+    axn = st.get("axis", "")
+    short = registry.field(axn).name.split()[-1]  # the symbol: "bristle stiffness σ0" → σ0
+    ref = st.get("reference")
+    ref_text = ", ".join(f"{k} = {v}" for k, v in ref.items()) if isinstance(ref, dict) else str(ref)
+
+    def g4(v):
+        x = registry.number(v)
+        return "—" if x is None else f"{x:.4g}"
+
+    out = [("h3", f"Convergence study {sw.name}")]
+    for g, d in groups.items():
+        x = [float(v) for v in d["values"]]
+        fit = d.get("fit") or {}
+        lo, hi = float(fit.get("min", -math.inf)), float(fit.get("max", math.inf))
+        out.append(("p", f"{'[' + g + '] ' if len(groups) > 1 else ''}Along {axn} ({registry.field(axn).name}, "
+                         f"{x[0]:.3g} … {x[-1]:.3g}); "
+                         f"reference runs: {ref_text}. Slope: least-squares d log|metric − reference| / d log {short} "
+                         f"over {short} ∈ [{lo:.3g}, {hi:.3g}] (points where the distance is 0 or undefined left out); "
+                         f"local: between the two largest {short}."))
+        rows = []
+        items = list(d["metrics"].items()) + [("dev_p", {"values": d["dev_p"], "reference": [0.0] * len(x),
+                                                         "abs_dev": d["dev_p"], "slope": d.get("slope_vs_reference")})]
+        for k, md in items:
+            r = [v for v in md["reference"] if registry.number(v) is not None]
+            rows.append([registry.label(k), g4(r[0]) if r else "—", g4(md["values"][0]), g4(md["values"][-1]),
+                         g4(md["abs_dev"][0]), g4(md["abs_dev"][-1]), g4(md.get("slope")),
+                         g4(local_slope(x, md["abs_dev"]))])
+        out.append(("table", ["metric", "reference", f"at {short} = {x[0]:.3g}", f"at {x[-1]:.3g}",
+                              f"|Δ| at {x[0]:.3g}", f"|Δ| at {x[-1]:.3g}", "fitted slope", "local slope"], rows))
+    return out
 
 
 def roundoff_note(runs) -> str:

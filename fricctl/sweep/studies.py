@@ -112,11 +112,13 @@ def _convergence(grid: Grid, rows, st) -> dict:
                     dev_p[i], dev_th[i] = dev(i, j)
             idx = test
             ref_value = None
+            tested = {k: sorted({str(grid.values[i][k]) for i in test}) for k in ref_mode}
         vals = np.array([float(grid.values[i][ax]) for i in idx])
         order = np.argsort(vals)
         idx = [idx[o] for o in order]
         vals = vals[order]
         if not isinstance(ref_mode, dict):
+            tested = {}
             good = [i for i in idx if ok[i]]
             ref = (good[-1] if ref_mode == "max" else good[0]) if good else None
             ref_value = float(grid.values[ref][ax]) if ref is not None else None
@@ -142,6 +144,7 @@ def _convergence(grid: Grid, rows, st) -> dict:
             "slope_theta_vs_reference": _loglog_slope(vals[fit], dev_th[np.array(idx, int)[fit]] if idx else []),
             "status": [rows[i]["status"] for i in idx],
             "fit": {"min": lo, "max": hi, "values": vals[fit].tolist()},
+            "tested": tested,
         }
         if st.get("metrics"):
             groups_out[_label(key)]["metrics"] = _metric_convergence(rows, idx, ref_of, ok, vals, fit, st["metrics"])

@@ -19,7 +19,8 @@ from fricctl.report.figures.compensators import plot_compensator_grid
 from fricctl.report.figures.grid import plot_grid
 from fricctl.report.figures.rig_rate import plot_rate_resolution
 
-__all__ = ["plot_sweep", "plot_convergence", "plot_robustness", "plot_doa", "sweep_incomplete"]
+__all__ = ["plot_sweep", "plot_convergence", "plot_convergence_metrics", "plot_robustness", "plot_doa",
+           "sweep_incomplete", "study_of", "local_slope"]
 
 
 _METRIC_PREF = ["lc_amplitude", "ise_position", "cost", "lc_amplitude_theta", "steady_state_error"]
@@ -44,7 +45,7 @@ def plot_sweep(sw: SweepData, fig_dir: Path) -> list:
     elif "robust" in kind or "mass" in kind:
         out = [f for f in [plot_robustness(sw, fig_dir)] if f]
     elif "convergence" in kind:
-        out = [f for f in [plot_convergence(sw, fig_dir)] if f]
+        out = [f for f in [plot_convergence(sw, fig_dir), plot_convergence_metrics(sw, fig_dir)] if f]
     elif is_benchmark(df):  # a compensator benchmark: one row per setting (the Pareto figure is drawn beside it)
         out = [f for f in [plot_compensator_grid(sw, fig_dir)] if f]
     else:  # a grid: drawn against its own axes (a rig study also against its sample rate)
@@ -180,6 +181,112 @@ def plot_convergence(sw: SweepData, fig_dir: Path) -> FigureOut | None:
            + ("; bottom: deviation from the reference trajectory" if has_dev else "")
            + (f" ({'; '.join(undrawn)}: the reference itself, deviation 0, not drawn)." if undrawn else "."))
     return save(fig, fig_dir, f"{safe_name(sw.name)}_convergence", cap)
+
+
+def study_of(sw: SweepData) -> dict:
+    """The study stored with a sweep (its ``study`` attribute, JSON), {} if none or unreadable."""
+    st = sw.attrs.get("study")
+    if isinstance(st, dict):
+        return st
+    try:
+        return json.loads(st) if isinstance(st, str) else {}
+    except (TypeError, ValueError):
+        return {}
+
+
+def local_slope(x, y) -> float:
+    """d log y / d log x between the last two points (NaN unless both are finite and positive)."""
+    x, y = np.asarray(x, float)[-2:], np.asarray(y, float)[-2:]
+    if x.size < 2 or not (np.isfinite(x).all() and np.isfinite(y).all() and (x > 0).all() and (y > 0).all()):
+        return float("nan")
+    return float(np.diff(np.log(y))[0] / np.diff(np.log(x))[0])
+
+
+def plot_convergence_metrics(sw: SweepData, fig_dir: Path) -> FigureOut | None:
+    """A convergence study's ``metrics`` against its axis (a study with ``reference: {axis: value}`` and
+    ``metrics:``, e.g. lugre_sigma0): left each metric with its reference run's value dashed, right
+    |metric − reference| on log-log axes with the fitted power law over the study's fit range (slope in
+    the legend); last row the trajectory deviation dev_p."""
+    st = study_of(sw)
+    groups = {g: d for g, d in (st.get("groups") or {}).items() if isinstance(d, dict) and d.get("metrics")}
+    if st.get("kind") != "convergence" or not groups:
+        return None
+    names = []
+    for d in groups.values():
+        for k, md in d["metrics"].items():
+            if k not in names and np.isfinite(np.asarray(md["values"], float)).any():
+                names.append(k)
+    if not names:
+        return None
+    axn = st.get("axis", "")
+    fig, ax = new_figure(len(names) + 1, 2, size=(10.0, 2.3 * (len(names) + 1) + 0.6), sharex=True)
+    slopes = []
+    for j, (g, d) in enumerate(groups.items()):
+        x = np.asarray(d["values"], float)
+        fit = d.get("fit") or {}
+        lo, hi = float(fit.get("min", -np.inf)), float(fit.get("max", np.inf))
+        infit = (x >= lo) & (x <= hi)
+        rows = [(k, d["metrics"].get(k)) for k in names] + [("dev_p", {"abs_dev": d["dev_p"],
+                                                                      "slope": d.get("slope_vs_reference")})]
+        for i, (k, md) in enumerate(rows):
+            if md is None:
+                continue
+            gl = "" if len(groups) == 1 else f"{g}: "
+            if k != "dev_p":
+                a = ax[i, 0]
+                y = np.asarray(md["values"], float)
+                good = np.isfinite(y)
+                tested = ", ".join(f"{registry.field(a_).name} {'/'.join(map(registry.value_text, v))}"
+                                   for a_, v in (d.get("tested") or {}).items()) or "tested"
+                a.plot(x[good], y[good], marker=_MK[j % 4], ls=_LS[j % 4], ms=4, lw=1.1, color=f"C{j}",
+                       label=f"{gl}{tested}")
+                ref = np.asarray(md["reference"], float)
+                if np.isfinite(ref).any():
+                    a.axhline(float(ref[np.isfinite(ref)][0]), color=f"C{j}", ls="--", lw=0.9,
+                              label=f"{gl}reference ({_ref_text(st.get('reference'))})")
+                a.set_xscale("log")
+                if good.any() and (y[good] > 0).all() and y[good].max() / max(y[good].min(), 1e-300) > 20:
+                    a.set_yscale("log")
+                a.set_ylabel(textwrap.fill(registry.label(k), 26), fontsize=8)
+                a.grid(True, which="both", alpha=0.3)
+                a.legend(fontsize=6, loc="best")
+            a = ax[i, 1]
+            dv = np.asarray(md["abs_dev"], float)
+            good = np.isfinite(dv) & (dv > 0)
+            slope = registry.number(md.get("slope"))
+            if good.any():
+                lab = f"{gl}slope {slope:.2f} (fit {axn.split('.')[-1]} ∈ [{lo:.3g}, {hi:.3g}])" if slope is not None \
+                    else f"{gl}no fit"
+                a.loglog(x[good], dv[good], marker=_MK[j % 4], ls="none", ms=4, color=f"C{j}", label=lab)
+                use = good & infit
+                if slope is not None and use.sum() >= 2:
+                    c = np.polyfit(np.log(x[use]), np.log(dv[use]), 1)
+                    xx = np.array([x[use].min(), x[use].max()])
+                    a.loglog(xx, np.exp(np.polyval(c, np.log(xx))), color=f"C{j}", lw=0.9, ls="-")
+                a.legend(fontsize=6, loc="best")
+            a.set_ylabel(textwrap.fill(f"|Δ {registry.metric(k).short or k}|" if k != "dev_p" else
+                                       registry.label("dev_p"), 26), fontsize=8)
+            a.grid(True, which="both", alpha=0.3)
+            slopes.append(f"{gl}{registry.metric(k).name} {slope:.2f}" if slope is not None else
+                          f"{gl}{registry.metric(k).name} —")
+    ax[-1, 0].axis("off")
+    ax[-1, 0].text(0.02, 0.5, textwrap.fill("fitted log-log slopes of |metric − reference|: " + "; ".join(slopes), 60),
+                   fontsize=7, va="center", transform=ax[-1, 0].transAxes)
+    for c in (0, 1):
+        ax[-1, c].set_xlabel(f"{registry.field_label(axn)} (log scale)")
+    ax[0, 0].set_title(f"{sw.name}: metrics vs {registry.field(axn).name}", fontsize=9)
+    ax[0, 1].set_title("|metric − reference|, fitted power law", fontsize=9)
+    cap = (f"Sweep {sw.name}: each metric of the study against {registry.field(axn).name} (left; dashed: the "
+           f"reference run, {_ref_text(st.get('reference'))}) and its distance from the reference (right, log-log, "
+           f"with the least-squares power law over the fit range). Fitted slopes: {'; '.join(slopes)}. "
+           "A metric missing on the left at some values is undefined there (e.g. no breakaway).")
+    return save(fig, fig_dir, f"{safe_name(sw.name)}_convergence_metrics", cap)
+
+
+def _ref_text(ref) -> str:
+    if isinstance(ref, dict):
+        return ", ".join(f"{registry.field(k).name} {registry.value_text(v)}" for k, v in ref.items())
+    return f"{ref} of the axis" if ref else "reference"
 
 
 def plot_robustness(sw: SweepData, fig_dir: Path) -> FigureOut | None:
