@@ -260,14 +260,16 @@ STICK_MIN_DURATION = 0.01
 
 def stick_phases(t, v, speed: float = STICK_SPEED, min_duration: float = STICK_MIN_DURATION) -> list:
     """The stick phases of a velocity record: ``(i0, i1)`` index ranges (i1 exclusive) of the maximal runs of
-    samples with |v| < ``speed`` whose first and last samples are at least ``min_duration`` apart."""
+    samples with |v| < ``speed`` whose first and last samples are at least ``min_duration`` apart (to 1e-9
+    relative: the save grid's round-off)."""
     t = np.asarray(t, dtype=float)
     slow = np.abs(np.asarray(v, dtype=float)) < speed
     if slow.size == 0:
         return []
     d = np.diff(np.r_[0, slow.astype(np.int8), 0])
     starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-    return [(int(a), int(b)) for a, b in zip(starts, ends) if t[b - 1] - t[a] >= min_duration]
+    least = min_duration * (1 - 1e-9)  # a phase of exactly min_duration on a grid of its divisors counts
+    return [(int(a), int(b)) for a, b in zip(starts, ends) if t[b - 1] - t[a] >= least]
 
 
 def slow_time(t, v, speed: float = STICK_SPEED) -> float:

@@ -96,6 +96,11 @@ class Expression:
                 return CONSTANTS[node.id]
             name = _dotted(node)
             v = lookup(name)
+            if isinstance(v, str):  # YAML 1.1 reads 1e4 (no dot) as text; the config takes it as a number
+                try:
+                    v = float(v)
+                except ValueError:
+                    pass
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise SweepError(f"{self.where}: {name} = {v!r} is not a number")
             return v

@@ -378,6 +378,7 @@ def load_sweep(path: str | Path | None = None, *, axes_cli: list[str] | None = N
         if not ok:
             raise SweepError(f"{at('study', 'fit')}: study.fit: expected {{min: number, max: number}} (either may be "
                              "left out)")
+        study = {**study, "fit": {k: float(v) for k, v in fit.items()}}  # YAML 1.1 reads 1.0e4 as text
     ref = study.get("reference", "max") if study else "max"
     if isinstance(ref, dict):
         for k in ref:
