@@ -274,6 +274,12 @@ def _ref_run_metrics(cfg, sim, u, info, met: dict) -> dict:
     if cfg.plant.friction.model == "lugre" and sim.x.size:
         vi = 2 if cfg.plant.kind == "cartpole" else 1
         met["stuck_fraction"] = float(np.mean(np.abs(sim.x[:, vi]) < 1e-4))
+    if sim.x.size:  # the stick/slip metrics of every plant (tests/test_sigma0_study.py checks their values)
+        from fricctl.analysis.metrics import stick_metrics
+
+        sm = stick_metrics(sim.t, sim.x[:, 2 if cfg.plant.kind == "cartpole" else 1])
+        del sm["breakaway_times"]
+        met.update(sm)
     pred = _run_metrics(cfg, sim, u, info, {}).get("predicted_cost")
     if pred is not None:
         met["predicted_cost"] = pred
