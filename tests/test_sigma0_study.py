@@ -90,7 +90,7 @@ def test_study_files_resolve_to_the_stated_points(name, kind):
     assert sw.shape == (2, 11)
     st = sw.study
     assert st["kind"] == "convergence" and st["axis"] == "plant.friction.sigma0"
-    assert st["reference"] == {"plant.friction.model": "exponential"} and st["fit"] == {"min": 1e4}
+    assert st["reference"] == {"plant.friction.model": "exponential"} and st["fit"] == {"min": 1e4 if kind == "cartpole" else 1e5}
     assert {"slow_fraction", "first_breakaway_time", "lc_amplitude", "steady_state_error"} <= set(st["metrics"])
     assert sw.batch["engine"] == "scipy"
     g = resolve(sw)

@@ -32,5 +32,5 @@ study:
   axis: plant.friction.sigma0
   reference: {plant.friction.model: exponential}
   metrics: [lc_amplitude, steady_state_error, slow_fraction, first_breakaway_time, n_breakaways, stuck_fraction]
-  fit: {min: 1.0e4}
+  fit: {min: 1.0e+4}
 batch: {engine: scipy}

@@ -8,7 +8,7 @@ description: >
   sigma1 = sqrt(1e5) at sigma0 = 1e5. The exact plant does not read sigma0 (its runs are one run).
   Metrics compared with the exact plant's: time at |v| < 1e-4 m/s, first breakaway (exact: the spring
   force reaches F_s at t = F_s / (k 0.1 m/s) = 7.5 s), stick-slip period, and the limit cycle of p over
-  the last 7.5 s; slopes fitted from sigma0 = 1e4 N/m up. The cart-pole half of the study is lugre_sigma0.yaml.
+  the last 7.5 s; slopes fitted from sigma0 = 1e5 N/m up. The cart-pole half of the study is lugre_sigma0.yaml.
 base: ../benchmarks/stick_slip.yaml
 set:
   simulation.rtol: 1.0e-9     # the benchmark's 1e-7 / 1e-10, tightened: the deviations reach 1e-3 of the signals
@@ -23,5 +23,5 @@ study:
   axis: plant.friction.sigma0
   reference: {plant.friction.model: exponential}
   metrics: [slow_fraction, first_breakaway_time, stick_slip_period, n_breakaways, lc_amplitude, steady_state_error, stuck_fraction]
-  fit: {min: 1.0e4}
+  fit: {min: 1.0e+5}   # at 1e4 the cycle is another one (8 breakaways, period 4.0 s), at 3e4 lc and sse are not yet monotone
 batch: {engine: scipy}
