@@ -48,6 +48,15 @@ _ALL = [
     Metric("lc_amplitude_theta", "limit cycle θ", "rad", "lc_θ[rad]", "half peak-to-peak of θ over the tail"),
     Metric("lc_frequency_hz", "limit-cycle freq", "Hz", "f_lc[Hz]", "dominant frequency of p over the tail"),
     Metric("stuck_fraction", "time stuck", "fraction", "stuck", "share of the save grid spent in a stick phase"),
+    Metric("slow_fraction", "time at |v| < 1e-4 m/s", "fraction", "slow",
+           "share of the time with contact speed below 1e-4 m/s (v linear between samples): stuck, one definition "
+           "for every friction model"),
+    Metric("n_breakaways", "breakaways", short="n_brk", description="number of stick phases (|v| < 1e-4 m/s for "
+           "≥ 0.01 s) that end before t_final"),
+    Metric("first_breakaway_time", "first breakaway", "s", "t_brk[s]",
+           "first sample with |v| ≥ 1e-4 m/s after a stick phase (NaN: none)"),
+    Metric("stick_slip_period", "stick-slip period", "s", "T_ss[s]",
+           "median interval between successive breakaways (NaN: fewer than two)"),
     Metric("before_lc_amplitude", "limit cycle p before", "m", "lc_p before"),
     Metric("after_lc_amplitude", "limit cycle p after", "m", "lc_p after"),
     Metric("lc_amplitude_reduction", "limit cycle before/after", short="lc before/after",
@@ -129,6 +138,7 @@ FIELDS: dict[str, Field] = {
     "plant.friction.F_c": Field("Coulomb level F_c", "N"),
     "plant.friction.F_s": Field("static level F_s", "N"),
     "plant.friction.sigma0": Field("bristle stiffness σ0", "N/m"),
+    "plant.friction.sigma1": Field("bristle damping σ1", "N s/m"),
     "plant.friction.smooth_plant.sign": Field("plant sign"),
     "plant.friction.smooth_plant.a": Field("plant smoothing a", A_UNIT),
     "controller.kind": Field("controller"),
