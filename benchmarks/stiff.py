@@ -150,12 +150,14 @@ def main(argv=None) -> int:
     ap.add_argument("--atol", type=float, default=1e-7)
     ap.add_argument("--acc-rtol", type=float, default=1e-6)
     ap.add_argument("--sigma0", type=float, nargs="+", default=list(SIGMA0))
+    ap.add_argument("--no-cost", action="store_true")
     ap.add_argument("--no-accuracy", action="store_true")
     ap.add_argument("--no-doa", action="store_true")
     args = ap.parse_args(argv)
     print(f"benchmarks/stiff.py  {time.strftime('%Y-%m-%d %H:%M:%S')}  load {os.getloadavg()[0]:.2f} "
           f"(1 min), {os.cpu_count()} CPUs")
-    cost_table(args)
+    if not args.no_cost:
+        cost_table(args)
     if not args.no_accuracy:
         accuracy_table(args)
     if not args.no_doa:
