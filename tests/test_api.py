@@ -39,11 +39,20 @@ def lqr_run():
     return fricctl.run(LQR, overrides=SHORT)
 
 
+def _same(a, b) -> bool:
+    """Equal, bit for bit; NaN (a metric that does not apply to the run, e.g. no breakaway) equals NaN."""
+    return a == b or (isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b))
+
+
+def _same_metrics(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+
+
 def test_run_from_a_path_equals_the_cli_run(lqr_run, cli, tmp_path):
     cli_met = _cli_metrics(cli, tmp_path, LQR, *SHORT)
     assert lqr_run.metrics.keys() == cli_met.keys()
     for k, v in cli_met.items():
-        assert lqr_run.metrics[k] == v, k  # same writer, same reader: bit for bit
+        assert _same(lqr_run.metrics[k], v), k  # same writer, same reader: bit for bit
 
 
 def test_dict_and_config_give_the_same_run_as_the_file(lqr_run):
@@ -53,7 +62,7 @@ def test_dict_and_config_give_the_same_run_as_the_file(lqr_run):
     cfg = validate({**data, "simulation": {"t_final": 1.5}})
     by_config = fricctl.run(cfg)
     for r in (by_dict, by_config):
-        assert r.metrics == lqr_run.metrics
+        assert _same_metrics(r.metrics, lqr_run.metrics)
         np.testing.assert_array_equal(r.timeseries.to_numpy(), lqr_run.timeseries.to_numpy())
     # the run's config is the stored one: cfg with its derived defaults (J) written as the numbers used
     assert isinstance(by_config.config, Config) and resolved_yaml(by_config.config) == resolved_yaml(cfg)
@@ -93,9 +102,9 @@ def test_nothing_is_written_without_output(tmp_path, monkeypatch):
     out = tmp_path / "sub" / "r.h5"
     r2 = fricctl.run(LQR, overrides=["simulation.t_final=0.2"], output=out)
     assert r2.path == out and out.exists()
-    assert fricctl.load(out).metrics == r2.metrics == r.metrics
+    assert _same_metrics(fricctl.load(out).metrics, r2.metrics) and _same_metrics(r2.metrics, r.metrics)
     saved = r.save(tmp_path / "saved.h5")
-    assert read_run(saved).metrics == r.metrics
+    assert _same_metrics(read_run(saved).metrics, r.metrics)
 
 
 def test_config_errors_are_the_cli_line(cli, tmp_path):

@@ -172,9 +172,9 @@ def test_the_kinds_a_point_needs_are_known_before_it_runs(cfg, monkeypatch):
     used = set()
     real = build.kernel
 
-    def spy(hard, with_comp=False):
+    def spy(hard, with_comp=False, method="dopri5"):
         used.add((bool(hard), bool(with_comp)))
-        return real(hard, with_comp)
+        return real(hard, with_comp, method)
 
     monkeypatch.setattr(build, "kernel", spy)
     run_batch_metrics([cfg])
@@ -188,7 +188,10 @@ def test_the_rows_numbers_do_not_depend_on_the_threads():
     with threads.limited(3):
         three, _ = run_batch_metrics(cfgs)
     for a, b in zip(one, three):
-        assert np.array_equal(a.sim.x, b.sim.x) and a.metrics == b.metrics
+        assert np.array_equal(a.sim.x, b.sim.x) and a.metrics.keys() == b.metrics.keys()
+        for k, va in a.metrics.items():  # bit for bit; NaN (a metric that does not apply: no breakaway) equals NaN
+            vb = b.metrics[k]
+            assert va == vb or (isinstance(va, float) and np.isnan(va) and np.isnan(vb)), k
 
 
 def test_cache_info_and_build_commands(private, capsys):
@@ -267,6 +270,7 @@ def test_an_interrupt_stops_a_long_kernel_within_a_second(tmp_path):
           simulation: {t_final: 8000, dt_save: 1.0}
         axes:
           plant.initial.theta: [0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.24]
+        batch: {method: dopri5}   # the explicit kernel (auto takes rodas4 here: the 8 points in 3.7 s)
         """))
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     p = subprocess.Popen([sys.executable, "-m", "fricctl", "sweep", str(sw), "-o", str(tmp_path / "s.h5"), "-j", "1",
