@@ -490,16 +490,20 @@ def test_diverged_run_ends_on_the_state_that_crossed_the_bound(cli, tmp_path):
     assert t[-1] == pytest.approx(t_end) and np.all(np.diff(t) > 0)
 
 
-@pytest.mark.parametrize("method", ["auto", "RK45"])
+@pytest.mark.parametrize("method", ["LSODA", "RK45", "auto"])
 def test_nan_in_the_friction_model_is_a_recorded_outcome(method, cli, complete_run, tmp_path):
     """LuGre with g(v) → 0 past the Stribeck velocity (F_c ≈ 0, σ0 huge): ż = v − |v| z / g(v)
-    turns non-finite once the cart moves. Recorded as 'nonfinite', promptly."""
+    turns non-finite once the cart moves. Recorded as 'nonfinite', promptly. (``auto`` picks Radau for
+    these bristles, σ0 = 1e300, docs/solvers.md; its run may instead end at the θ bound first: diverged.)"""
     _, info = _run(cli, complete_run, tmp_path, "plant.friction.model=lugre", "plant.friction.F_c=1e-300",
                    "plant.friction.F_s=1", "plant.friction.v_s=1e-3", "plant.friction.sigma0=1e300",
                    "plant.friction.sigma1=0", f"simulation.method={method}", "simulation.t_final=1",
                    "simulation.max_wall_time=5", budget=30)
-    assert info["solver"]["status"] == "nonfinite", info["solver"]
-    assert "non-finite" in info["solver"]["message"]
+    if method == "auto":
+        assert info["solver"]["method"] == "Radau" and info["solver"]["status"] in ("nonfinite", "diverged"), info["solver"]
+    else:
+        assert info["solver"]["status"] == "nonfinite", info["solver"]
+        assert "non-finite" in info["solver"]["message"]
     assert not info["metrics"]["stabilized"]
 
 

@@ -22,7 +22,7 @@ set:
   simulation.rtol: 1.0e-10           # the tail metrics differ from the exact plant by ~1e-9 m at sigma0 = 1e7
   simulation.atol: 1.0e-12
 axes:
-  plant.friction.model: [exponential, lugre]
+  plant.friction.model: [lugre, exponential]   # lugre first: the options check reads the first value of each axis (sigma0 is lugre's)
   plant.friction.sigma0: {logspace: [2, 7, 11]}
 derive:
   # zeta = 0.5; m_eff = M + m J / (J + m l^2) (0.625 kg with the defaults)

@@ -14,7 +14,7 @@ set:
   simulation.rtol: 1.0e-9     # the benchmark's 1e-7 / 1e-10, tightened: the deviations reach 1e-3 of the signals
   simulation.atol: 1.0e-12
 axes:
-  plant.friction.model: [exponential, lugre]
+  plant.friction.model: [lugre, exponential]   # lugre first: the options check reads the first value of each axis (sigma0 is lugre's)
   plant.friction.sigma0: {logspace: [2, 7, 11]}
 derive:
   plant.friction.sigma1: "2 * 0.5 * sqrt(plant.friction.sigma0 * plant.mass)"   # zeta = 0.5, m = 1 kg

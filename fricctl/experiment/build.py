@@ -113,10 +113,16 @@ def build_problem(cfg: Config, controller, compensators=(), *, t_final: float | 
                       track=cfg.rig.track.half_length if cfg.rig.track.half_length is not None else np.inf),
         solver=solver_options(cfg), sampled=sampled_spec(cfg),
     )
-    if s.method == "auto" and problem.sampled is None:  # a stiff friction state: Radau, by the batched engine's rule
+    if (s.method == "auto" and problem.sampled is None and kind == "cartpole" and not problem.compensators
+            and plant.friction.law.stiff):  # a stiff friction state: Radau, by the batched engine's rule (docs/solvers.md)
+        from fricctl.errors import NotBatchable
+        from fricctl.sim.batch import BatchLoop
         from fricctl.sim.batch.stiffness import scipy_method
 
-        stiff = scipy_method(problem)
+        try:
+            stiff = scipy_method(BatchLoop([problem]))
+        except NotBatchable:
+            stiff = None
         if stiff is not None:
             problem = replace(problem, solver=replace(problem.solver, method=stiff))
     return problem

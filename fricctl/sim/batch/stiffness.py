@@ -98,7 +98,10 @@ def spectral_radius(loop) -> float:
                     g[zi] += gd[4]
             if abs(u) > umax[b]:
                 u, g = float(np.sign(u) * umax[b]), np.zeros(n)
-            jac(np.ascontiguousarray(x), float(u), np.ascontiguousarray(P[b]), Jf)
+            try:
+                jac(np.ascontiguousarray(x), float(u), np.ascontiguousarray(P[b]), Jf)
+            except ArithmeticError:  # a probe state where the field itself is not finite (g(v) → 0): no estimate there
+                continue
             J = Jf[:, :n] + np.outer(Jf[:, n], g)
             if np.all(np.isfinite(J)):
                 rho = max(rho, float(np.max(np.abs(np.linalg.eigvals(J)))))
@@ -151,24 +154,20 @@ def choose(loop, method: str, rtol: float) -> tuple[str, Stiffness]:
     return "dopri5", Stiffness("dopri5", rho, f"auto: not stiff (rho = {rho:.3g} 1/s <= {RHO_STIFF:g})")
 
 
-def scipy_method(problem) -> str | None:
+def scipy_method(loop) -> str | None:
     """The scipy engine's ``simulation.method: auto`` under the same rule: ``"Radau"`` for a loop with a
     stiff friction state (LuGre, Dahl) whose estimate ρ exceeds :data:`RHO_STIFF`, None otherwise (the
-    engine's own choice stands: LSODA for a friction state, DOP853 without one). The estimate needs the
-    generated Jacobian, so it is made for the structures the batched engine knows (a cart-pole, smooth
-    friction, no compensators); for any other the engine's choice stands."""
+    engine's own choice stands: LSODA for a friction state, DOP853 without one). ``loop``: the problem as a
+    one-row :class:`fricctl.sim.batch.BatchLoop` (:func:`fricctl.experiment.build.build_problem` makes it for
+    a cart-pole loop with a stiff friction state and no compensators: the structures whose Jacobian is
+    generated; for any other the engine's choice stands)."""
     from fricctl.errors import NotBatchable
 
-    if not problem.plant.friction.law.stiff or problem.compensators or problem.plant.kind != "cartpole":
-        return None
     try:
-        from fricctl.sim.batch import BatchLoop
-
-        loop = BatchLoop([problem])
         if implicit_refusal(loop) is not None:
             return None
         rho = spectral_radius(loop)
-    except (NotBatchable, ImportError):
+    except (NotBatchable, ImportError, ArithmeticError):
         return None
     return "Radau" if rho > RHO_STIFF else None
 
