@@ -19,6 +19,7 @@ import re
 import numpy as np
 
 from fricctl.errors import UserError
+from fricctl.export.compensator import c_section
 from fricctl.export.controller import SAMPLING, SIGN_CONVENTION, Controller
 from fricctl.version import __version__
 
@@ -53,8 +54,13 @@ def to_c_header(ctrl: Controller) -> bytes:
     exps = ",\n    ".join("{" + ", ".join(str(int(e)) for e in row) + "}" for row in E)
     names = ", ".join(f'"{s}"' for s in ctrl.state_names)
     z_note = f"\n * {_comment(d['z_note'])}" if "z_note" in d else ""
+    cc = ctrl.compensator_c
     comp = ("" if ctrl.compensator == "none" else
-            f"\n * The run also had a '{ctrl.compensator}' compensator, which is NOT part of this law.")
+            f"\n * The run also had a '{ctrl.compensator}' compensator, which is NOT part of this law." if cc is None else
+            f"\n * The run also had a '{cc.kind}' compensator: it is exported below (fricctl_compensator_*, and\n"
+            f" *   fricctl_control for the law plus the compensator).")
+    contained = ("C99, self-contained (no #include needed)" if cc is None else
+                 "C99; the compensator needs <math.h> (included; link with -lm)")
     out = f"""/* fricctl controller export (fricctl {__version__}): {ctrl.kind.upper()} of order {ctrl.order}
  * run {_comment(src.get('name', '?'))} from {_comment(src.get('file', '?'))}, created {_comment(src.get('created', '?'))},
  * config sha256 {src.get('config_sha256', '?')}.
@@ -68,7 +74,7 @@ def to_c_header(ctrl: Controller) -> bytes:
  *   plant {_comment(d.get('plant_kind'))}, parameters {_comment(d.get('parameters'))},
  *   friction parameters {_comment(d.get('friction_parameters'))}.{z_note}{comp}
  *
- * C99, self-contained (no #include needed). All definitions are static, so the header can be
+ * {contained}. All definitions are static, so the header can be
  * included in several translation units.
  */
 #ifndef FRICCTL_POLICY_H
@@ -124,7 +130,7 @@ static inline double fricctl_policy(const double x[FRICCTL_N_STATES])
 #endif
     return u;
 }}
-
+{'' if cc is None else c_section(cc, _num, ctrl.u_max is not None)}
 #endif /* FRICCTL_POLICY_H */
 """
     return out.encode()

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fricctl.errors import UserError
+from fricctl.export import compensator as comp_export
 from fricctl.io.runfile import RunFile
 from fricctl.physics.plant import QUANSER_ROD_COM, rod_inertia
 
@@ -63,6 +64,9 @@ class Controller:
         Where it came from (file, run name, created, config_sha256, fricctl_version, git_commit).
     compensator : str
         The run's compensator kind (a compensator is not part of the exported law).
+    compensator_c : LuGreObserverExport or None
+        The run's compensator when it has a C export (:mod:`fricctl.export.compensator`: the LuGre
+        observer); the C header then holds it, the other formats still name it only.
     """
 
     kind: str
@@ -83,6 +87,7 @@ class Controller:
     attrs: dict = field(default_factory=dict)
     source: dict = field(default_factory=dict)
     compensator: str = "none"
+    compensator_c: object = None
 
     @property
     def n(self) -> int:
@@ -169,6 +174,7 @@ class Controller:
             u_terms=u_terms, V_terms=V_terms, p_ref=float((cfg.get("metrics") or {}).get("p_ref", 0.0) or 0.0),
             u_max=None if u_max is None else float(u_max), design=_design_summary(rf, kind, names), attrs=dict(a),
             source=_source(rf), compensator=_compensator_kinds(cfg.get("compensator")),
+            compensator_c=comp_export.from_run(rf, a.get("design_model", (c.get("design") or {}).get("model"))),
         )
 
 

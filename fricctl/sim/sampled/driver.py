@@ -128,8 +128,8 @@ class _BatchIntervals:
         return xs, st, x_end, nst, nsw, stops
 
 
-def run_sampled(problems: list[Problem], *, engine: str = "scipy", rtol: float = 1e-7, atol: float = 1e-9
-                ) -> list[SimResult]:
+def run_sampled(problems: list[Problem], *, engine: str = "scipy", rtol: float = 1e-7, atol: float = 1e-9,
+                discrete=None) -> list[SimResult]:
     """Run sampled-data problems of one structure (``problem.sampled`` set on all).
 
     Parameters
@@ -138,6 +138,11 @@ def run_sampled(problems: list[Problem], *, engine: str = "scipy", rtol: float =
         Plant integrator between samples (see the module docstring).
     rtol, atol : float
         Tolerances of the batched kernel (the scipy engine takes each problem's ``solver``).
+    discrete : callable, optional
+        ``discrete(ctrl, comps) -> (ctrl, comps)``: replaces the control computation of the
+        :class:`DiscreteController` and :class:`DiscreteCompensators` the loop builds, everything else
+        (plant, sensors, actuator, hold) unchanged — the seam of the software-in-the-loop check
+        (:mod:`fricctl.export.sil`, the compiled C controller). None: the Python blocks.
 
     Returns
     -------
@@ -163,6 +168,8 @@ def run_sampled(problems: list[Problem], *, engine: str = "scipy", rtol: float =
     ctrl = DiscreteController([p.controller for p in problems], [p.sampled for p in problems],
                               [p.actuator.u_max if p.actuator.u_max is not None else np.inf for p in problems])
     comps = DiscreteCompensators(problems, T)
+    if discrete is not None:
+        ctrl, comps = discrete(ctrl, comps)
     n_c = p0.controller.n_states if (comps.active and p0.controller is not None) else 0
     n_s = n_c + len(comps.names)  # the discrete blocks' states on the save grid (ZOH of the sample values)
     plant = _BatchIntervals(problems, rtol, atol) if engine == "batch" else _ScipyIntervals(problems)
