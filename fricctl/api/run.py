@@ -141,10 +141,14 @@ class Run:
                             f"design model; only lqr and noc runs have a linearisation")
         return self.controller.statespace(closed_loop)
 
-    def export(self, format: str = "json", output: str | Path | None = None, force: bool = False) -> Path:
+    def export(self, format: str = "json", output: str | Path | None = None, force: bool = False,
+               verify: bool = False, cc: str | None = None) -> Path:
         """Write the controller as ``json``, ``c`` or ``mat`` (as ``fricctl export``; an existing file that is
-        not an earlier export is replaced only with ``force=True``)."""
-        from fricctl.export import FORMATS, write
+        not an earlier export is replaced only with ``force=True``). ``verify=True`` (format ``c``, a run
+        with a result file): the software-in-the-loop check first, as ``fricctl export --verify``
+        (:func:`fricctl.export.export`; ``cc``: the compiler); a failure raises
+        :class:`fricctl.export.VerifyFailed`."""
+        from fricctl.export import FORMATS, write, write_verified
 
         if self.controller is None:
             raise UserError(f"{self.name}: controller {self.config_dict.get('controller', {}).get('kind')!r} is not a "
@@ -153,6 +157,12 @@ class Run:
             if self.path is None:
                 raise UserError("export: give output= (this run has no result file to name it after)")
             output = self.path.with_suffix(FORMATS.get(format, (None, ""))[1])
+        if verify:
+            if format != "c":
+                raise UserError(f"export: verify=True checks the C export: use format='c' (not {format!r})")
+            if self.path is None:
+                raise UserError("export: verify=True needs the run's result file (run(..., output=...) or load(path))")
+            return write_verified(self.controller, output, self.path, force, cc)
         return write(self.controller, format, output, self.path or Path(), force)
 
 

@@ -19,6 +19,11 @@ def export(
                                           help="output file (default RESULT with .json/.h/.mat; - for stdout, json and c only)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
     force: bool = typer.Option(False, "--force", help="replace an output file that is not an earlier export"),
+    verify: bool = typer.Option(False, "--verify", help="compile the C header and close the run's sampled loop with it "
+                                "(software in the loop); report the trajectory difference to the Python controller "
+                                "(docs/export.md § Verify in the loop)"),
+    cc: Optional[str] = typer.Option(None, "--cc", metavar="PATH", help="C compiler for --verify (default $CC, then cc, "
+                                     "gcc, clang)"),
 ):
     """Export a run's state-feedback controller (gains, NOC polynomial, units, signs) for a rig."""
     from fricctl.export import FORMATS, default_output, load_controller, render, write
@@ -29,7 +34,16 @@ def export(
     to_stdout = output is not None and str(output) == "-"
     if to_stdout and fmt == "mat":
         raise UserError("-o -: a .mat file is binary; give a file name")
+    if verify and fmt != "c":
+        raise UserError(f"--verify checks the C export: use --format c (not {fmt})")
+    if verify and to_stdout:
+        raise UserError("--verify stores its report next to the header: give a file name, not -o -")
+    if cc is not None and not verify:
+        raise UserError("--cc names the compiler of --verify: add --verify")
     ctrl = load_controller(result)
+    if verify:
+        _export_verified(ctrl, result, output if output is not None else default_output(result, fmt), force, cc, quiet)
+        return
     if to_stdout:
         sys.stdout.write(render(ctrl, fmt).decode())
         sys.stdout.flush()
@@ -42,3 +56,19 @@ def export(
     echo(f"controller {ctrl.kind} (order {ctrl.order}, {len(ctrl.monomials()[1])} terms) on "
                f"x = [{', '.join('p - p_ref' if s == 'p' else s for s in ctrl.state_names)}], {sat}")
     echo(f"written {out}")
+
+
+def _export_verified(ctrl, result: Path, out: Path, force: bool, cc, quiet: bool) -> None:
+    """Check first (a missing compiler or a compile error writes nothing), then write the header and the
+    report; exit 1 when the check fails (both files are kept, to look at)."""
+    from fricctl.export import verify_and_write
+
+    path, rep, rpath = verify_and_write(ctrl, out, result, force, cc)
+    if quiet:
+        typer.echo(str(path))
+    else:
+        echo(f"written {path}")
+        echo(rep.table())
+        echo(f"report {rpath}")
+    if rep.status == "fail":
+        raise typer.Exit(1)

@@ -64,20 +64,65 @@ def write(ctrl: Controller, fmt: str, out: str | Path, source: str | Path, force
         raise UserError(f"{out}: cannot write ({exc.strerror or exc}); nothing was written") from None
 
 
-def export(result: str | Path, fmt: str, output: str | Path | None = None, force: bool = False) -> Path:
+def export(result: str | Path, fmt: str, output: str | Path | None = None, force: bool = False,
+           verify: bool = False, cc: str | None = None) -> Path:
     """Write the controller of run file ``result`` as ``fmt`` to ``output`` (default: next to it).
 
     The input is checked first, and the file is renamed into place only when complete, so a bad
-    input or a failed write leaves nothing behind.
+    input or a failed write leaves nothing behind. ``verify=True`` (``fmt="c"`` only) first runs
+    :func:`fricctl.export.sil.verify` on the header (``cc``: the compiler) and stores its report next
+    to it (``controller.h`` → ``controller.sil.json``, :meth:`~fricctl.export.sil.SilReport.load`);
+    a failed check raises :class:`VerifyFailed` after writing both, a skipped one (no compiler)
+    warns with the reason.
     """
     if fmt not in FORMATS:
         raise UserError(f"--format {fmt}: unknown format (expected one of {', '.join(FORMATS)})")
     ctrl = load_controller(result)
-    return write(ctrl, fmt, output if output is not None else default_output(result, fmt), result, force)
+    out = output if output is not None else default_output(result, fmt)
+    if not verify:
+        return write(ctrl, fmt, out, result, force)
+    return write_verified(ctrl, out, result, force, cc)
+
+
+def verify_and_write(ctrl: Controller, out, source, force: bool = False, cc=None, result=None):
+    """(header path, SilReport, report path): the check first — a missing named compiler or a compile
+    error raises and writes nothing — then the header and the report, whatever the outcome."""
+    from fricctl.export.sil import report_path
+    from fricctl.export.sil import verify as sil_verify
+
+    rep = sil_verify(result if result is not None else source, header=render(ctrl, "c"), cc=cc)
+    path = write(ctrl, "c", out, source, force)
+    return path, rep, rep.write(report_path(path))
+
+
+class VerifyFailed(UserError):
+    """The software-in-the-loop check of a C export ran and failed (``report``: the SilReport)."""
+
+    def __init__(self, message: str, report):
+        super().__init__(message)
+        self.report = report
+
+
+def write_verified(ctrl: Controller, out: str | Path, source: str | Path, force: bool = False, cc=None,
+                   result: str | Path | None = None) -> Path:
+    """The C header of ``ctrl`` checked in the loop (:func:`fricctl.export.sil.verify` on run file
+    ``result``, default ``source``), then written with its report (see :func:`export`)."""
+    import warnings
+
+    path, rep, rpath = verify_and_write(ctrl, out, source, force, cc, result)
+    if rep.status == "skipped":
+        warnings.warn(f"{path}: SIL verify skipped: {rep.reason}", RuntimeWarning, stacklevel=3)
+    elif rep.status == "fail":
+        raise VerifyFailed(f"{path}: SIL verify FAILED: max relative trajectory difference {rep.max_rel:.3g} > "
+                           f"{rep.tolerance:g} ({rep.reason}); report {rpath}", rep)
+    return path
 
 
 __all__ = [
     "FORMATS",
+    "VerifyFailed",
+    "verify_and_write",
+    "write_verified",
     "Controller",
     "default_output",
     "describe",
