@@ -142,11 +142,11 @@ class Run:
         return self.controller.statespace(closed_loop)
 
     def export(self, format: str = "json", output: str | Path | None = None, force: bool = False,
-               verify: bool = False, cc: str | None = None) -> Path:
+               verify: bool = False, cc: str | None = None, encoders: str = "exact") -> Path:
         """Write the controller as ``json``, ``c`` or ``mat`` (as ``fricctl export``; an existing file that is
         not an earlier export is replaced only with ``force=True``). ``verify=True`` (format ``c``, a run
         with a result file): the software-in-the-loop check first, as ``fricctl export --verify``
-        (:func:`fricctl.export.export`; ``cc``: the compiler); a failure raises
+        (:func:`fricctl.export.export`; ``cc``: the compiler, ``encoders``: ``exact`` or ``run``); a failure raises
         :class:`fricctl.export.VerifyFailed`."""
         from fricctl.export import FORMATS, write, write_verified
 
@@ -162,7 +162,7 @@ class Run:
                 raise UserError(f"export: verify=True checks the C export: use format='c' (not {format!r})")
             if self.path is None:
                 raise UserError("export: verify=True needs the run's result file (run(..., output=...) or load(path))")
-            return write_verified(self.controller, output, self.path, force, cc)
+            return write_verified(self.controller, output, self.path, force, cc, encoders=encoders)
         return write(self.controller, format, output, self.path or Path(), force)
 
 

@@ -24,6 +24,9 @@ def export(
                                 "(docs/export.md § Verify in the loop)"),
     cc: Optional[str] = typer.Option(None, "--cc", metavar="PATH", help="C compiler for --verify (default $CC, then cc, "
                                      "gcc, clang)"),
+    verify_encoders: str = typer.Option("exact", "--verify-encoders", metavar="exact|run",
+                                        help="encoders of the --verify loops: exact (unquantised; default) or run "
+                                        "(the run's quantisation: a pass then needs bit-identical commands)"),
 ):
     """Export a run's state-feedback controller (gains, NOC polynomial, units, signs) for a rig."""
     from fricctl.export import FORMATS, default_output, load_controller, render, write
@@ -40,9 +43,12 @@ def export(
         raise UserError("--verify stores its report next to the header: give a file name, not -o -")
     if cc is not None and not verify:
         raise UserError("--cc names the compiler of --verify: add --verify")
+    if verify_encoders not in ("exact", "run"):
+        raise UserError(f"--verify-encoders {verify_encoders}: expected exact or run")
     ctrl = load_controller(result)
     if verify:
-        _export_verified(ctrl, result, output if output is not None else default_output(result, fmt), force, cc, quiet)
+        _export_verified(ctrl, result, output if output is not None else default_output(result, fmt), force, cc, quiet,
+                         verify_encoders)
         return
     if to_stdout:
         sys.stdout.write(render(ctrl, fmt).decode())
@@ -58,12 +64,12 @@ def export(
     echo(f"written {out}")
 
 
-def _export_verified(ctrl, result: Path, out: Path, force: bool, cc, quiet: bool) -> None:
+def _export_verified(ctrl, result: Path, out: Path, force: bool, cc, quiet: bool, encoders: str) -> None:
     """Check first (a missing compiler or a compile error writes nothing), then write the header and the
     report; exit 1 when the check fails (both files are kept, to look at)."""
     from fricctl.export import verify_and_write
 
-    path, rep, rpath = verify_and_write(ctrl, out, result, force, cc)
+    path, rep, rpath = verify_and_write(ctrl, out, result, force, cc, encoders=encoders)
     if quiet:
         typer.echo(str(path))
     else:

@@ -65,13 +65,14 @@ def write(ctrl: Controller, fmt: str, out: str | Path, source: str | Path, force
 
 
 def export(result: str | Path, fmt: str, output: str | Path | None = None, force: bool = False,
-           verify: bool = False, cc: str | None = None) -> Path:
+           verify: bool = False, cc: str | None = None, encoders: str = "exact") -> Path:
     """Write the controller of run file ``result`` as ``fmt`` to ``output`` (default: next to it).
 
     The input is checked first, and the file is renamed into place only when complete, so a bad
     input or a failed write leaves nothing behind. ``verify=True`` (``fmt="c"`` only) first runs
     :func:`fricctl.export.sil.verify` on the header (``cc``: the compiler) and stores its report next
-    to it (``controller.h`` → ``controller.sil.json``, :meth:`~fricctl.export.sil.SilReport.load`);
+    to it (``controller.h`` → ``controller.sil.json``, :meth:`~fricctl.export.sil.SilReport.load`;
+    ``encoders``: ``exact`` or ``run``, see :func:`~fricctl.export.sil.verify`);
     a failed check raises :class:`VerifyFailed` after writing both, a skipped one (no compiler)
     warns with the reason.
     """
@@ -81,16 +82,16 @@ def export(result: str | Path, fmt: str, output: str | Path | None = None, force
     out = output if output is not None else default_output(result, fmt)
     if not verify:
         return write(ctrl, fmt, out, result, force)
-    return write_verified(ctrl, out, result, force, cc)
+    return write_verified(ctrl, out, result, force, cc, encoders=encoders)
 
 
-def verify_and_write(ctrl: Controller, out, source, force: bool = False, cc=None, result=None):
+def verify_and_write(ctrl: Controller, out, source, force: bool = False, cc=None, result=None, encoders="exact"):
     """(header path, SilReport, report path): the check first — a missing named compiler or a compile
     error raises and writes nothing — then the header and the report, whatever the outcome."""
     from fricctl.export.sil import report_path
     from fricctl.export.sil import verify as sil_verify
 
-    rep = sil_verify(result if result is not None else source, header=render(ctrl, "c"), cc=cc)
+    rep = sil_verify(result if result is not None else source, header=render(ctrl, "c"), cc=cc, encoders=encoders)
     path = write(ctrl, "c", out, source, force)
     return path, rep, rep.write(report_path(path))
 
@@ -104,12 +105,12 @@ class VerifyFailed(UserError):
 
 
 def write_verified(ctrl: Controller, out: str | Path, source: str | Path, force: bool = False, cc=None,
-                   result: str | Path | None = None) -> Path:
+                   result: str | Path | None = None, encoders: str = "exact") -> Path:
     """The C header of ``ctrl`` checked in the loop (:func:`fricctl.export.sil.verify` on run file
     ``result``, default ``source``), then written with its report (see :func:`export`)."""
     import warnings
 
-    path, rep, rpath = verify_and_write(ctrl, out, source, force, cc, result)
+    path, rep, rpath = verify_and_write(ctrl, out, source, force, cc, result, encoders)
     if rep.status == "skipped":
         warnings.warn(f"{path}: SIL verify skipped: {rep.reason}", RuntimeWarning, stacklevel=3)
     elif rep.status == "fail":

@@ -77,6 +77,8 @@ class SilReport:
     horizon_s: float | None = None
     n_samples: int = 0
     engine: str = "scipy"
+    encoders: str = "exact"  # exact: quantisation removed for the check; run: the run's
+    quantisation: list = field(default_factory=list)  # the run's [q_p (m), q_theta (rad)] (0: none)
     states: list = field(default_factory=list)  # {name, unit, scale, max_abs, max_rel}
     max_rel: float | None = None
     command: dict = field(default_factory=dict)  # max |Δ| of the applied command (N, or V with a motor)
@@ -107,6 +109,13 @@ class SilReport:
         except OSError as exc:
             raise UserError(f"{path}: cannot write the verify report ({exc.strerror or exc})") from None
 
+    def _encoders_text(self) -> str:
+        q = self.quantisation or [0.0, 0.0]
+        run = f"the run's: q_p = {q[0]:.4g} m, q_theta = {q[1]:.4g} rad" if any(q) else "the run's: unquantised"
+        if self.encoders == "run" or not any(q):
+            return f"as run ({run})"
+        return f"unquantised for the check ({run}; --verify-encoders run keeps them)"
+
     def table(self) -> str:
         """The report as a few lines of text (a table of the states)."""
         if self.status == "skipped":
@@ -116,6 +125,7 @@ class SilReport:
                  f"{self.sample_rate_hz:g} Hz, horizon {self.horizon_s:g} s ({self.n_samples} samples), "
                  f"engine {self.engine}",
                  f"compiler {c.get('path')} ({c.get('version')}), flags {' '.join(c.get('flags', []))}",
+                 f"encoders {self._encoders_text()}",
                  f"  {'state':<12} {'unit':<6} {'scale':>11} {'max |dx|':>11} {'relative':>11}  vs {self.tolerance:g}"]
         for s in self.states:
             ok = "ok" if s["max_rel"] <= self.tolerance else "FAIL"
@@ -156,7 +166,29 @@ def _problem(cfg, ctrl):
     return build_problem(cfg, block, build_blocks(cfg, block, info))
 
 
-def _c_side(lib, nd: int, n_comp: int):
+#: ``encoders`` of :func:`verify`.
+ENCODERS = ("exact", "run")
+
+
+def _sensor_side(encoders: str):
+    """The encoders of the check: ``exact`` sets the quantum q of y = q round(x/q) to 0 (everything else of
+    the sensors, the velocity estimator's gains included, stays the run's); ``run`` keeps them."""
+
+    def wrap(sensors):
+        if encoders == "exact":
+            sensors.q = np.zeros_like(sensors.q)
+        return sensors
+
+    return wrap
+
+
+def _python_side(encoders: str):
+    """The driver's ``discrete`` hook of the reference: the Python blocks, the check's encoders."""
+    sens = _sensor_side(encoders)
+    return lambda ctrl, comps, sensors: (ctrl, comps, sens(sensors))
+
+
+def _c_side(lib, nd: int, n_comp: int, encoders: str):
     """The driver's ``discrete`` hook: the control computation by the compiled library (one row)."""
     xbuf = (ctypes.c_double * nd)()
     sbuf = None
@@ -165,7 +197,9 @@ def _c_side(lib, nd: int, n_comp: int):
         lib.fricctl_sil_comp_init(sbuf)
         out = (ctypes.c_double * n_comp)()
 
-    def wrap(ctrl, comps):
+    sens = _sensor_side(encoders)
+
+    def wrap(ctrl, comps, sensors):
         if ctrl.B != 1:
             raise ValueError("the SIL hook runs one row")
         p_ref = ctrl.p_ref
@@ -188,7 +222,7 @@ def _c_side(lib, nd: int, n_comp: int):
                 return np.array([out[:]], float)
 
             comps.state = state
-        return ctrl, comps
+        return ctrl, comps, sens(sensors)
 
     return wrap
 
@@ -237,8 +271,8 @@ def _compare(ref, cr, names, units):
     return states, same
 
 
-def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str | os.PathLike | None = None
-           ) -> SilReport:
+def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str | os.PathLike | None = None,
+           encoders: str = "exact") -> SilReport:
     """Close the run's sampled loop with its compiled C export and compare with the Python controller.
 
     Parameters
@@ -249,6 +283,13 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
         The C header to check (default: the export of ``result``, :func:`fricctl.export.c99.to_c_header`).
     cc : str, optional
         The compiler (path or name); default ``$CC``, then cc, gcc, clang on PATH.
+    encoders : {"exact", "run"}
+        ``exact`` (default): both runs read unquantised encoders (the run's noise, estimator and
+        everything else kept). A quantised loop does not see a difference below one count, so a
+        round-off difference of the commands (1 ulp: the C's repeated products against numpy's
+        powers) grows there at the pendulum's open-loop rate, about :math:`e^{5.5 t}`, and the
+        check would measure that rather than the code. ``run``: the run's encoders (a pass then
+        needs bit-identical commands; the reference is then also compared with the run file).
 
     Returns
     -------
@@ -269,6 +310,8 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
     from fricctl.sim.sampled.driver import simulate_sampled
 
     t0 = time.perf_counter()
+    if encoders not in ENCODERS:
+        raise UserError(f"verify: encoders {encoders!r}: expected one of {', '.join(ENCODERS)}")
     ctrl = load_controller(result)
     if header is None:
         data = to_c_header(ctrl)
@@ -285,7 +328,8 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
     rep = SilReport(status="skipped", reason=SKIP_REASON, result=str(result), controller=f"{ctrl.kind} order {ctrl.order}",
                     compensator=comp, header_sha256=hashlib.sha256(data).hexdigest(),
                     sample_rate_hz=float(cfg.rig.sampling.rate_hz), horizon_s=float(cfg.simulation.t_final),
-                    load_average=[round(v, 2) for v in os.getloadavg()])
+                    load_average=[round(v, 2) for v in os.getloadavg()], encoders=encoders,
+                    quantisation=[float(cfg.rig.sensors.resolution_p or 0.0), float(cfg.rig.sensors.resolution_theta or 0.0)])
     compiler = find_compiler(cc)
     if compiler is None:
         return rep
@@ -299,8 +343,8 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
         n_comp = lib.fricctl_sil_comp_n()
         if n_comp != (ctrl.compensator_c.n_states if ctrl.compensator_c is not None else 0):
             raise UserError("verify: the header's compensator is not the run's")
-        ref = simulate_sampled(problem, engine="scipy")
-        cr = simulate_sampled(problem, engine="scipy", discrete=_c_side(lib, ctrl.n, n_comp))
+        ref = simulate_sampled(problem, engine="scipy", discrete=_python_side(encoders))
+        cr = simulate_sampled(problem, engine="scipy", discrete=_c_side(lib, ctrl.n, n_comp, encoders))
     names = list(ref.names)
     units = {**UNITS, **{n: "m" for n in names if n.endswith("zhat")}}  # a bristle estimate is a deflection
     rep.states, same = _compare(ref, cr, names, units)
@@ -311,7 +355,7 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
     rep.command = {"max_abs": float(np.max(np.abs(a_c - a_ref))) if a_ref.shape == a_c.shape else float("inf"),
                    "unit": "V" if ref.sampled.get("voltage") else "N"}
     rf = read_run(result)
-    if rf.state.shape == ref.x.shape:
+    if (encoders == "run" or not any(rep.quantisation)) and rf.state.shape == ref.x.shape:
         rep.reference_vs_stored = float(np.nanmax(np.abs(rf.state - ref.x))) if ref.x.size else 0.0
     reasons = []
     if same and ref.t.size:
@@ -321,10 +365,14 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
     if rep.max_rel > TOLERANCE:
         worst = max(rep.states, key=lambda s: s["max_rel"])
         reasons.append(f"worst state {worst['name']}")
+        scale = float(np.max(np.abs(a_ref))) if a_ref.size else 0.0
+        if encoders == "run" and any(rep.quantisation) and rep.command["max_abs"] <= 1e-12 * max(scale, 1e-300):
+            reasons.append(f"the commands differ by {rep.command['max_abs']:.3g} {rep.command['unit']} at most (round-off), "
+                           f"grown below one encoder count; --verify-encoders exact checks the code")
     rep.status = "fail" if reasons else "pass"
     rep.reason = "; ".join(reasons)
     rep.wall_time_s = round(time.perf_counter() - t0, 3)
     return rep
 
 
-__all__ = ["SHIM", "TOLERANCE", "SilReport", "report_path", "verify"]
+__all__ = ["ENCODERS", "SHIM", "TOLERANCE", "SilReport", "report_path", "verify"]

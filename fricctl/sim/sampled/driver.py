@@ -139,10 +139,11 @@ def run_sampled(problems: list[Problem], *, engine: str = "scipy", rtol: float =
     rtol, atol : float
         Tolerances of the batched kernel (the scipy engine takes each problem's ``solver``).
     discrete : callable, optional
-        ``discrete(ctrl, comps) -> (ctrl, comps)``: replaces the control computation of the
-        :class:`DiscreteController` and :class:`DiscreteCompensators` the loop builds, everything else
-        (plant, sensors, actuator, hold) unchanged — the seam of the software-in-the-loop check
-        (:mod:`fricctl.export.sil`, the compiled C controller). None: the Python blocks.
+        ``discrete(ctrl, comps, sensors) -> (ctrl, comps, sensors)``: replaces the control computation of
+        the :class:`DiscreteController` and :class:`DiscreteCompensators` the loop builds (and may adjust
+        its :class:`SensorBank`), everything else (plant, actuator, hold) unchanged — the seam of the
+        software-in-the-loop check (:mod:`fricctl.export.sil`, the compiled C controller). None: the
+        Python blocks.
 
     Returns
     -------
@@ -169,7 +170,7 @@ def run_sampled(problems: list[Problem], *, engine: str = "scipy", rtol: float =
                               [p.actuator.u_max if p.actuator.u_max is not None else np.inf for p in problems])
     comps = DiscreteCompensators(problems, T)
     if discrete is not None:
-        ctrl, comps = discrete(ctrl, comps)
+        ctrl, comps, sensors = discrete(ctrl, comps, sensors)
     n_c = p0.controller.n_states if (comps.active and p0.controller is not None) else 0
     n_s = n_c + len(comps.names)  # the discrete blocks' states on the save grid (ZOH of the sample values)
     plant = _BatchIntervals(problems, rtol, atol) if engine == "batch" else _ScipyIntervals(problems)
