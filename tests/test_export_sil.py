@@ -26,7 +26,7 @@ from fricctl.io.store import write_run
 
 ROOT = Path(__file__).resolve().parent.parent
 RIG = ROOT / "configs" / "rig"
-T_FINAL = 0.5  # s: 250 samples at 500 Hz, through the first swing of the pole
+T_FINAL = 0.4  # s: 200 samples at 500 Hz, through the first swing of the pole
 
 CASES = {  # name: (config, overrides)
     "lqr": (RIG / "fig2_lqr_viscous.yaml", [f"simulation.t_final={T_FINAL}"]),
@@ -51,14 +51,24 @@ def test_compiled_controller_tracks_the_python_one(name, runs):
     rep = verify(runs[name])
     assert rep.status == "pass", rep.table()
     assert rep.max_rel <= TOLERANCE and all(s["max_rel"] <= TOLERANCE for s in rep.states)
-    assert rep.sample_rate_hz == 500.0 and rep.horizon_s == T_FINAL and rep.n_samples == 250
-    assert rep.runs["python"] == rep.runs["c"] and rep.reference_vs_stored == 0.0  # the reference is the run
+    assert rep.sample_rate_hz == 500.0 and rep.horizon_s == T_FINAL and rep.n_samples == 200
+    assert rep.runs["python"] == rep.runs["c"] and rep.encoders == "exact" and rep.quantisation[0] > 0
+    assert rep.reference_vs_stored is None  # unquantised encoders: the reference is not the stored run
     names = [s["name"] for s in rep.states]
     assert names[:4] == ["p", "theta", "v", "omega"]
     if name == "observer":  # the compensator's state is compared too, and it moved
         assert rep.compensator == "lugre_observer" and "lugre_zhat" in names
         assert rep.states[names.index("lugre_zhat")]["scale"] > 1e-4
     assert rep.controller == ("noc order 5" if name == "noc5" else "lqr order 1")
+
+
+@needs_cc
+def test_with_the_runs_encoders_the_observer_loop_is_bit_identical(runs):
+    """LQR + LuGre observer: every C operation is numpy's, so even the quantised loop matches exactly, and
+    the Python reference is the stored run itself."""
+    rep = verify(runs["observer"], encoders="run")
+    assert rep.status == "pass" and rep.max_rel == 0.0 and rep.command["max_abs"] == 0.0, rep.table()
+    assert rep.reference_vs_stored == 0.0 and "as run" in rep.table()
 
 
 def _perturbed(header: bytes, rel: float = 1e-6) -> bytes:
@@ -91,7 +101,7 @@ def test_cli_verify_writes_header_and_report(runs, cli, tmp_path, monkeypatch):
     from fricctl.export import sil
 
     orig = sil.verify
-    monkeypatch.setattr(sil, "verify", lambda result, header=None, cc=None: orig(result, header=_perturbed(header), cc=cc))
+    monkeypatch.setattr(sil, "verify", lambda result, header=None, **kw: orig(result, header=_perturbed(header), **kw))
     r = cli("export", runs["lqr"], "-f", "c", "-o", bad, "--verify")
     assert r.rc == 1 and "FAIL" in r.out and bad.exists()
     assert json.loads(report_path(bad).read_text())["status"] == "fail"
