@@ -18,7 +18,7 @@ from pathlib import Path
 
 from fricctl.errors import UserError
 from fricctl.export.c99 import to_c_header
-from fricctl.export.controller import Controller
+from fricctl.export.controller import Controller, load_controller
 from fricctl.export.jsonfmt import describe, to_json
 from fricctl.export.matlab import to_mat
 
@@ -36,15 +36,6 @@ def render(ctrl: Controller, fmt: str) -> bytes:
 def default_output(result: str | Path, fmt: str) -> Path:
     """``RESULT`` with the format's suffix (``results/x.h5`` → ``results/x.h``)."""
     return Path(result).with_suffix(FORMATS[fmt][1])
-
-
-def load_controller(result: str | Path) -> Controller:
-    """The state-feedback controller stored in a run file (ResultFileError / UserError otherwise)."""
-    from fricctl.io.runfile import file_kind, read_run
-
-    if file_kind(result) != "run":
-        raise UserError(f"{result}: is a sweep result; export takes the result of one run (`fricctl run`)")
-    return Controller.from_run(read_run(result))
 
 
 def write(ctrl: Controller, fmt: str, out: str | Path, source: str | Path, force: bool = False) -> Path:
@@ -90,7 +81,9 @@ def verify_and_write(ctrl: Controller, out, source, force: bool = False, cc=None
     error raises and writes nothing — then the header and the report, whatever the outcome."""
     from fricctl.export.sil import report_path
     from fricctl.export.sil import verify as sil_verify
+    from fricctl.io.overwrite import check_replace_file
 
+    check_replace_file(report_path(out), "export", "a verify report", force)
     rep = sil_verify(result if result is not None else source, header=render(ctrl, "c"), cc=cc, encoders=encoders)
     path = write(ctrl, "c", out, source, force)
     return path, rep, rep.write(report_path(path))

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fricctl.errors import UserError
-from fricctl.export import compensator as comp_export
+from fricctl.export.compensator import from_run as compensator_from_run
 from fricctl.io.runfile import RunFile
 from fricctl.physics.plant import QUANSER_ROD_COM, rod_inertia
 
@@ -174,8 +174,17 @@ class Controller:
             u_terms=u_terms, V_terms=V_terms, p_ref=float((cfg.get("metrics") or {}).get("p_ref", 0.0) or 0.0),
             u_max=None if u_max is None else float(u_max), design=_design_summary(rf, kind, names), attrs=dict(a),
             source=_source(rf), compensator=_compensator_kinds(cfg.get("compensator")),
-            compensator_c=comp_export.from_run(rf, a.get("design_model", (c.get("design") or {}).get("model"))),
+            compensator_c=compensator_from_run(rf, a.get("design_model", (c.get("design") or {}).get("model"))),
         )
+
+
+def load_controller(result) -> Controller:
+    """The state-feedback controller stored in a run file (ResultFileError / UserError otherwise)."""
+    from fricctl.io.runfile import file_kind, read_run
+
+    if file_kind(result) != "run":
+        raise UserError(f"{result}: is a sweep result; export takes the result of one run (`fricctl run`)")
+    return Controller.from_run(read_run(result))
 
 
 def _design_summary(rf: RunFile, kind: str, names: list) -> dict:
@@ -227,4 +236,4 @@ def _source(rf: RunFile) -> dict:
     return {"file": str(rf.path), **{k: rf.attrs.get(k) for k in keys if k in rf.attrs}}
 
 
-__all__ = ["SAMPLING", "SIGN_CONVENTION", "STATE_UNITS", "Controller"]
+__all__ = ["SAMPLING", "SIGN_CONVENTION", "STATE_UNITS", "Controller", "load_controller"]

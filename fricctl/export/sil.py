@@ -40,6 +40,9 @@ from fricctl.export.ccompile import FLAGS, SKIP_REASON, build_shared, find_compi
 #: Largest trajectory difference, relative to each state's scale, that passes.
 TOLERANCE = 1e-9
 
+#: The report's ``format`` (its first key; ``fricctl export`` replaces its own earlier report).
+REPORT_FORMAT = "fricctl-sil-report"
+
 #: Exports the header's static functions for ctypes (the header is ``controller.h`` next to it).
 SHIM = r"""#include "controller.h"
 int fricctl_sil_n_states(void) { return FRICCTL_N_STATES; }
@@ -93,12 +96,15 @@ class SilReport:
         return self.status == "pass"
 
     def to_json(self) -> bytes:
-        return (json.dumps(asdict(self), indent=2, allow_nan=True) + "\n").encode()
+        return (json.dumps({"format": REPORT_FORMAT, **asdict(self)}, indent=2, allow_nan=True) + "\n").encode()
 
     @classmethod
     def load(cls, path: str | Path) -> SilReport:
         """A report written by :meth:`write`."""
-        return cls(**json.loads(Path(path).read_text()))
+        doc = json.loads(Path(path).read_text())
+        if doc.pop("format", None) != REPORT_FORMAT:
+            raise UserError(f"{path}: not a fricctl verify report")
+        return cls(**doc)
 
     def write(self, path: str | Path) -> Path:
         """Write the JSON report atomically (temporary file, then renamed)."""
@@ -303,9 +309,8 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
         (the compiler's first error line).
     """
     from fricctl.api.config import as_config
-    from fricctl.api.run import UNITS
-    from fricctl.export import load_controller
     from fricctl.export.c99 import to_c_header
+    from fricctl.export.controller import STATE_UNITS, load_controller
     from fricctl.io.runfile import read_run
     from fricctl.sim.sampled.driver import simulate_sampled
 
@@ -346,7 +351,7 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
         ref = simulate_sampled(problem, engine="scipy", discrete=_python_side(encoders))
         cr = simulate_sampled(problem, engine="scipy", discrete=_c_side(lib, ctrl.n, n_comp, encoders))
     names = list(ref.names)
-    units = {**UNITS, **{n: "m" for n in names if n.endswith("zhat")}}  # a bristle estimate is a deflection
+    units = {**STATE_UNITS, **{n: "m" for n in names if n.endswith("zhat")}}  # a bristle estimate is a deflection
     rep.states, same = _compare(ref, cr, names, units)
     rep.max_rel = max(s["max_rel"] for s in rep.states)
     rep.n_samples = int(ref.sampled["t"].size)

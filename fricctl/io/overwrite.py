@@ -74,7 +74,7 @@ def refuse_result(out: Path, what: str) -> None:
 
 #: How a file written by ``fricctl export`` or ``fricctl identify`` begins (a .mat export: the variables it
 #: holds): such a file is that command's own earlier output and is replaced like a rerun's target.
-OWN_TEXT = {"export": (b"/* fricctl controller export", b'"format": "fricctl-controller"'),
+OWN_TEXT = {"export": (b"/* fricctl controller export", b'"format": "fricctl-controller"', b'"format": "fricctl-sil-report"'),
             "identify": (b"# fricctl identify:",)}
 MAT_EXPORT_VARIABLES = {"K", "law", "sign_convention"}
 
