@@ -202,3 +202,17 @@ int main(void)
         zs = zs + T * blk.derivative(0.0, xp, zs, 0.0, np.nan)  # the sampled loop's forward Euler
         ref.append((u, zs[0]))
     np.testing.assert_allclose(got, np.array(ref), rtol=1e-14, atol=1e-18)
+
+
+def test_report_json_is_strict_and_reads_back(tmp_path):
+    rep = SilReport(status="fail", reason="the runs differ in length", result="r.h5", controller="lqr order 1",
+                    compensator="none", states=[{"name": "p", "unit": "m", "scale": 1.0, "max_abs": float("inf"),
+                                                 "max_rel": float("inf")}], max_rel=float("inf"))
+    doc = json.loads(rep.to_json(), parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert doc["format"] == "fricctl-sil-report" and doc["max_rel"] is None
+    back = SilReport.load(rep.write(tmp_path / "r.sil.json"))
+    assert back.status == "fail" and not back.passed and back.states[0]["max_rel"] is None
+    assert "inf" in rep.table() and "FAIL" in rep.table()
+    (tmp_path / "other.json").write_text('{"status": "pass"}')
+    with pytest.raises(UserError, match="not a fricctl verify report"):
+        SilReport.load(tmp_path / "other.json")

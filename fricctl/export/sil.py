@@ -96,7 +96,9 @@ class SilReport:
         return self.status == "pass"
 
     def to_json(self) -> bytes:
-        return (json.dumps({"format": REPORT_FORMAT, **asdict(self)}, indent=2, allow_nan=True) + "\n").encode()
+        """Strict JSON (a difference that is not finite — a run that stopped early — is ``null``)."""
+        return (json.dumps({"format": REPORT_FORMAT, **_finite(asdict(self))}, indent=2, allow_nan=False)
+                + "\n").encode()
 
     @classmethod
     def load(cls, path: str | Path) -> SilReport:
@@ -134,16 +136,32 @@ class SilReport:
                  f"encoders {self._encoders_text()}",
                  f"  {'state':<12} {'unit':<6} {'scale':>11} {'max |dx|':>11} {'relative':>11}  vs {self.tolerance:g}"]
         for s in self.states:
-            ok = "ok" if s["max_rel"] <= self.tolerance else "FAIL"
-            lines.append(f"  {s['name']:<12} {s['unit']:<6} {s['scale']:>11.4g} {s['max_abs']:>11.3g} "
-                         f"{s['max_rel']:>11.3g}  {ok}")
+            rel = np.inf if s["max_rel"] is None else s["max_rel"]
+            ok = "ok" if rel <= self.tolerance else "FAIL"
+            lines.append(f"  {s['name']:<12} {s['unit']:<6} {s['scale']:>11.4g} {_g(s['max_abs']):>11} "
+                         f"{_g(s['max_rel']):>11}  {ok}")
         if self.command:
-            lines.append(f"  command: max |du| = {self.command['max_abs']:.3g} {self.command['unit']}")
+            lines.append(f"  command: max |du| = {_g(self.command['max_abs'])} {self.command['unit']}")
         verdict = "PASS" if self.passed else "FAIL"
-        rel = "n/a" if self.max_rel is None else f"{self.max_rel:.3g}"
+        rel = "n/a" if self.max_rel is None and not self.states else _g(self.max_rel)
         lines.append(f"{verdict}: max relative trajectory difference {rel} (tolerance {self.tolerance:g})"
                      + ("" if self.passed and not self.reason else f"; {self.reason}"))
         return "\n".join(lines)
+
+
+def _g(v) -> str:
+    return "inf" if v is None or not np.isfinite(v) else f"{v:.3g}"
+
+
+def _finite(obj):
+    """``obj`` with every non-finite float replaced by None (JSON null)."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj
 
 
 def report_path(header: str | Path) -> Path:
