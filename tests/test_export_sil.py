@@ -206,6 +206,7 @@ int main(void)
 
 def test_report_json_is_strict_and_reads_back(tmp_path):
     rep = SilReport(status="fail", reason="the runs differ in length", result="r.h5", controller="lqr order 1",
+                    sample_rate_hz=500.0, horizon_s=1.0,
                     compensator="none", states=[{"name": "p", "unit": "m", "scale": 1.0, "max_abs": float("inf"),
                                                  "max_rel": float("inf")}], max_rel=float("inf"))
     doc = json.loads(rep.to_json(), parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
