@@ -125,7 +125,8 @@ def test_no_compiler_is_a_skip_never_a_pass(runs, cli, tmp_path, monkeypatch):
 
 
 @needs_cc
-def test_bad_compiler_or_input_is_one_line_exit_2_and_writes_nothing(runs, cli, tmp_path, monkeypatch):
+def test_bad_compiler_or_input_is_one_line_exit_2_and_writes_nothing(runs, cli, tmp_path, monkeypatch,
+                                                                    tmp_path_factory):
     cases = [
         (["--verify", "--cc", tmp_path / "no-such-cc"], "no such compiler"),
         (["--verify", "--cc", shutil.which("false") or "/bin/false"], "compiling the exported C failed"),
@@ -137,6 +138,10 @@ def test_bad_compiler_or_input_is_one_line_exit_2_and_writes_nothing(runs, cli, 
         r = cli(*argv)
         assert r.rc == 2 and r.err.startswith("fricctl: error: ") and r.err.strip().count("\n") == 0, (extra, r.err)
         assert expected in r.err, (expected, r.err)
+    cont = write_run(tmp_path_factory.mktemp("cont") / "continuous.h5", run_experiment(load_config(
+        ROOT / "configs" / "lqr_lugre.yaml", ["simulation.t_final=0.05"])[0]))
+    r = cli("export", cont, "-f", "c", "-o", tmp_path / "out.h", "--verify")
+    assert r.rc == 2 and "continuous-time" in r.err and r.err.strip().count("\n") == 0, r.err
     # a header that does not compile: the compiler's first error line
     with pytest.raises(UserError, match=r"compiling the exported C failed: .*error"):
         verify(runs["lqr"], header=b"#error this header is broken\n")
