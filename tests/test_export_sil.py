@@ -66,9 +66,11 @@ def test_compiled_controller_tracks_the_python_one(name, runs):
 def test_with_the_runs_encoders_the_observer_loop_is_bit_identical(runs):
     """LQR + LuGre observer: every C operation is numpy's, so even the quantised loop matches exactly, and
     the Python reference is the stored run itself."""
-    rep = verify(runs["observer"], encoders="run")
+    rep = verify(runs["observer"], encoders="run", floor=True)
     assert rep.status == "pass" and rep.max_rel == 0.0 and rep.command["max_abs"] == 0.0, rep.table()
     assert rep.reference_vs_stored == 0.0 and "as run" in rep.table()
+    # the loop's own round-off floor: the Python loop against itself with every command moved by 1 ulp
+    assert 0.0 < rep.floor["max_rel"] < TOLERANCE and "round-off floor" in rep.table()
 
 
 def _perturbed(header: bytes, rel: float = 1e-6) -> bytes:
@@ -131,6 +133,7 @@ def test_bad_compiler_or_input_is_one_line_exit_2_and_writes_nothing(runs, cli, 
         (["--verify", "--cc", tmp_path / "no-such-cc"], "no such compiler"),
         (["--verify", "--cc", shutil.which("false") or "/bin/false"], "compiling the exported C failed"),
         (["--cc", "gcc"], "add --verify"),
+        (["--verify-floor"], "add --verify"),
         (["--verify", "-f", "json"], "use --format c"),
     ]
     for extra, expected in cases:

@@ -27,6 +27,8 @@ def export(
     verify_encoders: str = typer.Option("exact", "--verify-encoders", metavar="exact|run",
                                         help="encoders of the --verify loops: exact (unquantised; default) or run "
                                         "(the run's quantisation: a pass then needs bit-identical commands)"),
+    verify_floor: bool = typer.Option(False, "--verify-floor", help="also run the Python loop with every command moved "
+                                      "by 1 ulp: the loop's own round-off floor, reported next to the C difference"),
 ):
     """Export a run's state-feedback controller (gains, NOC polynomial, units, signs) for a rig."""
     from fricctl.export import FORMATS, default_output, load_controller, render, write
@@ -41,14 +43,14 @@ def export(
         raise UserError(f"--verify checks the C export: use --format c (not {fmt})")
     if verify and to_stdout:
         raise UserError("--verify stores its report next to the header: give a file name, not -o -")
-    if cc is not None and not verify:
-        raise UserError("--cc names the compiler of --verify: add --verify")
+    if (cc is not None or verify_floor) and not verify:
+        raise UserError(f"{'--cc' if cc is not None else '--verify-floor'} is an option of --verify: add --verify")
     if verify_encoders not in ("exact", "run"):
         raise UserError(f"--verify-encoders {verify_encoders}: expected exact or run")
     ctrl = load_controller(result)
     if verify:
         _export_verified(ctrl, result, output if output is not None else default_output(result, fmt), force, cc, quiet,
-                         verify_encoders)
+                         verify_encoders, verify_floor)
         return
     if to_stdout:
         sys.stdout.write(render(ctrl, fmt).decode())
@@ -64,12 +66,12 @@ def export(
     echo(f"written {out}")
 
 
-def _export_verified(ctrl, result: Path, out: Path, force: bool, cc, quiet: bool, encoders: str) -> None:
+def _export_verified(ctrl, result: Path, out: Path, force: bool, cc, quiet: bool, encoders: str, floor: bool) -> None:
     """Check first (a missing compiler or a compile error writes nothing), then write the header and the
     report; exit 1 when the check fails (both files are kept, to look at)."""
     from fricctl.export import verify_and_write
 
-    path, rep, rpath = verify_and_write(ctrl, out, result, force, cc, encoders=encoders)
+    path, rep, rpath = verify_and_write(ctrl, out, result, force, cc, encoders=encoders, floor=floor)
     if quiet:
         typer.echo(str(path))
     else:

@@ -76,7 +76,8 @@ def export(result: str | Path, fmt: str, output: str | Path | None = None, force
     return write_verified(ctrl, out, result, force, cc, encoders=encoders)
 
 
-def verify_and_write(ctrl: Controller, out, source, force: bool = False, cc=None, result=None, encoders="exact"):
+def verify_and_write(ctrl: Controller, out, source, force: bool = False, cc=None, result=None, encoders="exact",
+                     floor: bool = False):
     """(header path, SilReport, report path): the check first — a missing named compiler or a compile
     error raises and writes nothing — then the header and the report, whatever the outcome."""
     from fricctl.export.sil import report_path
@@ -84,7 +85,8 @@ def verify_and_write(ctrl: Controller, out, source, force: bool = False, cc=None
     from fricctl.io.overwrite import check_replace_file
 
     check_replace_file(report_path(out), "export", "a verify report", force)
-    rep = sil_verify(result if result is not None else source, header=render(ctrl, "c"), cc=cc, encoders=encoders)
+    rep = sil_verify(result if result is not None else source, header=render(ctrl, "c"), cc=cc, encoders=encoders,
+                     floor=floor)
     path = write(ctrl, "c", out, source, force)
     return path, rep, rep.write(report_path(path))
 

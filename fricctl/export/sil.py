@@ -24,11 +24,9 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import json
 import os
 import tempfile
 import time
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -36,12 +34,7 @@ import numpy as np
 
 from fricctl.errors import UserError
 from fricctl.export.ccompile import FLAGS, SKIP_REASON, build_shared, find_compiler
-
-#: Largest trajectory difference, relative to each state's scale, that passes.
-TOLERANCE = 1e-9
-
-#: The report's ``format`` (its first key; ``fricctl export`` replaces its own earlier report).
-REPORT_FORMAT = "fricctl-sil-report"
+from fricctl.export.silreport import TOLERANCE, SilReport, report_path
 
 #: Exports the header's static functions for ctypes (the header is ``controller.h`` next to it).
 SHIM = r"""#include "controller.h"
@@ -63,110 +56,6 @@ void fricctl_sil_comp_read(const void *s, double *out)
 int fricctl_sil_comp_n(void) { return 0; }
 #endif
 """
-
-
-@dataclass
-class SilReport:
-    """The outcome of :func:`verify` (``status``: ``pass``, ``fail`` or ``skipped``), as stored in JSON."""
-
-    status: str
-    reason: str
-    result: str
-    controller: str
-    compensator: str
-    tolerance: float = TOLERANCE
-    compiler: dict = field(default_factory=dict)
-    sample_rate_hz: float | None = None
-    horizon_s: float | None = None
-    n_samples: int = 0
-    engine: str = "scipy"
-    encoders: str = "exact"  # exact: quantisation removed for the check; run: the run's
-    quantisation: list = field(default_factory=list)  # the run's [q_p (m), q_theta (rad)] (0: none)
-    states: list = field(default_factory=list)  # {name, unit, scale, max_abs, max_rel}
-    max_rel: float | None = None
-    command: dict = field(default_factory=dict)  # max |Δ| of the applied command (N, or V with a motor)
-    runs: dict = field(default_factory=dict)  # status of the reference and the C run
-    reference_vs_stored: float | None = None  # max |Δx| of the Python re-run against the run file
-    header_sha256: str = ""
-    wall_time_s: float = 0.0
-    load_average: list = field(default_factory=list)
-
-    @property
-    def passed(self) -> bool:
-        return self.status == "pass"
-
-    def to_json(self) -> bytes:
-        """Strict JSON (a difference that is not finite — a run that stopped early — is ``null``)."""
-        return (json.dumps({"format": REPORT_FORMAT, **_finite(asdict(self))}, indent=2, allow_nan=False)
-                + "\n").encode()
-
-    @classmethod
-    def load(cls, path: str | Path) -> SilReport:
-        """A report written by :meth:`write`."""
-        doc = json.loads(Path(path).read_text())
-        if doc.pop("format", None) != REPORT_FORMAT:
-            raise UserError(f"{path}: not a fricctl verify report")
-        return cls(**doc)
-
-    def write(self, path: str | Path) -> Path:
-        """Write the JSON report atomically (temporary file, then renamed)."""
-        from fricctl.io.atomic import atomic_write_bytes
-
-        try:
-            return atomic_write_bytes(Path(path), self.to_json())
-        except OSError as exc:
-            raise UserError(f"{path}: cannot write the verify report ({exc.strerror or exc})") from None
-
-    def _encoders_text(self) -> str:
-        q = self.quantisation or [0.0, 0.0]
-        run = f"the run's: q_p = {q[0]:.4g} m, q_theta = {q[1]:.4g} rad" if any(q) else "the run's: unquantised"
-        if self.encoders == "run" or not any(q):
-            return f"as run ({run})"
-        return f"unquantised for the check ({run}; --verify-encoders run keeps them)"
-
-    def table(self) -> str:
-        """The report as a few lines of text (a table of the states)."""
-        if self.status == "skipped":
-            return f"SIL verify skipped: {self.reason}"
-        c = self.compiler
-        lines = [f"SIL verify of {self.controller}{'' if self.compensator == 'none' else ' + ' + self.compensator}: "
-                 f"{self.sample_rate_hz:g} Hz, horizon {self.horizon_s:g} s ({self.n_samples} samples), "
-                 f"engine {self.engine}",
-                 f"compiler {c.get('path')} ({c.get('version')}), flags {' '.join(c.get('flags', []))}",
-                 f"encoders {self._encoders_text()}",
-                 f"  {'state':<12} {'unit':<6} {'scale':>11} {'max |dx|':>11} {'relative':>11}  vs {self.tolerance:g}"]
-        for s in self.states:
-            rel = np.inf if s["max_rel"] is None else s["max_rel"]
-            ok = "ok" if rel <= self.tolerance else "FAIL"
-            lines.append(f"  {s['name']:<12} {s['unit']:<6} {s['scale']:>11.4g} {_g(s['max_abs']):>11} "
-                         f"{_g(s['max_rel']):>11}  {ok}")
-        if self.command:
-            lines.append(f"  command: max |du| = {_g(self.command['max_abs'])} {self.command['unit']}")
-        verdict = "PASS" if self.passed else "FAIL"
-        rel = "n/a" if self.max_rel is None and not self.states else _g(self.max_rel)
-        lines.append(f"{verdict}: max relative trajectory difference {rel} (tolerance {self.tolerance:g})"
-                     + ("" if self.passed and not self.reason else f"; {self.reason}"))
-        return "\n".join(lines)
-
-
-def _g(v) -> str:
-    return "inf" if v is None or not np.isfinite(v) else f"{v:.3g}"
-
-
-def _finite(obj):
-    """``obj`` with every non-finite float replaced by None (JSON null)."""
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    return obj
-
-
-def report_path(header: str | Path) -> Path:
-    """Where the report of ``header`` is stored: ``controller.h`` → ``controller.sil.json``."""
-    return Path(header).with_suffix(".sil.json")
 
 
 def _stub_policy(ctrl):
@@ -206,10 +95,18 @@ def _sensor_side(encoders: str):
     return wrap
 
 
-def _python_side(encoders: str):
-    """The driver's ``discrete`` hook of the reference: the Python blocks, the check's encoders."""
+def _python_side(encoders: str, ulp: bool = False):
+    """The driver's ``discrete`` hook of the reference: the Python blocks, the check's encoders.
+    ``ulp``: every command of the law moved up by one unit in the last place (the round-off floor)."""
     sens = _sensor_side(encoders)
-    return lambda ctrl, comps, sensors: (ctrl, comps, sens(sensors))
+
+    def wrap(ctrl, comps, sensors):
+        if ulp:
+            law = ctrl.law
+            ctrl.law = lambda xhat, xp: np.nextafter(law(xhat, xp), np.inf)  # u_k → u_k (1 + ~2^-52)
+        return ctrl, comps, sens(sensors)
+
+    return wrap
 
 
 def _c_side(lib, nd: int, n_comp: int, encoders: str):
@@ -279,24 +176,29 @@ def _check_supported(ctrl, cfg, source) -> None:
 
 
 def _compare(ref, cr, names, units):
-    """Per-state max |Δx| and max |Δx|/scale over the save grid (NaN-safe: a shorter run is a failure)."""
+    """Per-state max |Δx|, max |Δx|/scale and the first t where |Δx|/scale > TOLERANCE, over the save grid
+    (a shorter run is a failure)."""
     states = []
     same = ref.x.shape == cr.x.shape  # the last row of a stopped run is its stop time's state: compared too
     for i, name in enumerate(names):
         a = ref.x[:, i]
         scale = float(np.nanmax(np.abs(a))) if a.size else 0.0
         scale = scale if scale > 0 and np.isfinite(scale) else 1.0
+        t_over = None
         if same:
             d = np.abs(cr.x[:, i] - a)
             mx = float(np.max(d)) if np.all(np.isfinite(d)) else float("inf")
+            over = np.flatnonzero(~(d / scale <= TOLERANCE))
+            t_over = float(ref.t[over[0]]) if over.size else None
         else:
             mx = float("inf")
-        states.append({"name": name, "unit": units.get(name, ""), "scale": scale, "max_abs": mx, "max_rel": mx / scale})
+        states.append({"name": name, "unit": units.get(name, ""), "scale": scale, "max_abs": mx, "max_rel": mx / scale,
+                       "t_exceed": t_over})
     return states, same
 
 
 def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str | os.PathLike | None = None,
-           encoders: str = "exact") -> SilReport:
+           encoders: str = "exact", floor: bool = False) -> SilReport:
     """Close the run's sampled loop with its compiled C export and compare with the Python controller.
 
     Parameters
@@ -314,6 +216,11 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
         powers) grows there at the pendulum's open-loop rate, about :math:`e^{5.5 t}`, and the
         check would measure that rather than the code. ``run``: the run's encoders (a pass then
         needs bit-identical commands; the reference is then also compared with the run file).
+    floor : bool
+        Also run the Python loop with every command moved by one ulp and report its difference to
+        the reference the same way (``SilReport.floor``): the loop's own round-off floor. A loop that
+        amplifies round-off (stick-slip over a long horizon, a quantised loop) has a floor above the
+        tolerance, and then no C code short of bit-identical commands can pass; the check still fails.
 
     Returns
     -------
@@ -368,10 +275,16 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
             raise UserError("verify: the header's compensator is not the run's")
         ref = simulate_sampled(problem, engine="scipy", discrete=_python_side(encoders))
         cr = simulate_sampled(problem, engine="scipy", discrete=_c_side(lib, ctrl.n, n_comp, encoders))
+    fl = simulate_sampled(problem, engine="scipy", discrete=_python_side(encoders, ulp=True)) if floor else None
     names = list(ref.names)
     units = {**STATE_UNITS, **{n: "m" for n in names if n.endswith("zhat")}}  # a bristle estimate is a deflection
     rep.states, same = _compare(ref, cr, names, units)
     rep.max_rel = max(s["max_rel"] for s in rep.states)
+    if fl is not None:
+        fs, _ = _compare(ref, fl, names, units)
+        over = [s["t_exceed"] for s in fs if s["t_exceed"] is not None]
+        rep.floor = {"max_rel": max(s["max_rel"] for s in fs), "t_exceed": min(over) if over else None,
+                     "states": {s["name"]: s["max_rel"] for s in fs}}
     rep.n_samples = int(ref.sampled["t"].size)
     rep.runs = {"python": f"{ref.status.value}: {ref.message}", "c": f"{cr.status.value}: {cr.message}"}
     a_ref, a_c = ref.sampled["applied"], cr.sampled["applied"]
@@ -389,6 +302,8 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
         worst = max(rep.states, key=lambda s: s["max_rel"])
         reasons.append(f"worst state {worst['name']}")
         scale = float(np.max(np.abs(a_ref))) if a_ref.size else 0.0
+        if rep.floor and rep.floor["max_rel"] > TOLERANCE:
+            reasons.append(f"the loop itself amplifies round-off (its 1-ulp floor: {rep.floor['max_rel']:.3g})")
         if encoders == "run" and any(rep.quantisation) and rep.command["max_abs"] <= 1e-12 * max(scale, 1e-300):
             reasons.append(f"the commands differ by {rep.command['max_abs']:.3g} {rep.command['unit']} at most (round-off), "
                            f"grown below one encoder count; --verify-encoders exact checks the code")
@@ -398,4 +313,4 @@ def verify(result: str | Path, header: str | Path | bytes | None = None, cc: str
     return rep
 
 
-__all__ = ["ENCODERS", "SHIM", "TOLERANCE", "SilReport", "report_path", "verify"]
+__all__ = ["ENCODERS", "SHIM", "TOLERANCE", "SilReport", "report_path", "verify"]  # the report: .silreport
