@@ -17,7 +17,9 @@ The report is, per state i of the saved trajectory,
 
 (:math:`s_i = 1` for a state that stays 0), and the check passes when :math:`\max_i \delta_i \le`
 :data:`TOLERANCE` = 1e-9 and both runs end alike. Without a C compiler the status is
-``skipped`` — never a pass. docs/export.md § Verify in the loop.
+``skipped`` — never a pass. By default both loops read unquantised encoders (``encoders``); with
+``floor`` a third run, the Python loop with every command moved by one ulp, measures how much the
+loop itself amplifies round-off. docs/export.md § Verify in the loop.
 """
 
 from __future__ import annotations
