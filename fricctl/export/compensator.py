@@ -161,10 +161,8 @@ static inline void fricctl_compensator_init(fricctl_compensator_state *s)
 static inline double fricctl_compensator_rate(const fricctl_compensator_state *s, const double x[FRICCTL_N_STATES])
 {{
     const double v = x[2];
-    /* pow(r, 2), not r * r: fricctl evaluates (v/v_s)**2 on a float, which is libm's pow, and pow(r, 2)
-       differs from r * r in the last bit for about 0.1 % of r; the same call keeps the two bit-identical */
-    const double r2 = pow(v / fricctl_comp_v_s, 2.0);
-    const double g = (fricctl_comp_F_c + (fricctl_comp_F_s - fricctl_comp_F_c) * exp(-r2)) / fricctl_comp_sigma0;
+    const double r = v / fricctl_comp_v_s;
+    const double g = (fricctl_comp_F_c + (fricctl_comp_F_s - fricctl_comp_F_c) * exp(-(r * r))) / fricctl_comp_sigma0;
     return v - fabs(v) * s->x[0] / g - fricctl_comp_gain * x[0];
 }}
 
