@@ -161,7 +161,8 @@ static inline void fricctl_compensator_init(fricctl_compensator_state *s)
 static inline double fricctl_compensator_rate(const fricctl_compensator_state *s, const double x[FRICCTL_N_STATES])
 {{
     const double v = x[2];
-    const double r = v / fricctl_comp_v_s;
+    const double r = v / fricctl_comp_v_s;  /* r * r: the correctly rounded square (numpy's r ** 2, libm's pow,
+                                                differs in the last bit for ~0.1 % of r) */
     const double g = (fricctl_comp_F_c + (fricctl_comp_F_s - fricctl_comp_F_c) * exp(-(r * r))) / fricctl_comp_sigma0;
     return v - fabs(v) * s->x[0] / g - fricctl_comp_gain * x[0];
 }}
