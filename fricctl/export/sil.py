@@ -61,8 +61,9 @@ int fricctl_sil_comp_n(void) { return 0; }
 
 
 def _stub_policy(ctrl):
-    """The stored NOC polynomial in the shape :func:`fricctl.control.law.monomial_table` reads."""
-    if ctrl.kind != "noc":
+    """The stored polynomial in the shape :func:`fricctl.control.law.monomial_table` reads; None for a linear
+    law (terms of degree 1 only: evaluated as u = K x, the LQR's path), whatever the controller's name."""
+    if max(ctrl.u_terms, default=1) <= 1:
         return None
     return SimpleNamespace(u_terms={d: SimpleNamespace(exponents=e, coeffs=np.asarray(c, float)[:, None])
                                     for d, (e, c) in sorted(ctrl.u_terms.items())})
