@@ -40,13 +40,15 @@ class LsqResult:
 
 
 def fit_lsq(residual: Callable[[np.ndarray], np.ndarray], x0, names, lower, upper, *,
-            jac: Callable | str = "3-point") -> LsqResult:
-    """Minimise ‖r(θ)‖² within the bounds; statistics at the optimum from the Jacobian."""
+            jac: Callable | str = "3-point", loss: str = "linear", f_scale: float = 1.0) -> LsqResult:
+    """Minimise ‖r(θ)‖² (or Σ ℓ(r) with a robust ``loss``, scale ``f_scale``) within the bounds; statistics
+    at the optimum from the Jacobian."""
+    robust = {} if loss == "linear" else {"loss": loss, "f_scale": f_scale}
     t0 = time.perf_counter()
     lower = np.asarray(lower, float)
     upper = np.asarray(upper, float)
     x0 = np.clip(np.asarray(x0, float), lower + 1e-12 * (1 + np.abs(lower)), upper)
-    res = least_squares(residual, x0, jac=jac, bounds=(lower, upper), **LSQ_OPTIONS)
+    res = least_squares(residual, x0, jac=jac, bounds=(lower, upper), **robust, **LSQ_OPTIONS)
     span = np.where(np.isfinite(upper - lower), upper - lower, np.abs(res.x) + 1)
     at_bound = [n for n, x, lo, hi, s in zip(names, res.x, lower, upper, span)
                 if abs(x - lo) <= 1e-9 * s or abs(hi - x) <= 1e-9 * s]
@@ -56,18 +58,21 @@ def fit_lsq(residual: Callable[[np.ndarray], np.ndarray], x0, names, lower, uppe
 
 
 def bootstrap(make_residual: Callable[[np.ndarray], Callable], y: np.ndarray, yhat: np.ndarray, fit: LsqResult,
-              lower, upper, n_boot: int, seed: int = 0, jac="3-point", transform=None) -> dict:
+              lower, upper, n_boot: int, seed: int = 0, jac="3-point", transform=None, loss: str = "linear",
+              f_scale: float = 1.0) -> dict:
     """Residual bootstrap of ``fit``: ``make_residual(y_star)`` gives the residual function on data y*.
 
-    ``transform`` maps the solver's parameters to the reported ones (default: the same).
+    ``transform`` maps the solver's parameters to the reported ones (default: the same); ``loss`` and
+    ``f_scale`` those of the fit (each replicate is refitted with them).
     """
+    robust = {} if loss == "linear" else {"loss": loss, "f_scale": f_scale}
     rng = np.random.default_rng(seed)
     e = (y - yhat) - np.mean(y - yhat)
     e = e * np.sqrt(e.size / max(e.size - len(fit.names), 1))
     samples = []
     for _ in range(n_boot):
         ystar = yhat + rng.choice(e, size=e.size, replace=True)
-        res = least_squares(make_residual(ystar), fit.x, jac=jac, bounds=(lower, upper), **LSQ_OPTIONS)
+        res = least_squares(make_residual(ystar), fit.x, jac=jac, bounds=(lower, upper), **robust, **LSQ_OPTIONS)
         samples.append(res.x if transform is None else transform(res.x))
     out = percentile_intervals(np.asarray(samples), fit.names)
     out["n"] = int(n_boot)

@@ -25,6 +25,8 @@ import fricctl.physics.friction as fr
 import fricctl.physics.models.registry as models
 from fricctl.errors import UserError
 from fricctl.identify.lsq import LsqResult, bootstrap, fit_lsq
+import fricctl.identify.edges as edges
+from fricctl.identify.profile import Problem
 from fricctl.identify.uncertainty import summarize
 from fricctl.physics.models.params import PARAMS
 
@@ -90,10 +92,32 @@ def _starts(model: str, v, F) -> list:
 
 
 def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: int = 0, source: str = "data",
-            sigma: np.ndarray | None = None):
+            sigma: np.ndarray | None = None, intervals: str = "auto", loss: str = "linear",
+            f_scale: float | None = None):
     """Fit ``model`` (coulomb | exponential | lugre → its steady-state exponential map) to (v, F) points.
 
-    Returns an :class:`~fricctl.identify.lsq.LsqResult` with names and stats of θ.
+    Parameters
+    ----------
+    v, F : ndarray
+        Map points (m/s, N); rows with v = 0 are dropped.
+    model : str
+        The model (its steady map is fitted).
+    n_boot, seed : int
+        Residual-bootstrap replicates (0: none) and their seed.
+    sigma : ndarray, optional
+        Per-point standard deviations (a weighted fit, see the module docstring).
+    intervals : str
+        ``auto``: linearised intervals, profile-likelihood ones for the parameters at or near a bound
+        (:mod:`fricctl.identify.edges`); ``profile``: profile-likelihood intervals for every parameter.
+    loss : str
+        ``linear`` (least squares), ``soft_l1`` or ``huber`` (robust to outliers: :func:`robust_scale`).
+    f_scale : float, optional
+        The robust loss's scale c (N); default from the least-squares residuals (:func:`robust_scale`).
+
+    Returns
+    -------
+    LsqResult
+        With names and stats of θ (``stats.at_bound``, ``stats.interval_method`` per parameter).
     """
     v = np.asarray(v, float)
     F = np.asarray(F, float)
@@ -126,6 +150,20 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
                 best = r
         if sd is not None:
             w = 1.0 / np.sqrt(sd ** 2 + _tau2(make_residual(w * F)(best.x) / w, sd, v.size - len(names)))
+    robust = {}
+    if loss != "linear":
+        if sigma is not None:
+            raise UserError(f"{source}: --loss {loss}: a robust loss applies to friction-map files (v, F), not to "
+                            "the plateau means of time series (each is already an average)")
+        if f_scale is None:
+            f_scale = robust_scale(make_residual(w * F)(best.x), len(names))
+        robust = {"loss": loss, "f_scale": float(f_scale)}
+        res_fn = make_residual(w * F)
+        cost = Problem(res_fn, best.x, lower, upper, {}, **robust).objective  # Σ ℓ(r): compares the starts
+        best = min((fit_lsq(res_fn, x0, names, lower, upper, **robust) for x0 in [best.x] + _starts(m, v, F)),
+                   key=lambda r: cost(res_fn(r.x)))
+        notes.append(f"robust loss {loss} with scale c = {f_scale:.4g} N (1.345 × the MAD of the least-squares "
+                     "residuals): residuals beyond c count linearly, not squared")
     A = _A(m)
     phi = best.x
     th = A @ phi
@@ -133,7 +171,14 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
     Jphi = _jacobian(make_residual(w * F), phi, lower)
     off = _offsets(m)
     at_bound = [names[i] for i, j in off.items() if phi[i] <= 1e-9 * max(phi[j], 1e-12)]  # F_s = F_c
-    stats = summarize(resid, Jphi @ np.linalg.inv(A), names, th, at_bound=at_bound)
+    prob = Problem(make_residual(w * F), phi, lower, upper, off, **robust)
+    if robust:  # Huber's covariance: C = [Σψ²/(n−p)] / [Σψ'/n]² (JᵀJ)⁻¹ (ψ = ℓ'/2 of the loss ℓ)
+        psi, dpsi = prob.psi(resid)
+        stats = summarize(psi / max(np.mean(dpsi), 1e-12), Jphi @ np.linalg.inv(A), names, th)
+        stats.rss = float(resid @ resid)
+        stats.rms = float(np.sqrt(stats.rss / resid.size))
+    else:
+        stats = summarize(resid, Jphi @ np.linalg.inv(A), names, th)
     if sigma is not None:  # report the residuals in N (the weights only shape the fit)
         stats.rss = float(np.sum((resid / w) ** 2))
         stats.rms = float(np.sqrt(stats.rss / resid.size))
@@ -141,11 +186,29 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
         if names[i] in at_bound:
             q = models.get(m).params[i]
             stats.warnings.append(f"{q.name} = {q.at_least}: {q.at_least_note}")
+    params = models.get(m).params
+    edges.apply(stats, prob, edges.physical_ranges(params, lower), params, intervals)
+    if robust:
+        stats.loss = dict(robust, objective=prob.objective(resid))
     if n_boot:
         stats.bootstrap = bootstrap(make_residual, w * F, w * F - resid, best, lower, upper, n_boot, seed,
-                                    transform=lambda x: A @ x)
+                                    transform=lambda x: A @ x, **robust)
     out = LsqResult(list(names), th, stats, best.nfev, best.message, best.success, best.wall_time, notes)
     return out
+
+
+#: Huber's tuning constant: c = 1.345 σ̂ gives 95 % efficiency at Gaussian errors (Huber 1981, § 7.7)
+HUBER_K = 1.345
+
+
+def robust_scale(resid: np.ndarray, p: int) -> float:
+    """c = 1.345 σ̂, σ̂ = 1.4826 · MAD(r) · √(n/(n − p)) of the least-squares residuals r (a scale the
+    outliers do not inflate; the factor corrects for the p fitted directions)."""
+    r = np.asarray(resid, float)
+    mad = 1.4826 * float(np.median(np.abs(r - np.median(r))))
+    if mad <= 0:
+        mad = float(np.sqrt(np.mean(r ** 2))) or 1e-12
+    return HUBER_K * mad * float(np.sqrt(r.size / max(r.size - p, 1)))
 
 
 def _tau2(e: np.ndarray, sd: np.ndarray, dof: int) -> float:

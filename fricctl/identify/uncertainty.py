@@ -44,6 +44,19 @@ class FitStats:
     singular_values: np.ndarray
     warnings: list = field(default_factory=list)
     bootstrap: dict | None = None  # name -> (low, high) 95 % percentile interval, and "n"
+    #: per parameter: None, "lower" or "upper" (the estimate at that bound of its physical range)
+    at_bound: list = field(default_factory=list)
+    #: per parameter: how its ci_low/ci_high were made ("linearised" or "profile")
+    interval_method: list = field(default_factory=list)
+    #: per parameter: the physical range (low, high) its interval is kept in (None: not checked)
+    ranges: list = field(default_factory=list)
+    #: the linearised interval, kept when a profile interval replaces it (benchmarks)
+    lin_low: np.ndarray | None = None
+    lin_high: np.ndarray | None = None
+    #: what the profile intervals used (cut, convention), when any was computed
+    profile: dict | None = None
+    #: a robust fit's loss: {"loss", "f_scale", "objective"} (None: least squares)
+    loss: dict | None = None
 
     def as_dict(self) -> dict:
         return {n: float(v) for n, v in zip(self.names, self.values)}

@@ -1,0 +1,115 @@
+"""Parameters at or near the bounds of their physical range: flagged, and given intervals that respect it.
+
+A linearised interval θ̂ ± t·se assumes an interior optimum; at a bound (F_c = 0, v_s → 0, F_s = F_c)
+the optimum is not a stationary point and the interval is meaningless, and near one it may leave the
+range (v_s ∈ [−0.11, 1.49] m/s). For each parameter of a fit (:func:`apply`):
+
+* ``at_bound`` = "lower" / "upper" when the estimate is within a tolerance of that end of its range,
+  |θ̂ − b| ≤ 1e-6 · se (1e-6 · |θ̂| when se is not finite), in the solver's coordinates (F_s at
+  ΔF = F_s − F_c = 0 is "lower": F_s = F_c);
+* the interval is the **profile likelihood**'s (:mod:`fricctl.identify.profile`) when the parameter is
+  at a bound, when its linearised interval leaves the range, when its standard error is infinite (a
+  flat direction), or for every parameter with ``intervals="profile"``; else the linearised one
+  (unchanged numbers for a fit away from its bounds);
+* a profile interval is searched inside the range only: an end where the profile is still below the
+  cut is the bound itself ("at bound", a one-sided interval).
+
+The physical range of each parameter is its declaration's (:class:`fricctl.physics.models.base.Param`:
+``lower``, ``upper``, ``strict``; ``at_least`` gives F_s ≥ F_c ≥ 0), never re-listed here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fricctl.identify.profile import Problem, interval, scale_of, threshold
+
+#: the values of ``--intervals``
+METHODS = ("auto", "profile")
+#: relative tolerance (of the standard error) within which an estimate counts as at its bound
+AT_BOUND_TOL = 1e-6
+
+
+def physical_ranges(params, fit_lower) -> list[tuple[float, float]]:
+    """(low, high) of each declared parameter: its bounds; an ``at_least`` one its base's lower bound."""
+    names = [q.name for q in params]
+    out = []
+    for q in params:
+        lo = q.lower
+        if q.at_least in names:
+            lo = max(lo, params[names.index(q.at_least)].lower)
+        out.append((float(lo), float(q.upper)))
+    return out
+
+
+def flags(stats, prob: Problem) -> list:
+    """Per parameter None | "lower" | "upper": the estimate within tolerance of a bound of the φ box."""
+    out = []
+    for k in range(prob.phi.size):
+        se = stats.stderr[k]
+        tol = AT_BOUND_TOL * (se if np.isfinite(se) and se > 0 else max(abs(stats.values[k]), 1e-9))
+        if prob.phi[k] - prob.lower[k] <= tol:
+            out.append("lower")
+        elif prob.upper[k] - prob.phi[k] <= tol:
+            out.append("upper")
+        else:
+            out.append(None)
+    return out
+
+
+def apply(stats, prob: Problem, ranges, params, method: str = "auto") -> None:
+    """Flag parameters at their bounds and replace the intervals that need it by profile ones (in place).
+
+    ``ranges``: (low, high) per parameter (:func:`physical_ranges`); ``params``: the declarations
+    (their symbols and units in the warnings).
+    """
+    n = len(stats.names)
+    stats.at_bound = flags(stats, prob)
+    stats.interval_method = ["linearised"] * n
+    stats.ranges = [tuple(r) for r in ranges]
+    stats.lin_low, stats.lin_high = stats.ci_low.copy(), stats.ci_high.copy()
+    q = threshold(stats.dof)
+    scale = scale_of(prob, stats.dof)
+    done = False
+    for k, name in enumerate(stats.names):
+        lo, hi = ranges[k]
+        se = stats.stderr[k]
+        leaves = stats.ci_low[k] < lo or stats.ci_high[k] > hi or (params[k].strict and stats.ci_low[k] <= lo)
+        why = ("at its bound" if stats.at_bound[k] else "interval leaves the range" if leaves
+               else "not determined" if not np.isfinite(se) else "asked" if method == "profile" else None)
+        if why is None:
+            continue
+        step = se if np.isfinite(se) and se > 0 else max(abs(stats.values[k]), 1e-6) * 0.1
+        a, b, notes = interval(prob, k, step, q, scale)
+        flo, fhi = prob.theta_range(k)
+        a = lo if a <= flo else a  # the solver's strict bound (v_s ≥ 1e-9) is the range's end (v_s > 0)
+        b = hi if b >= fhi else b
+        stats.ci_low[k], stats.ci_high[k] = max(a, lo), min(b, hi)
+        stats.interval_method[k] = "profile"
+        done = True
+        stats.warnings.extend(notes)
+        unit = params[k].unit
+        side = stats.at_bound[k]
+        if side:
+            b_val = lo if side == "lower" else hi
+            what = f"{params[k].at_least}" if side == "lower" and params[k].at_least and k in prob.offsets else f"{b_val:g} {unit}"
+            stats.warnings.append(f"{name}: at its {side} bound ({name} = {what}): the 95 % interval "
+                                  f"[{_g(stats.ci_low[k])}, {_g(stats.ci_high[k])}] is the profile likelihood's, "
+                                  "one-sided at the bound (a linearised ± interval is not valid there)")
+        elif leaves:
+            stats.warnings.append(f"{name}: near its bound: the linearised interval [{stats.lin_low[k]:.4g}, "
+                                  f"{stats.lin_high[k]:.4g}] leaves the physical range {params[k].bound}; the "
+                                  f"profile-likelihood interval [{_g(stats.ci_low[k])}, {_g(stats.ci_high[k])}] "
+                                  "is reported")
+    if done:
+        stats.profile = {"cut": round(q, 6), "convention": "(L(θ_k fixed, others re-fitted) − L_min)/s² ≤ "
+                         "F(1, n−p; 0.95) = t²(0.975, n−p), s² the residual variance of the fit "
+                         "(Bates & Watts 1988 § 6.1; χ²₁ = 3.84 as n → ∞), truncated to the physical range",
+                         "loss": prob.loss}
+
+
+def _g(x: float) -> str:
+    return "∞" if x == np.inf else "−∞" if x == -np.inf else f"{x:.4g}"
+
+
+__all__ = ["apply", "flags", "physical_ranges", "METHODS", "AT_BOUND_TOL"]
