@@ -14,6 +14,29 @@ from fricctl.term import echo
 MAX_BOOTSTRAP = 100_000
 
 
+def _end(x: float) -> str:
+    return "∞" if x == float("inf") else "−∞" if x == float("-inf") else f"{x:.5g}"
+
+
+def interval_text(st, i: int) -> str:
+    """``[lo, hi]`` of parameter i; an end that is the bound of its range marked ``(bound)``."""
+    lo, hi = st.ci_low[i], st.ci_high[i]
+    rng = st.ranges[i] if st.ranges else (None, None)
+    a = _end(lo) + (" (bound)" if rng[0] is not None and lo == rng[0] and st.interval_method[i] == "profile" else "")
+    b = _end(hi) + (" (bound)" if rng[1] is not None and hi == rng[1] and hi != float("inf") else "")
+    return f"[{a}, {b}" + (")" if hi == float("inf") else "]")
+
+
+def edge_text(st, i: int) -> str:
+    """``  AT LOWER BOUND, profile`` flags of parameter i (empty for a linearised interval inside its range)."""
+    out = []
+    if st.at_bound and st.at_bound[i]:
+        out.append(f"AT {st.at_bound[i].upper()} BOUND")
+    if st.interval_method and st.interval_method[i] != "linearised":
+        out.append(st.interval_method[i])
+    return ("  " + ", ".join(out)) if out else ""
+
+
 def print_identification(ident, out: Path) -> None:
     """Each fitted model's parameters (value, standard error, 95 % interval), residual RMS and warnings."""
     from fricctl.identify.static import UNITS
@@ -21,7 +44,7 @@ def print_identification(ident, out: Path) -> None:
     for note in ident.notes:
         echo(f"note: {note}")
     if ident.selection:
-        echo("model choice (smallest BIC):")
+        echo(f"model choice (smallest {'robust BIC' if 'robust' in ident.selection['criterion'] else 'BIC'}):")
         for m, t in ident.selection["candidates"].items():
             mark = "  <- chosen" if m == ident.chosen else ""
             echo(f"  {m:<12} k={t['k']}  AIC {t['aic']:.2f}  BIC {t['bic']:.2f}{mark}")
@@ -36,8 +59,8 @@ def print_identification(ident, out: Path) -> None:
             if st.bootstrap and n in st.bootstrap:
                 lo, hi = st.bootstrap[n]
                 boot = f"  bootstrap [{lo:.5g}, {hi:.5g}]"
-            echo(f"    {n:<7} {st.values[i]:12.6g} ± {st.stderr[i]:<10.3g} 95% [{st.ci_low[i]:.5g}, "
-                       f"{st.ci_high[i]:.5g}] {UNITS.get(n, '')}{boot}")
+            echo(f"    {n:<7} {st.values[i]:12.6g} ± {st.stderr[i]:<10.3g} 95% {interval_text(st, i)} "
+                 f"{UNITS.get(n, '')}{boot}{edge_text(st, i)}")
         if len(st.names) > 1:
             c = st.corr
             pairs = [(abs(c[i, j]), st.names[i], st.names[j], c[i, j]) for i in range(len(st.names))
@@ -67,6 +90,13 @@ def identify(
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="FIT.yaml (default results/<data>.fit.yaml)"),
     n_boot: int = typer.Option(0, "--bootstrap", help="residual-bootstrap replicates for percentile intervals (0: none)"),
     seed: int = typer.Option(0, "--seed", help="random seed of the bootstrap"),
+    intervals: str = typer.Option("auto", "--intervals", help="auto: linearised 95 % intervals, profile-likelihood "
+                                  "ones for parameters at or near a bound | profile: profile likelihood for every "
+                                  "parameter of the static map"),
+    loss: str = typer.Option("linear", "--loss", help="linear (least squares) | soft_l1 | huber: robust to outliers "
+                             "in a friction map"),
+    columns: Optional[str] = typer.Option(None, "--columns", help="CSV columns of the quantities, with a unit or "
+                                          "factor to SI: v=speed:mm/s,F=load*9.80665 (docs/identify.md)"),
     figure: Optional[Path] = typer.Option(None, "--figure", help="also draw the fit (F–v map, p and v with residuals) "
                                           "to this file (.png/.svg/.pdf)"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
@@ -86,7 +116,8 @@ def identify(
     from fricctl.io.overwrite import check_replace_file
 
     check_replace_file(out, "identify", "a FIT file", force)  # before the fit: a result never, another file with --force
-    ident = run_identify([Path(d) for d in data], model.lower(), mass, n_boot, seed)
+    ident = run_identify([Path(d) for d in data], model.lower(), mass, n_boot, seed, intervals=intervals.lower(),
+                         loss=loss.lower(), columns=columns)
     if figure is not None:
         from fricctl.report.figures.identify import plot_identification
 

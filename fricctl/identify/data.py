@@ -67,9 +67,18 @@ def sha256_of(path: Path) -> str:
     return h.hexdigest()
 
 
-def read_data(path: str | Path) -> Data:
-    """Read and check a data file (CSV or fricctl run result); UserError naming file, row/column and problem."""
+def read_data(path: str | Path, columns: str | None = None) -> Data:
+    """Read and check a data file (CSV or fricctl run result); UserError naming file, row/column and problem.
+
+    ``columns``: a ``--columns`` mapping (``v=speed:mm/s,F=force``) of a CSV's columns to the quantities
+    above, with a unit or scale factor each (:mod:`fricctl.identify.columns`).
+    """
     path = Path(path)
+    mapping = None
+    if columns:
+        from fricctl.identify.columns import parse
+
+        mapping = parse(columns, path)
     if not path.exists():
         raise UserError(f"{path}: file not found")
     if path.is_dir():
@@ -81,16 +90,18 @@ def read_data(path: str | Path) -> Data:
     except OSError as exc:
         raise UserError(f"{path}: cannot read ({exc.strerror or exc})") from None
     if head == _HDF5_MAGIC:
+        if mapping:
+            raise UserError(f"{path}: --columns applies to CSV files; a fricctl run result names its signals itself")
         data = _read_run(path)
     else:
         if size > MAX_BYTES:
             raise UserError(f"{path}: too large for a data file (over {MAX_BYTES // 2**20} MiB)")
-        data = _read_csv(path)
+        data = _read_csv(path, mapping)
     _check_time(data)
     return data
 
 
-def _read_csv(path: Path) -> Data:
+def _read_csv(path: Path, mapping=None) -> Data:
     raw = path.read_bytes()
     if b"\x00" in raw[:4096]:
         raise UserError(f"{path}: not a CSV file nor a fricctl result (binary content)")
@@ -118,10 +129,15 @@ def _read_csv(path: Path) -> Data:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise UserError(f"{path}: row {hrow}: column {dup[0]!r} given twice")
+    if mapping:
+        from fricctl.identify.columns import rename
+
+        names = rename(names, mapping, path, hrow)
     kind = _kind(path, names)
     wanted = [c for c in names if c in (SERIES_COLUMNS + OPTIONAL_SERIES if kind == "series" else MAP_COLUMNS)]
     idx = {c: names.index(c) for c in wanted}
     cols: dict = {c: [] for c in wanted}
+    label = {c.name: c.source for c in mapping or ()}  # messages name the file's own column
     linenos = []
     for lineno, r in numbered[1:]:
         linenos.append(lineno)
@@ -133,14 +149,18 @@ def _read_csv(path: Path) -> Data:
                 val = float(cell)
             except ValueError:
                 shown = repr(cell) if len(cell) <= 40 else f"{cell[:30]!r}… ({len(cell)} characters)"
-                raise UserError(f"{path}: row {lineno}, column {c!r}: {shown} is not a number") from None
+                raise UserError(f"{path}: row {lineno}, column {label.get(c, c)!r}: {shown} is not a number") from None
             if not math.isfinite(val):
-                raise UserError(f"{path}: row {lineno}, column {c!r}: {cell} is not a finite number")
+                raise UserError(f"{path}: row {lineno}, column {label.get(c, c)!r}: {cell} is not a finite number")
             cols[c].append(val)
     if not cols[wanted[0]]:
         raise UserError(f"{path}: no data rows after the header")
-    return Data(path, kind, {c: np.asarray(v, float) for c, v in cols.items()}, sha256_of(path),
-                rows=np.asarray(linenos))
+    scale = {c.name: c.factor for c in mapping or ()}
+    d = Data(path, kind, {c: np.asarray(v, float) * scale.get(c, 1.0) for c, v in cols.items()}, sha256_of(path),
+             rows=np.asarray(linenos))
+    if mapping:
+        d.notes.append(f"{path}: columns " + "; ".join(c.describe() for c in mapping))
+    return d
 
 
 def _is_number(s: str) -> bool:

@@ -259,8 +259,10 @@ def moving(d: Data, counts: int = 20) -> bool:
     return bool(np.ptp(d["p"]) > counts * float(np.min(dp)))
 
 
-def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: int, seed: int):
-    """The time-series route for ``model`` (or each candidate, ``auto``)."""
+def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: int, seed: int,
+                    intervals: str = "auto"):
+    """The time-series route for ``model`` (or each candidate, ``auto``); ``intervals`` those of the static
+    map step (:func:`fricctl.identify.static.fit_map`)."""
     runs = [d.mass for d in datas if d.mass is not None]
     if mass is None and runs:
         mass = runs[0]
@@ -313,7 +315,7 @@ def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: i
         cands = (model,)
     fits = {}
     for m in cands:
-        st = map_step(V, F, m, n_boot, seed, src, method, sliding, sigma=SD)
+        st = map_step(V, F, m, n_boot, seed, src, method, sliding, sigma=SD, intervals=intervals)
         params = st.fit.stats.as_dict()
         steps = [st]
         if m == "lugre":

@@ -90,7 +90,8 @@ def apply(stats, prob: Problem, ranges, params, method: str = "auto") -> None:
         stats.warnings.extend(notes)
         unit = params[k].unit
         side = stats.at_bound[k]
-        if side:
+        if side:  # the "poorly determined" warning of a ± interval says nothing more here
+            stats.warnings = [w for w in stats.warnings if not w.startswith(f"{name}: poorly determined")]
             b_val = lo if side == "lower" else hi
             what = f"{params[k].at_least}" if side == "lower" and params[k].at_least and k in prob.offsets else f"{b_val:g} {unit}"
             stats.warnings.append(f"{name}: at its {side} bound ({name} = {what}): the 95 % interval "
@@ -112,4 +113,4 @@ def _g(x: float) -> str:
     return "∞" if x == np.inf else "−∞" if x == -np.inf else f"{x:.4g}"
 
 
-__all__ = ["apply", "flags", "physical_ranges", "METHODS", "AT_BOUND_TOL"]
+__all__ = ["apply", "scale_of", "flags", "physical_ranges", "METHODS", "AT_BOUND_TOL"]

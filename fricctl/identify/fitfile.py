@@ -6,8 +6,9 @@ Layout::
       friction: {model: exponential, F_c: …, F_s: …, v_s: …, F_v: …}   # usable as is: --set-file FIT.yaml
     fit:
       fricctl_version, created, data: [{file, sha256, kind, samples}], model, selection (--model auto),
-      steps: [{name, method, parameters: {name: {value, unit, stderr, ci95, bootstrap95}}, correlation,
-               residual_rms, n, dof, warnings, nfev, wall_time}], solver
+      steps: [{name, method, parameters: {name: {value, unit, stderr, ci95, bootstrap95, at_bound,
+               interval_method, physical_range}}, correlation, residual_rms, n, dof, warnings, nfev, wall_time,
+               profile, loss}], solver
 
 ``fricctl run CFG --set-file FIT.yaml`` merges every section but ``fit`` into the config
 (:func:`fragment_overrides`).
@@ -46,6 +47,12 @@ def step_dict(step) -> dict:
              "ci95": [_f(st.ci_low[i]), _f(st.ci_high[i])]}
         if st.bootstrap and n in st.bootstrap:
             d["bootstrap95"] = [float(v) for v in st.bootstrap[n]]
+        # added fields (older readers ignore them): the estimate at a bound of its physical range, and
+        # how ci95 was made (a profile interval at a bound is one-sided: its end there is the bound)
+        d["at_bound"] = st.at_bound[i] if st.at_bound else None
+        d["interval_method"] = st.interval_method[i] if st.interval_method else "linearised"
+        if st.ranges:
+            d["physical_range"] = [_f(x) for x in st.ranges[i]]
         pars[n] = d
     out = {"name": step.name, "method": step.method, "data": step.data, "parameters": pars,
            "fixed": {k: float(v) for k, v in step.fixed.items()},
@@ -57,6 +64,10 @@ def step_dict(step) -> dict:
         out["points"] = pts
     if step.uncertainty:
         out["uncertainty"] = {k: v for k, v in step.uncertainty.items()}
+    if st.profile:
+        out["profile"] = dict(st.profile)
+    if st.loss:
+        out["loss"] = {k: (float(v) if not isinstance(v, str) else v) for k, v in st.loss.items()}
     if st.bootstrap:
         out["bootstrap"] = {"n": st.bootstrap["n"], "seed": st.bootstrap["seed"],
                             "method": st.bootstrap.get("kind", "residual bootstrap, percentile interval")}

@@ -20,29 +20,50 @@ from fricctl.errors import UserError
 from fricctl.identify.data import Data, check_mass, read_data
 from fricctl.identify.dynamic import identify_series
 from fricctl.identify.result import Identification, ModelFit, Step, finish, map_step
-from fricctl.identify.static import MAP_PARAMS, state_params, steady_map
+from fricctl.identify.edges import METHODS as INTERVALS
+from fricctl.identify.static import LOSSES, MAP_PARAMS, map_scale, state_params, steady_map
 
 #: the models ``fricctl identify`` fits (their declaration's ``identifiable``)
 MODELS = tuple(n for n, m in registry.MODELS.items() if m.identifiable)
 
 
-def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int = 0, seed: int = 0) -> Identification:
-    """Identify friction from the data files ``paths`` (see the module docstring)."""
+def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int = 0, seed: int = 0,
+             intervals: str = "auto", loss: str = "linear", columns: str | None = None) -> Identification:
+    """Identify friction from the data files ``paths`` (see the module docstring).
+
+    ``intervals`` (``auto`` | ``profile``), ``loss`` (``linear`` | ``soft_l1`` | ``huber``, maps only):
+    :func:`fricctl.identify.static.fit_map`; ``columns``: the ``--columns`` mapping of CSV columns
+    (:func:`fricctl.identify.columns.parse`).
+    """
+    if intervals not in INTERVALS:
+        raise UserError(f"--intervals {intervals}: expected one of {', '.join(INTERVALS)}")
+    if loss not in LOSSES:
+        raise UserError(f"--loss {loss}: expected one of {', '.join(LOSSES)}")
     if model not in MODELS + ("auto",):
+        known = registry.MODELS.get(registry.canonical(model))
+        if known is not None and known.n_states and known.steady_model in MAP_PARAMS:  # Dahl: not fitted yet
+            raise UserError(f"--model {model}: not identified by fricctl yet; its steady-state map is the "
+                            f"{known.steady_model} model (--model {known.steady_model}), and its "
+                            f"{', '.join(q.sym for q in state_params(model))} need an output-error fit of "
+                            "pre-sliding records, which fricctl does for lugre only")
         raise UserError(f"--model {model}: expected one of {', '.join(MODELS)}, auto")
     if mass is not None:
         check_mass(mass, paths[0])
-    datas = [read_data(p) for p in paths]
+    datas = [read_data(p, columns=columns) for p in paths]
     kinds = {d.kind for d in datas}
     if len(kinds) > 1:
         raise UserError(f"{datas[-1].path}: a friction map and time series cannot be fitted together; "
                         "give either map files or time-series files")
     if kinds == {"map"}:
-        return _identify_maps(datas, model, n_boot, seed)
-    return identify_series(datas, model, mass, n_boot, seed)
+        return _identify_maps(datas, model, n_boot, seed, intervals, loss)
+    if loss != "linear":
+        raise UserError(f"{datas[0].path}: --loss {loss}: a robust loss applies to friction-map files (v, F); "
+                        "the plateau means of a time series are averages already")
+    return identify_series(datas, model, mass, n_boot, seed, intervals)
 
 
-def _identify_maps(datas: list[Data], model: str, n_boot: int, seed: int) -> Identification:
+def _identify_maps(datas: list[Data], model: str, n_boot: int, seed: int, intervals: str = "auto",
+                   loss: str = "linear") -> Identification:
     v = np.concatenate([d["v"] for d in datas])
     F = np.concatenate([d["F"] for d in datas])
     src = str(datas[0].path)
@@ -53,11 +74,16 @@ def _identify_maps(datas: list[Data], model: str, n_boot: int, seed: int) -> Ide
                         f"({', '.join(MAP_PARAMS[sm])}), not {', '.join(q.sym for q in state_params(model))}; "
                         f"give time series with pre-sliding (configs/identify/) or use --model {sm}")
     cands = tuple(MAP_PARAMS) if model == "auto" else (model,)
+    opts = {"intervals": intervals, "loss": loss}
+    method = "nonlinear least squares on the map rows"
+    if loss != "linear":  # one scale c for every candidate (their criteria compare Σ ℓ(r) at the same c)
+        opts["f_scale"] = map_scale(v, F, cands, loss)
+        method = f"robust nonlinear regression ({loss} loss) on the map rows"
     fits = {}
     for m in cands:
-        st = map_step(v, F, m, n_boot, seed, src, "nonlinear least squares on the map rows", names)
+        st = map_step(v, F, m, n_boot, seed, src, method, names, **opts)
         fits[m] = ModelFit(m, st.fit.stats.as_dict(), [st], notes=list(st.fit.notes))
-    return finish(datas, fits, model, None)
+    return finish(datas, fits, model, None, notes=[n for d in datas for n in d.notes])
 
 
-__all__ = ["identify", "Identification", "ModelFit", "Step", "MODELS", "MAP_PARAMS"]
+__all__ = ["identify", "INTERVALS", "LOSSES", "Identification", "ModelFit", "Step", "MODELS", "MAP_PARAMS"]

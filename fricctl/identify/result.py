@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fricctl.identify.lsq import LsqResult
-from fricctl.identify.select import choose, criteria
+from fricctl.identify.select import choose, criteria, robust_criteria
 from fricctl.identify.static import fit_map
 
 
@@ -53,8 +53,11 @@ class Identification:
     solver: dict = field(default_factory=dict)
 
 
-def map_step(v, F, model, n_boot, seed, source, method, data_names, extra_points=None, sigma=None) -> Step:
-    r = fit_map(v, F, model, n_boot=n_boot, seed=seed, source=source, sigma=sigma)
+def map_step(v, F, model, n_boot, seed, source, method, data_names, extra_points=None, sigma=None,
+             **fit_options) -> Step:
+    """The static-map step of ``model`` on (v, F); ``fit_options``: intervals, loss, f_scale of
+    :func:`fricctl.identify.static.fit_map`."""
+    r = fit_map(v, F, model, n_boot=n_boot, seed=seed, source=source, sigma=sigma, **fit_options)
     keep = np.asarray(v) != 0
     pts = {"v": np.asarray(v)[keep], "F": np.asarray(F)[keep], **(extra_points or {})}
     return Step("static map", method, data_names, r, "N", points=pts, blocks=[(r.stats.n, r.stats.rss)])
@@ -64,9 +67,17 @@ def finish(datas, fits: dict, model: str, mass, notes=(), solver=None) -> Identi
     sel = None
     chosen = model
     if model == "auto":
-        table = {m: criteria(f.blocks, f.k) for m, f in fits.items()}
+        robust = {m: f.steps[0].fit.stats.loss for m, f in fits.items() if f.steps[0].fit.stats.loss}
+        if robust and len(robust) == len(fits):  # a robust loss: L/σ̂² at the richest candidate's σ̂²
+            ref = robust[max(fits, key=lambda m: fits[m].k)]["scale2"]
+            table = {m: robust_criteria(robust[m]["objective"], ref, f.steps[0].fit.stats.n, f.k)
+                     for m, f in fits.items()}
+            crit = "robust bic (Machado 1993)"
+        else:
+            table = {m: criteria(f.blocks, f.k) for m, f in fits.items()}
+            crit = "bic"
         chosen = choose(table)
-        sel = {"criterion": "bic", "chosen": chosen,
+        sel = {"criterion": crit, "chosen": chosen,
                "candidates": {m: {k: (round(v, 4) if isinstance(v, float) else v) for k, v in t.items()}
                               for m, t in table.items()}}
     return Identification(datas, fits, chosen, mass, sel, list(notes), solver or {})

@@ -26,9 +26,21 @@ def criteria(blocks: list[tuple[int, float]], k: int) -> dict:
     return {"aic": ll + 2 * k, "bic": ll + k * math.log(max(n, 1)), "n": int(n), "k": int(k)}
 
 
+def robust_criteria(objective: float, scale2: float, n: int, k: int) -> dict:
+    """{"aic", "bic", "n", "k"} of a robust fit (Machado, *Robust model selection and M-estimation*,
+    Econometric Theory 9, 1993): with the loss's sum L = Σ ℓ(r_i) and a scale σ̂² common to the candidates,
+
+        AIC = L/σ̂² + 2k,    BIC = L/σ̂² + k ln n
+
+    (for ℓ(r) = r² and a known σ², BIC up to a constant).
+    """
+    d = objective / max(scale2, _FLOOR)
+    return {"aic": d + 2 * k, "bic": d + k * math.log(max(n, 1)), "n": int(n), "k": int(k)}
+
+
 def choose(table: dict[str, dict], by: str = "bic") -> str:
     """The model with the smallest criterion ``by``; ties go to the first (fewest parameters) listed."""
     return min(table, key=lambda m: (table[m][by], list(table).index(m)))
 
 
-__all__ = ["criteria", "choose"]
+__all__ = ["criteria", "robust_criteria", "choose"]

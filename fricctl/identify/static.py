@@ -155,15 +155,18 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
         if sigma is not None:
             raise UserError(f"{source}: --loss {loss}: a robust loss applies to friction-map files (v, F), not to "
                             "the plateau means of time series (each is already an average)")
-        if f_scale is None:
-            f_scale = robust_scale(make_residual(w * F)(best.x), len(names))
-        robust = {"loss": loss, "f_scale": float(f_scale)}
         res_fn = make_residual(w * F)
-        cost = Problem(res_fn, best.x, lower, upper, {}, **robust).objective  # Σ ℓ(r): compares the starts
-        best = min((fit_lsq(res_fn, x0, names, lower, upper, **robust) for x0 in [best.x] + _starts(m, v, F)),
-                   key=lambda r: cost(res_fn(r.x)))
-        notes.append(f"robust loss {loss} with scale c = {f_scale:.4g} N (1.345 × the MAD of the least-squares "
-                     "residuals): residuals beyond c count linearly, not squared")
+        given = f_scale is not None
+        for _ in range(1 if given else ROBUST_PASSES):  # c from the residuals of the previous pass
+            c = float(f_scale) if given else robust_scale(res_fn(best.x), len(names))
+            robust = {"loss": loss, "f_scale": c}
+            cost = Problem(res_fn, best.x, lower, upper, {}, **robust).objective  # Σ ℓ(r): compares the starts
+            best = min((fit_lsq(res_fn, x0, names, lower, upper, **robust) for x0 in [best.x] + _starts(m, v, F)),
+                       key=lambda r: cost(res_fn(r.x)))
+        how = ("set by the caller; with --model auto the richest candidate's, for every candidate" if given
+               else f"1.345 × the MAD of the residuals, {ROBUST_PASSES} passes")
+        notes.append(f"robust loss {loss} with scale c = {c:.4g} N ({how}): residuals beyond c count "
+                     "linearly, not squared")
     A = _A(m)
     phi = best.x
     th = A @ phi
@@ -189,7 +192,7 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
     params = models.get(m).params
     edges.apply(stats, prob, edges.physical_ranges(params, lower), params, intervals)
     if robust:
-        stats.loss = dict(robust, objective=prob.objective(resid))
+        stats.loss = dict(robust, objective=prob.objective(resid), scale2=edges.scale_of(prob, stats.dof))
     if n_boot:
         stats.bootstrap = bootstrap(make_residual, w * F, w * F - resid, best, lower, upper, n_boot, seed,
                                     transform=lambda x: A @ x, **robust)
@@ -197,6 +200,19 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
     return out
 
 
+#: the values of ``--loss`` (scipy's names): least squares, and two losses robust to outliers
+LOSSES = ("linear", "soft_l1", "huber")
+
+
+def map_scale(v, F, models_: tuple, loss: str = "huber") -> float:
+    """The robust loss's scale c for a map: that of the robust fit of the candidate with the most parameters
+    (the one whose residuals hold the least model error), for every candidate."""
+    m = max(models_, key=lambda x: len(MAP_PARAMS[steady_map(x)]))
+    return fit_map(v, F, m, loss=loss).stats.loss["f_scale"]
+
+
+#: passes of a robust fit that re-estimate c from the residuals of the previous pass (the first: least squares)
+ROBUST_PASSES = 3
 #: Huber's tuning constant: c = 1.345 σ̂ gives 95 % efficiency at Gaussian errors (Huber 1981, § 7.7)
 HUBER_K = 1.345
 
@@ -265,4 +281,4 @@ def map_band(v_grid: np.ndarray, model: str, values: dict, cov: np.ndarray, dof:
     return f(th), tq * np.sqrt(np.clip(var, 0, None))
 
 
-__all__ = ["fit_map", "map_force", "map_band", "MAP_PARAMS", "UNITS"]
+__all__ = ["fit_map", "map_scale", "robust_scale", "LOSSES", "map_force", "map_band", "MAP_PARAMS", "UNITS"]

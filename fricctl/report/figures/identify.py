@@ -28,13 +28,43 @@ def fit_rows(fits) -> tuple[list, list]:
         for st in fit_steps(doc):
             warn = "; ".join(st.get("warnings") or []) or "–"
             for n, p in (st.get("parameters") or {}).items():
-                lo, hi = p.get("ci95") or [None, None]
                 se = p.get("stderr")
+                flag = _flag(p)
                 rows.append([Path(path).name, model, st["name"], f"{n} [{p.get('unit', '')}]", f"{p['value']:.6g}",
                              "∞" if se is None else f"{se:.3g}",
-                             "–" if lo is None or hi is None else f"[{lo:.5g}, {hi:.5g}]",
+                             _interval(p) + (f" ({flag})" if flag else ""),
                              f"{st['residual_rms']:.3g} {st.get('residual_unit', '')}", warn])
     return headers, rows
+
+
+def _interval(p: dict) -> str:
+    """``[lo, hi]`` of a FIT.yaml parameter (``∞`` for an open end, ``(bound)`` at the bound of its range)."""
+    lo, hi = p.get("ci95") or [None, None]
+    rng = p.get("physical_range") or [None, None]
+    if lo is None and hi is None:
+        return "–"
+    a = "−∞" if lo is None else f"{lo:.5g}" + (" (bound)" if rng[0] is not None and lo == rng[0] and
+                                               p.get("interval_method") == "profile" else "")
+    b = "∞)" if hi is None else f"{hi:.5g}" + (" (bound)]" if rng[1] is not None and hi == rng[1] else "]")
+    return f"[{a}, {b}"
+
+
+def _flag(p: dict) -> str:
+    """``at lower bound, profile`` of a FIT.yaml parameter (empty for a linearised interval away from bounds)."""
+    parts = [f"at {p['at_bound']} bound"] if p.get("at_bound") else []
+    if p.get("interval_method") not in (None, "linearised"):
+        parts.append(p["interval_method"])
+    return ", ".join(parts)
+
+
+def edge_lines(step: dict) -> list[str]:
+    """One line per parameter of a step at a bound or with a profile interval (for the figure)."""
+    out = []
+    for n, p in (step.get("parameters") or {}).items():
+        f = _flag(p)
+        if f:
+            out.append(f"{n} = {p['value']:.4g} {p.get('unit', '')}: {f}, 95 % {_interval(p)}")
+    return out
 
 
 def _cov(step: dict, names) -> np.ndarray:
@@ -70,6 +100,10 @@ def _draw(doc: dict, title: str):
     ax_map.plot(grid, Fh, color="C1", lw=1.2, label=f"fit ({model})")
     ax_map.plot(np.abs(v[v > 0]), F[v > 0], "o", ms=3.5, color="C0", label="data, v > 0")
     ax_map.plot(np.abs(v[v < 0]), -F[v < 0], "s", ms=3.5, mfc="none", color="C0", label="data, v < 0 (−F)")
+    flagged = edge_lines(st)
+    if flagged:  # parameters at a bound, or with profile intervals: said on the figure, not only in FIT.yaml
+        ax_map.text(0.02, 0.02, "\n".join(flagged), transform=ax_map.transAxes, fontsize=7, va="bottom",
+                    ha="left", color="C3", bbox={"boxstyle": "round", "fc": "white", "ec": "C3", "alpha": 0.85})
     ax_map.set_xscale("log")
     ax_map.set_xlabel("sliding speed |v| [m/s]")
     ax_map.set_ylabel("friction force F·sign(v) [N]")
@@ -108,7 +142,8 @@ def _caption(doc: dict, name: str) -> str:
     fb = doc["plant"]["friction"]
     vals = ", ".join(f"{k} = {v:.4g}" for k, v in fb.items() if k != "model")
     return (f"Identification {name}: {fb['model']} friction, {vals}. F–v map: data points, the fit and its 95 % "
-            "band (delta method from the Jacobian covariance); with time series, the measured and simulated "
+            "band (delta method from the Jacobian covariance; a parameter at a bound is named in the box, with its "
+            "profile-likelihood interval); with time series, the measured and simulated "
             "position of the pre-sliding / break-away records and their residual.")
 
 
