@@ -44,6 +44,7 @@ import fricctl.physics.models.registry as registry
 from fricctl.errors import UserError
 from fricctl.identify.blocksim import demean, filtered_u, lowpass, record_slices, simulate_lugre, simulate_static
 from fricctl.identify.data import Data, check_mass
+from fricctl.identify.edges import clip
 from fricctl.identify.lsq import fit_lsq
 from fricctl.identify.oecov import (contact_band, covariance, noise_sd, quantisation_errors, resolution, static_cov,
                                    trajectory)
@@ -191,8 +192,10 @@ def _oe_step(records, mass, static, n_boot, seed, C_s=None) -> Step:
         C_st = static_cov(records, mass, static, C_s, r.x, Jphi, vmaxes)
         cov = cov + C_st
         shares["static step"] = np.sqrt(np.diag(C_st)).tolist()
+    sides = ["lower" if x - a < 1e-6 else "upper" if b - x < 1e-6 else None for x, a, b in zip(r.x, lo, hi)]
     stats = summarize(resid, Jphi / theta, names, theta, cov=cov,
-                      at_bound=[n for n, x, a, b in zip(names, r.x, lo, hi) if x - a < 1e-6 or b - x < 1e-6])
+                      at_bound=[n for n, side in zip(names, sides) if side])
+    clip(stats, [registry.get("lugre").param(n) for n in names], sides)
     if n_boot:
         stats.bootstrap = _oe_bootstrap(records, mass, static, y + resid, resid, r.x, lo, hi, n_boot, seed)
     r.stats, r.x = stats, theta

@@ -109,8 +109,42 @@ def apply(stats, prob: Problem, ranges, params, method: str = "auto") -> None:
                          "loss": prob.loss}
 
 
+def snap_bootstrap(stats) -> None:
+    """A bootstrap interval's end within tolerance of the range's bound is the bound (in place).
+
+    Replicates refitted at a bound land there only to the solver's precision (F_c* = 1e-20 N, v_s* at
+    the solver's 1e-9 m/s for v_s > 0): the percentile then excludes the bound by a rounding error,
+    and a true value at the bound is never covered.
+    """
+    for k, n in enumerate(stats.names):
+        if n not in stats.bootstrap or not stats.ranges:
+            continue
+        lo, hi = stats.bootstrap[n]
+        rlo, rhi = stats.ranges[k]
+        se = stats.stderr[k]
+        tol = max(AT_BOUND_TOL * (se if np.isfinite(se) and se > 0 else abs(stats.values[k])), 1e-8 if rlo == 0 else 0)
+        stats.bootstrap[n] = (rlo if lo - rlo <= tol else lo, rhi if rhi - hi <= tol else hi)
+
+
+def clip(stats, params, sides) -> None:
+    """A route without profile intervals (output error, whose covariance is not the residuals'): flag the
+    parameters at a bound of the solver's box (``sides``: None | "lower" | "upper" each) and cut a
+    linearised interval that leaves the physical range at its bound, saying so (in place)."""
+    stats.at_bound = list(sides)
+    stats.interval_method = ["linearised"] * len(stats.names)
+    stats.ranges = [(float(q.lower), float(q.upper)) for q in params]
+    for k, (q, (lo, hi)) in enumerate(zip(params, stats.ranges)):
+        if stats.ci_low[k] < lo or stats.ci_high[k] > hi:
+            was = (stats.ci_low[k], stats.ci_high[k])
+            stats.ci_low[k], stats.ci_high[k] = max(stats.ci_low[k], lo), min(stats.ci_high[k], hi)
+            stats.interval_method[k] = "linearised, cut at the bound"
+            stats.warnings.append(f"{stats.names[k]}: the linearised interval [{was[0]:.4g}, {was[1]:.4g}] leaves "
+                                  f"the physical range {q.bound}: cut there (not a profile interval; treat its "
+                                  "end at the bound as one-sided)")
+
+
 def _g(x: float) -> str:
     return "∞" if x == np.inf else "−∞" if x == -np.inf else f"{x:.4g}"
 
 
-__all__ = ["apply", "scale_of", "flags", "physical_ranges", "METHODS", "AT_BOUND_TOL"]
+__all__ = ["apply", "snap_bootstrap", "clip", "scale_of", "flags", "physical_ranges", "METHODS", "AT_BOUND_TOL"]

@@ -17,8 +17,9 @@ not linear or a bound cuts the profile).
 
 The interval is searched only inside the parameter's physical range (its declaration,
 :mod:`fricctl.physics.models.params`): when λ stays below q down to the bound, the interval ends at
-the bound ("at bound": a one-sided interval), never beyond it; when λ stays below q up to 2⁴⁰ × the
-first step, the interval is unbounded on that side (the data do not limit the parameter).
+the bound ("at bound": a one-sided interval), never beyond it; when λ stays below q up to 2²⁰ × the
+first step (the standard error), the interval is unbounded on that side (the data do not limit the
+parameter). Each refit starts from the previous grid point's optimum (continuation).
 
 With a robust loss ℓ (``soft_l1``, ``huber``; :mod:`fricctl.identify.static`) L is Σ ℓ(r_i) and
 λ = ΔL · (Σψ'_i/n) / (Σψ_i²/(n − p)), ψ = ℓ'/2: the drop-in-dispersion statistic of an M-estimator
@@ -34,10 +35,13 @@ import numpy as np
 import scipy.optimize
 import scipy.stats
 
-#: Solver settings of the profile refits (looser than the fit's: λ needs L̃ to ~1e-8 of s²).
-PROFILE_OPTIONS = {"method": "trf", "x_scale": "jac", "xtol": 1e-10, "ftol": 1e-10, "gtol": 1e-10, "max_nfev": 400}
-#: Doublings of the first step before an end is called unbounded.
-MAX_DOUBLINGS = 40
+#: Solver settings of the profile refits (looser than the fit's: λ needs L̃ to ~1e-3 of s², and
+#: ftol = 1e-8 of L̃ ≈ (n − p) s² is far below that).
+PROFILE_OPTIONS = {"method": "trf", "x_scale": "jac", "xtol": 1e-8, "ftol": 1e-8, "gtol": 1e-8, "max_nfev": 200}
+#: Doublings of the first step before an end is called unbounded (2²⁰ ≈ 10⁶ first steps away).
+MAX_DOUBLINGS = 20
+#: An end is located to this fraction of the first step (the standard error): 1e-3 se.
+END_TOL = 1e-3
 
 
 def threshold(dof: int, level: float = 0.95) -> float:
@@ -125,17 +129,23 @@ class Problem:
             hi[b] = min(hi[b], c - self.lower[k])
             lo[b] = min(lo[b], hi[b])
 
+        pinned = hi - lo <= 0  # a coordinate the constraint leaves no room (F_s = c at F_c's bound): fixed there
+        move = ~pinned
+
         def full(x):
+            y = lo.copy()
+            y[move] = x
             phi = np.empty(p)
-            phi[free] = x
-            phi[k] = c - x[free.index(base)] if base is not None else c
+            phi[free] = y
+            phi[k] = c - y[free.index(base)] if base is not None else c
             return phi
 
         best = (np.inf, None)
         for s in starts:
             s = np.asarray(s, float)
-            x0 = s[free].copy()
-            res = self._solve(lambda x: self.residual(full(x)), x0, lo, hi)
+            if not move.any():
+                return self.objective(self.residual(full(np.zeros(0)))), full(np.zeros(0))
+            res = self._solve(lambda x: self.residual(full(x)), s[free][move], lo[move], hi[move])
             L = self.objective(res.fun)
             if L < best[0]:
                 best = (L, full(res.x))
@@ -154,7 +164,7 @@ def interval(prob: Problem, k: int, step: float, q: float, scale: float) -> tupl
     notes = []
 
     def lam(c, start):
-        L, phi = prob.refit(k, c, [start, prob.phi])
+        L, phi = prob.refit(k, c, [start])
         if L < L0 - 1e-9 * max(L0, 1e-300):
             notes.append(f"the profile of θ_{k} found a smaller residual sum at {c:.6g} than the fit")
         return (L - L0) / scale, phi
@@ -175,7 +185,7 @@ def interval(prob: Problem, k: int, step: float, q: float, scale: float) -> tupl
             val, phi = lam(c, phi_in)
             if val > q:
                 f = lambda x: lam(x, phi_in)[0] - q  # noqa: E731
-                end = scipy.optimize.brentq(f, min(c_in, c), max(c_in, c), xtol=1e-6 * abs(h) + 1e-15, rtol=1e-8)
+                end = scipy.optimize.brentq(f, min(c_in, c), max(c_in, c), xtol=END_TOL * step + 1e-15, rtol=1e-6)
                 break
             c_in, phi_in = c, phi
             if at_edge:

@@ -196,6 +196,7 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
     if n_boot:
         stats.bootstrap = bootstrap(make_residual, w * F, w * F - resid, best, lower, upper, n_boot, seed,
                                     transform=lambda x: A @ x, **robust)
+        edges.snap_bootstrap(stats)
     out = LsqResult(list(names), th, stats, best.nfev, best.message, best.success, best.wall_time, notes)
     return out
 
