@@ -51,6 +51,7 @@ from fricctl.identify.oecov import (contact_band, covariance, noise_sd, quantisa
 from fricctl.identify.result import ModelFit, Step, finish, map_step
 from fricctl.identify.static import MAP_PARAMS, state_params, steady_map
 from fricctl.identify.uncertainty import mean_variance, summarize
+from fricctl.physics.models.params import PARAMS
 
 WINDOW_S = 0.05  # Savitzky–Golay window (s)
 V_FLOOR = 1e-3  # |v̂| above which a sample counts as sliding (m/s)
@@ -195,7 +196,7 @@ def _oe_step(records, mass, static, n_boot, seed, C_s=None) -> Step:
     sides = ["lower" if x - a < 1e-6 else "upper" if b - x < 1e-6 else None for x, a, b in zip(r.x, lo, hi)]
     stats = summarize(resid, Jphi / theta, names, theta, cov=cov,
                       at_bound=[n for n, side in zip(names, sides) if side])
-    clip(stats, [registry.get("lugre").param(n) for n in names], sides)
+    clip(stats, [PARAMS[n] for n in names], sides)
     if n_boot:
         stats.bootstrap = _oe_bootstrap(records, mass, static, y + resid, resid, r.x, lo, hi, n_boot, seed)
     r.stats, r.x = stats, theta
