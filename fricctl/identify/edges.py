@@ -7,10 +7,12 @@ range (v_s ∈ [−0.11, 1.49] m/s). For each parameter of a fit (:func:`apply`)
 * ``at_bound`` = "lower" / "upper" when the estimate is within a tolerance of that end of its range,
   |θ̂ − b| ≤ 1e-6 · se (1e-6 · |θ̂| when se is not finite), in the solver's coordinates (F_s at
   ΔF = F_s − F_c = 0 is "lower": F_s = F_c);
-* the interval is the **profile likelihood**'s (:mod:`fricctl.identify.profile`) when the parameter is
-  at a bound, when its linearised interval leaves the range, when its standard error is infinite (a
-  flat direction), or for every parameter with ``intervals="profile"``; else the linearised one
-  (unchanged numbers for a fit away from its bounds);
+* the intervals of **every** parameter of the fit are the **profile likelihood**'s
+  (:mod:`fricctl.identify.profile`) when one parameter is at a bound, when a linearised interval
+  leaves its range, when an ``at_least`` offset's does (F_s − F_c ± t·se reaching 0), when a standard
+  error is infinite (a flat direction), or with ``intervals="profile"``; else the linearised ones
+  (unchanged numbers for a fit away from its bounds). All of them, because a bound active for one
+  parameter shapes the others' intervals (F_c held at 0 limits how far F_v may rise);
 * a profile interval is searched inside the range only: an end where the profile is still below the
   cut is the bound itself ("at bound", a one-sided interval).
 
@@ -70,15 +72,16 @@ def apply(stats, prob: Problem, ranges, params, method: str = "auto") -> None:
     stats.lin_low, stats.lin_high = stats.ci_low.copy(), stats.ci_high.copy()
     q = threshold(stats.dof)
     scale = scale_of(prob, stats.dof)
-    done = False
+    near = [bool(stats.at_bound[k]) or _leaves(stats, k, ranges[k], params[k]) for k in range(n)]
+    crossing = _offset_crossing(stats, prob, q)
+    if not (method == "profile" or any(near) or crossing or not np.all(np.isfinite(stats.stderr))):
+        return  # a fit away from its bounds: the linearised intervals, as before
+    # a bound active (or nearly) for one parameter shapes the others' profiles too (F_c = 0 limits F_v):
+    # every parameter of the fit gets its profile interval
     for k, name in enumerate(stats.names):
         lo, hi = ranges[k]
         se = stats.stderr[k]
-        leaves = stats.ci_low[k] < lo or stats.ci_high[k] > hi or (params[k].strict and stats.ci_low[k] <= lo)
-        why = ("at its bound" if stats.at_bound[k] else "interval leaves the range" if leaves
-               else "not determined" if not np.isfinite(se) else "asked" if method == "profile" else None)
-        if why is None:
-            continue
+        leaves = _leaves(stats, k, ranges[k], params[k])
         step = se if np.isfinite(se) and se > 0 else max(abs(stats.values[k]), 1e-6) * 0.1
         a, b, notes = interval(prob, k, step, q, scale)
         flo, fhi = prob.theta_range(k)
@@ -86,7 +89,6 @@ def apply(stats, prob: Problem, ranges, params, method: str = "auto") -> None:
         b = hi if b >= fhi else b
         stats.ci_low[k], stats.ci_high[k] = max(a, lo), min(b, hi)
         stats.interval_method[k] = "profile"
-        done = True
         stats.warnings.extend(notes)
         unit = params[k].unit
         side = stats.at_bound[k]
@@ -102,11 +104,16 @@ def apply(stats, prob: Problem, ranges, params, method: str = "auto") -> None:
                                   f"{stats.lin_high[k]:.4g}] leaves the physical range {params[k].bound}; the "
                                   f"profile-likelihood interval [{_g(stats.ci_low[k])}, {_g(stats.ci_high[k])}] "
                                   "is reported")
-    if done:
-        stats.profile = {"cut": round(q, 6), "convention": "(L(θ_k fixed, others re-fitted) − L_min)/s² ≤ "
-                         "F(1, n−p; 0.95) = t²(0.975, n−p), s² the residual variance of the fit "
-                         "(Bates & Watts 1988 § 6.1; χ²₁ = 3.84 as n → ∞), truncated to the physical range",
-                         "loss": prob.loss}
+        if k in crossing and not side:
+            j = prob.offsets[k]
+            stats.warnings.append(f"{name}: near its bound {stats.names[j]}: the linearised interval of {name} − "
+                                  f"{stats.names[j]} = {crossing[k][0]:.4g} ± {crossing[k][1]:.3g} reaches 0; the "
+                                  f"profile-likelihood interval [{_g(stats.ci_low[k])}, {_g(stats.ci_high[k])}] is "
+                                  "reported")
+    stats.profile = {"cut": round(q, 6), "convention": "(L(θ_k fixed, others re-fitted) − L_min)/s² ≤ "
+                     "F(1, n−p; 0.95) = t²(0.975, n−p), s² the residual variance of the fit "
+                     "(Bates & Watts 1988 § 6.1; χ²₁ = 3.84 as n → ∞), truncated to the physical range",
+                     "loss": prob.loss}
 
 
 def snap_bootstrap(stats) -> None:
@@ -141,6 +148,27 @@ def clip(stats, params, sides) -> None:
             stats.warnings.append(f"{stats.names[k]}: the linearised interval [{was[0]:.4g}, {was[1]:.4g}] leaves "
                                   f"the physical range {q.bound}: cut there (not a profile interval; treat its "
                                   "end at the bound as one-sided)")
+
+
+def _leaves(stats, k: int, rng, q) -> bool:
+    """The linearised interval of parameter k leaves its range (reaches a strict bound)."""
+    lo, hi = rng
+    return bool(stats.ci_low[k] < lo or stats.ci_high[k] > hi or (q.strict and stats.ci_low[k] <= lo))
+
+
+def _offset_crossing(stats, prob: Problem, q: float) -> dict:
+    """{k: (d, half)} for an ``at_least`` parameter whose offset d = θ_k − θ_j (F_s − F_c ≥ 0) has a
+    linearised interval d ± √q·se(d) reaching 0: near its bound, though θ_k's own interval is in range."""
+    out = {}
+    for k, j in prob.offsets.items():
+        se_k, se_j, r = stats.stderr[k], stats.stderr[j], stats.corr[k, j]
+        if not (np.isfinite(se_k) and np.isfinite(se_j) and np.isfinite(r)):
+            continue
+        d = stats.values[k] - stats.values[j]
+        half = np.sqrt(q * max(se_k ** 2 + se_j ** 2 - 2 * r * se_k * se_j, 0.0))
+        if d - half <= 0:
+            out[k] = (float(d), float(half))
+    return out
 
 
 def _g(x: float) -> str:

@@ -74,6 +74,8 @@ class Problem:
     offsets: dict
     loss: str = "linear"
     f_scale: float = 1.0
+    #: further φ start points (the fit's own): each end found is checked by refits from all of them
+    starts: tuple = ()
 
     def objective(self, r: np.ndarray) -> float:
         """L = Σ ℓ(r_i): Σ r² for the linear loss, Σ c² ρ((r/c)²) for a robust one (c = f_scale)."""
@@ -163,37 +165,54 @@ def interval(prob: Problem, k: int, step: float, q: float, scale: float) -> tupl
     lo_k, hi_k = prob.theta_range(k)
     notes = []
 
-    def lam(c, start):
-        L, phi = prob.refit(k, c, [start])
+    def lam(c, starts):
+        L, phi = prob.refit(k, c, starts)
         if L < L0 - 1e-9 * max(L0, 1e-300):
             notes.append(f"the profile of θ_{k} found a smaller residual sum at {c:.6g} than the fit")
         return (L - L0) / scale, phi
 
     ends = []
     for sign, bound in ((-1, lo_k), (+1, hi_k)):
-        c_in, phi_in = th[k], prob.phi
-        h = step
-        end = None
-        for _ in range(MAX_DOUBLINGS):
-            c = th[k] + sign * h
-            at_edge = (c <= bound) if sign < 0 else (c >= bound)
-            if at_edge:
-                c = bound
-            if c == c_in:  # the estimate is at the bound: nothing beyond it
-                end = bound
+        c0, phi_in = th[k], prob.phi
+        for _ in range(MAX_RESTARTS):
+            end, c_in, phi_in = _side(lam, c0, phi_in, sign, bound, step, q)
+            if not prob.starts or not np.isfinite(end) or end == c0:
                 break
-            val, phi = lam(c, phi_in)
-            if val > q:
-                f = lambda x: lam(x, phi_in)[0] - q  # noqa: E731
-                end = scipy.optimize.brentq(f, min(c_in, c), max(c_in, c), xtol=END_TOL * step + 1e-15, rtol=1e-6)
+            # continuation follows one valley: refits from the fit's own start points may find a lower
+            # L̃(end) in another (v_s traded against F_s − F_c); then λ(end) < q and the search goes on
+            val, phi = lam(end, [phi_in, prob.phi, *prob.starts])
+            if val >= q * (1 - 1e-3) or end == bound:
                 break
-            c_in, phi_in = c, phi
-            if at_edge:
-                end = bound
-                break
-            h *= 2
-        ends.append(end if end is not None else sign * np.inf)
+            c0, phi_in = end, phi
+        ends.append(end)
     return float(ends[0]), float(ends[1]), sorted(set(notes))
+
+
+#: Times an end may be pushed on after a multi-start check found the profile lower there.
+MAX_RESTARTS = 5
+
+
+def _side(lam, c0, phi0, sign, bound, step, q):
+    """One side's end from c0 (warm start phi0): doubling steps until λ > q, then brentq (or the bound, or ±∞)."""
+    c_in, phi_in = c0, phi0
+    h = step
+    for _ in range(MAX_DOUBLINGS):
+        c = c0 + sign * h
+        at_edge = (c <= bound) if sign < 0 else (c >= bound)
+        if at_edge:
+            c = bound
+        if c == c_in:  # at the bound already: nothing beyond it
+            return bound, c_in, phi_in
+        val, phi = lam(c, [phi_in])
+        if val > q:
+            f = lambda x: lam(x, [phi_in])[0] - q  # noqa: E731
+            end = scipy.optimize.brentq(f, min(c_in, c), max(c_in, c), xtol=END_TOL * step + 1e-15, rtol=1e-6)
+            return end, c_in, phi_in
+        c_in, phi_in = c, phi
+        if at_edge:
+            return bound, c_in, phi_in
+        h *= 2
+    return sign * np.inf, c_in, phi_in
 
 
 def scale_of(prob: Problem, dof: int) -> float:

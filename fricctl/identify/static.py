@@ -174,7 +174,8 @@ def fit_map(v: np.ndarray, F: np.ndarray, model: str, *, n_boot: int = 0, seed: 
     Jphi = _jacobian(make_residual(w * F), phi, lower)
     off = _offsets(m)
     at_bound = [names[i] for i, j in off.items() if phi[i] <= 1e-9 * max(phi[j], 1e-12)]  # F_s = F_c
-    prob = Problem(make_residual(w * F), phi, lower, upper, off, **robust)
+    prob = Problem(make_residual(w * F), phi, lower, upper, off, **robust,
+                   starts=tuple(np.clip(np.asarray(x, float), lower, upper) for x in _starts(m, v, F)))
     if robust:  # Huber's covariance: C = [Σψ²/(n−p)] / [Σψ'/n]² (JᵀJ)⁻¹ (ψ = ℓ'/2 of the loss ℓ)
         psi, dpsi = prob.psi(resid)
         stats = summarize(psi / max(np.mean(dpsi), 1e-12), Jphi @ np.linalg.inv(A), names, th)
