@@ -116,7 +116,7 @@ def test_fit_file_flags_and_column_mapping(tmp_path, cli):
     pars = doc["fit"]["steps"][0]["parameters"]
     assert pars["F_c"]["at_bound"] == "lower" and pars["F_c"]["interval_method"] == "profile"
     assert pars["F_c"]["ci95"][0] == 0.0 and pars["F_c"]["physical_range"] == [0.0, None]
-    assert pars["F_s"]["at_bound"] is None and pars["F_s"]["interval_method"] == "linearised"
+    assert pars["F_s"]["at_bound"] is None and pars["F_s"]["interval_method"] == "profile"  # all, once one is at a bound
     assert "profile" in doc["fit"]["steps"][0] and set(doc["plant"]["friction"]) == {"model", "F_c", "F_s", "v_s", "F_v"}
     ref = fit_map(v, F, "exponential").stats  # the mapped, scaled columns fit as the SI data do
     for i, n in enumerate(ref.names):
