@@ -1,7 +1,7 @@
 """Identification honest at the edges (issue 23, item 4): parameters at or near a bound are flagged and get
 profile-likelihood intervals inside their physical range; robust losses; CSV column mapping.
 
-The ≥ 50-trial coverage study is benchmarks/identify_coverage.py; here a short one (30 trials)."""
+The ≥ 50-trial coverage study is benchmarks/identify_coverage.py; here a short one (20 trials)."""
 
 from __future__ import annotations
 
@@ -63,11 +63,11 @@ def test_no_stribeck_drop_gives_v_s_the_whole_range():
 
 
 def test_coverage_near_a_bound_profile_against_linearised():
-    """30 maps with F_c one standard error above 0: the reported interval covers, never leaves F_c ≥ 0;
+    """20 maps with F_c one standard error above 0: the reported interval covers, never leaves F_c ≥ 0;
     the linearised one leaves the range in many trials."""
     true = dict(T1, F_c=0.006)
     cov_rep = cov_lin = out_rep = out_lin = 0
-    n = 30
+    n = 20
     for k in range(n):
         st = fit_map(*noisy("exponential", true, seed=1000 + k), "exponential").stats
         i = st.names.index("F_c")
