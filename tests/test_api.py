@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -38,11 +39,20 @@ def lqr_run():
     return fricctl.run(LQR, overrides=SHORT)
 
 
+def _same(a, b) -> bool:
+    """Equal, bit for bit; NaN (a metric that does not apply to the run, e.g. no breakaway) equals NaN."""
+    return a == b or (isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b))
+
+
+def _same_metrics(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+
+
 def test_run_from_a_path_equals_the_cli_run(lqr_run, cli, tmp_path):
     cli_met = _cli_metrics(cli, tmp_path, LQR, *SHORT)
     assert lqr_run.metrics.keys() == cli_met.keys()
     for k, v in cli_met.items():
-        assert lqr_run.metrics[k] == v, k  # same writer, same reader: bit for bit
+        assert _same(lqr_run.metrics[k], v), k  # same writer, same reader: bit for bit
 
 
 def test_dict_and_config_give_the_same_run_as_the_file(lqr_run):
@@ -52,7 +62,7 @@ def test_dict_and_config_give_the_same_run_as_the_file(lqr_run):
     cfg = validate({**data, "simulation": {"t_final": 1.5}})
     by_config = fricctl.run(cfg)
     for r in (by_dict, by_config):
-        assert r.metrics == lqr_run.metrics
+        assert _same_metrics(r.metrics, lqr_run.metrics)
         np.testing.assert_array_equal(r.timeseries.to_numpy(), lqr_run.timeseries.to_numpy())
     # the run's config is the stored one: cfg with its derived defaults (J) written as the numbers used
     assert isinstance(by_config.config, Config) and resolved_yaml(by_config.config) == resolved_yaml(cfg)
@@ -92,9 +102,9 @@ def test_nothing_is_written_without_output(tmp_path, monkeypatch):
     out = tmp_path / "sub" / "r.h5"
     r2 = fricctl.run(LQR, overrides=["simulation.t_final=0.2"], output=out)
     assert r2.path == out and out.exists()
-    assert fricctl.load(out).metrics == r2.metrics == r.metrics
+    assert _same_metrics(fricctl.load(out).metrics, r2.metrics) and _same_metrics(r2.metrics, r.metrics)
     saved = r.save(tmp_path / "saved.h5")
-    assert read_run(saved).metrics == r.metrics
+    assert _same_metrics(read_run(saved).metrics, r.metrics)
 
 
 def test_config_errors_are_the_cli_line(cli, tmp_path):
@@ -172,9 +182,46 @@ def test_import_fricctl_is_light():
             "if m in sys.modules]; print(heavy); print(callable(fricctl.sweep), fricctl.__version__)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True).stdout
     assert out.split("\n")[:2] == ["[]", "True 0.1.0"]
-    code = "import sys, fricctl.cli; print([m for m in ('pandas', 'matplotlib') if m in sys.modules])"
+    # the CLI's start-up imports no numpy either (the controller registry included): it sets one BLAS thread,
+    # which numpy reads once, when it is first imported (fricctl/cli/__init__.py)
+    code = "import sys, fricctl.cli; print([m for m in ('numpy', 'pandas', 'matplotlib') if m in sys.modules])"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
                           check=True).stdout.strip() == "[]"
+
+
+BLAS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+#: the AAD's identification fit (fricctl.control.aad.identify) over a 30 s window of 15 001 samples, as in
+#: configs/lugre_aad.yaml; its least squares take dot products (BLAS ddot) over the window, which OpenBLAS splits
+#: over its threads above 10 000 samples: measured on 2 cores, 5 of these 12 signals give other bits on 2 threads
+_IDENTIFY = """
+import os, sys
+import fricctl.cli
+import numpy as np
+from fricctl.control.aad import identify
+print(os.environ.get("OPENBLAS_NUM_THREADS"))
+t = np.arange(30001) * 0.002
+for seed in range(12):
+    y = 0.8 * np.sin(2 * np.pi * 0.142 * t + 0.3) + 0.05 * np.random.default_rng(seed).standard_normal(t.size)
+    r = identify(t, y, (30.0, 60.0), 1, 0.05, lowpass=50.0)
+    print(r.frequencies_hz[0].hex(), r.phases[0].hex(), r.amplitudes[0].hex())
+"""
+
+
+def test_the_cli_computes_on_one_blas_thread():
+    """``fricctl`` sets one BLAS thread before numpy is loaded, so its numbers are those of one thread.
+
+    The merge of the controller registry (fbfa51a, reverted in 9678d66) imported numpy before the setting
+    (fricctl/cli/reproduce.py → the registry → numpy): configs/lugre_aad.yaml's identification fit then ran on
+    every core and its adapted run moved by up to 2e-6 relative, while the 3 s golden runs (1.5 s windows) saw
+    nothing. Here: the identification fit after ``import fricctl.cli`` in a clean environment equals the one
+    of a process told to use one thread (on a 1-core machine only the first check can fail)."""
+    env = {k: v for k, v in os.environ.items() if k not in BLAS_VARS}
+    out = subprocess.run([sys.executable, "-c", _IDENTIFY], capture_output=True, text=True, cwd=ROOT, env=env,
+                         check=True).stdout.split("\n")
+    assert out[0] == "1"
+    one = subprocess.run([sys.executable, "-c", _IDENTIFY], capture_output=True, text=True, cwd=ROOT,
+                         env={**env, **dict.fromkeys(BLAS_VARS, "1")}, check=True).stdout.split("\n")
+    assert out == one
 
 
 SWEEP = {"name": "api_sweep", "base": str(LQR), "set": {"simulation.t_final": 0.5},

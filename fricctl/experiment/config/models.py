@@ -12,6 +12,7 @@ from fricctl.experiment.config.compensators import CANCELLING, NEEDS_DESIGN
 from fricctl.experiment.config.control import CompensatorConfig, ControllerConfig, LQRController, NoCompensator
 from fricctl.experiment.config.plant import BlockPlant, CartPolePlant, PlantConfig
 from fricctl.experiment.config.rig import RigConfig, apply_preset, rig_problems
+from fricctl.experiment.controllers import registry as controllers
 from fricctl.io.paths import check_name
 
 
@@ -21,7 +22,8 @@ class SimulationConfig(_Model):
     t_final: PositiveFloat = described(20.0, "simulated horizon", "s")
     dt_save: PositiveFloat = described(0.002, "sampling of the stored time series, ≤ t_final/2", "s")
     method: Literal["auto", "RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = described(
-        "auto", "scipy solve_ivp method; auto: LSODA for LuGre, DOP853 otherwise")
+        "auto", "scipy solve_ivp method; auto: Radau for a stiff friction state (LuGre or Dahl with a closed-loop spectral "
+        "radius above 2000 1/s, docs/solvers.md), else LSODA for LuGre and Dahl, DOP853 otherwise")
     rtol: PositiveFloat = described(1e-8, "relative tolerance of the solver")
     atol: PositiveFloat = described(1e-10, "absolute tolerance of the solver (state units)")
     max_step: PositiveFloat | None = described(None, "largest solver step (none: the solver's choice)", "s")
@@ -146,12 +148,10 @@ class Config(_Model):
 
     @model_validator(mode="after")
     def _consistency(self):
-        if not isinstance(self.plant, CartPolePlant) and self.controller.kind in ("lqr", "noc"):
-            raise ValueError(f"controller: the {self.plant.kind} plant takes only 'open_loop', 'velocity_pi' or 'none' "
-                             "controllers")
-        if isinstance(self.plant, CartPolePlant) and self.controller.kind == "velocity_pi":
-            raise ValueError("controller: velocity_pi runs on the block plant or the cart with its pendulum locked "
-                             "(plant.kind: cartpole_locked), not on the swinging cart-pole")
+        ctrl = controllers.get(self.controller.kind)
+        why = ctrl.check(self)  # the plant it runs on
+        if why:
+            raise ValueError(f"controller: {why}")
         items = self.compensator if isinstance(self.compensator, (list, tuple)) else [self.compensator]
         kinds = [c.kind for c in items]
         if "none" in kinds and len(kinds) > 1:
@@ -167,12 +167,12 @@ class Config(_Model):
             where = self._comp_path(i)
             if c.kind in NEEDS_DESIGN and not isinstance(self.plant, CartPolePlant):
                 raise ValueError(f"{where}: {c.kind} needs the cart-pole (a designed lqr/noc controller)")
-            if c.kind == "aad" and self.controller.kind not in ("lqr", "noc"):
+            if c.kind == "aad" and not ctrl.feedback:
                 raise ValueError(f"{where}: aad needs an lqr or noc controller")
-            if c.kind == "integral" and self.controller.kind != "lqr":
+            if c.kind == "integral" and not ctrl.lqi:
                 raise ValueError(f"{where}: integral needs an lqr controller (the LQI design augments the LQR; "
                                  "a NOC with integral state is not implemented)")
-            if c.kind in CANCELLING and self.controller.kind in ("lqr", "noc") \
+            if c.kind in CANCELLING and ctrl.feedback \
                     and self.controller.design.model == "augmented":
                 raise ValueError(f"{where}: {c.kind} with an augmented design would cancel the friction the design "
                                  "already contains; use controller.design.model viscous or nominal")

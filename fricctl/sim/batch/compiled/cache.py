@@ -15,7 +15,7 @@ package's compiled sources (not :data:`NOT_COMPILED`), of ``fricctl/control/law.
 version. Any edit gives a new folder (nothing stale is ever loaded); the same code anywhere on the
 machine shares one.
 
-Only the four entry points of :mod:`.engine` and the functions compiled for an explicit signature (the
+Only the entry points of :mod:`.engine` and :mod:`.implicit` and the functions compiled for an explicit signature (the
 placeholders, the generated physics and compensators) are cached; the functions they call are not. An
 entry point's cache entry holds its whole machine code, callees included, so nothing is lost; and numba
 updates a function's index by read–modify–write, so two processes compiling *different* kinds at once
@@ -142,6 +142,7 @@ def _locator_class(caching):
         """numba cache locator for this package's functions (see the module docstring)."""
 
         def __init__(self, py_func, py_file, metrics=False):
+            self._py_file = py_file  # numba's "cannot cache" warning names it
             self._lineno = py_func.__code__.co_firstlineno
             self._digest = metrics_digest() if metrics else source_digest()
             self._path = str(trusted_root() / "numba" / (("metrics-" if metrics else "") + self._digest))
