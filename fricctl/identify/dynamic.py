@@ -44,12 +44,14 @@ import fricctl.physics.models.registry as registry
 from fricctl.errors import UserError
 from fricctl.identify.blocksim import demean, filtered_u, lowpass, record_slices, simulate_lugre, simulate_static
 from fricctl.identify.data import Data, check_mass
+from fricctl.identify.edges import clip
 from fricctl.identify.lsq import fit_lsq
 from fricctl.identify.oecov import (contact_band, covariance, noise_sd, quantisation_errors, resolution, static_cov,
                                    trajectory)
 from fricctl.identify.result import ModelFit, Step, finish, map_step
 from fricctl.identify.static import MAP_PARAMS, state_params, steady_map
 from fricctl.identify.uncertainty import mean_variance, summarize
+from fricctl.physics.models.params import PARAMS
 
 WINDOW_S = 0.05  # Savitzky–Golay window (s)
 V_FLOOR = 1e-3  # |v̂| above which a sample counts as sliding (m/s)
@@ -191,8 +193,10 @@ def _oe_step(records, mass, static, n_boot, seed, C_s=None) -> Step:
         C_st = static_cov(records, mass, static, C_s, r.x, Jphi, vmaxes)
         cov = cov + C_st
         shares["static step"] = np.sqrt(np.diag(C_st)).tolist()
+    sides = ["lower" if x - a < 1e-6 else "upper" if b - x < 1e-6 else None for x, a, b in zip(r.x, lo, hi)]
     stats = summarize(resid, Jphi / theta, names, theta, cov=cov,
-                      at_bound=[n for n, x, a, b in zip(names, r.x, lo, hi) if x - a < 1e-6 or b - x < 1e-6])
+                      at_bound=[n for n, side in zip(names, sides) if side])
+    clip(stats, [PARAMS[n] for n in names], sides)
     if n_boot:
         stats.bootstrap = _oe_bootstrap(records, mass, static, y + resid, resid, r.x, lo, hi, n_boot, seed)
     r.stats, r.x = stats, theta
@@ -259,8 +263,10 @@ def moving(d: Data, counts: int = 20) -> bool:
     return bool(np.ptp(d["p"]) > counts * float(np.min(dp)))
 
 
-def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: int, seed: int):
-    """The time-series route for ``model`` (or each candidate, ``auto``)."""
+def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: int, seed: int,
+                    intervals: str = "auto"):
+    """The time-series route for ``model`` (or each candidate, ``auto``); ``intervals`` those of the static
+    map step (:func:`fricctl.identify.static.fit_map`)."""
     runs = [d.mass for d in datas if d.mass is not None]
     if mass is None and runs:
         mass = runs[0]
@@ -313,7 +319,7 @@ def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: i
         cands = (model,)
     fits = {}
     for m in cands:
-        st = map_step(V, F, m, n_boot, seed, src, method, sliding, sigma=SD)
+        st = map_step(V, F, m, n_boot, seed, src, method, sliding, sigma=SD, intervals=intervals)
         params = st.fit.stats.as_dict()
         steps = [st]
         if m == "lugre":
