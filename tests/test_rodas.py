@@ -250,3 +250,41 @@ def test_scipy_auto_takes_radau_for_stiff_bristles_only():
     assert _problem().solver.method == "LSODA"  # the paper's sigma0 = 121: as before
     assert _problem(_stiff(1e5)).solver.method == "Radau"
     assert _problem({**_stiff(1e5), "simulation.method": "LSODA"}).solver.method == "LSODA"  # a given method stands
+
+
+def test_an_interrupt_stops_a_long_implicit_kernel(tmp_path):
+    """SIGINT to a one-process sweep inside one long Rodas4 chunk (σ0 = 1e6, 32 × 80 000 s: 1.5 million steps a
+    row, 30 s uninterrupted as a whole process on 2 cores at load ≈ 1): the implicit kernel checks the stop flag every 1024 steps, as the explicit one does, so the
+    command ends promptly with exit 130 and no traceback."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+    import time
+
+    from fricctl.sim.batch.compiled import build
+
+    build.ensure(False, False, "rodas4")  # compiled before the clock starts
+    sw = tmp_path / "stiff.yaml"
+    sw.write_text(textwrap.dedent("""
+        name: stiff_rodas
+        base_config:
+          plant: {kind: cartpole, friction: {model: lugre, sigma0: 1.0e6, sigma1: 6350.0}, initial: {theta: 0.2}}
+          controller: {kind: lqr}
+          simulation: {t_final: 80000, dt_save: 10.0}
+        axes:
+          plant.initial.theta: {linspace: [0.05, 0.25, 32]}
+        batch: {method: rodas4}
+        """))
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    p = subprocess.Popen([sys.executable, "-m", "fricctl", "sweep", str(sw), "-o", str(tmp_path / "s.h5"), "-j", "1",
+                          "--chunk", "32"], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+    time.sleep(6.0)  # imports, grid, kernel load: the chunk is integrating now
+    assert p.poll() is None, p.communicate()
+    t0 = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=30)
+    assert p.returncode == 130, (out, err)
+    assert time.perf_counter() - t0 < 10.0
+    assert "Traceback" not in err
