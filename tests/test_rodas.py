@@ -254,8 +254,9 @@ def test_scipy_auto_takes_radau_for_stiff_bristles_only():
 
 def test_an_interrupt_stops_a_long_implicit_kernel(tmp_path):
     """SIGINT to a one-process sweep inside one long Rodas4 chunk (σ0 = 1e6, 32 × 80 000 s: 1.5 million steps a
-    row, 30 s uninterrupted as a whole process on 2 cores at load ≈ 1): the implicit kernel checks the stop flag every 1024 steps, as the explicit one does, so the
-    command ends promptly with exit 130 and no traceback."""
+    row, 30 s uninterrupted as a whole process on 2 cores at load ≈ 1): the implicit kernel checks the stop
+    flag every 1024 steps, as the explicit one does, so the command ends promptly with exit 130 and no
+    traceback."""
     import os
     import signal
     import subprocess
