@@ -107,8 +107,8 @@ static const double fricctl_coefficients[FRICCTL_N_TERMS] = {{
     {_rows(c)}
 }};
 
-/* u(x) [N] for the design state x (see the top of this file) */
-static inline double fricctl_policy(const double x[FRICCTL_N_STATES])
+/* the law without its saturation: sum_k c_k prod_i x[i]^e_ki [N] */
+static inline double fricctl_policy_unsaturated(const double x[FRICCTL_N_STATES])
 {{
     double u = 0.0;
     int k, i, e;
@@ -121,6 +121,13 @@ static inline double fricctl_policy(const double x[FRICCTL_N_STATES])
         }}
         u += term;
     }}
+    return u;
+}}
+
+/* u(x) [N] for the design state x (see the top of this file) */
+static inline double fricctl_policy(const double x[FRICCTL_N_STATES])
+{{
+    double u = fricctl_policy_unsaturated(x);
 #if FRICCTL_SATURATED
     if (u > fricctl_u_max) {{
         u = fricctl_u_max;

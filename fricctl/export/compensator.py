@@ -188,24 +188,8 @@ static inline double fricctl_compensator_step(fricctl_compensator_state *s, cons
     return u_s;
 }}
 
-/* the law without its saturation: sum_k c_k prod_i x[i]^e_ki */
-static inline double fricctl_policy_unsaturated(const double x[FRICCTL_N_STATES])
-{{
-    double u = 0.0;
-    int k, i, e;
-    for (k = 0; k < FRICCTL_N_TERMS; ++k) {{
-        double term = fricctl_coefficients[k];
-        for (i = 0; i < FRICCTL_N_STATES; ++i) {{
-            for (e = 0; e < fricctl_exponents[k][i]; ++e) {{
-                term *= x[i];
-            }}
-        }}
-        u += term;
-    }}
-    return u;
-}}
-
-/* the command of one sample [N]: sat(u(x) + u_s,k), the compensator's state advanced */
+/* the command of one sample [N]: sat(u(x) + u_s,k), the compensator's state advanced (u(x): the law's
+   demand before its saturation, fricctl_policy_unsaturated above) */
 static inline double fricctl_control(fricctl_compensator_state *s, const double x[FRICCTL_N_STATES])
 {{
     double u = fricctl_policy_unsaturated(x);
