@@ -12,6 +12,7 @@ import numpy as np
 import fricctl.physics.friction as fr
 import fricctl.control.aad.law as law  # noqa: PLR0402 (not through the package: no cycle)
 from fricctl.control.aad.law import DesignFriction
+from fricctl.control.declared import Declared, Number
 from fricctl.errors import DesignError
 from fricctl.physics.plant import CartPoleParams
 
@@ -41,7 +42,7 @@ def design_friction(info, plant_friction: fr.FrictionParams, smoothing: fr.Smoot
 
 
 @dataclass
-class AADBlock:
+class AADBlock(Declared):
     """AAD compensator block (continuous-block protocol of :mod:`fricctl.sim.problem`, named ``aad``).
 
     States ``xs = [α_11, α_12, …, α_N1, α_N2, P̂]``: the 2N adaptive parameters and the momentum
@@ -171,6 +172,37 @@ class AADBlock:
     def observer_output(self, xp, xs) -> float:
         """r = λ (P̂ − P), the low-passed disturbance estimate."""
         return law.observer_output(xp, xs, self)
+
+    # -- declaration (fricctl.control.declared): the compiled engine's per-row numbers and structure
+    def numbers(self):
+        if not isinstance(self.f_design, DesignFriction):
+            from fricctl.errors import NotBatchable
+
+            raise NotBatchable("aad with an F_design that is not a DesignFriction")
+        out = [Number("omegas", "w", "array"), Number("_gain", "g", "array"), Number("_phase", "ph", "array"),
+               Number("gamma", "gam", "array"), Number("bandwidth", "lam"), Number("params.M"), Number("params.m"),
+               Number("params.l"), Number("v_eps")]
+        out += [Number("sigma")] if self.sigma > 0 else []
+        out += [Number("dead_zone")] if self.dead_zone > 0 else []
+        if self.f_design.kind != "zero":
+            out.append(Number("f_design.params", "fd_", "levels"))
+        return tuple(out)
+
+    def structure(self):
+        fd = self.f_design
+        return (self.omegas.size, self.source, self.bias, self.n_sign, self.n_filter, self.sigma > 0,
+                self.dead_zone > 0, getattr(fd, "kind", None),
+                (fd.params.model, fd.params.smoothing) if getattr(fd, "kind", "zero") != "zero" else None)
+
+    @property
+    def reads_time(self) -> bool:
+        return self.omegas.size > 0  # the sinusoids ψ(t)
+
+    def force(self, t, xp, xs, u_c, ops=fr.NUMPY):
+        return law.aad_force(t, xp, xs, self, ops)
+
+    def rates(self, t, xp, xs, u, F, ops=fr.NUMPY):
+        return list(law.aad_rates(t, xp, xs, u, F, self, ops))
 
     def output(self, t, xp, xs) -> float:
         """d̂ = θᵀψ (+ b with ``bias='cancel'``), added to the control (:func:`fricctl.control.aad.law.aad_force`)."""

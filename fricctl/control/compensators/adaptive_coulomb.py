@@ -28,6 +28,7 @@ from typing import Callable
 import numpy as np
 
 import fricctl.physics.friction as fr
+from fricctl.control.declared import Declared, Number
 
 
 def smooth_abs_shifted(v, v_eps, ops=fr.NUMPY):
@@ -61,7 +62,7 @@ def adaptive_rate(v, a_model, k, v_eps, ops=fr.NUMPY):
 
 
 @dataclass
-class AdaptiveCoulomb:
+class AdaptiveCoulomb(Declared):
     """Friedland–Park adaptive Coulomb block, state ``[fp_z]`` (F̂_c = z − k a(v)).
 
     Parameters
@@ -102,14 +103,31 @@ class AdaptiveCoulomb:
         """F̂_c (N)."""
         return float(coulomb_estimate(xp[self.vel_index], xs[0], self.gain, self.v_eps))
 
-    def output(self, t, xp, xs) -> float:
+    def numbers(self):
+        return Number("gain"), Number("v_eps"), Number("F_v"), Number("params", kind="design")
+
+    def structure(self):
+        return (self.vel_index,)
+
+    def force(self, t, xp, xs, u_c, ops=fr.NUMPY):
+        return coulomb_force(xp[self.vel_index], xs[0], self.gain, self.v_eps, ops)
+
+    def rates(self, t, xp, xs, u, F, ops=fr.NUMPY):
         v = xp[self.vel_index]
-        return float(coulomb_force(v, xs[0], self.gain, self.v_eps))
+        F_model = model_friction(v, xs[0], self.gain, self.v_eps, self.F_v, ops)
+        if ops is fr.NUMPY:  # the acceleration the experiment built (block or cart-pole, design parameters)
+            a = self.accel(t, xp, u, float(F_model))
+        else:  # generated code: the cart-pole's acceleration equation itself, over the declared design numbers
+            from fricctl.physics.plant import cartpole_accel
+
+            a = cartpole_accel(xp[1], xp[3], u, F_model, self.params, ops)[0]
+        return [adaptive_rate(v, a, self.gain, self.v_eps, ops)]
+
+    def output(self, t, xp, xs) -> float:
+        return float(self.force(t, xp, xs, 0.0))
 
     def derivative(self, t, xp, xs, u, F) -> np.ndarray:
-        v = xp[self.vel_index]
-        a = self.accel(t, xp, u, float(model_friction(v, xs[0], self.gain, self.v_eps, self.F_v)))
-        return np.array([adaptive_rate(v, a, self.gain, self.v_eps)])
+        return np.array(self.rates(t, xp, xs, u, F))
 
 
 __all__ = ["AdaptiveCoulomb", "coulomb_estimate", "coulomb_force", "model_friction", "adaptive_rate", "smooth_abs_shifted",

@@ -14,6 +14,7 @@ import numpy as np
 
 import fricctl.physics.friction as fr
 from fricctl.control.compensators.base import Stateless
+from fricctl.control.declared import Declared, Number
 
 
 def dither_force(t, amplitude, frequency_hz, phase, ops=fr.NUMPY):
@@ -22,7 +23,7 @@ def dither_force(t, amplitude, frequency_hz, phase, ops=fr.NUMPY):
 
 
 @dataclass
-class Dither(Stateless):
+class Dither(Stateless, Declared):
     """Dither block (no states).
 
     Parameters
@@ -40,8 +41,19 @@ class Dither(Stateless):
     phase: float = 0.0
     name = "dither"
 
+    reads_time = True
+
+    def numbers(self):
+        return Number("amplitude"), Number("frequency_hz"), Number("phase")
+
+    def force(self, t, xp, xs, u_c, ops=fr.NUMPY):
+        return dither_force(t, self.amplitude, self.frequency_hz, self.phase, ops)
+
+    def rates(self, t, xp, xs, u, F, ops=fr.NUMPY):
+        return []
+
     def output(self, t, xp, xs) -> float:
-        return float(dither_force(t, self.amplitude, self.frequency_hz, self.phase))
+        return float(self.force(t, xp, xs, 0.0))
 
 
 __all__ = ["Dither", "dither_force"]

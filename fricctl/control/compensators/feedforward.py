@@ -26,6 +26,7 @@ import numpy as np
 
 import fricctl.physics.friction as fr
 from fricctl.control.compensators.base import Stateless
+from fricctl.control.declared import Declared, Number
 
 
 def estimate_level(v, est: fr.FrictionParams, ops=fr.NUMPY):
@@ -50,7 +51,7 @@ def feedforward_force(v, u_c, est: fr.FrictionParams, v_eps, u_eps, assist: bool
 
 
 @dataclass
-class ModelFeedforward(Stateless):
+class ModelFeedforward(Stateless, Declared):
     """Model-feedforward block (no states).
 
     Parameters
@@ -80,11 +81,26 @@ class ModelFeedforward(Stateless):
     vel_index: int = 2
     name = "model_feedforward"
 
+    @property
+    def assisted(self) -> bool:
+        """The break-away assist is on (it needs the controller's demand)."""
+        return bool(self.assist and self.demand is not None)
+
+    def numbers(self):
+        return Number("estimate", kind="levels"), Number("v_eps"), Number("u_eps"), Number("design_F_v")
+
+    def structure(self):
+        return self.estimate.model, self.estimate.smoothing, self.assisted, self.vel_index
+
+    def force(self, t, xp, xs, u_c, ops=fr.NUMPY):
+        return feedforward_force(xp[self.vel_index], u_c, self.estimate, self.v_eps, self.u_eps, self.assisted,
+                                 self.design_F_v, ops)
+
+    def rates(self, t, xp, xs, u, F, ops=fr.NUMPY):
+        return []
+
     def output(self, t, xp, xs) -> float:
-        assist = self.assist and self.demand is not None
-        u_c = self.demand(t, xp) if assist else 0.0
-        return float(feedforward_force(xp[self.vel_index], u_c, self.estimate, self.v_eps, self.u_eps, assist,
-                                       self.design_F_v))
+        return float(self.force(t, xp, xs, self.demand(t, xp) if self.assisted else 0.0))
 
 
 __all__ = ["ModelFeedforward", "feedforward_force", "blended_sign", "estimate_level"]

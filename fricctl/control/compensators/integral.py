@@ -24,6 +24,7 @@ import numpy as np
 
 import fricctl.physics.friction as fr
 from fricctl.control.compensators.ops import where
+from fricctl.control.declared import Declared, Number
 
 
 def integral_force(xi, K_i):
@@ -39,7 +40,7 @@ def integral_rate(e, u, u_max, K_i, anti_windup: bool, ops=fr.NUMPY):
 
 
 @dataclass
-class IntegralAction:
+class IntegralAction(Declared):
     """LQI integral block, state ``[int_e]`` (ξ = ∫ (p − p_ref) dt, m·s).
 
     Parameters
@@ -66,12 +67,29 @@ class IntegralAction:
     def initial_state(self) -> np.ndarray:
         return np.zeros(1)
 
+    @property
+    def windup_guard(self) -> bool:
+        """Conditional integration is on (it needs the actuator limit)."""
+        return bool(self.anti_windup and self.u_max is not None)
+
+    def numbers(self):
+        return (Number("K_i"), Number("p_ref")) + ((Number("u_max"),) if self.windup_guard else ())
+
+    def structure(self):
+        return self.windup_guard, self.pos_index
+
+    def force(self, t, xp, xs, u_c, ops=fr.NUMPY):
+        return integral_force(xs[0], self.K_i)
+
+    def rates(self, t, xp, xs, u, F, ops=fr.NUMPY):
+        e = xp[self.pos_index] - self.p_ref
+        return [integral_rate(e, u, self.u_max if self.windup_guard else None, self.K_i, self.windup_guard, ops)]
+
     def output(self, t, xp, xs) -> float:
-        return float(integral_force(xs[0], self.K_i))
+        return float(self.force(t, xp, xs, 0.0))
 
     def derivative(self, t, xp, xs, u, F) -> np.ndarray:
-        e = xp[self.pos_index] - self.p_ref
-        return np.array([integral_rate(e, u, self.u_max, self.K_i, self.anti_windup)])
+        return np.array(self.rates(t, xp, xs, u, F))
 
 
 __all__ = ["IntegralAction", "integral_rate", "integral_force"]

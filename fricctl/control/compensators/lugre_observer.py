@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import fricctl.physics.friction as fr
+from fricctl.control.declared import Declared, Number
 
 
 def observer_rate(v, e, zh, est: fr.FrictionParams, k, ops=fr.NUMPY):
@@ -37,7 +38,7 @@ def observer_force(v, e, zh, est: fr.FrictionParams, k, design_F_v, ops=fr.NUMPY
 
 
 @dataclass
-class LuGreObserver:
+class LuGreObserver(Declared):
     """LuGre observer-compensator block, state ``[lugre_zhat]``.
 
     Parameters
@@ -67,19 +68,31 @@ class LuGreObserver:
     n_states = 1
     state_names: tuple = ("lugre_zhat",)
 
+    def numbers(self):
+        return Number("estimate", kind="levels"), Number("gain"), Number("p_ref"), Number("design_F_v")
+
+    def structure(self):
+        return self.estimate.model, self.estimate.smoothing, self.vel_index, self.pos_index
+
     def initial_state(self) -> np.ndarray:
         return np.array([self.z0])
 
     def _ve(self, xp):
         return xp[self.vel_index], xp[self.pos_index] - self.p_ref
 
-    def output(self, t, xp, xs) -> float:
+    def force(self, t, xp, xs, u_c, ops=fr.NUMPY):
         v, e = self._ve(xp)
-        return float(observer_force(v, e, xs[0], self.estimate, self.gain, self.design_F_v))
+        return observer_force(v, e, xs[0], self.estimate, self.gain, self.design_F_v, ops)
+
+    def rates(self, t, xp, xs, u, F, ops=fr.NUMPY):
+        v, e = self._ve(xp)
+        return [observer_rate(v, e, xs[0], self.estimate, self.gain, ops)]
+
+    def output(self, t, xp, xs) -> float:
+        return float(self.force(t, xp, xs, 0.0))
 
     def derivative(self, t, xp, xs, u, F) -> np.ndarray:
-        v, e = self._ve(xp)
-        return np.array([observer_rate(v, e, xs[0], self.estimate, self.gain)])
+        return np.array(self.rates(t, xp, xs, u, F))
 
 
 __all__ = ["LuGreObserver", "observer_force", "observer_rate"]
