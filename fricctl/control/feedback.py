@@ -18,6 +18,7 @@ import numpy as np
 
 import fricctl.physics.friction as fr
 from fricctl.control import law
+from fricctl.control.observer import observer_rate
 
 
 @dataclass
@@ -93,8 +94,7 @@ class StateFeedback:
             return np.zeros(0)
         v, zh = xp[2], xc[0]
         e = xp[0] - self.p_ref
-        # ẑ' = ż(v, ẑ) − k e, ż the friction model's own state rate (LuGre: v − |v| ẑ / g(v))
-        return np.array([self.friction.law.rate(v, zh, self.friction) - self.observer_gain * e])
+        return np.array([observer_rate(v, e, zh, self.friction, self.observer_gain)])  # ẑ' = ż(v, ẑ) − k e
 
 
 __all__ = ["StateFeedback"]

@@ -25,11 +25,9 @@ import numpy as np
 
 import fricctl.physics.friction as fr
 from fricctl.control.declared import Declared, Number
+from fricctl.control.observer import observer_rate  # ẑ̇ = ż(v, ẑ) − k e (LuGre: v − |v| ẑ / g(v) − k e)
 
 
-def observer_rate(v, e, zh, est: fr.FrictionParams, k, ops=fr.NUMPY):
-    r"""ẑ̇ = v − |v| ẑ / g(v) − k e."""
-    return fr.lugre_zdot(v, zh, est, ops) - k * e
 
 
 def observer_force(v, e, zh, est: fr.FrictionParams, k, design_F_v, ops=fr.NUMPY):

@@ -26,6 +26,7 @@ import numpy as np
 
 import fricctl.physics.friction as fr
 from fricctl.control import law
+from fricctl.control.observer import observer_rate
 from fricctl.sim.sampled.motor import force_to_voltage, held_law, motor_gains
 
 
@@ -95,8 +96,7 @@ class DiscreteController:
         u = self.law(xhat, xp)
         if self.z_source == "observer":
             vh = xhat[:, 2]
-            # ẑ' = ż(v̂, ẑ) − k e with the friction model's own state rate (LuGre: v − |v| ẑ / g(v))
-            zdot = self.fp.law.rate(vh, self.zhat, self.fp) - self.k_obs * (xhat[:, 0] - self.p_ref)
+            zdot = observer_rate(vh, xhat[:, 0] - self.p_ref, self.zhat, self.fp, self.k_obs)  # ẑ' = ż(v̂, ẑ) − k e
             self.zhat = self.zhat + self.T * zdot
         if u_comp is not None:
             u_tot = u + (u_comp / self.a if self.motor and self.voltage else u_comp)
