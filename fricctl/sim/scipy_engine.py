@@ -163,211 +163,266 @@ def solve(
     t0 : float
         Start time (the save grid must lie in [t0, t_final]); a sampled-data loop chains intervals.
     """
-    t0_wall = _time.perf_counter()
-    x = np.array(x0, dtype=float)
-    t_save = np.linspace(0.0, t_final, 1001) if t_save is None else np.asarray(t_save, dtype=float)
-    n = x.size
-    bounds = bounds or {}
-    names = names or tuple(f"x{i}" for i in range(n))
-    bound_evs = _bound_events(bounds)
-    out_x = np.full((t_save.size, n), np.nan)
-    out_F = np.full(t_save.size, np.nan)
-    out_stuck = np.zeros(t_save.size, dtype=bool)
-    stats = {"nfev": 0, "njev": 0, "nlu": 0, "n_steps": 0}
-    status, message = Status.SUCCESS, "reached t_final"
-    n_switches = 0
-    t = t0
-    filled = np.zeros(t_save.size, dtype=bool)
-    guards: list[_Guard] = []
-    halt: list[tuple[Status, str]] = []  # (status, message) when a guard ended the last phase
+    run = _Phases(x0, t_final, t_save, options, bounds or {}, names, t0)
+    try:
+        if isinstance(friction, SmoothFriction):
+            _smooth(run, rhs, friction)
+        else:
+            _StickSlip(rhs, friction, vel_index, pos_index).run(run)
+    except _Abort as ab:
+        run.status, run.message = ab.status, ab.message
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        run.status, run.message = Status.FAILED, f"{type(exc).__name__}: {exc}"
+        seen = [g.nonfinite for g in run.guards if g.nonfinite]
+        if seen:  # e.g. BDF's LU factorisation refusing a NaN Jacobian
+            run.status, run.message = Status.NONFINITE, f"{seen[-1]} ({run.message})"
+    return run.result()
 
-    from scipy.integrate import solve_ivp  # imported when used: with scipy.optimize and scipy.special, 0.3 s that
-    # a batched sweep's processes never need
 
-    def _solve(fun, t_start, x_start, events):
-        g = _Guard(fun, t0_wall, options.max_wall_time)
-        guards.append(g)
+class _Phases:
+    """One run as a chain of phases, each a ``solve_ivp`` call from one event to the next.
+
+    It holds what the phases share: the current time and state (``t``, ``x``: where the last phase
+    ended), the save grid as the phases fill it (state, friction force, stuck flag), the solver
+    statistics, the guards of the vector field (:class:`_Guard`), the bound events, and the outcome
+    (``status``, ``message``; ``reached t_final`` until something else ends the run).
+    """
+
+    def __init__(self, x0, t_final, t_save, options: SolverOptions, bounds: dict, names, t0: float):
+        self.t0_wall = _time.perf_counter()
+        self.x = np.array(x0, dtype=float)
+        self.t = t0
+        self.t_final = t_final
+        self.t_save = np.linspace(0.0, t_final, 1001) if t_save is None else np.asarray(t_save, dtype=float)
+        n = self.x.size
+        self.options = options
+        self.names = names or tuple(f"x{i}" for i in range(n))
+        self.bound_evs = _bound_events(bounds)
+        self.out_x = np.full((self.t_save.size, n), np.nan)
+        self.out_F = np.full(self.t_save.size, np.nan)
+        self.out_stuck = np.zeros(self.t_save.size, dtype=bool)
+        self.filled = np.zeros(self.t_save.size, dtype=bool)
+        self.stats = {"nfev": 0, "njev": 0, "nlu": 0, "n_steps": 0}
+        self.status, self.message = Status.SUCCESS, "reached t_final"
+        self.n_switches = 0
+        self.guards: list[_Guard] = []
+        self.halt: list[tuple[Status, str]] = []  # (status, message) when a guard ended the last phase
+
+    def solve(self, fun, t_start, x_start, events):
+        """One phase from (t_start, x_start) to t_final or the first terminal event."""
+        from scipy.integrate import solve_ivp  # imported when used: with scipy.optimize and scipy.special, 0.3 s
+        # that a batched sweep's processes never need
+
+        opts = self.options
+        g = _Guard(fun, self.t0_wall, opts.max_wall_time)
+        self.guards.append(g)
         kw = {}
-        if options.max_step is not None:
-            kw["max_step"] = options.max_step
-        # the guard's event goes first: _which_bound counts the bound events from the end
+        if opts.max_step is not None:
+            kw["max_step"] = opts.max_step
+        # the guard's event goes first: which_bound counts the bound events from the end
         sol = solve_ivp(
-            g, (t_start, t_final), x_start, method=options.method, rtol=options.rtol, atol=options.atol,
+            g, (t_start, self.t_final), x_start, method=opts.method, rtol=opts.rtol, atol=opts.atol,
             dense_output=True, events=[g.event, *(events or [])], **kw,
         )
-        stats["nfev"] += sol.nfev
-        stats["njev"] += sol.njev
-        stats["nlu"] += sol.nlu
-        stats["n_steps"] += max(len(sol.t) - 1, 0)
-        halt.clear()
+        for k in ("nfev", "njev", "nlu"):
+            self.stats[k] += getattr(sol, k)
+        self.stats["n_steps"] += max(len(sol.t) - 1, 0)
+        self.halt.clear()
         bad = ~np.all(np.isfinite(sol.y), axis=0)
         if bad.any():  # a solver that stepped on through NaN (LSODA does): keep what was finite
             k = max(int(np.argmax(bad)), 1)
             sol.t, sol.y = sol.t[:k], sol.y[:, :k]
-            halt.append((Status.NONFINITE, g.nonfinite or f"non-finite state at t = {sol.t[-1]:.6g} s"))
+            self.halt.append((Status.NONFINITE, g.nonfinite or f"non-finite state at t = {sol.t[-1]:.6g} s"))
         elif g.stop is not None and sol.status == 1 and sol.t_events[0].size:
-            halt.append(g.stop)
+            self.halt.append(g.stop)
         elif sol.status == -1 and g.nonfinite is not None:
-            halt.append((Status.NONFINITE, f"{g.nonfinite} ({sol.message})"))
+            self.halt.append((Status.NONFINITE, f"{g.nonfinite} ({sol.message})"))
         return sol
 
-    def _fill(sol, t_a, t_b, force_of, stuck):
+    def fill(self, sol, t_a, t_b, force_of, stuck: bool) -> None:
+        """The save-grid points of [t_a, t_b] not yet filled, from the phase's dense output."""
         if sol.sol is None:
             return
-        mask = (t_save >= t_a) & (t_save <= t_b) & ~filled
+        ts = self.t_save
+        mask = (ts >= t_a) & (ts <= t_b) & ~self.filled
         if not mask.any():
             return
         if len(sol.sol.interpolants) == 0 or sol.t.size < 2:
             # the solver failed on its first step (or every step but the start was non-finite):
             # only the start point is known, the dense output has no segment to evaluate
-            mask &= t_save == t_a
+            mask &= ts == t_a
             xs = np.repeat(sol.y[:, :1].T, int(mask.sum()), axis=0)
         else:
-            xs = sol.sol(t_save[mask]).T
-        out_x[mask] = xs
-        out_F[mask] = [force_of(tt, xx) for tt, xx in zip(t_save[mask], xs)]
-        out_stuck[mask] = stuck
-        filled[mask] = True
+            xs = sol.sol(ts[mask]).T
+        self.out_x[mask] = xs
+        self.out_F[mask] = [force_of(tt, xx) for tt, xx in zip(ts[mask], xs)]
+        self.out_stuck[mask] = stuck
+        self.filled[mask] = True
 
-    def _which_bound(sol):
-        for k, ev in enumerate(bound_evs, start=len(sol.t_events) - len(bound_evs)):
+    def which_bound(self, sol) -> str | None:
+        """The message of the bound event that ended the phase, None if none did."""
+        for k, ev in enumerate(self.bound_evs, start=len(sol.t_events) - len(self.bound_evs)):
             if sol.t_events[k].size:
                 i, b = ev.bound
-                return f"|{names[i]}| reached the bound {b:g} at t = {sol.t_events[k][0]:.4g} s"
+                return f"|{self.names[i]}| reached the bound {b:g} at t = {sol.t_events[k][0]:.4g} s"
         return None
 
-    try:
-        if isinstance(friction, SmoothFriction):
-            fun = lambda tt, xx: rhs(tt, xx, friction.force(tt, xx))  # noqa: E731
-            sol = _solve(fun, t0, x, bound_evs)
-            _fill(sol, t0, sol.t[-1], friction.force, False)
-            t = sol.t[-1]
-            x = sol.y[:, -1].copy()
-            if halt:
-                status, message = halt[0]
-            elif sol.status == -1:
-                status, message = Status.FAILED, sol.message
-            elif sol.status == 1:
-                status, message = Status.DIVERGED, _which_bound(sol)
+    def advance(self, sol) -> None:
+        """The run continues from the phase's last point."""
+        self.t = float(sol.t[-1])
+        self.x = sol.y[:, -1].copy()
+
+    def result(self) -> SimResult:
+        """The run's :class:`SimResult`: the filled save grid, cut where the run ended, and its last state."""
+        opts = self.options
+        if self.status is Status.TIMEOUT and str(opts.method).upper() in EXPLICIT_METHODS:
+            self.message += (f"; {opts.method} is an explicit method, which takes tiny steps on a stiff problem (a "
+                             "large LuGre sigma0, a stiff design): try simulation.method: Radau, BDF or LSODA")
+        # a phase cut short by the guard or an exception reported no nfev of its own: count the calls
+        if self.status in (Status.TIMEOUT, Status.NONFINITE, Status.FAILED):
+            self.stats["nfev"] = max(self.stats["nfev"], sum(g.calls for g in self.guards))
+        keep, t, x = self.filled.copy(), self.t, self.x
+        # trajectory ends where the run ended; the last sample is the last state reached
+        last = np.flatnonzero(keep)
+        upto = (last[-1] + 1) if last.size else 0
+        if self.status is not Status.SUCCESS or upto < self.t_save.size:
+            tt = np.append(self.t_save[:upto][keep[:upto]], t)
+            xx = np.vstack([self.out_x[:upto][keep[:upto]], x[None, :]])
+            FF = np.append(self.out_F[:upto][keep[:upto]], np.nan)
+            ss = np.append(self.out_stuck[:upto][keep[:upto]], False)
+            if tt.size > 1 and tt[-1] <= tt[-2]:
+                tt, xx, FF, ss = tt[:-1], xx[:-1], FF[:-1], ss[:-1]
         else:
-            vi = vel_index
+            tt, xx, FF, ss = self.t_save, self.out_x, self.out_F, self.out_stuck
+        return SimResult(
+            t=tt, x=xx, friction=FF, stuck=ss, status=self.status, message=self.message, t_end=float(t),
+            n_switches=self.n_switches, wall_time=_time.perf_counter() - self.t0_wall,
+            options=opts.as_dict(), x_end=x.copy(), **self.stats,
+        )
 
-            def stick_force(tt, xx):
-                xx = xx.copy()
-                xx[vi] = 0.0
-                a0 = rhs(tt, xx, 0.0)[vi]
-                a1 = rhs(tt, xx, 1.0)[vi]
-                return holding_force(a0, a1)
 
-            def stick_rhs(tt, xx):
-                xx = xx.copy()
-                xx[vi] = 0.0
-                dx = rhs(tt, xx, stick_force(tt, xx))
-                dx[vi] = 0.0
-                dx[pos_index] = 0.0
-                return dx
+def _smooth(run: _Phases, rhs, friction: SmoothFriction) -> None:
+    """A smooth friction law: the whole run is one ODE, one phase."""
+    fun = lambda tt, xx: rhs(tt, xx, friction.force(tt, xx))  # noqa: E731
+    sol = run.solve(fun, run.t, run.x, run.bound_evs)
+    run.fill(sol, run.t, sol.t[-1], friction.force, False)
+    run.t = sol.t[-1]
+    run.x = sol.y[:, -1].copy()
+    if run.halt:
+        run.status, run.message = run.halt[0]
+    elif sol.status == -1:
+        run.status, run.message = Status.FAILED, sol.message
+    elif sol.status == 1:
+        run.status, run.message = Status.DIVERGED, run.which_bound(sol)
 
-            def slip_force(s):
-                return lambda tt, xx: s * friction.level(xx[vi]) + friction.F_v * xx[vi]
 
-            def decide(tt, xx):
-                Fst = stick_force(tt, xx)
-                if abs(Fst) <= friction.breakaway:
-                    return 0
-                return 1 if Fst > 0 else -1
+class _StickSlip:
+    """The Karnopp / Otter–Elmqvist–Mattsson stick/slip state machine of a set-valued friction law
+    (module docstring): mode 0 sticks (v ≡ 0, p fixed, F the holding force), ±1 slips in that direction."""
 
-            mode = (1 if x[vi] > 0 else -1) if x[vi] != 0 else decide(t0, x)
-            if mode != 0 and x[vi] == 0:
-                pass  # starts slipping from rest
-            while True:
-                if mode == 0:
-                    x[vi] = 0.0
+    def __init__(self, rhs, friction: SetValuedFriction, vel_index: int, pos_index: int):
+        self.rhs, self.friction, self.vi, self.pi = rhs, friction, vel_index, pos_index
 
-                    # a hair above the level, so the slip that follows starts with a strictly
-                    # positive acceleration (root finding lands within tolerance of the threshold)
-                    thr = friction.breakaway * (1 + 1e-9) + 1e-12
+    def stick_force(self, tt, xx):
+        """F_stick = a₀ / c, the force that holds the contact still (accelerations affine in F)."""
+        xx = xx.copy()
+        xx[self.vi] = 0.0
+        a0 = self.rhs(tt, xx, 0.0)[self.vi]
+        a1 = self.rhs(tt, xx, 1.0)[self.vi]
+        return holding_force(a0, a1)
 
-                    def brk(tt, xx, thr=thr):
-                        return abs(stick_force(tt, xx)) - thr
+    def stick_rhs(self, tt, xx):
+        """ẋ while stuck: the holding force applied, v̇ = ṗ = 0."""
+        xx = xx.copy()
+        xx[self.vi] = 0.0
+        dx = self.rhs(tt, xx, self.stick_force(tt, xx))
+        dx[self.vi] = 0.0
+        dx[self.pi] = 0.0
+        return dx
 
-                    brk.terminal, brk.direction = True, 1
-                    sol = _solve(stick_rhs, t, x, [brk, *bound_evs])
-                    _fill(sol, t, sol.t[-1], stick_force, True)
-                else:
-                    s = mode
-                    Ff = slip_force(s)
+    def slip_force(self, s):
+        """F = s L(v) + F_v v while slipping in direction s."""
+        fr_, vi = self.friction, self.vi
+        return lambda tt, xx: s * fr_.level(xx[vi]) + fr_.F_v * xx[vi]
 
-                    def fun(tt, xx, Ff=Ff):
-                        return rhs(tt, xx, Ff(tt, xx))
+    def decide(self, tt, xx) -> int:
+        """At rest: stick (0) if the holding force is within the break-away level, else slip its way."""
+        Fst = self.stick_force(tt, xx)
+        if abs(Fst) <= self.friction.breakaway:
+            return 0
+        return 1 if Fst > 0 else -1
 
-                    def vzero(tt, xx, s=s):
-                        return s * xx[vi]
+    def phase(self, run: _Phases, mode: int):
+        """Integrate one phase in ``mode`` until its event (break-away, or v crossing zero)."""
+        vi = self.vi
+        if mode == 0:
+            run.x[vi] = 0.0
+            # a hair above the level, so the slip that follows starts with a strictly
+            # positive acceleration (root finding lands within tolerance of the threshold)
+            thr = self.friction.breakaway * (1 + 1e-9) + 1e-12
 
-                    vzero.terminal, vzero.direction = True, -1
-                    sol = _solve(fun, t, x, [vzero, *bound_evs])
-                    _fill(sol, t, sol.t[-1], Ff, False)
-                t = float(sol.t[-1])
-                x = sol.y[:, -1].copy()
-                if halt:
-                    status, message = halt[0]
-                    break
-                if sol.status == -1:
-                    status, message = Status.FAILED, sol.message
-                    break
-                if sol.status == 0:
-                    break
-                b = _which_bound(sol)
-                if b is not None:
-                    status, message = Status.DIVERGED, b
-                    break
-                n_switches += 1
-                if n_switches > options.max_events:
-                    status = Status.EVENT_BUDGET
-                    message = f"more than {options.max_events} stick/slip switches by t = {t:.4g} s (Zeno-like chattering?)"
-                    break
-                # the guard's clock check is per phase (every 200 calls); many short phases
-                # would never trip it, so the budget is also checked at every switch
-                if _time.perf_counter() - t0_wall > options.max_wall_time:
-                    status = Status.TIMEOUT
-                    message = f"wall-clock budget of {options.max_wall_time:g} s exhausted at t = {t:.6g} s"
-                    break
-                x[vi] = 0.0
-                if mode == 0:  # break-away event: slip in the direction of the holding force
-                    mode = 1 if stick_force(t, x) > 0 else -1
-                else:  # velocity zero crossing: stick, or reverse
-                    mode = decide(t, x)
-    except _Abort as ab:
-        status, message = ab.status, ab.message
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-        status, message = Status.FAILED, f"{type(exc).__name__}: {exc}"
-        seen = [g.nonfinite for g in guards if g.nonfinite]
-        if seen:  # e.g. BDF's LU factorisation refusing a NaN Jacobian
-            status, message = Status.NONFINITE, f"{seen[-1]} ({message})"
+            def brk(tt, xx, thr=thr):
+                return abs(self.stick_force(tt, xx)) - thr
 
-    if status is Status.TIMEOUT and str(options.method).upper() in EXPLICIT_METHODS:
-        message += (f"; {options.method} is an explicit method, which takes tiny steps on a stiff problem (a large "
-                    "LuGre sigma0, a stiff design): try simulation.method: Radau, BDF or LSODA")
-    # a phase cut short by the guard or an exception reported no nfev of its own: count the calls
-    if status in (Status.TIMEOUT, Status.NONFINITE, Status.FAILED):
-        stats["nfev"] = max(stats["nfev"], sum(g.calls for g in guards))
-    keep = filled.copy()
-    # trajectory ends where the run ended; the last sample is the last state reached
-    last = np.flatnonzero(keep)
-    upto = (last[-1] + 1) if last.size else 0
-    if status is not Status.SUCCESS or upto < t_save.size:
-        tt = np.append(t_save[:upto][keep[:upto]], t)
-        xx = np.vstack([out_x[:upto][keep[:upto]], x[None, :]])
-        FF = np.append(out_F[:upto][keep[:upto]], np.nan)
-        ss = np.append(out_stuck[:upto][keep[:upto]], False)
-        if tt.size > 1 and tt[-1] <= tt[-2]:
-            tt, xx, FF, ss = tt[:-1], xx[:-1], FF[:-1], ss[:-1]
-    else:
-        tt, xx, FF, ss = t_save, out_x, out_F, out_stuck
-    return SimResult(
-        t=tt, x=xx, friction=FF, stuck=ss, status=status, message=message, t_end=float(t),
-        n_switches=n_switches, wall_time=_time.perf_counter() - t0_wall,
-        options=options.as_dict(), x_end=x.copy(), **stats,
-    )
+            brk.terminal, brk.direction = True, 1
+            sol = run.solve(self.stick_rhs, run.t, run.x, [brk, *run.bound_evs])
+            run.fill(sol, run.t, sol.t[-1], self.stick_force, True)
+            return sol
+        Ff = self.slip_force(mode)
+
+        def fun(tt, xx, Ff=Ff):
+            return self.rhs(tt, xx, Ff(tt, xx))
+
+        def vzero(tt, xx, s=mode):
+            return s * xx[vi]
+
+        vzero.terminal, vzero.direction = True, -1
+        sol = run.solve(fun, run.t, run.x, [vzero, *run.bound_evs])
+        run.fill(sol, run.t, sol.t[-1], Ff, False)
+        return sol
+
+    def ended(self, run: _Phases, sol) -> bool:
+        """Whether the phase that returned ``sol`` ends the run (and with which outcome)."""
+        opts = run.options
+        if run.halt:
+            run.status, run.message = run.halt[0]
+            return True
+        if sol.status == -1:
+            run.status, run.message = Status.FAILED, sol.message
+            return True
+        if sol.status == 0:
+            return True
+        b = run.which_bound(sol)
+        if b is not None:
+            run.status, run.message = Status.DIVERGED, b
+            return True
+        run.n_switches += 1
+        if run.n_switches > opts.max_events:
+            run.status = Status.EVENT_BUDGET
+            run.message = (f"more than {opts.max_events} stick/slip switches by t = {run.t:.4g} s "
+                           "(Zeno-like chattering?)")
+            return True
+        # the guard's clock check is per phase (every 200 calls); many short phases
+        # would never trip it, so the budget is also checked at every switch
+        if _time.perf_counter() - run.t0_wall > opts.max_wall_time:
+            run.status = Status.TIMEOUT
+            run.message = f"wall-clock budget of {opts.max_wall_time:g} s exhausted at t = {run.t:.6g} s"
+            return True
+        return False
+
+    def run(self, run: _Phases) -> None:
+        vi, x = self.vi, run.x
+        mode = (1 if x[vi] > 0 else -1) if x[vi] != 0 else self.decide(run.t, x)  # from rest: stick or slip
+        while True:
+            sol = self.phase(run, mode)
+            run.advance(sol)
+            if self.ended(run, sol):
+                return
+            run.x[vi] = 0.0
+            if mode == 0:  # break-away event: slip in the direction of the holding force
+                mode = 1 if self.stick_force(run.t, run.x) > 0 else -1
+            else:  # velocity zero crossing: stick, or reverse
+                mode = self.decide(run.t, run.x)
 
 
 __all__ = ["simulate", "solve", "SimResult", "SolverOptions", "SetValuedFriction", "SmoothFriction"]
