@@ -99,6 +99,55 @@ def design(
         or the Riccati equation has no stabilising solution.
     """
     t0 = time.perf_counter()
+    f, states, inputs, Q, R, N = _checked(f, states, inputs, Q, R, order, solver)
+    n, m = len(states), len(inputs)
+    jb, F, A, B = _expansion(f, states, inputs, N)
+    t_exp = time.perf_counter() - t0
+    P, K, Acl, eig = _lqr(A, B, Q, R)
+    xb = Basis(n, N + 1)
+    fx_parts = _input_parts(F, jb, xb, n, m)
+
+    # ---- recursion ---------------------------------------------------------------------------
+    V = _quadratic_form(xb, P)  # V^(2) = x^T P x
+    U = xb.zeros(m)
+    U[:, xb.block(1)] = K  # u^(1) = K x
+    Rinv = np.linalg.inv(R)
+    xQx = _quadratic_form(xb, Q)
+    schur = None
+    solve_info: dict = {}
+    for k in range(2, N + 1):
+        upow = _UPowers(xb, U, m)  # u-powers of the current truncation u^[k-1]
+        H = _hjb_residual(xb, V, U, R, xQx, fx_parts, upow, k, n, m)
+        slk = xb.block(k + 1)
+        if solver in ("schur", "auto") and schur is None and (
+            solver == "schur" or slk.stop - slk.start > AUTO_SPLU_MAX
+        ):
+            schur = SchurSolver(xb, Acl)
+        V[slk] = solve_degree(xb, Acl, k + 1, -H[slk], solver, schur, solve_info)
+        slu = xb.block(k)
+        U[:, slu] = -0.5 * Rinv @ _stationarity(xb, V, fx_parts, upow, k, n, m)[:, slu]
+    t_total = time.perf_counter() - t0
+
+    u_terms = {
+        d: HomogeneousTerm(d, xb.exps[xb.block(d)].copy(), U[:, xb.block(d)].T.copy())
+        for d in range(1, N + 1)
+    }
+    V_terms = {
+        d: HomogeneousTerm(d, xb.exps[xb.block(d)].copy(), V[xb.block(d)].copy())
+        for d in range(2, N + 2)
+    }
+    return NOCPolicy(
+        order=N, A=A, B=B, Q=Q, R=R, P=P, K=K,
+        u_terms=u_terms, V_terms=V_terms,
+        design_time=DesignTiming(t_exp, t_total - t_exp, t_total),
+        closed_loop_eigenvalues=eig,
+        solve_info=solve_info,
+        states=states, inputs=inputs, f=f,
+    )
+
+
+def _checked(f, states, inputs, Q, R, order, solver):
+    """The inputs of :func:`design` as tuples and symmetric matrices; DesignError on any that is wrong."""
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
         raise DesignError(f"order must be an integer >= 1, got {order!r}")
     N = int(order)
@@ -123,9 +172,14 @@ def design(
         raise DesignError("Q must be positive semi-definite")
     if np.linalg.eigvalsh(R).min() <= 1e-14 * max(1.0, np.abs(R).max()):
         raise DesignError("R must be positive definite")
+    return f, states, inputs, Q, R, N
 
-    # ---- Taylor expansion of f in (x, u) up to degree N ---------------------------------------
-    jb = Basis(n + m, N)
+
+def _expansion(f, states, inputs, N):
+    """Taylor expansion of f in (x, u) up to degree N: the joint basis, the coefficients F (n, M_j) and the
+    linearisation A, B; DesignError unless f(0, 0) = 0."""
+    n = len(states)
+    jb = Basis(n + len(inputs), N)
     ev = SeriesEvaluator(jb, states + inputs)
     F = np.array([ev(e) for e in f])  # (n, Mj)
     scale = max(1.0, np.abs(F[:, jb.block(1)]).max())
@@ -135,10 +189,11 @@ def design(
             f"f(0, 0) must be 0 (the origin an equilibrium), but f[{i}](0, 0) = {F[i, 0]:.6g}"
         )
     lin = F[:, jb.block(1)]
-    A, B = lin[:, :n].copy(), lin[:, n:].copy()
-    t_exp = time.perf_counter() - t0
+    return jb, F, lin[:, :n].copy(), lin[:, n:].copy()
 
-    # ---- LQR ---------------------------------------------------------------------------------
+
+def _lqr(A, B, Q, R):
+    """Degree 2: P of the Riccati equation, K = −R⁻¹BᵀP, A + BK and its eigenvalues (DesignError unless Hurwitz)."""
     _check_stabilisable(A, B)
     try:
         P = sla.solve_continuous_are(A, B, Q, R)
@@ -153,9 +208,11 @@ def design(
             "LQR closed loop is not Hurwitz (is (A, Q^1/2) detectable?): "
             f"max Re(eig) = {eig.real.max():.3g}"
         )
+    return P, K, Acl, eig
 
-    # ---- split the expansion by input multi-index: f_i = sum_beta c_{i,beta}(x) u^beta --------
-    xb = Basis(n, N + 1)
+
+def _input_parts(F, jb, xb, n, m) -> dict:
+    """The expansion split by input multi-index: f_i = Σ_β c_{i,β}(x) u^β, as {β: c (n, M_x)}."""
     je = jb.exps
     xidx = xb.index_of_keys(je[:, :n] @ xb.weights)
     fx_parts: dict[tuple, np.ndarray] = {}
@@ -166,90 +223,68 @@ def design(
         if np.any(c != 0):
             fx_parts[beta] = c
     fx_parts.setdefault((0,) * m, np.zeros((n, xb.M)))
+    return fx_parts
 
-    # ---- recursion ---------------------------------------------------------------------------
-    V = xb.zeros()
+
+def _quadratic_form(xb, W) -> np.ndarray:
+    """xᵀWx in monomials: the coefficient of x_i x_j is W_ii (i = j) or 2 W_ij."""
+    out = xb.zeros()
     sl2 = xb.block(2)
-    E2 = xb.exps[sl2]
-    # x^T P x in monomials: coefficient of x_i x_j is P_ii (i=j) or 2 P_ij
-    for r, e in enumerate(E2):
+    for r, e in enumerate(xb.exps[sl2]):
         nz = np.flatnonzero(e)
-        V[sl2.start + r] = P[nz[0], nz[0]] if len(nz) == 1 else 2 * P[nz[0], nz[1]]
-    U = xb.zeros(m)
-    U[:, xb.block(1)] = K
-    Rinv = np.linalg.inv(R)
-    xQx = xb.zeros()
-    for r, e in enumerate(E2):
-        nz = np.flatnonzero(e)
-        xQx[sl2.start + r] = Q[nz[0], nz[0]] if len(nz) == 1 else 2 * Q[nz[0], nz[1]]
+        out[sl2.start + r] = W[nz[0], nz[0]] if len(nz) == 1 else 2 * W[nz[0], nz[1]]
+    return out
 
-    schur = None
-    solve_info: dict = {}
-    for k in range(2, N + 1):
-        # u-powers of the current truncation u^[k-1]
-        upow = {(0,) * m: xb.const(1.0)}
 
-        def u_power(beta, hi):
-            if beta not in upow:
-                j = next(i for i, bj in enumerate(beta) if bj > 0)
-                prev = tuple(bj - (i == j) for i, bj in enumerate(beta))
-                upow[beta] = xb.mul(u_power(prev, hi), U[j], 0, hi)
-            return upow[beta]
+class _UPowers:
+    """u^β of the current truncation u^[k−1], products built once and kept (u^0 = 1)."""
 
-        # closed-loop field F(x) = f(x, u^[k-1](x)) up to degree k
-        Fcl = xb.zeros(n)
-        for beta, c in fx_parts.items():
-            if sum(beta) > k:
-                continue
-            ub = u_power(beta, k)
-            for i in range(n):
-                Fcl[i] += xb.mul(c[i], ub, 0, k) if sum(beta) else c[i] * (xb.deg <= k)
-        gradV = [xb.diff(V, i) for i in range(n)]
-        H = xQx.copy()
+    def __init__(self, xb, U, m):
+        self.xb, self.U = xb, U
+        self.cache = {(0,) * m: xb.const(1.0)}
+
+    def __call__(self, beta, hi):
+        if beta not in self.cache:
+            j = next(i for i, bj in enumerate(beta) if bj > 0)
+            prev = tuple(bj - (i == j) for i, bj in enumerate(beta))
+            self.cache[beta] = self.xb.mul(self(prev, hi), self.U[j], 0, hi)
+        return self.cache[beta]
+
+
+def _hjb_residual(xb, V, U, R, xQx, fx_parts, upow, k, n, m):
+    """H = V^[k]_x f(x, u^[k−1]) + xᵀQx + u^[k−1]ᵀ R u^[k−1] at degree k + 1 (whose negative V^(k+1) must cancel)."""
+    # closed-loop field F(x) = f(x, u^[k-1](x)) up to degree k
+    Fcl = xb.zeros(n)
+    for beta, c in fx_parts.items():
+        if sum(beta) > k:
+            continue
+        ub = upow(beta, k)
         for i in range(n):
-            H += xb.mul(gradV[i], Fcl[i], k + 1, k + 1)
-        for a in range(m):
-            for c_ in range(m):
-                if R[a, c_] != 0:
-                    H += R[a, c_] * xb.mul(U[a], U[c_], k + 1, k + 1)
-        slk = xb.block(k + 1)
-        if solver in ("schur", "auto") and schur is None and (
-            solver == "schur" or slk.stop - slk.start > AUTO_SPLU_MAX
-        ):
-            schur = SchurSolver(xb, Acl)
-        V[slk] = solve_degree(xb, Acl, k + 1, -H[slk], solver, schur, solve_info)
+            Fcl[i] += xb.mul(c[i], ub, 0, k) if sum(beta) else c[i] * (xb.deg <= k)
+    gradV = [xb.diff(V, i) for i in range(n)]
+    H = xQx.copy()
+    for i in range(n):
+        H += xb.mul(gradV[i], Fcl[i], k + 1, k + 1)
+    for a in range(m):
+        for c_ in range(m):
+            if R[a, c_] != 0:
+                H += R[a, c_] * xb.mul(U[a], U[c_], k + 1, k + 1)
+    return H
 
-        # u^(k) = -1/2 R^-1 [ f_u(x, u^[k-1])^T V_x^T ]_k
-        gradV = [xb.diff(V, i) for i in range(n)]
-        s = np.zeros((m, xb.M))
-        for beta, c in fx_parts.items():
-            if sum(beta) == 0 or sum(beta) > k:
+
+def _stationarity(xb, V, fx_parts, upow, k, n, m):
+    """s = [f_u(x, u^[k−1])ᵀ V^[k+1]ᵀ_x] (m, M), whose degree-k part gives u^(k) = −½ R⁻¹ s_k."""
+    gradV = [xb.diff(V, i) for i in range(n)]
+    s = np.zeros((m, xb.M))
+    for beta, c in fx_parts.items():
+        if sum(beta) == 0 or sum(beta) > k:
+            continue
+        for j in range(m):
+            if beta[j] == 0:
                 continue
-            for j in range(m):
-                if beta[j] == 0:
-                    continue
-                prev = tuple(bj - (i == j) for i, bj in enumerate(beta))
-                ub = beta[j] * u_power(prev, k)
-                for i in range(n):
-                    cu = xb.mul(c[i], ub, 0, k - 1)
-                    s[j] += xb.mul(cu, gradV[i], k, k)
-        slu = xb.block(k)
-        U[:, slu] = -0.5 * Rinv @ s[:, slu]
-    t_total = time.perf_counter() - t0
-
-    u_terms = {
-        d: HomogeneousTerm(d, xb.exps[xb.block(d)].copy(), U[:, xb.block(d)].T.copy())
-        for d in range(1, N + 1)
-    }
-    V_terms = {
-        d: HomogeneousTerm(d, xb.exps[xb.block(d)].copy(), V[xb.block(d)].copy())
-        for d in range(2, N + 2)
-    }
-    return NOCPolicy(
-        order=N, A=A, B=B, Q=Q, R=R, P=P, K=K,
-        u_terms=u_terms, V_terms=V_terms,
-        design_time=DesignTiming(t_exp, t_total - t_exp, t_total),
-        closed_loop_eigenvalues=eig,
-        solve_info=solve_info,
-        states=states, inputs=inputs, f=f,
-    )
+            prev = tuple(bj - (i == j) for i, bj in enumerate(beta))
+            ub = beta[j] * upow(prev, k)
+            for i in range(n):
+                cu = xb.mul(c[i], ub, 0, k - 1)
+                s[j] += xb.mul(cu, gradV[i], k, k)
+    return s
