@@ -148,18 +148,37 @@ def reproduce(
                                                   "or all (both; claims evaluated per rig)"),
 ):
     """Run the configs that mirror the seed's experiments, then write the report."""
+    from fricctl.report import build_report
     from fricctl.report.figures.base import FigureStyle
 
     fig_style = FigureStyle.from_options(style, figsize, format_)
-    from fricctl.experiment.config import ConfigError, load_config
-    from fricctl.experiment.run import run_experiment
-    from fricctl.io.store import write_run
-    from fricctl.report import build_report
-    from fricctl.sweep import SweepInterrupted
-
     root = configs or _default_configs()
     if not root.is_dir():
         raise UserError(f"{root}: configs folder not found (give --configs DIR)")
+    items, sweep_items = _selected(root, rig, only)
+    out = output or Path("results") / ("reproduce-quick" if quick else "reproduce")
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: output path exists and is not a folder")
+    runs_dir, sweeps_dir = out / "runs", out / "sweeps"
+    failures: list = []
+    loaded, overrides_quick = _load_runs(items, rig, quick, failures)
+    est = {stem: _estimate(cfg) for _, stem, cfg in loaded}
+    sweep_defs, sweep_est = _load_sweeps(sweep_items, quick, rig, failures)
+    _announce(root, out, loaded, sweep_defs, sum(est.values()) + sweep_est + _REPORT, quick, rig, overrides_quick)
+    t_start = time.perf_counter()
+    _run_configs(loaded, est, sweep_est, runs_dir, out, failures, t_start)
+    _run_sweeps(sweep_defs, sweeps_dir, runs_dir, out, failures)
+    notes = _notes(root, loaded, sweep_defs, sweep_items, failures, quick, rig, overrides_quick)
+    inputs = [d for d in (runs_dir, sweeps_dir) if d.is_dir()]
+    echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
+    build_report(inputs, out, title="fricctl reproduce: the seed's experiments" + (" (quick)" if quick else ""),
+                 notes=notes, failures=failures, strict=False, echo=echo, claims=True, style=fig_style)
+    if failures:
+        echo(f"{len(failures)} config(s) failed; see 'Configs that failed' in {out / 'report.md'}")
+
+
+def _selected(root: Path, rig: str, only: str | None) -> tuple[list, list]:
+    """The run configs and sweeps under ``root`` for ``rig``, cut to the ``--only`` regex (UserError if none)."""
     items = _select_items(root, rig)
     sweep_items = (_discover_sweeps(root) if rig in ("ideal", "all") else []) + _discover_benchmarks(root)
     if only:
@@ -175,14 +194,14 @@ def reproduce(
             raise UserError(f"--only {only!r}: matches none of the {len(names)} configs under {root} ({shown})")
     if not items and not sweep_items:
         raise UserError(f"{root}: no configs found under paper/ (nor lugre_aad.yaml, sweeps/, rig/ for --rig)")
-    out = output or Path("results") / ("reproduce-quick" if quick else "reproduce")
-    if out.exists() and not out.is_dir():
-        raise UserError(f"{out}: output path exists and is not a folder")
-    runs_dir, sweeps_dir = out / "runs", out / "sweeps"
-    overrides_quick = []
+    return items, sweep_items
 
-    failures: list = []
-    loaded = []
+
+def _load_runs(items, rig: str, quick: bool, failures: list) -> tuple[list, list]:
+    """The run configs loaded (an invalid one is a failure), shortened for ``--quick``."""
+    from fricctl.experiment.config import ConfigError, load_config
+
+    loaded, overrides_quick = [], []
     for path, stem in items:
         try:
             cfg, _ = load_config(path)
@@ -200,7 +219,11 @@ def reproduce(
             loaded.append((path, stem, cfg))
         except ConfigError as exc:
             failures.append((str(path), f"invalid config: {exc}"))
-    est = {stem: _estimate(cfg) for _, stem, cfg in loaded}
+    return loaded, overrides_quick
+
+
+def _load_sweeps(sweep_items, quick: bool, rig: str, failures: list) -> tuple[list, float]:
+    """The sweep definitions (cut for ``--quick`` and the rig; an invalid one is a failure) and their time estimate."""
     sweep_defs, sweep_est = [], 0.0
     for path, stem in sweep_items:
         try:
@@ -214,7 +237,11 @@ def reproduce(
             raise
         except Exception as exc:  # noqa: BLE001 - an invalid sweep is recorded, not fatal
             failures.append((str(path), f"invalid sweep: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"))
-    total = sum(est.values()) + sweep_est + _REPORT
+    return sweep_defs, sweep_est
+
+
+def _announce(root, out, loaded, sweep_defs, total: float, quick: bool, rig: str, overrides_quick) -> None:
+    """The plan and its expected time, the kernels still to compile included."""
     from fricctl.sim.batch.compiled.build import KINDS, compile_estimate
 
     todo, compile_s = compile_estimate(KINDS) if sweep_defs else ([], 0.0)  # the sweeps run every kind
@@ -229,7 +256,12 @@ def reproduce(
         echo("  --quick: coarse sweep grids" + (f"; shortened runs: {'; '.join(overrides_quick)}"
                                                       if overrides_quick else "; runs unchanged"))
 
-    t_start = time.perf_counter()
+
+def _run_configs(loaded, est: dict, sweep_est: float, runs_dir: Path, out: Path, failures: list, t_start: float):
+    """Each run config to ``runs_dir/STEM.h5``, one line each with its outcome and the refined ETA."""
+    from fricctl.experiment.run import run_experiment
+    from fricctl.io.store import write_run
+
     done_est = done_wall = 0.0
     n = len(loaded)
     for i, (path, stem, cfg) in enumerate(loaded, 1):
@@ -257,6 +289,11 @@ def reproduce(
         echo(f"{msg} [{wall:.1f} s; elapsed {_fmt_s(time.perf_counter() - t_start)}, "
                    f"ETA {_fmt_s(remaining)}]")
 
+
+def _run_sweeps(sweep_defs, sweeps_dir: Path, runs_dir: Path, out: Path, failures: list) -> None:
+    """Each sweep to ``sweeps_dir/STEM.h5`` (resumable), one line each."""
+    from fricctl.sweep import SweepInterrupted
+
     for j, (path, stem, sd, npts) in enumerate(sweep_defs, 1):
         t0 = time.perf_counter()
         echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: {npts} points ...")
@@ -269,6 +306,10 @@ def reproduce(
             line = str(exc).splitlines()[0] if str(exc) else ""
             failures.append((str(path), f"{type(exc).__name__}: {line} (at {_where(exc)})"))
             echo(f"[sweep {j}/{len(sweep_defs)}] {stem}: FAILED ({type(exc).__name__}: {line})")
+
+
+def _notes(root, loaded, sweep_defs, sweep_items, failures, quick: bool, rig: str, overrides_quick) -> list[str]:
+    """The report's notes: what ran, what --quick cut, the plant-parameter assumption, the rig."""
     flags = (" --quick" if quick else "") + (f" --rig {rig}" if rig != "ideal" else "")
     notes = [f"Produced by `fricctl reproduce{flags}` from {root}: {len(loaded)} run "
              f"config(s), {len(sweep_defs)} sweep(s), {len(failures)} failure(s)."]
@@ -294,12 +335,7 @@ def reproduce(
         notes.append("Quick mode: the compensator benchmark runs every compensator and friction model with exact "
                      "parameters only, from its largest θ0, at its full horizon (each point is one of the full "
                      "benchmark's); the mismatch columns (worst case) need the full run.")
-    inputs = [d for d in (runs_dir, sweeps_dir) if d.is_dir()]
-    echo(f"all runs finished in {_fmt_s(time.perf_counter() - t_start)}; writing the report")
-    build_report(inputs, out, title="fricctl reproduce: the seed's experiments" + (" (quick)" if quick else ""),
-                 notes=notes, failures=failures, strict=False, echo=echo, claims=True, style=fig_style)
-    if failures:
-        echo(f"{len(failures)} config(s) failed; see 'Configs that failed' in {out / 'report.md'}")
+    return notes
 
 
 def _interrupted(where: str, runs_dir: Path, out: Path) -> Interrupted:
