@@ -53,17 +53,16 @@ def test_symbolic_copy_with_the_declared_values_is_the_numeric_block(name):
     assert declared.key(sblk)[0] == blk.name
     rng = np.random.default_rng(7)
     ns = blk.n_states
+    args = [syms[n] for n in vals]
     for _ in range(4):
         xp = rng.normal(0, 0.2, 5) * np.array([1, 1, 1, 1, 1e-3])
         xs = rng.normal(0, 0.3, ns)
         t, uc, u, F = rng.uniform(0, 3), rng.normal(), rng.normal(), rng.normal()
-        sub = {syms[n]: v for n, v in vals.items()}
-        f_sym = float(sp.sympify(sblk.force(t, xp, xs, uc, fr.SYMPY)).subs(sub))
-        assert f_sym == pytest.approx(float(blk.force(t, xp, xs, uc)), rel=1e-11, abs=1e-13)
-        r_sym = [float(sp.sympify(r).subs(sub)) for r in sblk.rates(t, xp, xs, u, F, fr.SYMPY)]
-        r_num = np.asarray(blk.rates(t, xp, xs, u, F), float)
-        assert np.allclose(r_sym, r_num, rtol=1e-11, atol=1e-13), (r_sym, r_num)
-        assert len(r_sym) == ns
+        exprs = [sblk.force(t, xp, xs, uc, fr.SYMPY), *sblk.rates(t, xp, xs, u, F, fr.SYMPY)]
+        got = np.array(sp.lambdify(args, [sp.sympify(e) for e in exprs], modules="math")(*vals.values()), float)
+        want = np.array([blk.force(t, xp, xs, uc), *blk.rates(t, xp, xs, u, F)], float)
+        assert got.size == 1 + ns
+        assert np.allclose(got, want, rtol=1e-11, atol=1e-13), (got, want)
 
 
 @dataclass
@@ -132,3 +131,56 @@ def test_a_block_without_a_declaration_is_refused_in_one_line():
     with pytest.raises(NotBatchable, match="undeclared .*declares no numbers") as e:
         compgen.structure(pb)
     assert "\n" not in str(e.value)
+
+
+def _perturbed(blk, f=1.1):
+    """The block with every float number it holds scaled by f (records and arrays too), rebuilt through its
+    constructor (so what it derives from them, such as the AAD's filter gains, follows)."""
+    import dataclasses
+
+    from fricctl.physics.plant import CartPoleParams
+
+    def scale(v):
+        if isinstance(v, bool) or v is None or isinstance(v, (int, str)) or callable(v):
+            return v
+        if isinstance(v, float):
+            return v * f + (0.01 if v == 0 else 0.0)
+        if isinstance(v, np.ndarray) and v.dtype.kind == "f":
+            return v * f
+        if isinstance(v, fr.FrictionParams):
+            return replace(v, **{n: getattr(v, n) * f for n in declared.LEVELS})
+        if isinstance(v, CartPoleParams):
+            return replace(v, **{n: getattr(v, n) * f for n in ("M", "m", "l")})
+        if dataclasses.is_dataclass(v):  # DesignFriction
+            return replace(v, **{fl.name: scale(getattr(v, fl.name)) for fl in dataclasses.fields(v)})
+        return v
+
+    skip = {"params"} if hasattr(blk, "accel") else set()  # its numeric rates call the experiment's accel closure
+    kw = {fl.name: scale(getattr(blk, fl.name)) for fl in dataclasses.fields(blk)
+          if fl.init and not fl.name.startswith("_") and fl.name not in skip}
+    return replace(blk, **kw)
+
+
+@pytest.mark.parametrize("name", list(SHIPPED))
+def test_every_number_a_law_reads_is_declared(name):
+    """The symbolic copy of the block, given the numbers of another block of the same structure (every float
+    scaled by 1.1), computes that block's force and rates: a number the laws read but the declaration leaves
+    out would stay the first block's constant and fail this (rows of one batch differ in their numbers)."""
+    cfg = _cfg("lugre", SHIPPED[name])
+    blk = _aad_block(cfg) if name == "aad" else _problem(cfg).compensators[0]
+    other = _perturbed(blk)
+    assert declared.key(other) == declared.key(blk)
+    vals = declared.values(other)
+    assert vals != declared.values(blk)
+    syms = {n: sp.Symbol(f"S_{n}", real=True) for n in vals}
+    sblk = declared.symbolic(blk, lambda n: syms[n])
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        xp = rng.normal(0, 0.2, 5) * np.array([1, 1, 1, 1, 1e-3])
+        xs = rng.normal(0, 0.3, blk.n_states)
+        t, uc, u, F = rng.uniform(0, 3), rng.normal(), rng.normal(), rng.normal()
+        exprs = [sblk.force(t, xp, xs, uc, fr.SYMPY), *sblk.rates(t, xp, xs, u, F, fr.SYMPY)]
+        got = np.array(sp.lambdify(list(syms.values()), [sp.sympify(e) for e in exprs], modules="math")(
+            *vals.values()), float)
+        want = np.array([other.force(t, xp, xs, uc), *other.rates(t, xp, xs, u, F)], float)
+        assert np.allclose(got, want, rtol=1e-11, atol=1e-13), (got, want)
