@@ -49,7 +49,11 @@ def to_c_header(ctrl: Controller) -> bytes:
     units = ", ".join(f"{s} [{u}]" for s, u in zip(ctrl.state_names, ctrl.units))
     d = ctrl.design
     src = ctrl.source
-    sat = ("none (the run had no controller.u_max)" if ctrl.u_max is None
+    vlim = d.get("voltage_limit")
+    sat = (f"none in the law: the run's motor loop limits the amplifier voltage to |V| <= {_num(vlim)} V\n"
+           " *   (rig.motor.V_max) and never clips the force (controller.u_max has no effect there); apply that\n"
+           " *   limit where the force becomes a voltage" if vlim is not None
+           else "none (the run had no controller.u_max)" if ctrl.u_max is None
            else f"|u| <= u_max = {_num(ctrl.u_max)} N")
     exps = ",\n    ".join("{" + ", ".join(str(int(e)) for e in row) + "}" for row in E)
     names = ", ".join(f'"{s}"' for s in ctrl.state_names)
@@ -69,7 +73,7 @@ def to_c_header(ctrl: Controller) -> bytes:
  * State: x = [{x_def}]   ({units})
  * Signs: {_comment(SIGN_CONVENTION)}
  * Saturation: {sat}
- * Sample rate: none. {_comment(SAMPLING)}
+ * Sample rate: {_comment(ctrl.sampling if ctrl.sample_rate_hz else 'none. ' + SAMPLING)}
  * Design model: {_comment(d.get('model'))}, smoothing {_comment(d.get('smoothing'))}, friction model {_comment(d.get('friction_model'))},
  *   plant {_comment(d.get('plant_kind'))}, parameters {_comment(d.get('parameters'))},
  *   friction parameters {_comment(d.get('friction_parameters'))}.{z_note}{comp}

@@ -88,11 +88,24 @@ class Controller:
     source: dict = field(default_factory=dict)
     compensator: str = "none"
     compensator_c: object = None
+    #: the run's sample rate (Hz; rig.sampling.rate_hz), None for a continuous-time run
+    sample_rate_hz: float | None = None
 
     @property
     def n(self) -> int:
         """Number of design states."""
         return len(self.state_names)
+
+    @property
+    def sampling(self) -> str:
+        """How the run applied the law in time (the exports say it with the rate)."""
+        if self.sample_rate_hz is None:
+            return SAMPLING
+        zoh = self.design.get("discretize") == "zoh"
+        return (f"sampled: the run computed the law at {self.sample_rate_hz:g} Hz (rig.sampling.rate_hz) on the "
+                f"estimated state and held it (zero-order hold, {self.design.get('delay_samples', 0)} sample(s) of "
+                f"delay); the gains are {'the ZOH (discrete) design at that rate' if zoh else 'the continuous design'}"
+                "; run it at that rate")
 
     @property
     def units(self) -> list:
@@ -167,14 +180,26 @@ class Controller:
         cfg = rf.config
         c = cfg.get("controller", {}) or {}
         u_max = c.get("u_max")
+        motor = ((cfg.get("rig") or {}).get("motor") or {}) if isinstance(cfg.get("rig"), dict) else {}
+        if motor.get("enabled") and (cfg.get("rig") or {}).get("sampling", {}).get("rate_hz"):
+            # the simulated motor loop limits the voltage (V_max), never the force: the exported law is the simulated one
+            u_max = None
+        design = _design_summary(rf, kind, names)
+        sampling = ((cfg.get("rig") or {}).get("sampling") or {}) if isinstance(cfg.get("rig"), dict) else {}
+        rate = sampling.get("rate_hz")
+        if rate:
+            design.update(discretize=sampling.get("discretize", "none"), delay_samples=sampling.get("delay_samples", 0))
+        if motor.get("enabled") and rate:
+            design["voltage_limit"] = float(motor.get("V_max", 0.0))  # V: the amplifier's, not the law's
         return cls(
             kind=kind, order=int(a.get("order", 1)), state_names=names, K=K,
             **{k: np.atleast_2d(np.asarray(arr[k], float)) for k in ("P", "Q", "R", "A", "B")},
             eigenvalues=np.asarray(arr.get("closed_loop_eigenvalues", np.zeros(0)), complex),
             u_terms=u_terms, V_terms=V_terms, p_ref=float((cfg.get("metrics") or {}).get("p_ref", 0.0) or 0.0),
-            u_max=None if u_max is None else float(u_max), design=_design_summary(rf, kind, names), attrs=dict(a),
+            u_max=None if u_max is None else float(u_max), design=design, attrs=dict(a),
             source=_source(rf), compensator=_compensator_kinds(cfg.get("compensator")),
             compensator_c=compensator_from_run(rf, a.get("design_model", (c.get("design") or {}).get("model"))),
+            sample_rate_hz=float(rate) if rate else None,
         )
 
 

@@ -12,7 +12,7 @@ import json
 
 import numpy as np
 
-from fricctl.export.controller import SAMPLING, SIGN_CONVENTION, Controller
+from fricctl.export.controller import SIGN_CONVENTION, Controller
 from fricctl.version import __version__
 
 FORMAT = "fricctl-controller"
@@ -54,9 +54,11 @@ def describe(ctrl: Controller) -> dict:
         "p_ref_unit": "m",
         "u_max": ctrl.u_max,
         "u_max_unit": "N",
-        "saturation": "none" if ctrl.u_max is None else f"|u| <= {ctrl.u_max!r} N",
-        "sample_rate_hz": None,
-        "sampling": SAMPLING,
+        "saturation": ("none" if ctrl.u_max is None else f"|u| <= {ctrl.u_max!r} N")
+                      + (f" (the motor loop limits the voltage to |V| <= {ctrl.design['voltage_limit']:g} V)"
+                         if "voltage_limit" in ctrl.design else ""),
+        "sample_rate_hz": ctrl.sample_rate_hz,
+        "sampling": ctrl.sampling,
         "gains": {"K": ctrl.K[0], "K_unit": [_gain_unit(u) for u in ctrl.units]},
         "P": ctrl.P, "Q": ctrl.Q, "R": ctrl.R, "A": ctrl.A, "B": ctrl.B,
         "closed_loop_eigenvalues": ctrl.eigenvalues,

@@ -56,7 +56,7 @@ def to_mat(ctrl: Controller) -> bytes:
         "u_max": np.zeros((0, 0)) if ctrl.u_max is None else float(ctrl.u_max),
         "kind": ctrl.kind, "order": int(ctrl.order),
         "law": doc["law"], "sign_convention": doc["sign_convention"], "sampling": doc["sampling"],
-        "sample_rate_hz": np.zeros((0, 0)),
+        "sample_rate_hz": np.zeros((0, 0)) if ctrl.sample_rate_hz is None else float(ctrl.sample_rate_hz),
         "design": _struct(doc["design"]),
         "source": _struct(doc["source"]),
     }

@@ -63,6 +63,11 @@ def _rig_ineffective(cfg: Config, raw: dict) -> list[str]:
         out.append(f"rig.sensors.cutoff_hz: has no effect with velocity {r.sensors.velocity} (only lowpass)")
     if r.sensors.velocity != "observer" and _given(raw, "rig", "sensors", "process_noise"):
         out.append(f"rig.sensors.process_noise: has no effect with velocity {r.sensors.velocity} (only observer)")
+    c = cfg.controller
+    if r.motor.enabled and getattr(c, "u_max", None) is not None and _given(raw, "controller", "u_max") \
+            and not any(k.kind == "integral" and k.anti_windup for k in cfg.compensators):
+        out.append(f"controller.u_max: has no effect with the motor (rig.motor.enabled): the loop limits the motor "
+                   f"voltage to ±rig.motor.V_max = {r.motor.V_max:g} V and does not clip the force")
     if not r.motor.enabled:
         for k in _keys(raw, "rig", "motor"):
             if k != "enabled":
