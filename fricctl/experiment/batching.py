@@ -48,8 +48,8 @@ def batch_key(cfg: Config) -> tuple:
     NOC rows also key on their design. Compensators key on their kinds: in a continuous loop the
     compiled engine integrates them (:mod:`fricctl.sim.batch.compgen`; :func:`run_batch_metrics` splits a
     chunk by the blocks' finer structure), the AAD as two batched passes (identification, then the
-    adaptive run); in a sampled loop their blocks run at the sample instants, one per row
-    (:mod:`fricctl.sim.sampled.compensation`), the AAD there never.
+    adaptive run); in a sampled loop their blocks run at the sample instants
+    (:mod:`fricctl.sim.sampled.compensation`), the AAD's two passes each one batched sampled run.
     """
     if not isinstance(cfg.plant, CartPolePlant):
         raise NotBatchable("block plant")
@@ -58,8 +58,6 @@ def batch_key(cfg: Config) -> tuple:
     if not cfg.plant.friction.law.batchable:  # the model's declaration: the generated code does not know it yet
         raise NotBatchable(f"friction model {cfg.plant.friction.model}")
     kinds = tuple(c.kind for c in cfg.compensators)
-    if kinds and cfg.rig.sampled and "aad" in kinds:  # sampled: the blocks run at the samples, per row
-        raise NotBatchable("compensator " + " + ".join(kinds) + " in a sampled loop")
     c = cfg.controller
     ctrl = controllers.get(c.kind)
     if not ctrl.batchable:  # the declaration: the compiled law has no code for it
@@ -155,21 +153,50 @@ def _run_grouped(problems, engine: str, **kw):
     return sims, SampledBatch(time.perf_counter() - t0, engine="numba")
 
 
+def _run_pass(problems, engine: str, **kw):
+    """One pass of the AAD protocol over a batch: continuous rows by :func:`_run_grouped`, sampled rows by
+    :func:`_run_sampled_grouped`. Returns (SimResults in order, engine label)."""
+    if problems and problems[0].sampled is not None:
+        return _run_sampled_grouped(problems, **kw), "numba-sampled"
+    return _run_grouped(problems, engine, **kw)[0], "numba"
+
+
+def _sampled_structure(p) -> tuple:
+    """What the rows of one :func:`fricctl.sim.sampled.driver.run_sampled` call share beyond the batch key:
+    the horizon (the AAD's identification run has its own ``id_t_final``) and the blocks' state layout (the
+    AAD's number of frequencies and regressors)."""
+    return (p.horizon, p.sampled.key(), tuple((type(b).__name__, tuple(b.state_names)) for b in p.compensators))
+
+
+def _run_sampled_grouped(problems, rtol: float = 1e-7, atol: float = 1e-9, method: str = "auto", **_):
+    """Sampled problems through :func:`run_sampled` (engine "batch"), one call per :func:`_sampled_structure`."""
+    groups: dict = {}
+    for i, p in enumerate(problems):
+        groups.setdefault(_sampled_structure(p), []).append(i)
+    sims: list = [None] * len(problems)
+    for idx in groups.values():
+        for i, sim in zip(idx, run_sampled([problems[i] for i in idx], engine="batch", rtol=rtol, atol=atol)):
+            sims[i] = sim
+    return sims
+
+
 def _run_aad(cfgs, infos, ctrls, stacks, engine: str, **kw):
     """The AAD protocol over a batch: the identification runs batched, each row's identification, the
-    adaptive runs batched (grouped by their number of frequencies and regressors), each row's result."""
+    adaptive runs batched (grouped by their number of frequencies and regressors), each row's result.
+    Continuous rows run through the compiled engine with the blocks compiled in, sampled rows through
+    the batched sampled loop (blocks at the sample instants)."""
     t0 = time.perf_counter()
     started = [aad_protocol.start(c, ctrl, i, comp=aad_protocol.aad_config(c), stack=st)
                for c, ctrl, i, st in zip(cfgs, ctrls, infos, stacks)]
     id_problems = [p for _, p in started]
-    id_sims, _ = _run_grouped(id_problems, engine, **kw)
+    id_sims, label = _run_pass(id_problems, engine, **kw)
     problems, refused = [], {}
     for i, ((run, p), s) in enumerate(zip(started, id_sims)):
         try:
             problems.append(aad_protocol.adapt(run, p, s, aad_protocol.controls(s)))
         except DesignError as exc:  # require_oscillation: this point is refused, as on the single-run path
             refused[i] = replace(s, status=Status.DESIGN_ERROR, message=str(exc))
-    sims = iter(_run_grouped(problems, engine, **kw)[0] if problems else [])
+    sims = iter(_run_pass(problems, engine, **kw)[0] if problems else [])
     pbs = iter(problems)
     out = []
     for i, ((run, _), cfg, info) in enumerate(zip(started, cfgs, infos)):
@@ -182,7 +209,7 @@ def _run_aad(cfgs, infos, ctrls, stacks, engine: str, **kw):
         met = metrics_for(cfg, sim, np.nan_to_num(sim.u), info)
         met.update(extra["aad"]["metrics"])
         out.append(BatchRun(sim, sim.u, met, extra))
-    return out, SampledBatch(time.perf_counter() - t0, engine="numba")
+    return out, SampledBatch(time.perf_counter() - t0, engine=label)
 
 
 @dataclass
