@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import fricctl.physics.friction as fr
-from fricctl.control.compensators.ops import active, clip, elementwise, empty, scalar, symbolic
+from fricctl.control.compensators.ops import active, clip, elementwise, empty, over_rows, scalar, symbolic
 
 
 @dataclass(frozen=True)
@@ -44,8 +44,8 @@ class DesignFriction:
 
 
 def design_force(v, blk, ops=fr.NUMPY):
-    """F_design(v) of the block (any callable of v on numpy; a :class:`DesignFriction` over sympy)."""
-    return blk.f_design(v, ops) if symbolic(ops) else blk.f_design(v)
+    """F_design(v) of the block (any callable of v on numpy; a :class:`DesignFriction` over sympy or rows)."""
+    return blk.f_design(v, ops) if symbolic(ops) or over_rows(ops) else blk.f_design(v)
 
 
 def _sin_cos(wt, ops):

@@ -45,7 +45,9 @@ _DESIGN = ("M", "m", "l", "J", "g", "b_p")
 @dataclass
 class Spec:
     """One block in the compiled engine: structure key, numbers (name → value) and its laws
-    ``laws(S, xp, xs, t, u_c, u, F) -> (force, [rates])`` over sympy (S: name → symbol)."""
+    ``laws(S, xp, xs, t, u_c, u, F, ops=SYMPY) -> (force, [rates])`` over sympy (S: name → symbol; the
+    sampled loop evaluates them over :data:`fricctl.control.compensators.ops.ROWS`, S: name → the rows'
+    values)."""
 
     key: tuple
     values: dict
@@ -71,9 +73,9 @@ def _feedforward(b: ModelFeedforward) -> Spec:
     assist = bool(b.assist and b.demand is not None)
     vi = b.vel_index
 
-    def laws(S, xp, xs, t, uc, u, F):
+    def laws(S, xp, xs, t, uc, u, F, ops=SYM):
         est = _with_levels(b.estimate, S)
-        return feedforward_force(xp[vi], uc, est, S["v_eps"], S["u_eps"], assist, S["design_F_v"], SYM), []
+        return feedforward_force(xp[vi], uc, est, S["v_eps"], S["u_eps"], assist, S["design_F_v"], ops), []
 
     vals = {**_levels(b.estimate), "v_eps": b.v_eps, "u_eps": b.u_eps, "design_F_v": b.design_F_v}
     return Spec(("model_feedforward", b.estimate.model, b.estimate.smoothing, assist, vi), vals, laws)
@@ -82,11 +84,11 @@ def _feedforward(b: ModelFeedforward) -> Spec:
 def _lugre_observer(b: LuGreObserver) -> Spec:
     vi, pi = b.vel_index, b.pos_index
 
-    def laws(S, xp, xs, t, uc, u, F):
+    def laws(S, xp, xs, t, uc, u, F, ops=SYM):
         est = _with_levels(b.estimate, S)
         v, e = xp[vi], xp[pi] - S["p_ref"]
-        return (observer_force(v, e, xs[0], est, S["gain"], S["design_F_v"], SYM),
-                [observer_rate(v, e, xs[0], est, S["gain"], SYM)])
+        return (observer_force(v, e, xs[0], est, S["gain"], S["design_F_v"], ops),
+                [observer_rate(v, e, xs[0], est, S["gain"], ops)])
 
     vals = {**_levels(b.estimate), "gain": b.gain, "p_ref": b.p_ref, "design_F_v": b.design_F_v}
     return Spec(("lugre_observer", b.estimate.model, b.estimate.smoothing, vi, pi), vals, laws)
@@ -95,11 +97,11 @@ def _lugre_observer(b: LuGreObserver) -> Spec:
 def _adaptive_coulomb(b: AdaptiveCoulomb) -> Spec:
     vi = b.vel_index
 
-    def laws(S, xp, xs, t, uc, u, F):
+    def laws(S, xp, xs, t, uc, u, F, ops=SYM):
         v, z = xp[vi], xs[0]
         cp = CartPoleParams(**{n: S[n] for n in _DESIGN})
-        a = cartpole_accel(xp[1], xp[3], u, model_friction(v, z, S["gain"], S["v_eps"], S["F_v"], SYM), cp, SYM)[0]
-        return coulomb_force(v, z, S["gain"], S["v_eps"], SYM), [adaptive_rate(v, a, S["gain"], S["v_eps"], SYM)]
+        a = cartpole_accel(xp[1], xp[3], u, model_friction(v, z, S["gain"], S["v_eps"], S["F_v"], ops), cp, ops)[0]
+        return coulomb_force(v, z, S["gain"], S["v_eps"], ops), [adaptive_rate(v, a, S["gain"], S["v_eps"], ops)]
 
     vals = {"gain": b.gain, "v_eps": b.v_eps, "F_v": b.F_v, **_design(b.params)}
     return Spec(("adaptive_coulomb", vi), vals, laws)
@@ -109,17 +111,17 @@ def _integral(b: IntegralAction) -> Spec:
     aw = bool(b.anti_windup and b.u_max is not None)
     pi = b.pos_index
 
-    def laws(S, xp, xs, t, uc, u, F):
+    def laws(S, xp, xs, t, uc, u, F, ops=SYM):
         e = xp[pi] - S["p_ref"]
-        return integral_force(xs[0], S["K_i"]), [integral_rate(e, u, S["u_max"] if aw else None, S["K_i"], aw, SYM)]
+        return integral_force(xs[0], S["K_i"]), [integral_rate(e, u, S["u_max"] if aw else None, S["K_i"], aw, ops)]
 
     vals = {"K_i": b.K_i, "p_ref": b.p_ref, "u_max": b.u_max if b.u_max is not None else np.inf}
     return Spec(("integral", aw, pi), vals, laws)
 
 
 def _dither(b: Dither) -> Spec:
-    def laws(S, xp, xs, t, uc, u, F):
-        return dither_force(t, S["amplitude"], S["frequency_hz"], S["phase"], SYM), []
+    def laws(S, xp, xs, t, uc, u, F, ops=SYM):
+        return dither_force(t, S["amplitude"], S["frequency_hz"], S["phase"], ops), []
 
     return Spec(("dither",), {"amplitude": b.amplitude, "frequency_hz": b.frequency_hz, "phase": b.phase}, laws,
                 time=True)
@@ -146,7 +148,7 @@ def _aad(b: AADBlock) -> Spec:
     key = ("aad", nw, b.source, b.bias, b.n_sign, b.n_filter, sig_on, dz_on, fd.kind,
            (fd.params.model, fd.params.smoothing) if fd_levels else None)
 
-    def laws(S, xp, xs, t, uc, u, F):
+    def laws(S, xp, xs, t, uc, u, F, ops=SYM):
         arr = lambda names: np.array([S[n] for n in names], dtype=object)  # noqa: E731
         fdp = replace(fd.params, **{k: S[f"fd_{k}"] for k in _LEVELS}) if fd_levels else None
         blk = SimpleNamespace(
@@ -156,7 +158,7 @@ def _aad(b: AADBlock) -> Spec:
             f_design=DesignFriction(fd.kind, fdp), source=b.source, bias=b.bias, n_theta=b.n_theta,
             n_bias=b.n_bias, n_sign=b.n_sign, n_filter=b.n_filter, n_params=b.n_params, n_states=b.n_states,
             sigma=S["sigma"] if sig_on else 0.0, dead_zone=S["dead_zone"] if dz_on else 0.0, v_eps=S["v_eps"])
-        return aad_force(t, xp, xs, blk, SYM), list(aad_rates(t, xp, xs, u, F, blk, SYM))
+        return aad_force(t, xp, xs, blk, ops), list(aad_rates(t, xp, xs, u, F, blk, ops))
 
     return Spec(key, vals, laws, time=nw > 0)
 
