@@ -53,8 +53,16 @@ def _binary(fn):
     return op, rop
 
 
+def _power(x, y):
+    """x ** y as the scalar path computes it: numpy's array power with a scalar exponent takes a fast path
+    (x ** 2 as x·x) that differs from the scalar pow() in the last bit for some x; an exponent array does not."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    shape = np.broadcast_shapes(x.shape, y.shape)
+    return np.power(np.broadcast_to(x, shape), np.broadcast_to(y, shape).copy())
+
+
 for _name, _fn in (("add", np.add), ("sub", np.subtract), ("mul", np.multiply), ("truediv", np.true_divide),
-                   ("pow", np.power), ("and", np.logical_and), ("or", np.logical_or)):
+                   ("pow", _power), ("and", np.logical_and), ("or", np.logical_or)):
     _f, _r = _binary(_fn)
     setattr(Rows, f"__{_name}__", _f)
     setattr(Rows, f"__r{_name}__", _r)
