@@ -142,8 +142,9 @@ def test_batch_key_groups_structure():
     aad = validate(set_dotted(BASE, "compensator", {"kind": "aad"}))
     assert batch_key(aad) != batch_key(validate(BASE)) != batch_key(validate(set_dotted(BASE, "compensator",
                                                                                      {"kind": "integral"})))
-    with pytest.raises(NotBatchable):  # in a sampled loop the AAD runs one point at a time
-        batch_key(validate(set_dotted(set_dotted(BASE, "compensator", {"kind": "aad"}), "rig.sampling.rate_hz", 500.0)))
+    # in a sampled loop too (two batched sampled passes, tests/test_sampled_aad_batch.py), keyed on the rig's structure
+    sampled = validate(set_dotted(set_dotted(BASE, "compensator", {"kind": "aad"}), "rig.sampling.rate_hz", 500.0))
+    assert batch_key(sampled) != batch_key(aad)
 
 
 @pytest.mark.parametrize("model", ["lugre", "coulomb"])

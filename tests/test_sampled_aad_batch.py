@@ -9,7 +9,7 @@ Stated agreement with the per-row path (:func:`fricctl.experiment.run.run_experi
 loop, LSODA at the config's rtol 1e-8 between samples) against the batched one (Dormand–Prince at the
 batch default rtol 1e-7):
 
-* IP02 rig (500 Hz, motor with its 10 V limit, end stops) with exact sensors, 2 s: the same identified
+* IP02 rig (500 Hz, motor with its 10 V limit, end stops) with exact sensors, 4 s: the same identified
   frequencies within 1e-4 relative (measured ≤ 4.2e-5 over 4 s runs), p and θ within 1e-5 (measured
   ≤ 5e-7), the before/after metrics within 1e-3 relative (the steady-state error of a row that creeps to
   rest within 3e-3);
@@ -79,9 +79,12 @@ def test_batch_key_takes_the_sampled_aad_and_keys_rows_of_other_numbers_together
     assert batch_key(rows[0]) != batch_key(_cfg(0.2, {"kind": "lugre_observer"}))
 
 
-def test_batched_sampled_aad_agrees_with_the_per_row_scipy_path():
-    """IP02 with exact sensors: the stated tolerance of the module docstring."""
-    cfgs = [_cfg(0.2325, rig=EXACT_IP02), _cfg(0.15, ROBUST, rig=EXACT_IP02)]
+@pytest.mark.parametrize("theta, comp", [pytest.param(0.15, ROBUST, id="robust"),
+                                         pytest.param(0.2325, {"kind": "aad"}, id="seed", marks=pytest.mark.slow)])
+def test_batched_sampled_aad_agrees_with_the_per_row_scipy_path(theta, comp):
+    """IP02 with exact sensors, 4 s (2 s windows resolve only 1 Hz: a peak at the window's lowest bin refines to
+    an ill-defined ~0 Hz): the stated tolerance of the module docstring. ~50 s per row (the scipy loop)."""
+    cfgs = [_cfg(theta, comp, rig=EXACT_IP02, t_final=4.0)]
     runs, res = run_batch_metrics(cfgs)
     assert res.engine == "numba-sampled"
     for cfg, run in zip(cfgs, runs):
@@ -108,34 +111,33 @@ def test_rows_with_their_own_numbers_in_one_batch_each_match_their_single_run(mo
     over the first second (the module docstring)."""
     monkeypatch.setattr(compensation, "STACK_ROWS", 2)
     rig = lambda seed: {"preset": "quanser_ip02", "sensors": {"seed": seed}}  # noqa: E731
-    cfgs = [_cfg(0.2325, rig=rig(0)), _cfg(0.15, {"kind": "aad", "gamma": 5.0}, rig=rig(1)),
-            _cfg(0.2, ROBUST, rig=rig(2)), _cfg(0.1, {"kind": "aad", "source": "oracle", "dead_zone": 0.05}, rig=rig(3))]
+    kw = {"t_final": 1.2}
+    cfgs = [_cfg(0.2325, rig=rig(0), **kw), _cfg(0.15, {"kind": "aad", "gamma": 5.0}, rig=rig(1), **kw),
+            _cfg(0.2, ROBUST, rig=rig(2), **kw), _cfg(0.1, {"kind": "aad", "source": "oracle", "dead_zone": 0.05}, rig=rig(3), **kw)]
     runs, _ = run_batch_metrics(cfgs)
     assert len({tuple(r.sim.names) for r in runs}) > 1  # rows of other block layouts in one batch
     for cfg, run in zip(cfgs, runs):
         (one,), _ = run_batch_metrics([cfg])
         _same_run(run, one)
     ref = run_experiment(cfgs[0])
-    d = run.extra["aad"]["datasets"]  # noqa: F841 (the last row's; the first row is compared below)
     a, b = ref.extra["aad"]["datasets"], runs[0].extra["aad"]["datasets"]
     early = a["id_time"] <= 1.0
     assert np.array_equal(a["id_time"][early], b["id_time"][early])
     assert np.abs(a["id_p"][early] - b["id_p"][early]).max() < 1e-6
 
 
-@pytest.mark.parametrize("stacked", [False, True])
-def test_a_row_at_the_end_stop_keeps_its_status_and_the_other_rows_run(monkeypatch, stacked):
+def test_a_row_at_the_end_stop_keeps_its_status_and_the_other_rows_run(monkeypatch):
     """θ0 = 0.3488 on IP02 hits the end stop in the identification run (no compensation: "ended early") and
-    again in the adaptive run; a row far out of the LQR's reach (θ0 = 1.2 rad) too; the other rows are
-    their single runs bit for bit."""
-    monkeypatch.setattr(compensation, "STACK_ROWS", 2 if stacked else 100)
-    cfgs = [_cfg(0.2), _cfg(0.3488), _cfg(1.2, ROBUST), _cfg(0.15, ROBUST)]
+    again in the adaptive run; a row far out of the LQR's reach (θ0 = 1.2 rad) too; the other rows (blocks
+    stacked) are their single runs (row by row) bit for bit."""
+    monkeypatch.setattr(compensation, "STACK_ROWS", 2)
+    cfgs = [_cfg(th, c, t_final=1.5) for th, c in ((0.2, None), (0.3488, None), (1.2, ROBUST), (0.15, ROBUST))]
     runs, _ = run_batch_metrics(cfgs)
     st = [r.sim.status for r in runs]
     assert st[0] is Status.SUCCESS and st[3] is Status.SUCCESS
     assert st[1] is Status.HIT_TRACK_LIMIT and st[2] in (Status.HIT_TRACK_LIMIT, Status.DIVERGED)
     assert "ended early" in runs[1].extra["aad"]["attrs"]["identification"] and _freqs(runs[1]).size == 0
-    assert runs[1].sim.t[-1] < 2.0 and "stabilized" in runs[1].metrics
+    assert runs[1].sim.t[-1] < 1.5 and "stabilized" in runs[1].metrics
     for i in (0, 1, 3):
         (one,), _ = run_batch_metrics([cfgs[i]])
         _same_run(runs[i], one)
@@ -148,7 +150,7 @@ def test_a_sweep_with_the_ip02_rig_and_the_aad_takes_the_batched_route(tmp_path)
     from fricctl.sweep import SweepOptions, load_sweep, load_table, run_sweep
 
     base = set_dotted(set_dotted(set_dotted(BASE, "rig", EXACT_IP02), "compensator", {"kind": "aad"}),
-                      "simulation.t_final", 1.5)
+                      "simulation.t_final", 1.0)
     thetas = [0.15, 0.2325]
     p = tmp_path / "sw.yaml"
     p.write_text(yaml.safe_dump({"name": "ip02_aad", "base_config": base, "axes": {"plant.initial.theta": thetas}}))

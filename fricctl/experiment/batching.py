@@ -84,8 +84,9 @@ def kernel_kinds(cfg: Config) -> set[tuple[bool, bool]]:
     """The kinds ``(hard friction, with compensators)`` of the compiled integrator that a batched point
     runs (:data:`fricctl.sim.batch.compiled.build.KINDS`): what a sweep's estimate must add a compile for
     when it is not cached. Hard: the plant's friction is set-valued; compensators: integrated in a
-    continuous loop (a sampled loop runs its blocks at the samples, per row; the AAD's identification pass
-    carries its block too, with the law at rest)."""
+    continuous loop (a sampled loop runs its blocks at the samples in Python, :mod:`fricctl.sim.sampled.compensation`,
+    and its plant on the kernel without compensators; the AAD's identification pass carries its block too, with
+    the law at rest)."""
     hard = cfg.plant.friction.to_params().is_set_valued
     return {(hard, bool(cfg.compensators) and not cfg.rig.sampled)}
 
