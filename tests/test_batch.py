@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from fricctl.errors import UserError
-from fricctl.experiment.batching import NotBatchable, batch_key, design_for, run_batch_metrics
+from fricctl.experiment.batching import batch_key, design_for, run_batch_metrics
 from fricctl.experiment.build import build_problem, controller_block
 from fricctl.experiment.config import set_dotted, validate
 from fricctl.experiment.run import run_experiment
