@@ -10,6 +10,8 @@ declares
 * ``structure()``: the values that fix the shape of its laws (state indices, switches, model names);
   rows of one compiled batch share them;
 * ``reads_time``: whether its laws read t (the compiled engine then carries t as the last state);
+* ``stacks``: whether ``output``/``derivative`` are exactly its laws over numpy with u_c = 0 (the sampled
+  loop then evaluates rows of one structure together);
 * its laws written once over an ``ops`` namespace (:mod:`fricctl.physics.ops`):
   ``force(t, xp, xs, u_c, ops)`` (its output û; u_c the controller's demand) and
   ``rates(t, xp, xs, u, F, ops)`` (its state rates, given the applied force u and the friction force F).
@@ -136,6 +138,9 @@ class Declared:
     """Defaults of the declaration: no numbers beyond those listed, no time, no states."""
 
     reads_time = False
+    #: ``output``/``derivative`` are ``force``/``rates`` over numpy with u_c = 0, so rows of one structure can be
+    #: evaluated together over :data:`fricctl.control.compensators.ops.ROWS` (the sampled loop's stacked path)
+    stacks = True
 
     def numbers(self) -> tuple[Number, ...]:
         return ()

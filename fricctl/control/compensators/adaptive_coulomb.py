@@ -103,6 +103,8 @@ class AdaptiveCoulomb(Declared):
         """F̂_c (N)."""
         return float(coulomb_estimate(xp[self.vel_index], xs[0], self.gain, self.v_eps))
 
+    stacks = False  # its numeric rates call the experiment's acceleration model, a callable of the row
+
     def numbers(self):
         return Number("gain"), Number("v_eps"), Number("F_v"), Number("params", kind="design")
 

@@ -86,6 +86,11 @@ class ModelFeedforward(Stateless, Declared):
         """The break-away assist is on (it needs the controller's demand)."""
         return bool(self.assist and self.demand is not None)
 
+    @property
+    def stacks(self) -> bool:
+        """Rows stack unless the assist reads the controller's demand (a callable of the row)."""
+        return not self.assisted
+
     def numbers(self):
         return Number("estimate", kind="levels"), Number("v_eps"), Number("u_eps"), Number("design_F_v")
 
