@@ -25,12 +25,17 @@ import argparse
 import os
 import time
 
-import numpy as np
+# one BLAS thread, as the CLI sets it (fricctl/cli/__init__.py) before numpy's first import: multithreaded
+# OpenBLAS on a busy machine makes each of the identification's small lstsq calls tens of times slower
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-import fricctl.experiment.aad as aad_protocol
-import fricctl.sim.sampled.compensation as compensation
-from fricctl.experiment.batching import run_batch_metrics
-from fricctl.experiment.config import validate
+import numpy as np  # noqa: E402
+
+import fricctl.experiment.aad as aad_protocol  # noqa: E402
+import fricctl.sim.sampled.compensation as compensation  # noqa: E402
+from fricctl.experiment.batching import run_batch_metrics  # noqa: E402
+from fricctl.experiment.config import validate  # noqa: E402
 
 CASES = {"LQR": None, "LQR + lugre_observer": {"kind": "lugre_observer"}, "LQR + aad": {"kind": "aad"}}
 
