@@ -44,7 +44,9 @@ def make_block(cfg, info, omegas, gamma, source=None, bias="none", comp=None, ro
     the identification run, which adapts nothing).
     """
     comp = comp if comp is not None else aad_config(cfg)
-    fp = cfg.plant.friction.to_params()
+    from fricctl.experiment.controllers.design import design_friction as believed
+
+    fp = believed(cfg)  # the plant's friction unless controller.design.friction
     f_design = design_friction(info, fp, cfg.controller.design.smoothing.to_smoothing())
     params = design_params(cfg)
     ic = cfg.plant.initial

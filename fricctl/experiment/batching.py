@@ -33,6 +33,12 @@ def _design_key(cfg: Config) -> str:
     """Hash of everything the controller design depends on (plant without initial state)."""
     # the sections dumped one by one (the whole config's dump would serialise every other section too)
     pl = cfg.plant.model_dump(mode="json", exclude={"initial"})
+    if getattr(getattr(cfg.controller, "design", None), "friction", None):  # the design reads design_friction only
+        from dataclasses import asdict
+
+        from fricctl.experiment.controllers.design import design_friction
+
+        pl["friction"] = {k: v for k, v in asdict(design_friction(cfg)).items() if k != "smoothing"}
     rig = [cfg.rig.sampling.model_dump(mode="json"), cfg.rig.motor.model_dump(mode="json")] if cfg.rig.sampled else []  # ZOH / voltage designs
     lqi = [c.model_dump(mode="json") for c in cfg.compensators if c.kind == "integral"]  # the integral block makes the design LQI
     text = json.dumps([cfg.controller.model_dump(mode="json"), pl, *rig, *lqi], sort_keys=True)

@@ -26,7 +26,14 @@ def design_viscous(cfg, info) -> float:
     dm = getattr(info, "design_model", None)
     if dm is None or dm.kind == "nominal" or cfg.plant.friction.law.frictionless:
         return 0.0
-    return float(cfg.plant.friction.F_v)
+    return float(_believed(cfg).F_v)
+
+
+def _believed(cfg):
+    """The friction the controller's design assumes (the plant's unless ``controller.design.friction``)."""
+    from fricctl.experiment.controllers.design import design_friction
+
+    return design_friction(cfg)
 
 
 def _initial_velocity(cfg) -> float:
@@ -41,13 +48,13 @@ def _feedforward(cfg, comp, ctrl, info):
                               "states; set breakaway_assist: false")
         empty = np.zeros(0)
         demand = lambda t, xp: float(ctrl.output(t, xp, empty))  # noqa: E731  (u_c of the controller)
-    return ModelFeedforward(estimate=comp.estimate.to_params(cfg.plant.friction.to_params()), v_eps=comp.v_eps,
+    return ModelFeedforward(estimate=comp.estimate.to_params(_believed(cfg)), v_eps=comp.v_eps,
                             u_eps=comp.u_eps, assist=comp.breakaway_assist, demand=demand,
                             design_F_v=design_viscous(cfg, info), vel_index=_vel_index(cfg))
 
 
 def _lugre_observer(cfg, comp, ctrl, info):
-    est = comp.estimate.to_params(cfg.plant.friction.to_params(), model="lugre")
+    est = comp.estimate.to_params(_believed(cfg), model="lugre")
     if est.F_c <= 0:
         raise DesignError("compensator: lugre_observer needs estimate.F_c > 0 (g(v) = F_c/σ0 must stay positive)")
     return LuGreObserver(estimate=est, gain=comp.gain, p_ref=cfg.metrics.p_ref, design_F_v=design_viscous(cfg, info),
@@ -64,7 +71,7 @@ def plant_acceleration(cfg) -> Callable[[float, np.ndarray, float, float], float
 
 
 def _adaptive_coulomb(cfg, comp, ctrl, info):
-    F_v = cfg.plant.friction.F_v if comp.F_v is None else comp.F_v
+    F_v = _believed(cfg).F_v if comp.F_v is None else comp.F_v
     if cfg.plant.friction.law.frictionless and comp.F_v is None:
         F_v = 0.0
     return AdaptiveCoulomb(gain=comp.gain, v_eps=comp.v_eps, F_v=float(F_v), accel=plant_acceleration(cfg),

@@ -62,6 +62,12 @@ class DesignConfig(_Model):
         None, "plant parameters the design assumes instead of the plant's (robustness studies): M, m, l, J, g, b_p",
         shape="mapping: parameter → value > 0 (SI units of the plant's fields)")
 
+    friction: dict[str, NonNegFloat] | None = described(
+        None, "friction parameters the design assumes instead of the plant's (robust tuning, `fricctl tune`: the "
+        "design on the nominal identified friction, the plant drawn from the fit's distribution): F_c, F_s, v_s, "
+        "F_v, sigma0, sigma1; they reach the design model, the z observer, the compensators' default estimates and "
+        "the AAD's design friction", shape="mapping: friction parameter → value ≥ 0 (SI units of plant.friction)")
+
     @field_validator("nominal")
     @classmethod
     def _nominal_keys(cls, v):
@@ -70,6 +76,28 @@ class DesignConfig(_Model):
         if bad:
             raise ValueError(f"unknown plant parameter(s) {', '.join(bad)}; allowed: {', '.join(allowed)}")
         return v
+
+    @field_validator("friction")
+    @classmethod
+    def _friction_keys(cls, v):
+        allowed = DESIGN_FRICTION_KEYS
+        bad = sorted(set(v or {}) - set(allowed))
+        if bad:
+            raise ValueError(f"unknown friction parameter(s) {', '.join(bad)}; allowed: {', '.join(allowed)}")
+        return v
+
+    @model_serializer(mode="wrap")
+    def _drop_default_friction(self, handler):
+        # left out of the dump while unset, so that every config serialises (and hashes: sweep point keys)
+        # as before the field existed
+        out = handler(self)
+        if isinstance(out, dict) and self.friction is None:
+            out.pop("friction", None)
+        return out
+
+
+#: Friction parameters ``controller.design.friction`` may set (those of :class:`fricctl.physics.friction.FrictionParams`).
+DESIGN_FRICTION_KEYS = ("F_c", "F_s", "v_s", "F_v", "sigma0", "sigma1")
 
 
 class _FeedbackController(_Model):

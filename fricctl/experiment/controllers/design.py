@@ -21,10 +21,20 @@ def design_params(cfg):
     return replace(P, **ov) if ov else P
 
 
+def design_friction(cfg):
+    """Friction parameters the controller (and the compensators' default estimates) assume: the plant's,
+    with ``controller.design.friction`` over them (``fricctl tune``: the nominal identified friction while
+    the plant's is a draw from the fit's distribution)."""
+    fp = cfg.plant.friction.to_params()
+    d = getattr(cfg.controller, "design", None)
+    ov = getattr(d, "friction", None) if d is not None else None
+    return replace(fp, **ov) if ov else fp
+
+
 def make_design_model(cfg) -> DesignModel:
     """The design model of ``controller.design`` (model, smoothing) on the design parameters."""
     c = cfg.controller
-    fp = cfg.plant.friction.to_params()
+    fp = design_friction(cfg)
     return cartpole_design_model(design_params(cfg), fp, c.design.model, c.design.smoothing.to_smoothing())
 
 
@@ -53,4 +63,4 @@ def discretized_lqr(cfg, A, B, Q, R, continuous):
     return K, S, E, {"discretize": "zoh", "sample_period": T, "continuous_K": np.asarray(continuous[0])[0].tolist()}
 
 
-__all__ = ["design_params", "make_design_model", "motor_design_model", "discretized_lqr"]
+__all__ = ["design_params", "design_friction", "make_design_model", "motor_design_model", "discretized_lqr"]

@@ -84,12 +84,13 @@ class FeedbackController(Controller):
         import numpy as np
 
         from fricctl.control.feedback import StateFeedback
+        from fricctl.experiment.controllers.design import design_friction
 
         c = cfg.controller
         n = info.design_model.n
         return StateFeedback(
             K=np.asarray(info.arrays["K"])[0], n_design=n, policy=info.policy,
-            z_source=c.design.z_source if n == 5 else None, friction=cfg.plant.friction.to_params(),
+            z_source=c.design.z_source if n == 5 else None, friction=design_friction(cfg),
             observer_gain=c.design.observer_gain, p_ref=cfg.metrics.p_ref, label=c.kind,
         )
 
