@@ -16,12 +16,12 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from fricctl.cli import cache, export, identify, report, reproduce, run, schema, sweep, validate
+from fricctl.cli import cache, export, identify, report, reproduce, run, schema, sweep, tune, validate
 from fricctl.cli.app import app, console, main
 from fricctl.errors import Interrupted, UserError  # noqa: F401  (re-exported)
 
 for _command in (run.run, validate.validate, schema.schema, sweep.sweep, report.report, reproduce.reproduce, export.export,
-                 identify.identify):
+                 identify.identify, tune.tune):
     app.command()(_command)
 app.add_typer(cache.cache_app, name="cache")
 

@@ -67,8 +67,10 @@ class TaskStream:
     :data:`CHUNK_GROWTH` times the last measured chunk). Rows do not depend on which rows share their
     chunk, so the sizes change nothing but how much a kill can lose."""
 
-    def __init__(self, grid, todo: list[int], chunk: int, opts: dict, seconds: float = CHUNK_SECONDS):
+    def __init__(self, grid, todo: list[int], chunk: int, opts: dict, seconds: float = CHUNK_SECONDS,
+                 fixed: bool = False):
         self.grid, self.opts, self.cap, self.seconds = grid, opts, max(1, int(chunk)), float(seconds)
+        self.fixed = fixed  # every chunk ``chunk`` points (SweepOptions.fixed_chunks)
         self.per_point: float | None = None  # seconds per point of the last measured batched chunk
         self.last = min(self.cap, FIRST_CHUNK)
         groups: dict = {}
@@ -83,6 +85,8 @@ class TaskStream:
 
     def size(self) -> int:
         """Points of the next batched chunk."""
+        if self.fixed:
+            return self.cap
         if self.per_point is None:
             return min(self.cap, FIRST_CHUNK)
         k = int(self.seconds / self.per_point) if self.per_point > 0 else self.cap
