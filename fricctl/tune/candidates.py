@@ -85,7 +85,6 @@ def load_candidates(path: str | Path) -> list[Candidate]:
     import yaml
 
     from fricctl.experiment.config.suggest import did_you_mean
-    from fricctl.sweep.spec import locator
 
     path = Path(path)
     if not path.exists():
@@ -97,7 +96,7 @@ def load_candidates(path: str | Path) -> list[Candidate]:
         mark = getattr(exc, "problem_mark", None)
         where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
         raise ConfigError(f"{where}: not valid YAML ({getattr(exc, 'problem', None) or exc})") from None
-    at = locator(str(path), text)
+    at = _locator(str(path), text)
     if isinstance(data, dict) and "candidates" in data:
         data = data["candidates"]
         at0 = lambda *p: at("candidates", *p)  # noqa: E731
@@ -127,6 +126,35 @@ def load_candidates(path: str | Path) -> list[Candidate]:
         names.add(name)
         out.append(Candidate(name, copy.deepcopy(ctrl), copy.deepcopy(comp), meta={"line": at0(i)}))
     return out
+
+
+def _locator(src: str, text: str):
+    """``at(*path)`` → ``"src:LINE"`` of the YAML node at ``path`` (mapping keys and list indices)."""
+    import yaml
+
+    try:
+        root = yaml.compose(text)
+    except yaml.YAMLError:
+        root = None
+
+    def at(*path) -> str:
+        node, line = root, None
+        for k in path:
+            if isinstance(node, yaml.SequenceNode) and isinstance(k, int) and k < len(node.value):
+                node = node.value[k]
+            elif isinstance(node, yaml.MappingNode):
+                hit = next(((kn, vn) for kn, vn in node.value if kn.value == str(k)), None)
+                if hit is None:
+                    break
+                line = hit[0].start_mark.line + 1
+                node = hit[1]
+                continue
+            else:
+                break
+            line = node.start_mark.line + 1
+        return f"{src}:{line}" if line else src
+
+    return at
 
 
 def pinned(c: Candidate, nominal_friction: dict) -> dict:
