@@ -240,6 +240,9 @@ def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed)
     theta = np.exp(phi)
     out = {n: (float(2 * th - b), float(2 * th - a)) for n, th, a, b in zip(("sigma0", "sigma1"), theta, q_lo, q_hi)}
     out["n"], out["seed"] = int(n_boot), int(seed)
+    # the replicates reflected about the estimate, 2θ̂ − θ*: the distribution whose percentiles are the basic
+    # interval above (fricctl tune draws from it)
+    out["draws"] = 2 * theta[None, :] - np.asarray(samples, dtype=float)
     out["kind"] = ("basic (reverse percentile); input noise redrawn; output: a new encoder offset where p is "
                    "quantised, else the residuals resampled")
     return out

@@ -71,6 +71,10 @@ def step_dict(step) -> dict:
     if st.bootstrap:
         out["bootstrap"] = {"n": st.bootstrap["n"], "seed": st.bootstrap["seed"],
                             "method": st.bootstrap.get("kind", "residual bootstrap, percentile interval")}
+        draws = st.bootstrap.get("draws")
+        if draws is not None and np.size(draws):  # the replicates themselves: fricctl tune samples them
+            out["bootstrap"]["draws"] = {"names": list(st.names),
+                                         "values": [[float(f"{x:.10g}") for x in row] for row in np.asarray(draws)]}
     return out
 
 

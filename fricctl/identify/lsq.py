@@ -77,6 +77,7 @@ def bootstrap(make_residual: Callable[[np.ndarray], Callable], y: np.ndarray, yh
     out = percentile_intervals(np.asarray(samples), fit.names)
     out["n"] = int(n_boot)
     out["seed"] = int(seed)
+    out["draws"] = np.asarray(samples, dtype=float)  # the replicates (rows), for fricctl tune's samples
     return out
 
 
