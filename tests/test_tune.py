@@ -88,6 +88,19 @@ def test_bootstrap_draws_are_used_when_present(tmp_path):
     assert info["with_replacement"] and all(tuple(r) in rows for r in X)
 
 
+def test_identify_bootstrap_writes_the_draws_tune_samples(tmp_path, cli):
+    out = tmp_path / "map.fit.yaml"
+    r = cli("identify", "examples/data/friction_map.csv", "-o", out, "--bootstrap", "20", "-q")
+    assert r.rc == 0, r.err
+    doc = yaml.safe_load(out.read_text())
+    st = doc["fit"]["steps"][0]
+    dist = load_fit(out)
+    assert dist.source == "bootstrap draws" and dist.draws.shape == (20, 4)
+    for j, n in enumerate(dist.names):  # the stored interval is the draws' percentile interval
+        lo, hi = np.percentile(dist.draws[:, j], [2.5, 97.5])
+        assert st["parameters"][n]["bootstrap95"] == pytest.approx([lo, hi], rel=1e-8, abs=1e-12)
+
+
 def test_fit_without_covariance_or_draws_is_refused(tmp_path):
     doc = {"plant": {"friction": {"model": "exponential", **dict(zip(NAMES, VALUE))}}}
     with pytest.raises(ConfigError, match=r"no covariance.*--bootstrap N"):
