@@ -166,7 +166,7 @@ def tuned(tmp_path_factory):
     cands = d / "cands.yaml"
     cands.write_text(yaml.safe_dump(CANDS, sort_keys=False))
     out = d / "t.h5"
-    r = invoke("tune", fit, "-o", out, "--candidates", cands, *TINY, "--constraint", "V_peak<=10")
+    r = invoke("tune", fit, "-o", out, "--candidates", cands, *TINY, "--constraint", "V_peak<=10", "--export", "json")
     return d, fit, cands, out, r
 
 
@@ -191,6 +191,8 @@ def test_cli_writes_the_result_the_table_and_a_runnable_chosen_config(tuned, cli
     assert cfg["rig"] == {"preset": "quanser_ip02"} and cfg["plant"]["friction"]["F_c"] == VALUE[0]
     assert cfg["controller"]["design"]["friction"]["F_v"] == VALUE[3]
     assert (d / "t.pareto.png").stat().st_size > 1000
+    exported = yaml.safe_load((d / "t.chosen.json").read_text())  # JSON is YAML
+    assert exported["controller"]["kind"] == "lqr" and f"exported {d / 't.chosen.json'}" in r.out.replace("\n  ", " ")
     rr = cli("run", d / "t.chosen.yaml", "-o", d / "chosen_run.h5", "--set", "simulation.t_final=0.2")
     assert rr.rc == 0, rr.err
 

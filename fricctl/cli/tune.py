@@ -88,7 +88,7 @@ def report_lines(res) -> list[str]:
                                if "drawn" in s else "")
              + (f" ({s['n_draws']} bootstrap draws, {'with' if s.get('with_replacement') else 'without'} replacement)"
                 if "n_draws" in s else "")]
-    lines += [f"  note: {n}" for n in s.get("notes", []) + list(res.notes)]
+    lines += [f"  note: {n}" for n in s.get("notes", [])]
     lines.append("design: every candidate designed on the nominal identified friction; the plant's friction is "
                  "each sample's")
     obj = res.objective
@@ -99,7 +99,7 @@ def report_lines(res) -> list[str]:
     for c in res.constraints:
         if c.column not in cols and c.column != FAIL:
             cols.append(c.column)
-    headers = ["#", "candidate", "fail (stop/div/sat)", *cols, "constraints"]
+    headers = ["#", "candidate", "fail (stop/div/sat)", *cols] + (["constraints"] if res.constraints else [])
     body = []
     for i in res.order:
         r = res.rows[i]
@@ -107,14 +107,19 @@ def report_lines(res) -> list[str]:
         if r[FAIL] > 0:
             fails += f" ({r['n_endstop']}/{r['n_diverged'] + r['n_other']}/{r['n_saturation']})"
         body.append([str(r["rank"]), r["name"] + (" *" if i == res.chosen else ""), fails,
-                     *[_g(r.get(c)) for c in cols], "ok" if not r["broken"] else "breaks " + ", ".join(r["broken"])])
-    lines.append(table(headers, body, max_width=40))
+                     *[_g(r.get(c)) for c in cols]]
+                    + (["ok" if not r["broken"] else "breaks " + ", ".join(r["broken"])] if res.constraints else []))
+    lines.append(table(headers, body, max_width=30))
     skipped = [c for c in res.candidates if c.skipped]
     for c in skipped:
         lines.append(f"skipped: {c.name}: {c.skipped}")
+    how = "+∞ in the statistics" if res.settings is None or res.settings.failed == "inf" else \
+        "left out of the statistics"
+    lim = res.settings.saturation_limit if res.settings is not None else 0.05
     lines.append(f"objective: minimise {obj.text}" + (f"; constraints: {', '.join(c.text for c in res.constraints)}"
                                                       if res.constraints else "; no constraints")
-                 + "; a failed sample counts as " + ("+∞" if True else ""))
+                 + f"; a failed sample (end stop, divergence, command clipped on > {lim:g} of the samples) counts as "
+                 + how)
     if res.chosen is None:
         lines.append("no candidate meets the constraints: nothing chosen, no chosen config written")
     else:
@@ -122,6 +127,7 @@ def report_lines(res) -> list[str]:
                      f"config {res.chosen_config}")
     for p in res.exports[1:]:
         lines.append(f"exported {p} (from the run {res.exports[0]})")
+    lines += [f"note: {n}" for n in res.notes]
     if res.figure:
         lines.append(f"figure {res.figure}")
     t = res.timing

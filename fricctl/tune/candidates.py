@@ -44,9 +44,9 @@ def compensator_text(comp) -> str:
 
 
 def controller_text(c: dict) -> str:
-    kind = c.get("kind", "lqr")
+    kind = str(c.get("kind", "lqr"))
     d = c.get("design") or {}
-    out = kind if kind != "noc" else f"noc{c.get('order', 3)}"
+    out = kind + (str(c["order"]) if c.get("order") is not None else "")  # noc3, noc5
     model = d.get("model", "viscous")
     if model != "viscous":
         out += f" ({model})"
@@ -160,8 +160,14 @@ def _locator(src: str, text: str):
 def pinned(c: Candidate, nominal_friction: dict) -> dict:
     """The candidate's controller with ``design.friction`` set to the nominal identified friction (a value the
     user gave there is kept)."""
+    from fricctl.experiment.controllers import registry as controllers
+
     ctrl = copy.deepcopy(c.controller)
-    if ctrl.get("kind", "lqr") in ("lqr", "noc"):
+    try:
+        feedback = controllers.get(str(ctrl.get("kind", "lqr"))).feedback  # designed on the design model
+    except ConfigError:
+        return ctrl  # an unknown kind: the config's validation names it (the candidate is skipped)
+    if feedback:
         d = ctrl.setdefault("design", {})
         if not isinstance(d, dict):
             return ctrl  # the config's validation names the problem

@@ -89,6 +89,7 @@ class TuneResult:
     n_points: int
     n_run: int
     notes: list
+    settings: TuneSettings | None = None
 
 
 def _slug(text: str) -> str:
@@ -260,6 +261,12 @@ def run_tune(settings: TuneSettings, echo=print) -> TuneResult:
                                   dist, sampling)
         if settings.export:
             exports = export_chosen(chosen_cfg, settings.export)
+            kinds = [k.get("kind") for k in (runnable[chosen].compensator if isinstance(runnable[chosen].compensator, list)
+                                              else [runnable[chosen].compensator])]
+            left = [k for k in kinds if k not in ("none", "lugre_observer")]
+            if left:
+                notes.append(f"the export holds the controller; the compensator {' + '.join(left)} is named in it, not "
+                             "exported (docs/export.md)")
     sampling = {**sampling, "design": "each candidate designed on the nominal identified friction "
                 "(controller.design.friction); the plant's friction is each sample's"}
     write_tune_group(out, rows, order, objective, constraints, sampling, X, cands, chosen, settings, notes)
@@ -267,7 +274,7 @@ def run_tune(settings: TuneSettings, echo=print) -> TuneResult:
     timing["total_s"] = time.perf_counter() - t0
     timing["engine_s"] = float(np.nansum(np.asarray(df["wall_time"], float))) if "wall_time" in df else math.nan
     return TuneResult(out, cands, rows, order, objective, constraints, sampling, chosen, chosen_cfg, figure, exports,
-                      timing, outcome.n_points, getattr(outcome, "n_run", 0), notes)
+                      timing, outcome.n_points, getattr(outcome, "n_run", 0), notes, settings)
 
 
 def _names_of(rows, order):
