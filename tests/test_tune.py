@@ -217,7 +217,8 @@ def test_constraints_nothing_meets_exit_0_with_the_statement(tuned, cli):
     d, fit, cands, out, _ = tuned
     r = cli("tune", fit, "-o", out, "--candidates", cands, *TINY, "--constraint", "lc_amplitude:median<=1e-9")
     assert r.rc == 0, r.err
-    assert "no candidate meets the constraints" in r.out and "breaks lc_amplitude:median<=1e-09" in r.out
+    text = " ".join(r.out.split())
+    assert "no candidate meets the constraints" in text and "breaks lc_amplitude:median<=1e-09" in text, r.out
     with h5py.File(out, "r") as f:
         assert bool(f["tune"].attrs["nothing_met_constraints"]) and f["tune"].attrs["chosen"] == ""
 
