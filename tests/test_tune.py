@@ -285,3 +285,27 @@ def test_zero_width_distribution_gives_every_sample_the_nominal_run(tmp_path):
     assert run.metrics["status"] == "success"
     assert run.metrics["peak_voltage"] == pytest.approx(best["V_peak:worst"], rel=0.02)
     assert run.metrics["control_energy"] == pytest.approx(best["effort:worst"], rel=0.02)
+
+
+def test_design_friction_fixes_the_design_while_the_plant_varies():
+    """controller.design.friction: the design (gains, the cache key a batch shares) is the nominal one whatever the
+    plant's friction; without it, the design follows the plant (as before)."""
+    from fricctl.experiment.batching import _design_key, design_for
+    from fricctl.experiment.config import validate
+
+    nominal = dict(zip(NAMES, VALUE))
+
+    def cfg(F_v, pin, kind="noc"):
+        ctrl = {"kind": kind, "order": 3, "design": {"model": "viscous"}} if kind == "noc" else \
+            {"kind": kind, "design": {"model": "viscous"}}
+        if pin:
+            ctrl["design"]["friction"] = nominal
+        return validate({"plant": {"kind": "cartpole", "friction": {"model": "exponential", **{**nominal, "F_v": F_v}}},
+                         "controller": ctrl, "rig": "quanser_ip02"}, "t")
+
+    assert _design_key(cfg(4.3, True)) == _design_key(cfg(5.0, True))  # one NOC design (and batch) for every sample
+    assert _design_key(cfg(5.0, False)) != _design_key(cfg(4.3, False))
+    K_pin = design_for(cfg(5.0, True, "lqr")).arrays["K"]
+    np.testing.assert_array_equal(K_pin, design_for(cfg(4.3, False, "lqr")).arrays["K"])
+    assert not np.allclose(K_pin, design_for(cfg(5.0, False, "lqr")).arrays["K"])  # the viscous design reads F_v
+    assert "friction" not in cfg(4.3, False).model_dump(mode="json")["controller"]["design"]  # old keys unchanged

@@ -68,8 +68,7 @@ class SweepOptions:
     progress: bool = True
     #: how the caller spells --force in a message (the Python API: ``force=True``)
     force_flag: str = "--force"
-    #: every batched chunk holds ``chunk`` points of one batch group (no time sizing, no split per worker):
-    #: for batches whose cost is mostly per chunk, as the sampled loop's per-sample step (``fricctl tune``)
+    #: every batched chunk ``chunk`` points of a group, no time sizing or split per worker (fricctl tune)
     fixed_chunks: bool = False
 
 
@@ -244,8 +243,7 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
 
     def chunk_for(n_todo: int) -> int:
         chunk = max_chunk
-        if isinstance(pool, LocalPool) and not options.fixed_chunks:  # every worker busy until the end: at least
-            # CHUNKS_PER_WORKER chunks each
+        if isinstance(pool, LocalPool) and not options.fixed_chunks:  # at least CHUNKS_PER_WORKER chunks a worker
             chunk = max(1, min(chunk, math.ceil(n_todo / (pool.workers * CHUNKS_PER_WORKER))))
         return chunk
 
@@ -254,8 +252,7 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
                        "name": sweep.name, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}, wipe=False)
 
     pipelined = None
-    if not options.fixed_chunks and _fresh_start(sweep, out, journal, options, pool):  # the first chunks run
-        # while the grid resolves
+    if not options.fixed_chunks and _fresh_start(sweep, out, journal, options, pool):  # chunks run while it resolves
         pool.start()
         pipelined = PipelinedStart(sweep, pool, max_chunk, pool.workers, wopts)
         grid = pipelined.resolve()
@@ -301,8 +298,8 @@ def _run_sweep(sweep: SweepDef, out: Path, options: SweepOptions, echo, pool) ->
         if todo:
             # chunks sized by time (a kill loses at most ~CHUNK_SECONDS of work a worker); Dask gets them all
             # at once, cut by count as before
-            stream = None if pipelined or isinstance(pool, DaskRunner) else TaskStream(grid, todo, chunk, wopts,
-                                                                                           fixed=options.fixed_chunks)
+            stream = None if pipelined or isinstance(pool, DaskRunner) else \
+                TaskStream(grid, todo, chunk, wopts, fixed=options.fixed_chunks)
             results = (pipelined.results() if pipelined else
                        _execute(stream if stream is not None else make_tasks(grid, todo, chunk, wopts), grid, pool))
             for res in results:
