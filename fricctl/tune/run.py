@@ -287,8 +287,10 @@ def write_tune_group(out: Path, rows, order, objective, constraints, sampling, X
 
     from fricctl.io.atomic import atomic_h5
 
+    from fricctl.io.lock import exclusive
+
     size = out.stat().st_size
-    with atomic_h5(out, need=size + 1_000_000) as dst:
+    with exclusive(out), atomic_h5(out, need=size + 1_000_000) as dst:  # the sweep's lock: one writer at a time
         with h5py.File(out, "r") as src:
             for k in src:
                 if k != "tune":
