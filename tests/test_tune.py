@@ -153,7 +153,8 @@ def test_statistics_count_failures_as_infinite_and_rank_feasible_first():
 
 CANDS = [{"name": "lqr", "controller": {"kind": "lqr"}, "compensator": {"kind": "none"}},
          {"name": "lqr+ff", "controller": {"kind": "lqr"}, "compensator": {"kind": "model_feedforward"}},
-         {"name": "lqr+aad", "controller": {"kind": "lqr"}, "compensator": {"kind": "aad"}}]
+         {"name": "lqr+aad", "controller": {"kind": "lqr"}, "compensator": {"kind": "aad"}},
+         {"name": "noc+integral", "controller": {"kind": "noc", "order": 3}, "compensator": {"kind": "integral"}}]
 TINY = ["-n", "3", "--t-final", "1.5", "-j", "1", "-q"]
 
 
@@ -176,6 +177,7 @@ def test_cli_writes_the_result_the_table_and_a_runnable_chosen_config(tuned, cli
     assert "truncated multivariate normal, seed 0" in r.out
     assert "designed on the nominal identified friction" in r.out
     assert "skipped: lqr+aad: not batchable on this rig" in r.out  # the sampled AAD: listed, not a crash
+    assert "skipped: noc+integral: cannot run on this rig:" in r.out  # a config the rig's loop refuses
     assert "chosen: " in r.out
     with h5py.File(out, "r") as f:
         assert f.attrs["complete"] and f["table/status"].shape == (6,)
