@@ -59,6 +59,7 @@ def test_truncation_near_a_bound_rejects_and_keeps_F_s_above_F_c(tmp_path):
     assert (X[:, 0] >= 0).all() and (X[:, 1] >= X[:, 0]).all() and (X[:, 2] > 0).all()
     assert info["rejected"] > 1000  # P(F_c < 0 or F_s < F_c) ≈ 0.43 for these numbers
     assert 0.3 < info["rejected"] / info["drawn"] < 0.6
+    assert info["drawn"] == 5000 + info["rejected"]
 
 
 def test_a_parameter_at_its_bound_is_a_half_normal_from_its_one_sided_interval(tmp_path):

@@ -106,7 +106,8 @@ def report_lines(res) -> list[str]:
         fails = f"{r[FAIL]:.0%}"
         if r[FAIL] > 0:
             fails += f" ({r['n_endstop']}/{r['n_diverged'] + r['n_other']}/{r['n_saturation']})"
-        body.append([str(r["rank"]), r["name"] + (" *" if i == res.chosen else ""), fails,
+        eng = "" if str(r.get("engine", "")).startswith("batch") else f" ({r.get('engine')})"
+        body.append([str(r["rank"]), r["name"] + eng + (" *" if i == res.chosen else ""), fails,
                      *[_g(r.get(c)) for c in cols]]
                     + (["ok" if not r["broken"] else "breaks " + ", ".join(r["broken"])] if res.constraints else []))
     lines.append(table(headers, body, max_width=30))

@@ -84,21 +84,26 @@ class FitDistribution:
         # the covariance's square root by eigen-decomposition (a correlation of ±1, or a zero variance, is fine)
         w, V = np.linalg.eigh(self.cov)
         L = V * np.sqrt(np.clip(w, 0, None))
-        out, rejected, drawn = [], 0, 0
-        while sum(len(o) for o in out) < n:
-            k = max(64, 2 * (n - sum(len(o) for o in out)))
+        out, rejected, drawn, have = [], 0, 0, 0
+        while have < n:
+            k = max(64, 2 * (n - have))
             X = self.nominal + rng.standard_normal((k, len(self.names))) @ L.T
             ok = self.inside(X)
+            need = n - have
+            acc = np.flatnonzero(ok)
+            if acc.size >= need:  # the draws up to the n-th accepted one: the rest were not needed
+                last = int(acc[need - 1]) + 1
+                ok, X = ok[:last], X[:last]
             out.append(X[ok])
+            have += int(np.count_nonzero(ok))
             rejected += int(np.count_nonzero(~ok))
-            drawn += k
+            drawn += ok.size
             if drawn >= 1000 and rejected > MAX_REJECTED_SHARE * drawn:
                 raise ConfigError(f"{self.path}: the truncated normal of the fit rejects {rejected / drawn:.1%} of its "
                                   "draws (the bounds cut almost all of it); check the parameters' stderr and "
                                   "physical_range, or use bootstrap draws (fricctl identify --bootstrap N)")
-        X = np.concatenate(out)[:n]
-        # rejections counted up to the n-th accepted draw (the draws after it were not needed)
-        info.update(rejected=int(rejected), drawn=int(drawn))
+        X = np.concatenate(out)
+        info.update(rejected=int(rejected), drawn=int(drawn))  # drawn = n + rejected
         return X, info
 
 
