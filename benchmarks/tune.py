@@ -64,10 +64,15 @@ def main(argv=None) -> int:
            str(a.t_final), "-j", str(a.workers), "-q"] + ([] if a.keep else ["--force"])
     if a.export:
         cmd += ["--export", a.export]
+    import resource
+
     load0 = os.getloadavg()
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the tune process and its (joined) pool workers
+    cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
     load1 = os.getloadavg()
     sys.stdout.write(r.stdout)
     if r.returncode:
@@ -89,6 +94,8 @@ def main(argv=None) -> int:
           f"-j {a.workers}, distribution {samp['distribution']}")
     print(f"whole process {wall:.1f} s (load average before {load0[0]:.2f}, after {load1[0]:.2f}; "
           f"{os.cpu_count()} cores)")
+    print(f"CPU of the process and its workers {cpu:.1f} s (user + system): on {a.workers} idle cores at best "
+          f"{cpu / a.workers:.1f} s")
     print(f"batched engine (the rows' engine time, summed over the workers): {engine_s:.1f} s = "
           f"{engine_s / (wall * a.workers):.0%} of {a.workers} × the whole time; {batched}/{n} rows batched")
     return 0
