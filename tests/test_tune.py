@@ -231,6 +231,8 @@ def test_constraints_nothing_meets_exit_0_with_the_statement(tuned, cli):
     (["--constraint", "V_peak<=x"], "not a number"),
     (["--failed", "zero"], "expected inf or exclude"),
     (["-n", "0"], "at least 1"),
+    (["--rig", "quanser_ip03"], "did you mean 'quanser_ip02'"),
+    (["--set", "simulation.t_finl=3"], "did you mean 't_final'"),
 ])
 def test_bad_options_are_one_line_exit_2(tuned, cli, args, message):
     d, fit, cands, out, _ = tuned

@@ -209,6 +209,9 @@ def run_tune(settings: TuneSettings, echo=print) -> TuneResult:
     check_options(settings.workers, None, 1001, None, None, None, None, None)
     dist = load_fit(settings.fit)
     base, src, notes = _base(settings, dist)
+    from fricctl.experiment.config import validate
+
+    validate(base, src)  # a bad --rig, --set or base config: its own one-line error, before the candidates
     nominal = _nominal_friction(dist)
     cands = load_candidates(settings.candidates) if settings.candidates else default_candidates(dist.model)
     t_check = time.perf_counter()
