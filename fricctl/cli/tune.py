@@ -132,5 +132,7 @@ def report_lines(res) -> list[str]:
     if res.figure:
         lines.append(f"figure {res.figure}")
     t = res.timing
-    lines.append(f"written {res.output} ({res.n_points} points; {t['total_s']:.1f} s, sweep {t['sweep_s']:.1f} s)")
+    lines.append(f"written {res.output} ({res.n_points} points; {t['total_s']:.1f} s: preparing {t['prepare_s']:.1f} s, "
+                 f"the sweep {t['sweep_s']:.1f} s, summary, figure, chosen config{' and export' if res.exports else ''} "
+                 f"{t['post_s']:.1f} s)")
     return lines
