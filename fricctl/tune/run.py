@@ -260,8 +260,8 @@ def run_tune(settings: TuneSettings, echo=print) -> TuneResult:
     chosen_cfg = None
     exports = []
     if chosen is not None:
-        chosen_cfg = write_chosen(Path(f"{stem}.chosen.yaml"), base, runnable[chosen], nominal, rows[chosen], objective,
-                                  dist, sampling)
+        chosen_cfg = write_chosen(Path(f"{stem}.chosen.yaml"), {**base, "name": name}, runnable[chosen], nominal,
+                                  rows[chosen], objective, dist, sampling)
         if settings.export:
             exports = export_chosen(chosen_cfg, settings.export)
             kinds = [k.get("kind") for k in (runnable[chosen].compensator if isinstance(runnable[chosen].compensator, list)
