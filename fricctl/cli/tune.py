@@ -40,7 +40,7 @@ def tune(
     unbatched: str = typer.Option("skip", "--unbatched", help="a candidate the batched engine refuses on this rig "
                                   "(the sampled AAD): skip (listed with the reason) or run (one scipy run per sample)"),
     workers: Optional[int] = typer.Option(None, "-j", "--workers", help="process pool of N workers (default: every "
-                                          "core for 1000 points or more)"),
+                                          "core, at most one per candidate's chunk; 1: this process)"),
     export: Optional[str] = typer.Option(None, "--export", metavar="c|json|mat", help="also export the chosen "
                                          "controller (one run of chosen.yaml, then `fricctl export`)"),
     force: bool = typer.Option(False, "--force", help="recompute every point; replace an output holding another "

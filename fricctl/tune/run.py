@@ -226,11 +226,21 @@ def run_tune(settings: TuneSettings, echo=print) -> TuneResult:
                         + "; ".join(f"{c.name}: {c.skipped}" for c in cands[:3]) + ")")
     sw = build_sweep(name, base, src, runnable, nominal, dist, X, _chunk(settings.samples))
     N = settings.samples
-    opts = SweepOptions(workers=settings.workers, force=settings.force, progress=settings.progress,
+    workers = settings.workers
+    if workers is None:  # a chunk per candidate, never threaded (< 256 rows): a process per core, one per chunk
+        import os
+
+        workers = max(1, min(os.cpu_count() or 1, len(runnable) * math.ceil(N / _chunk(N))))
+    opts = SweepOptions(workers=workers, force=settings.force, progress=settings.progress,
                         fixed_chunks=True, chunk=_chunk(N))
     t_sw = time.perf_counter()
     outcome = run_sweep(sw, out, opts, echo=echo)
     timing["sweep_s"] = time.perf_counter() - t_sw
+    if not outcome.complete:  # a broken pool or a lost worker: the finished chunks are kept, nothing is ranked
+        left = outcome.counts.get("pending", 0)
+        why = "; ".join(m for m in outcome.messages if m)[:200]
+        raise UserError(f"{out}: the sweep is incomplete ({left} of {outcome.n_points} points not run"
+                        + (f": {why}" if why else "") + "); rerun the same command to finish it (nothing was ranked)")
     df = load_table(out)
     if len(df) != len(runnable) * N:
         raise UserError(f"{out}: the sweep table has {len(df)} rows, expected {len(runnable) * N}")
