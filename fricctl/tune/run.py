@@ -32,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fricctl.errors import ConfigError, DesignError, NotBatchable, UserError
+from fricctl.errors import ConfigError, NotBatchable, UserError
 from fricctl.tune.candidates import Candidate, default_candidates, load_candidates, pinned
 from fricctl.tune.fitdist import FitDistribution, load_fit
-from fricctl.tune.objective import (FAIL, METRICS, Constraint, Objective, feasible, parse_constraint, parse_objective,
+from fricctl.tune.objective import (FAIL, METRICS, Objective, feasible, parse_constraint, parse_objective,
                                     rank, summarise)
 
 #: The default base config (no ``--config``): the compensator benchmark's cart-pole from its smaller angle.
