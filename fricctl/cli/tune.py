@@ -92,14 +92,21 @@ def report_lines(res) -> list[str]:
     lines.append("design: every candidate designed on the nominal identified friction; the plant's friction is "
                  "each sample's")
     obj = res.objective
-    cols = [obj.column] if obj.column != FAIL else []
-    for k in ("lc_amplitude:p90", "sse:p90", "effort:p90", "V_peak:worst"):
-        if k not in cols:
-            cols.append(k)
-    for c in res.constraints:
-        if c.column not in cols and c.column != FAIL:
-            cols.append(c.column)
-    headers = ["#", "candidate", "fail (stop/div/sat)", *cols] + (["constraints"] if res.constraints else [])
+    from fricctl.tune.objective import METRICS
+
+    #: the summary's metrics, each as "median / p90 / worst" in one cell; the objective's and the constraints'
+    #: statistics (when another) in columns of their own
+    triple = ["lc_amplitude", "sse", "effort", "V_peak"]
+    cols = [c for c in [obj.column, *(c.column for c in res.constraints)]
+            if c != FAIL and c.split(":")[0] not in triple or c.split(":")[-1] == "mean"]
+    cols = list(dict.fromkeys(cols))
+
+    def head(m):
+        unit = METRICS[m][1]
+        return f"{m}{f' [{unit}]' if unit else ''}"
+
+    headers = ["#", "candidate", "fail (stop/div/sat)", *[head(m) for m in triple], *cols] + \
+        (["constraints"] if res.constraints else [])
     body = []
     for i in res.order:
         r = res.rows[i]
@@ -108,9 +115,11 @@ def report_lines(res) -> list[str]:
             fails += f" ({r['n_endstop']}/{r['n_diverged'] + r['n_other']}/{r['n_saturation']})"
         eng = "" if str(r.get("engine", "")).startswith("batch") else f" ({r.get('engine')})"
         body.append([str(r["rank"]), r["name"] + eng + (" *" if i == res.chosen else ""), fails,
+                     *["/".join(_g(r.get(f"{m}:{st}")) for st in ("median", "p90", "worst")) for m in triple],
                      *[_g(r.get(c)) for c in cols]]
                     + (["ok" if not r["broken"] else "breaks " + ", ".join(r["broken"])] if res.constraints else []))
-    lines.append(table(headers, body, max_width=30))
+    lines.append(f"per candidate over its {s['n']} samples: median/p90/worst of each metric (∞: a failed sample)")
+    lines.append(table(headers, body, max_width=24))
     skipped = [c for c in res.candidates if c.skipped]
     for c in skipped:
         lines.append(f"skipped: {c.name}: {c.skipped}")
