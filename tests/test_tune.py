@@ -314,3 +314,20 @@ def test_design_friction_fixes_the_design_while_the_plant_varies():
     np.testing.assert_array_equal(K_pin, design_for(cfg(4.3, False, "lqr")).arrays["K"])
     assert not np.allclose(K_pin, design_for(cfg(5.0, False, "lqr")).arrays["K"])  # the viscous design reads F_v
     assert "friction" not in cfg(4.3, False).model_dump(mode="json")["controller"]["design"]  # old keys unchanged
+
+
+def test_default_candidates_on_the_ip02_preset(tmp_path):
+    """At least 12 default designs run batched on the IP02 preset; the sampled AADs are listed as skipped."""
+    from fricctl.tune.candidates import default_candidates
+    from fricctl.tune.run import TuneSettings, _base, _nominal_friction, check_candidates
+
+    dist = load_fit(write(tmp_path / "f.yaml", fit_doc()))
+    base, _, _ = _base(TuneSettings(fit=tmp_path / "f.yaml"), dist)
+    cands = default_candidates(dist.model)
+    check_candidates(cands, base, _nominal_friction(dist), "skip")
+    run = [c.name for c in cands if not c.skipped]
+    assert len(run) >= 12 and all(c.engine == "batched" for c in cands if not c.skipped)
+    assert {"noc3 + none", "noc5 + none", "lqr (augmented) + none", "noc3 (augmented) + none"} <= set(run)
+    skipped = {c.name: c.skipped for c in cands if c.skipped}
+    assert set(skipped) == {"lqr + aad", "lqr + aad (sigma=0.1, bias=cancel, sign_regressor)"}
+    assert all("not batchable on this rig" in why for why in skipped.values())
