@@ -175,17 +175,18 @@ def tuned(tmp_path_factory):
 def test_cli_writes_the_result_the_table_and_a_runnable_chosen_config(tuned, cli):
     d, fit, cands, out, r = tuned
     assert r.rc == 0, r.err
-    assert "truncated multivariate normal, seed 0" in r.out
-    assert "designed on the nominal identified friction" in r.out
-    assert "skipped: lqr+aad: not batchable on this rig" in r.out  # the sampled AAD: listed, not a crash
-    assert "skipped: noc+integral: cannot run on this rig:" in r.out  # a config the rig's loop refuses
-    assert "chosen: " in r.out
+    text = " ".join(r.out.split())  # the terminal wraps long lines (the folder's name sets where)
+    assert "truncated multivariate normal, seed 0" in text
+    assert "designed on the nominal identified friction" in text
+    assert "skipped: lqr+aad" not in text  # the sampled AAD runs batched (two batched passes)
+    assert "skipped: noc+integral: cannot run on this rig:" in text  # a config the rig's loop refuses
+    assert "chosen: " in text
     with h5py.File(out, "r") as f:
-        assert f.attrs["complete"] and f["table/status"].shape == (6,)
+        assert f.attrs["complete"] and f["table/status"].shape == (9,)
         g = f["tune"]
         assert g.attrs["objective"] == "lc_amplitude:p90" and "V_peak:worst<=10" in g.attrs["constraints"]
         names = [x.decode() for x in g["summary/name"][()]]
-        assert sorted(names) == ["lqr", "lqr+ff"]
+        assert sorted(names) == ["lqr", "lqr+aad", "lqr+ff"]
         assert g["samples/values"].shape == (3, 4)
         assert "lc_amplitude__p90" in g["summary"] and "fail_fraction" in g["summary"]
         chosen = g.attrs["chosen"]
@@ -195,7 +196,7 @@ def test_cli_writes_the_result_the_table_and_a_runnable_chosen_config(tuned, cli
     assert cfg["controller"]["design"]["friction"]["F_v"] == VALUE[3]
     assert (d / "t.pareto.png").stat().st_size > 1000
     exported = yaml.safe_load((d / "t.chosen.json").read_text())  # JSON is YAML
-    assert exported["controller"]["kind"] == "lqr" and f"exported {d / 't.chosen.json'}" in r.out.replace("\n  ", " ")
+    assert exported["controller"]["kind"] == "lqr" and f"exported {d / 't.chosen.json'}" in text
     rr = cli("run", d / "t.chosen.yaml", "-o", d / "chosen_run.h5", "--set", "simulation.t_final=0.2")
     assert rr.rc == 0, rr.err
 
@@ -212,7 +213,7 @@ def test_cli_resume_does_no_new_work(tuned, cli, monkeypatch):
     assert r.rc == 0, r.err
     assert calls == []  # every point kept
     with h5py.File(out, "r") as f:
-        assert f["table/status"].shape == (6,) and "tune" in f
+        assert f["table/status"].shape == (9,) and "tune" in f
     assert out.stat().st_mtime_ns >= before
 
 
@@ -317,7 +318,7 @@ def test_design_friction_fixes_the_design_while_the_plant_varies():
 
 
 def test_default_candidates_on_the_ip02_preset(tmp_path):
-    """At least 12 default designs run batched on the IP02 preset; the sampled AADs are listed as skipped."""
+    """Every default design (14, the two AADs included) runs batched on the IP02 preset."""
     from fricctl.tune.candidates import default_candidates
     from fricctl.tune.run import TuneSettings, _base, _nominal_friction, check_candidates
 
@@ -326,8 +327,6 @@ def test_default_candidates_on_the_ip02_preset(tmp_path):
     cands = default_candidates(dist.model)
     check_candidates(cands, base, _nominal_friction(dist), "skip")
     run = [c.name for c in cands if not c.skipped]
-    assert len(run) >= 12 and all(c.engine == "batched" for c in cands if not c.skipped)
-    assert {"noc3 + none", "noc5 + none", "lqr (augmented) + none", "noc3 (augmented) + none"} <= set(run)
-    skipped = {c.name: c.skipped for c in cands if c.skipped}
-    assert set(skipped) == {"lqr + aad", "lqr + aad (sigma=0.1, bias=cancel, sign_regressor)"}
-    assert all("not batchable on this rig" in why for why in skipped.values())
+    assert len(run) == 14 and all(c.engine == "batched" for c in cands)
+    assert {"noc3 + none", "noc5 + none", "lqr (augmented) + none", "noc3 (augmented) + none", "lqr + aad",
+            "lqr + aad (sigma=0.1, bias=cancel, sign_regressor)"} <= set(run)
