@@ -256,7 +256,11 @@ name: sw
 plant: {friction: {model: lugre}}
 simulation: {t_final: 1, dt_save: 0.01}
 """
-SWEEP_ARGS = ["--axis", "plant.initial.theta=linspace(-0.3,0.3,40)", "--engine", "scipy", "--chunk", "1", "-q"]
+#: 24 points of ~0.15 s (quiet machine) to ~0.45 s (loaded), one per chunk: a kill cycle strikes within 0.8 s
+#: of this process's first point, so two cycles leave at least half the grid for the resume (was 40 points)
+SWEEP_N = 24
+SWEEP_ARGS = ["--axis", f"plant.initial.theta=linspace(-0.3,0.3,{SWEEP_N})", "--engine", "scipy", "--chunk", "1",
+              "-q"]
 
 
 def _check_sweep_file(out: Path, n: int):
@@ -304,7 +308,7 @@ def _assert_same_table(ref, got):
 
 def _sweep_kill_resume(base, out, cycles, rng, cli):
     """Interrupt the sweep ``cycles`` times (SIGINT or SIGKILL at random points), then finish it."""
-    n_points = 40
+    n_points = SWEEP_N
     for i in range(cycles):
         sig = signal.SIGINT if i % 2 == 0 else signal.SIGKILL
         journal = out.parent / (out.name + ".journal")

@@ -121,9 +121,13 @@ def test_summary_report_and_claim_mark_the_flag(tmp_path, capsys):
                 marks.setdefault(k, s.rstrip().endswith("≈"))
     assert marks and marks == {k: k in flagged for k in marks}, (marks, flagged)
     assert "set by round-off" in out and "1e-08 and 1e-11" in out
+    # the second run is a row beside the flagged one: 5 s is cheap (40 s cost more than the first run), and its
+    # cells are checked below against its own flags (none at 5 s with these versions: every cell unmarked)
     assert main(["run", "configs/paper/fig3_noc_davinci.yaml", "-o", str(b), "--set",
-                 f"simulation.t_final={T_FLIP}", "-q"]) == 0
+                 "simulation.t_final=5", "-q"]) == 0
     capsys.readouterr()
+    with h5py.File(b) as f:
+        flagged_b = roundoff.flagged_keys(dict(f["roundoff"].attrs))
     rep = tmp_path / "rep"
     assert main(["report", str(a), str(b), "-o", str(rep)]) == 0
     md = (rep / "report.md").read_text()
@@ -134,6 +138,10 @@ def test_summary_report_and_claim_mark_the_flag(tmp_path, capsys):
     header = [c.strip() for c in lines[lines.index(row) - 2].strip(" |").split("|")]
     cells = [c.strip() for c in row.strip(" |").split("|")]
     assert [c.endswith("≈") for c in cells] == [h in {label(k) for k in flagged} for h in header], (header, cells)
+    row_b = lines[lines.index(row) + 1]  # the same table's next row
+    assert row_b.startswith("| fig3_noc_davinci"), row_b
+    cells_b = [c.strip() for c in row_b.strip(" |").split("|")]
+    assert [c.endswith("≈") for c in cells_b] == [h in {label(k) for k in flagged_b} for h in header], (header, cells_b)
     claims = (rep / "claims.csv").read_text()
     assert "not decided (round-off" in claims and "coulomb" in claims
 

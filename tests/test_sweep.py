@@ -255,17 +255,21 @@ def test_resume_after_sigkill_loses_and_recomputes_nothing(tmp_path):
         assert mid.loc[mid["status"] == "pending", "ise_position"].isna().all()
     if n_before >= 10:
         pytest.skip("sweep finished before SIGKILL")
-    r = subprocess.run([sys.executable, "-m", "fricctl", *args], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    assert f"resuming: {n_before} of 10 points kept" in r.stderr
-    assert f"({n_before} kept, {10 - n_before} run)" in r.stdout
+    # the resume and the rerun in-process (the same CLI, without two more interpreter start-ups): what is
+    # tested is what the SIGKILLed process left, and that is on disk
+    from conftest import invoke
+
+    r = invoke(*args)
+    assert r.rc == 0, r.err
+    assert f"resuming: {n_before} of 10 points kept" in r.err
+    assert f"({n_before} kept, {10 - n_before} run)" in r.out
     df = load_table(out)
     assert len(df) == 10 and set(df["status"]) == {"success"}
     assert df["key"].nunique() == 10
     assert not jdir.exists()  # journal removed after the complete write
     # rerun of a complete sweep: nothing recomputed; and the values equal a fresh run
-    r2 = subprocess.run([sys.executable, "-m", "fricctl", *args], capture_output=True, text=True, timeout=300)
-    assert "(10 kept, 0 run)" in r2.stdout
+    r2 = invoke(*args)
+    assert r2.rc == 0 and "(10 kept, 0 run)" in r2.out
     fresh = tmp_path / "fresh.h5"
     run_sweep(load_sweep(p), fresh, SweepOptions(progress=False, engine="scipy"))
     np.testing.assert_allclose(load_table(fresh)["ise_position"], df["ise_position"], rtol=1e-12)
