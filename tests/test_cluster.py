@@ -68,7 +68,9 @@ def test_an_unreachable_scheduler_fails_within_the_timeout(tmp_path, cli, monkey
 
 def test_a_worker_killed_mid_sweep_loses_and_duplicates_no_point(tmp_path, monkeypatch):
     """LocalCluster with nannies: one worker SIGKILLed after the first chunks; its nanny restarts it, the
-    scheduler reruns its lost tasks. Every point is written once; the table equals the process pool's."""
+    scheduler reruns its lost tasks. Every point is written once; the table equals an undisturbed run's (in
+    this process: each point's numbers do not depend on where it runs, and no pool of two more interpreters
+    is started for the reference)."""
     distributed = pytest.importorskip("distributed")
     sw = load_sweep(_sweep_file(tmp_path))
     written: list = []
@@ -101,7 +103,7 @@ def test_a_worker_killed_mid_sweep_loses_and_duplicates_no_point(tmp_path, monke
     assert o.complete and sorted(written) == list(range(8))  # every point once
     pool = tmp_path / "pool.h5"
     monkeypatch.setattr(S, "stream_chunk", real)
-    run_sweep(sw, pool, SweepOptions(progress=False, workers=2))
+    run_sweep(sw, pool, SweepOptions(progress=False, workers=1))
     ta, tb = load_table(out), load_table(pool)
     assert list(ta["key"]) == list(tb["key"]) and set(ta["status"]) == {"success"}
     assert list(ta["status"]) == list(tb["status"])
