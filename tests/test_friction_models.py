@@ -31,7 +31,7 @@ def test_the_parameter_record_and_the_config_take_their_defaults_from_the_declar
     cfg = FrictionConfig.model_fields
     for name, q in PARAMS.items():
         assert rec[name] == q.default and cfg[name].default == q.default, name
-        assert (cfg[name].json_schema_extra or {}).get("unit") == q.unit, name
+        assert (cfg[name].json_schema_extra or {}).get("unit") == (q.unit or None), name  # none: dimensionless
     # every parameter a model declares is a field of the record and of the config
     for m in models.MODELS.values():
         assert set(m.field_names) <= set(rec) & set(cfg), m.name
@@ -48,10 +48,20 @@ def test_each_model_is_the_same_law_over_numpy_and_sympy(model):
     v, z = sp.symbols("v z", real=True)
     V = np.linspace(-0.4, 0.4, 16)
     Z = np.linspace(-3e-3, 3e-3, 16)
+    n = law.n_states
+    if n > 1:  # N states (GMS): N symbols, the numpy rows along the last axis (some at and beyond the thresholds)
+        zv = sp.symbols(f"z_1:{n + 1}", real=True)
+        Zn = np.stack([np.linspace(-3e-3, 3e-3, 16)[::(-1) ** i] * (0.5 + i) for i in range(n)], axis=-1)
     for sm in sms:
-        zs = z if law.n_states else None
-        exprs = [law.force(v, zs, p, fr.SYMPY, sm)] + ([law.rate(v, zs, p, fr.SYMPY, sm)] if law.n_states else [])
+        zs = (list(zv) if n > 1 else z) if n else None
+        exprs = [law.force(v, zs, p, fr.SYMPY, sm)] + ([law.rate(v, zs, p, fr.SYMPY, sm)] if n else [])
         for e, fn_np in zip(exprs, (law.force, law.rate)):
+            if n > 1:
+                fn = sp.lambdify((v, *zv), e, modules=["numpy", "scipy"])
+                got = np.stack([np.broadcast_to(x, V.shape) for x in fn(V, *Zn.T)], axis=-1) if isinstance(e, list) \
+                    else fn(V, *Zn.T)
+                np.testing.assert_allclose(got, fn_np(V, Zn, p, fr.NUMPY, sm), rtol=1e-12, atol=1e-13)
+                continue
             fn = sp.lambdify((v, z), e, modules=["numpy", "scipy"])
             want = fn_np(V, Z if law.n_states else None, p, fr.NUMPY, sm)
             np.testing.assert_allclose(np.broadcast_to(fn(V, Z), V.shape), want, rtol=1e-12, atol=1e-13)
@@ -95,7 +105,7 @@ def test_a_field_of_another_model_says_which_model_reads_it(tmp_path, cli):
     p = tmp_path / "c.yaml"
     p.write_text("plant:\n  friction: {model: coulomb, sigma0: 100}\n")
     r = cli("validate", p)
-    assert "plant.friction.sigma0: has no effect with friction model coulomb (a field of lugre, dahl)" in r.err, r.err
+    assert "plant.friction.sigma0: has no effect with friction model coulomb (a field of lugre, dahl, gms)" in r.err, r.err
 
 
 def test_the_friction_state_has_its_own_slice_of_the_plant_state():

@@ -18,6 +18,8 @@ Models (seed equations 1–5), with v the sliding velocity and F the force of th
   :mod:`~fricctl.physics.models.stribeck`)
 * ``lugre``:       F = σ0 z + σ1 ż + σ2 v,  ż = v − |v| z / g(v),
   g(v) = (F_c + (F_s − F_c) e^{−(v/v_s)²}) / σ0               (:mod:`~fricctl.physics.models.lugre`)
+* ``dahl``:        F = σ0 z + F_v v,  ż = v − σ0 |v| z / F_c        (:mod:`~fricctl.physics.models.dahl`)
+* ``gms``:         F = Σ k_i z_i + F_v v, N stick/slip elements     (:mod:`~fricctl.physics.models.gms`)
 """
 
 from __future__ import annotations
@@ -53,6 +55,10 @@ class FrictionParams:
     F_v: float = _P.F_v.default  # viscous coefficient = σ2 (N·s/m)
     sigma0: float = _P.sigma0.default  # bristle stiffness (N/m)
     sigma1: float = _P.sigma1.default  # bristle damping (N·s/m)
+    elements: int = _P.elements.default  # GMS: number of elements N
+    k: tuple[float, ...] = _P.k.default  # GMS: element stiffnesses (N/m); () → σ0/N each
+    alpha: tuple[float, ...] = _P.alpha.default  # GMS: element shares (Σ = 1); () → 2i/(N(N+1))
+    C: float = _P.C.default  # GMS: attraction rate (N/s)
     smoothing: Smoothing = field(default_factory=Smoothing)
 
     @property

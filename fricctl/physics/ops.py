@@ -43,6 +43,9 @@ NUMPY = SimpleNamespace(
     abs=np.abs,
     sin=np.sin,
     cos=np.cos,
+    where=np.where,  # where(condition, a, b): a piecewise law (GMS's stick/slip elements)
+    logical_and=np.logical_and,
+    stack=lambda xs: np.stack(xs, axis=-1),  # the per-element values along the last axis
 )
 
 #: The same operations on sympy expressions.
@@ -56,6 +59,9 @@ SYMPY = SimpleNamespace(
     abs=sp.Abs,
     sin=sp.sin,
     cos=sp.cos,
+    where=lambda c, a, b: sp.Piecewise((a, c), (b, True)),
+    logical_and=sp.And,
+    stack=list,
 )
 
 

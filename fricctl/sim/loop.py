@@ -61,9 +61,9 @@ class ClosedLoop:
         self._comp_slices = [self.layout[k] for k in list(self.layout)[2:]]
         self.friction_law = pl.friction.law  # the friction model object (fricctl/physics/models/)
         zs = pl.friction_states
-        if zs.stop - zs.start > 1:
-            raise NotImplementedError(f"friction model {self.friction_law.name}: more than one state in the scipy loop")
-        self._zi = zs.start if zs.stop > zs.start else None  # index of its state z in X (the plant comes first)
+        # where its state sits in X (the plant comes first): an index for one state (the laws take a scalar z),
+        # the slice for N (GMS: the laws take the N values), None for a memoryless model
+        self._zi = None if zs.stop == zs.start else (zs.start if zs.stop - zs.start == 1 else zs)
 
     @property
     def n_plant(self) -> int:
@@ -96,7 +96,7 @@ class ClosedLoop:
             dX[0] = xp[1]
             dX[1] = block_accel(t, xp[0], u, F, self.params)
             vi = 1
-        if self._zi is not None:  # ż of the friction model's state (LuGre's bristles)
+        if self._zi is not None:  # ż of the friction model's state (LuGre's bristles, GMS's elements)
             dX[self._zi] = self.friction_law.rate(xp[vi], xp[self._zi], self.friction)
         if self.controller is not None and self.controller.n_states:
             dX[self.layout["controller"]] = self.controller.derivative(t, xp, xc, u)

@@ -48,7 +48,16 @@ def _key_dict(d: dict) -> dict:
         d.pop("rig")
     if d.get("simulation", {}).get("roundoff_check") == "auto":  # the default keeps the keys of older files
         d["simulation"] = {k: v for k, v in d["simulation"].items() if k != "roundoff_check"}
+    fr = d.get("plant", {}).get("friction")
+    if isinstance(fr, dict) and any(fr.get(k, v) == v for k, v in _GMS_DEFAULTS.items()):
+        # the GMS fields (added with that model) at their defaults keep the keys of older files
+        d["plant"] = {**d["plant"], "friction": {k: v for k, v in fr.items() if _GMS_DEFAULTS.get(k, _NO) != v}}
     return d
+
+
+_NO = object()
+#: the friction fields the GMS model added, at their defaults (as model_dump(mode="json") writes them)
+_GMS_DEFAULTS = {"elements": 4, "k": [], "alpha": [], "C": 100.0}
 
 
 #: Grids up to this size keep their validated configs in memory (about 5 kB a point); larger ones

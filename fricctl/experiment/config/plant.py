@@ -51,11 +51,33 @@ class SmoothingConfig(_Model):
 
 
 def _bounded(q):
-    """The number type of a declared friction parameter: finite, within its declared bounds (JSON Schema)."""
+    """The number type of a declared friction parameter: finite, within its declared bounds (JSON Schema); an
+    integer for a count (GMS's ``elements``), a list of such numbers for a per-element parameter (GMS's k_i)."""
     kw = {"gt" if q.strict else "ge": q.lower}
     if math.isfinite(q.upper):
         kw["le"] = q.upper
-    return Annotated[float, Field(allow_inf_nan=False, **kw)]
+    if q.shape == "count":
+        return Annotated[int, Field(**kw)]
+    num = Annotated[float, Field(allow_inf_nan=False, **kw)]
+    if q.shape == "per_element":
+        n = _PR.PARAMS[q.count]
+        return Annotated[tuple[num, ...], Field(max_length=int(n.upper))]
+    return num
+
+
+def _check_list(q, v, law) -> str | None:
+    """The one-line reason a per-element list breaks its length (the count's bound) or an entry's bound."""
+    n = _PR.PARAMS[q.count]
+    if not n.lower <= len(v) <= n.upper and len(v):
+        return (f"{len(v)} entries: one per element, {n.bound.replace(n.name, q.count)} "
+                f"({n.why or n.description})")
+    for x in v:
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            return None  # not a number: pydantic's own message
+        if not math.isfinite(float(x)):
+            return None
+    own = law.param(q.name) if law is not None else None
+    return (own or q).violation(tuple(float(x) for x in v), law.name if own is not None else None)
 
 
 class _FrictionBase(_Model):
@@ -66,12 +88,32 @@ class _FrictionBase(_Model):
     def _alias(cls, v: str) -> str:
         return models.canonical(v)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _counts(cls, data):
+        """A per-element list (GMS's k, alpha) given without its count (``elements``): the count is its length."""
+        if isinstance(data, dict):
+            for q in _PR.PARAMS.values():
+                v = data.get(q.name)
+                if q.shape == "per_element" and isinstance(v, (list, tuple)) and q.count not in data \
+                        and 1 <= len(v) <= _PR.PARAMS[q.count].upper:
+                    data = {**data, q.count: len(v)}
+        return data
+
     @field_validator(*_PR.PARAMS, mode="before", check_fields=False)
     @classmethod
     def _bound(cls, v, info):
         """A number outside its declared bound (the chosen model's own, as LuGre's F_c > 0): field, unit, bound."""
+        if isinstance(v, (list, tuple)) and _PR.PARAMS[info.field_name].shape == "per_element":
+            why = _check_list(_PR.PARAMS[info.field_name], v, models.MODELS.get(models.canonical(str(info.data.get("model")))))
+            if why:
+                raise ValueError(why)
+            return v
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             return v  # not a number: pydantic's own message
+        q = _PR.PARAMS[info.field_name]
+        if q.shape == "count" and isinstance(v, float) and math.isfinite(v) and not v.is_integer():
+            raise ValueError(f"{v:g} is not a whole number: {q.bound} ({q.why or q.description})")
         try:
             x = float(v)
         except OverflowError:  # an int beyond a float: pydantic's own message
@@ -94,8 +136,8 @@ class _FrictionBase(_Model):
 
     @property
     def law(self):
-        """The friction model object (:mod:`fricctl.physics.models`) of ``model``."""
-        return models.get(self.model)
+        """The friction model object (:mod:`fricctl.physics.models`) of ``model`` (specialised: GMS's N)."""
+        return models.model_of(self)
 
     def to_params(self) -> fr.FrictionParams:
         sm = self.smooth_plant.to_smoothing() if self.smooth_plant else fr.Smoothing()

@@ -16,8 +16,9 @@ model, found by name in :mod:`fricctl.physics.models.registry`). In the manner o
 * the smooth approximation an augmented design uses (:meth:`FrictionModel.design_smoothing`).
 
 ``p`` below is any record with the parameters as attributes (:class:`fricctl.physics.friction.FrictionParams`;
-its values may be sympy symbols), ``z`` the model's state (a scalar for a one-state model, ignored for a
-memoryless one).
+its values may be sympy symbols), ``z`` the model's state: a scalar for a one-state model (a sympy symbol,
+a float or an array over rows), for N states a list of N (sympy) or an array whose last axis holds them
+(numpy), ignored for a memoryless one.
 """
 
 from __future__ import annotations
@@ -54,6 +55,11 @@ class Param:
         pair, and identification fits it as that one plus a non-negative offset.
     at_least_note : str
         What it means when the fit puts it at that bound (said as a warning).
+    shape : {"scalar", "count", "per_element"}
+        A float (the default), an integer count (GMS's number of elements) or a list of floats, one per
+        element (GMS's k_i, α_i: the bounds apply to each entry; empty: the model's generated default).
+    count : str
+        For a per-element list: the count parameter its length sets (``elements``).
     """
 
     name: str
@@ -67,6 +73,8 @@ class Param:
     symbol: str = ""
     at_least: str = ""
     at_least_note: str = ""
+    shape: str = "scalar"
+    count: str = ""
 
     @property
     def sym(self) -> str:
@@ -84,6 +92,12 @@ class Param:
 
     def violation(self, value: float, model: str | None = None) -> str | None:
         """None when ``value`` is within the bounds, else the one-line reason (value, unit, bound)."""
+        if self.shape == "per_element" and isinstance(value, (list, tuple)):
+            for i, x in enumerate(value):
+                why = self.violation(float(x), model)
+                if why:
+                    return f"entry {i + 1} of {len(value)}: {why}"
+            return None
         low = value > self.lower if self.strict else value >= self.lower
         if low and value <= self.upper:
             return None
@@ -125,7 +139,14 @@ class FrictionModel:
     ``identifiable``
         whether ``fricctl identify`` fits it;
     ``steady_map``
-        the memoryless model its steady-sliding force is (LuGre: ``exponential``), None for its own name.
+        the memoryless model its steady-sliding force is (LuGre: ``exponential``), None for its own name;
+    ``design_refused``
+        the one-line reason an augmented design of it is refused (empty: the design smooths it).
+
+    A model whose state count depends on its parameters (GMS: N elements) returns the object of a record's
+    count from :meth:`specialised`; :meth:`structure` (what fixes the batched engine's code),
+    :meth:`row_params` / :meth:`row_param_names` (per-row numbers beyond ``codegen.PARAM_NAMES``) and
+    :meth:`with_row_symbols` (the record's fields as those numbers' symbols) carry its per-element parameters.
     """
 
     name: str = ""
@@ -142,6 +163,7 @@ class FrictionModel:
     seconds_per_second: float = 0.015
     identifiable: bool = False
     steady_map: str | None = None
+    design_refused: str = ""
 
     # ------------------------------------------------------------------ declarations, derived
     @property
@@ -166,6 +188,26 @@ class FrictionModel:
     def param(self, name: str) -> Param | None:
         """The declaration of parameter ``name`` (None: the model does not read it)."""
         return next((q for q in self.params if q.name == name), None)
+
+    def specialised(self, p) -> FrictionModel:
+        """The model object of record ``p`` (itself, unless its state count depends on ``p``)."""
+        return self
+
+    def structure(self, p) -> dict:
+        """Record fields that fix the generated code's shape (GMS: ``elements``); none for a fixed model."""
+        return {}
+
+    def row_params(self, p) -> tuple:
+        """Per-row numbers of record ``p`` beyond the engine's fixed parameter vector (in :meth:`row_param_names`'
+        order): none for a model of the shared parameters."""
+        return ()
+
+    def row_param_names(self) -> tuple[str, ...]:
+        return ()
+
+    def with_row_symbols(self, S: dict) -> dict:
+        """Record fields built from the symbols ``S`` of :meth:`row_param_names` (batched engine's code)."""
+        return {}
 
     def initial_state(self, z0: float = 0.0) -> tuple[float, ...]:
         """z(0): the config's ``plant.initial.z`` for a one-state model, nothing for a memoryless one."""
@@ -208,6 +250,8 @@ class FrictionModel:
         Raises DesignError when a piece the model needs smoothed (a sign, |v|) is left exact: the design
         model must be differentiable at the origin.
         """
+        if self.design_refused:
+            raise DesignError(self.design_refused)
         if "sign" in self.smoothing_fields:
             if sm.sign == "exact":
                 raise DesignError("augmented design of a hard sign needs smoothing.sign = sigmoid or dirac")

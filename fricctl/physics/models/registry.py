@@ -11,11 +11,11 @@ from __future__ import annotations
 import difflib
 
 from fricctl.errors import ConfigError
-from fricctl.physics.models import coulomb, dahl, lugre, none, stribeck, viscous
+from fricctl.physics.models import coulomb, dahl, gms, lugre, none, stribeck, viscous
 from fricctl.physics.models.base import FrictionModel
 
 #: name → model, in the order the config reference lists them
-MODELS: dict[str, FrictionModel] = {m.MODEL.name: m.MODEL for m in (none, viscous, coulomb, stribeck, lugre, dahl)}
+MODELS: dict[str, FrictionModel] = {m.MODEL.name: m.MODEL for m in (none, viscous, coulomb, stribeck, lugre, dahl, gms)}
 #: alias → name
 ALIASES: dict[str, str] = {a: m.name for m in MODELS.values() for a in m.aliases}
 
@@ -43,8 +43,8 @@ def get(name: str) -> FrictionModel:
 
 
 def model_of(p) -> FrictionModel:
-    """The model object of a parameter record (its ``model`` field)."""
-    return get(p.model)
+    """The model object of a parameter record (its ``model`` field; specialised to its state count, GMS's N)."""
+    return get(p.model).specialised(p)
 
 
 def with_state() -> tuple[str, ...]:
