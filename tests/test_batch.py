@@ -43,6 +43,8 @@ CASES = {
     "dahl-stiff": ("dahl", None, {"plant.friction.sigma0": 1e4}),
     "dahl-augmented-oracle": ("dahl", AUG_DAHL, {}),
     "dahl-augmented-observer": ("dahl", {**AUG_DAHL, "z_source": "observer", "observer_gain": 1.0}, {}),
+    "gms": ("gms", None, {}),  # N = 4 generated elements: 4 friction states, the per-row k_i, α_i, C after P's 16
+    "gms-lists": ("gms", None, {"plant.friction.k": [60.0, 40.0, 21.0], "plant.friction.alpha": [0.2, 0.3, 0.5]}),
 }
 
 

@@ -235,8 +235,9 @@ def structure_key(problem: Problem) -> tuple:
     ctrl = None if c is None else (c.kind, getattr(c, "n_design", 0), getattr(c, "z_source", None),
                                    id(c.policy) if getattr(c, "policy", None) is not None else None)
     f = problem.plant.friction
+    shape = tuple(sorted(f.law.structure(f).items()))  # GMS: its N (a different state layout); () for the others
     key = (problem.plant.kind, f.model, f.smoothing, ctrl, tuple(type(b).__name__ for b in problem.compensators),
-           problem.plant.disturbance is not None, problem.horizon)
+           problem.plant.disturbance is not None, problem.horizon) + ((shape,) if shape else ())
     return key if problem.sampled is None else key + (problem.sampled.key(),)
 
 

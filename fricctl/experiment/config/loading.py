@@ -271,6 +271,8 @@ def _check_design(cfg: Config, source: str) -> None:
         return
     d = c.design
     law = cfg.plant.friction.law
+    if d.model == "augmented" and law.design_refused:
+        raise ConfigError(f"{source}: controller.design.model: {law.design_refused}")
     need = law.design_needs()  # (smoothing field, what it must be) the model's augmented design needs
     if d.model == "augmented" and need is not None and getattr(d.smoothing, need[0]) == "exact":
         raise ConfigError(f"{source}: controller.design.smoothing.{need[0]}: augmented design of the {law.name} model "

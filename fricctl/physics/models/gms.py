@@ -70,7 +70,7 @@ def element_rate(ki, ai, zi, v, s, sg, C, ops=NUMPY):
     else:
         b = ops.where(r <= 1 - RAMP, 0 * r, ops.where(r >= 1, 1 + 0 * r, (r - (1 - RAMP)) / RAMP))
     slip = (C / ki) * (ai * sg - ki * zi / s)
-    return ops.where(zi * v > 0, (1 - b) * v + b * slip, v + 0 * zi)
+    return ops.where(zi * v > 0, (1 - b) * v + b * slip, v + 0 * zi)  # slip only while z_i v > 0 (v ≠ 0)
 
 
 def _vector(z, ops) -> bool:
@@ -99,7 +99,7 @@ class GMS(FrictionModel):
     # switch is a discontinuity, which an explicit method crosses by step rejection (LSODA fails on it)
     stiff = False
     steady_map = "exponential"  # steady sliding: every element at α_i s(v) sign(v), F = s(v) sign(v) + F_v v
-    batchable = False  # until tests/test_batch.py shows the batched engine agrees
+    batchable = True  # tests/test_batch.py, tests/test_gms.py
     seconds_per_second = 0.1
     design_refused = ("an augmented design of the gms model is not available (its N element switches have no "
                       "smooth approximation declared): use controller.design.model viscous or nominal")
@@ -172,7 +172,9 @@ class GMS(FrictionModel):
     def rate(self, v, z, p, ops=NUMPY, smoothing=None):
         k, a = self.elements_of(p)
         s = stribeck_curve(v, p, ops)
-        sg = ops.sign(v)
+        # sign(v) where the slip law applies (z_i v > 0, so v ≠ 0): ±1 as a piecewise constant, whose sympy
+        # derivative is 0 (sign's is a DiracDelta, which the batched engine's Jacobian cannot print)
+        sg = ops.where(v > 0, 1 + 0 * v, -1 + 0 * v)
         if _vector(z, ops):  # the same law over the elements' axis (numpy broadcasting)
             v_, s_, sg_ = (np.asarray(x, float)[..., None] for x in (v, s, sg))
             return element_rate(np.asarray(k, float), np.asarray(a, float), z, v_, s_, sg_, p.C, ops)

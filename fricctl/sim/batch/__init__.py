@@ -56,6 +56,9 @@ def check_batchable(problem: Problem) -> None:
     if not law.batchable:
         raise NotBatchable(f"friction model {law.name} (the batched engine's generated code does not know it yet)")
     if problem.compensators:
+        if law.n_states > 1:
+            raise NotBatchable(f"compensator with friction model {law.name} ({law.n_states} friction states: the "
+                               "compensators' generated code takes one)")
         if problem.sampled is not None:
             raise NotBatchable("compensator in a sampled loop (run at the samples: fricctl.sim.sampled)")
         from fricctl.sim.batch.compgen import structure
@@ -108,6 +111,10 @@ class BatchLoop:
         self.B = len(problems)
         fps = [p.plant.friction for p in problems]
         self.model = fps[0].model
+        #: the friction model's structure (GMS: its N), part of the generated code's key; empty for the others
+        self.friction_shape = tuple(sorted(fps[0].law.structure(fps[0]).items()))
+        #: (B, m) the model's own per-row numbers after codegen.PARAM_NAMES in P (GMS: k_i, α_i, C); m = 0 mostly
+        self.friction_rows = np.array([fp.law.row_params(fp) for fp in fps], float).reshape(len(fps), -1)
         self.smoothing = fps[0].smoothing
         self.set_valued = fps[0].is_set_valued
         ctrls = [p.controller for p in problems]

@@ -63,7 +63,7 @@ def spectral_radius(loop) -> float:
     from fricctl.control import law as L
     from fricctl.sim.batch.compiled import law_arrays, param_rows
 
-    jac = codegen.jacobian(loop.model, loop.smoothing, bool(loop.observer))
+    jac = codegen.jacobian(loop.model, loop.smoothing, bool(loop.observer), getattr(loop, "friction_shape", ()))
     P = param_rows(loop, False)
     ctrl, K, exps, coef = law_arrays(loop)
     X0 = loop.initial_state().T

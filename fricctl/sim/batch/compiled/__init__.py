@@ -52,12 +52,15 @@ def _policy_table(policy, nd: int):
 
 
 def param_rows(loop, hard: bool) -> np.ndarray:
-    """(B, 16) parameter rows of a batch in the order of codegen.PARAM_NAMES."""
+    """(B, 16 + m) parameter rows of a batch in the order of codegen.PARAM_NAMES, then the friction model's own
+    m per-row numbers (``loop.friction_rows``: GMS's k_i, α_i, C; none for the other models)."""
     R, B, smooth = loop.rows, loop.B, loop.smoothing
     a, eps = (0.0, 0.0) if hard else (float(smooth.a), float(smooth.eps))
     cols = [R.cp.M, R.cp.m, R.cp.l, R.cp.J, R.cp.g, R.cp.b_p, R.fp.F_c, R.fp.F_s, R.fp.v_s, R.fp.F_v,
             R.fp.sigma0, R.fp.sigma1, np.full(B, a), np.full(B, eps), R.p_ref, R.k_obs]
-    return np.stack([np.broadcast_to(np.asarray(c, float), (B,)) for c in cols], axis=1)
+    P = np.stack([np.broadcast_to(np.asarray(c, float), (B,)) for c in cols], axis=1)
+    own = getattr(loop, "friction_rows", None)
+    return P if own is None or own.shape[1] == 0 else np.hstack([P, own])
 
 
 def law_arrays(loop):
@@ -104,7 +107,8 @@ def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_even
     nd = loop.n_design
     ctrl, K, exps, coef = law_arrays(loop)
     observer = bool(loop.observer) and not hard
-    deriv, accel, level = codegen.physics(loop.model, smooth, observer, hard)
+    shape = getattr(loop, "friction_shape", ())
+    deriv, accel, level = codegen.physics(loop.model, smooth, observer, hard, shape)
     out_x = np.full((B, n_save, n), np.nan)
     out_u = np.full((B, n_save), np.nan)
     out_st = np.zeros((B, n_save), np.bool_)
@@ -117,7 +121,7 @@ def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_even
     if method == "rodas4":
         if hard or comp is not None:
             raise NotBatchable("the implicit method integrates smooth friction without compensators")
-        jac = codegen.jacobian(loop.model, smooth, observer)
+        jac = codegen.jacobian(loop.model, smooth, observer, shape)
         n_jac, n_lu = np.zeros(B, np.int64), np.zeros(B, np.int64)
         integrate_implicit(deriv, jac, X0, P, K, c(umax, dtype=float), c(R.theta_bound, dtype=float),
                            c(R.pos_bound, dtype=float), float(rtol), float(atol), float(hmax), float(dts), int(n_save),

@@ -13,7 +13,9 @@ integrator that calls them is :mod:`fricctl.sim.batch.compiled.engine`.
 * hard friction: ``accel(θ, ω, u, F, P, out)`` = :math:`(\ddot p, \ddot\theta)` and
   ``level(v, P)`` = L(v).
 
-P is the row's parameter vector in the order of :data:`PARAM_NAMES`.
+P is the row's parameter vector in the order of :data:`PARAM_NAMES`, then the model's own per-row numbers
+(:meth:`fricctl.physics.models.base.FrictionModel.row_param_names`: GMS's k_i, α_i, C) for a model with N
+states, whose structure ``shape`` (GMS: ``(("elements", N),)``) is part of the generated code's key.
 """
 
 from __future__ import annotations
@@ -40,74 +42,88 @@ _LOADED: dict = {}
 _LOAD_LOCK = threading.Lock()
 
 
-def _symbols():
+def _symbols(extra=()):
+    """Symbols P_<name> of :data:`PARAM_NAMES` and of ``extra`` (a model's per-row numbers, after them in P)."""
     import sympy as sp
 
-    S = {n: sp.Symbol(f"P_{n}", real=True) for n in PARAM_NAMES}
+    S = {n: sp.Symbol(f"P_{n}", real=True) for n in (*PARAM_NAMES, *extra)}
     cp = CartPoleParams(M=S["M"], m=S["m"], l=S["l"], J=S["J"], g=S["g"], b_p=S["b_p"])
     return S, cp
 
 
-def _function(head: str, sig: str, exprs, outputs, S) -> list[str]:
-    """Lines of one jitted function: unpack P, the CSE temporaries, then ``outputs`` (format strings
-    of the reduced expressions)."""
+def _function(head: str, sig: str, exprs, outputs, S, extra=()) -> list[str]:
+    """Lines of one jitted function: unpack P (:data:`PARAM_NAMES`, then ``extra``), the CSE temporaries, then
+    ``outputs`` (format strings of the reduced expressions)."""
     import sympy as sp
     from sympy.printing.pycode import pycode
 
     repl, red = sp.cse([sp.sympify(e) for e in exprs], symbols=sp.numbered_symbols("c_"))
     lines = [f"@numba.njit({sig}, cache=True)", head]
-    lines += [f"    P_{n} = P[{i}]" for i, n in enumerate(PARAM_NAMES)]
+    lines += [f"    P_{n} = P[{i}]" for i, n in enumerate((*PARAM_NAMES, *extra))]
     lines += [f"    {a} = {pycode(e)}" for a, e in repl]
     lines += [o.format(*[pycode(e) for e in red]) for o in outputs]
     return lines + ["", ""]
 
 
-def plant_friction(model: str, smoothing: fr.Smoothing, S: dict) -> fr.FrictionParams:
+def plant_friction(model: str, smoothing: fr.Smoothing, S: dict, shape: tuple = ()) -> fr.FrictionParams:
     """The plant's friction with the row's parameters as the symbols S (the smoothing's a and ε too,
-    where they are used)."""
+    where they are used; a model's own per-row numbers, as GMS's k_i, too: ``S`` from
+    :func:`_symbols` with :func:`extra_names`)."""
     sm = replace(smoothing, a=S["a_p"] if smoothing.sign != "exact" else smoothing.a,
                  eps=S["eps_p"] if smoothing.abs != "exact" else smoothing.eps)
-    return fr.FrictionParams(model=model, F_c=S["F_c"], F_s=S["F_s"], v_s=S["v_s"], F_v=S["F_v"],
-                             sigma0=S["sigma0"], sigma1=S["sigma1"], smoothing=sm)
+    fp = fr.FrictionParams(model=model, F_c=S["F_c"], F_s=S["F_s"], v_s=S["v_s"], F_v=S["F_v"],
+                           sigma0=S["sigma0"], sigma1=S["sigma1"], smoothing=sm, **dict(shape))
+    own = fp.law.with_row_symbols(S)
+    return replace(fp, **own) if own else fp
 
 
-def _smooth_field(model: str, smoothing: fr.Smoothing, observer: bool):
-    """The smooth closed loop's right-hand side over sympy: ``(exprs, state symbols, u, S)`` with
-    ``exprs[i]`` = ẋ_i of the state ``[p, θ, v, ω (, z) (, ẑ)]`` at the input force u."""
+def extra_names(model: str, shape: tuple = ()) -> tuple[str, ...]:
+    """The names of a model's per-row numbers after :data:`PARAM_NAMES` in P (none for most models)."""
+    return fr.FrictionParams(model=model, **dict(shape)).law.row_param_names()
+
+
+def _smooth_field(model: str, smoothing: fr.Smoothing, observer: bool, shape: tuple = ()):
+    """The smooth closed loop's right-hand side over sympy: ``(exprs, state symbols, u, S, extra)`` with
+    ``exprs[i]`` = ẋ_i of the state ``[p, θ, v, ω (, z | , z_1..z_N) (, ẑ)]`` at the input force u."""
     import sympy as sp
 
-    S, cp = _symbols()
+    extra = extra_names(model, shape)
+    S, cp = _symbols(extra)
     p, th, v, om, z, zh, u = sp.symbols("x_p x_th x_v x_om x_z x_zh u_in", real=True)
-    fp = plant_friction(model, smoothing, S)
+    fp = plant_friction(model, smoothing, S, shape)
     law = fp.law  # the friction model object (fricctl/physics/models/): its force, its state's rate
     if fp.is_set_valued:
         raise NotBatchable("set-valued friction has no smooth vector field")
-    if law.n_states > 1:
-        raise NotBatchable(f"friction model {model}: more than one friction state")
-    F = sp.Integer(0) if law.frictionless else fr.friction_force(v, z, fp, fr.SYMPY)
+    n = law.n_states
+    if n > 1 and observer:
+        raise NotBatchable(f"friction model {model}: a z observer of {n} friction states")
+    zs = [z] if n == 1 else list(sp.symbols(f"x_z1:{n + 1}", real=True)) if n else []
+    z_arg = zs[0] if n == 1 else zs  # one state: a scalar (LuGre, Dahl); N: the list
+    F = sp.Integer(0) if law.frictionless else fr.friction_force(v, z_arg if n else z, fp, fr.SYMPY)
     pdd, thdd = cartpole_accel(th, om, u, F, cp, fr.SYMPY)
     exprs = [v, om, pdd, thdd]
-    if law.n_states:  # ż of the friction state
-        exprs.append(law.rate(v, z, fp, fr.SYMPY))
+    if n:  # ż of the friction state(s)
+        rate = law.rate(v, z_arg, fp, fr.SYMPY)
+        exprs += [rate] if n == 1 else list(rate)
     if observer:  # ẑ' = ż(v, ẑ) − k (p − p_ref)
         exprs.append(law.rate(v, zh, fp, fr.SYMPY) - S["k_obs"] * (p - S["p_ref"]))
-    xs = [p, th, v, om] + ([z] if law.n_states else []) + ([zh] if observer else [])
-    return exprs, xs, u, S
+    xs = [p, th, v, om] + zs + ([zh] if observer else [])
+    return exprs, xs, u, S, extra
 
 
 def _unpack(xs) -> str:
     return "\n".join(f"    {x.name} = x[{i}]" for i, x in enumerate(xs))
 
 
-def deriv_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
+def deriv_source(model: str, smoothing: fr.Smoothing, observer: bool, shape: tuple = ()) -> str:
     """Python source of ``deriv(x, u, P, K, s)`` (ẋ into K[s]) for a smooth-friction cart-pole loop."""
-    exprs, xs, _u, S = _smooth_field(model, smoothing, observer)
+    exprs, xs, _u, S, extra = _smooth_field(model, smoothing, observer, shape)
     head = "def deriv(x, u_in, P, K, s):\n" + _unpack(xs)
     outputs = [f"    K[s, {i}] = {{{i}}}" for i in range(len(exprs))]
-    return _HEADER.format(sigs="DERIV_SIG") + "\n".join(_function(head, "DERIV_SIG", exprs, outputs, S))
+    return _HEADER.format(sigs="DERIV_SIG") + "\n".join(_function(head, "DERIV_SIG", exprs, outputs, S, extra))
 
 
-def jac_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
+def jac_source(model: str, smoothing: fr.Smoothing, observer: bool, shape: tuple = ()) -> str:
     r"""Python source of ``jac(x, u, P, J)``: the exact Jacobian of the open-loop field of
     :func:`deriv_source`, :math:`J_{ik} = \partial f_i / \partial x_k` (k < n) and
     :math:`J_{in} = \partial f_i / \partial u`, differentiated by sympy from the same expressions (so
@@ -116,7 +132,7 @@ def jac_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
     filled whole). NotBatchable where sympy leaves a derivative unevaluated (no exact Jacobian)."""
     import sympy as sp
 
-    exprs, xs, u, S = _smooth_field(model, smoothing, observer)
+    exprs, xs, u, S, extra = _smooth_field(model, smoothing, observer, shape)
     n = len(exprs)
     wrt = list(xs) + [u]
     entries = [sp.diff(e, w) for e in exprs for w in wrt]
@@ -124,7 +140,7 @@ def jac_source(model: str, smoothing: fr.Smoothing, observer: bool) -> str:
         raise NotBatchable(f"friction model {model}: sympy gives no closed-form Jacobian of its field")
     head = "def jac(x, u_in, P, J):\n" + _unpack(xs)
     outputs = [f"    J[{i}, {k}] = {{{i * (n + 1) + k}}}" for i in range(n) for k in range(n + 1)]
-    return _HEADER.format(sigs="JAC_SIG") + "\n".join(_function(head, "JAC_SIG", entries, outputs, S))
+    return _HEADER.format(sigs="JAC_SIG") + "\n".join(_function(head, "JAC_SIG", entries, outputs, S, extra))
 
 
 def hard_source(model: str) -> str:
@@ -222,15 +238,16 @@ def load_structure(key, source):
     return _import(path)
 
 
-def physics(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool):
+def physics(model: str, smoothing: fr.Smoothing, observer: bool, hard: bool, shape: tuple = ()):
     """Compiled ``(deriv, accel, level)`` of one structure; the slots the structure does not use are
-    the placeholders of :mod:`fricctl.sim.batch.compiled.field`."""
-    key = (model, smoothing, observer, hard)
+    the placeholders of :mod:`fricctl.sim.batch.compiled.field`. ``shape``: the friction model's structure
+    (GMS's ``(("elements", N),)``; empty for the others, whose keys stay as they were)."""
+    key = (model, smoothing, observer, hard) + ((shape,) if shape else ())
     with _LOAD_LOCK:  # chunks may run in threads: one import of a generated module at a time
-        return _physics(key, model, smoothing, observer, hard)
+        return _physics(key, model, smoothing, observer, hard, shape)
 
 
-def _physics(key, model, smoothing, observer, hard):
+def _physics(key, model, smoothing, observer, hard, shape=()):
     if key not in _LOADED:
         import fricctl.sim.batch.compiled.field as field  # noqa: PLR0402 (not through the package: no cycle)
 
@@ -238,15 +255,16 @@ def _physics(key, model, smoothing, observer, hard):
             mod = load_structure(("hard", model), lambda: hard_source(model))
             _LOADED[key] = (field.no_deriv, mod.accel, mod.level)
         else:
-            mod = load_structure(("smooth", model, smoothing, observer), lambda: deriv_source(model, smoothing, observer))
+            skey = ("smooth", model, smoothing, observer) + ((shape,) if shape else ())
+            mod = load_structure(skey, lambda: deriv_source(model, smoothing, observer, shape))
             _LOADED[key] = (mod.deriv, field.no_accel, field.no_level)
     return _LOADED[key]
 
 
-def jacobian(model: str, smoothing: fr.Smoothing, observer: bool):
+def jacobian(model: str, smoothing: fr.Smoothing, observer: bool, shape: tuple = ()):
     """Compiled ``jac(x, u, P, J)`` (:func:`jac_source`) of one smooth structure."""
-    key = ("jac", model, smoothing, observer)
+    key = ("jac", model, smoothing, observer) + ((shape,) if shape else ())
     with _LOAD_LOCK:
         if key not in _LOADED:
-            _LOADED[key] = load_structure(key, lambda: jac_source(model, smoothing, observer)).jac
+            _LOADED[key] = load_structure(key, lambda: jac_source(model, smoothing, observer, shape)).jac
         return _LOADED[key]
