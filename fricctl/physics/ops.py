@@ -44,7 +44,7 @@ NUMPY = SimpleNamespace(
     sin=np.sin,
     cos=np.cos,
     where=np.where,  # where(condition, a, b): a piecewise law (GMS's stick/slip elements)
-    logical_and=np.logical_and,
+    clip=np.clip,
     stack=lambda xs: np.stack(xs, axis=-1),  # the per-element values along the last axis
 )
 
@@ -60,7 +60,7 @@ SYMPY = SimpleNamespace(
     sin=sp.sin,
     cos=sp.cos,
     where=lambda c, a, b: sp.Piecewise((a, c), (b, True)),
-    logical_and=sp.And,
+    clip=lambda x, lo, hi: sp.Min(sp.Max(x, lo), hi),
     stack=list,
 )
 

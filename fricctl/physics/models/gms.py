@@ -50,9 +50,9 @@ from fricctl.physics.ops import NUMPY
 
 #: the largest N the model declares (each element is one state of the ODE)
 MAX_ELEMENTS = int(P.elements.upper)
-#: width of the stick → slip transition, a fraction of the threshold: the slip weight rises linearly from 0 at
-#: k_i |z_i| = (1 − RAMP) α_i s(v) to 1 at the threshold (a continuous right-hand side; see the docstring)
-RAMP = 0.05
+#: width of the stick → slip transition, a fraction of the threshold: the slip law's weight rises from 0 at
+#: k_i |z_i| = (1 − RAMP) α_i s(v) to 1 at the threshold (a continuous right-hand side; see :func:`element_rate`)
+RAMP = 0.02
 
 
 def default_elements(n: int, sigma0) -> tuple[tuple, tuple]:
@@ -61,16 +61,16 @@ def default_elements(n: int, sigma0) -> tuple[tuple, tuple]:
 
 
 def element_rate(ki, ai, zi, v, s, sg, C, ops=NUMPY):
-    r"""ż_i of one element (or of the elements along an array's last axis): v while sticking, the slip law
-    :math:`(C/k_i)(α_i \mathrm{sign}(v) − k_i z_i/s(v))` while slipping, blended by the weight b of the load
-    r = k_i |z_i| / (α_i s(v)): b = 0 below 1 − RAMP, 1 at and beyond the threshold; only while z_i v > 0."""
+    r"""ż_i of one element (or of the elements along an array's last axis).
+
+    While loading (z_i v > 0): :math:`(1 − b) v + b (C/k_i)(α_i \mathrm{sign}(v) − k_i z_i/s(v))`, the stick
+    rate v and the slip law blended by the weight b of the load r = k_i |z_i| / (α_i s(v)), which rises linearly
+    from 0 at r = 1 − RAMP to 1 at the threshold r = 1 (a continuous, Lipschitz field: v for r ≤ 1 − RAMP,
+    the slip law for r ≥ 1). v while unloading (z_i v ≤ 0)."""
     r = ki * ops.abs(zi) / (ai * s)
-    if ops.name == "numpy":  # the same piecewise-linear weight, in one call
-        b = np.clip((r - (1 - RAMP)) / RAMP, 0.0, 1.0)
-    else:
-        b = ops.where(r <= 1 - RAMP, 0 * r, ops.where(r >= 1, 1 + 0 * r, (r - (1 - RAMP)) / RAMP))
+    b = ops.clip((r - (1 - RAMP)) / RAMP, 0, 1)
     slip = (C / ki) * (ai * sg - ki * zi / s)
-    return ops.where(zi * v > 0, (1 - b) * v + b * slip, v + 0 * zi)  # slip only while z_i v > 0 (v ≠ 0)
+    return ops.where(zi * v > 0, (1 - b) * v + b * slip, v + 0 * zi)  # loading only while z_i v > 0 (v ≠ 0)
 
 
 def _vector(z, ops) -> bool:
