@@ -224,3 +224,45 @@ def test_the_registry_lists_gms_with_its_declarations():
     m = models.get("gms")
     assert models.get("maxwell_slip") is m and "gms" in models.with_state()
     assert {"elements", "k", "alpha", "C", "sigma0", "F_c", "F_s", "v_s", "F_v"} == set(m.field_names)
+
+
+def _presliding_path():
+    """A decaying sine displacement (loops of several amplitudes, the largest 4 mm), slow: |v| ≤ 2.5e-3 m/s."""
+    t = np.linspace(0, 40, 8001)
+    return t, 4e-3 * np.exp(-t / 25) * np.sin(2 * np.pi * t / 10)
+
+
+def test_identification_fits_the_element_stiffnesses_of_a_presliding_record():
+    """Play-operator columns at fixed break points, non-negative least squares: data made by the sharp
+    Maxwell-slip elements give back the true k_i to 1e-8 relative; data made by the GMS model itself (the ODE,
+    C = 1000 N/s, its 2 % transition band) within 3 %, and the shares α_i = k_i Δ_i / F_s to 0.01."""
+    from fricctl.identify.maxwell import break_points, fit_stiffnesses, play, shares
+
+    t, x = _presliding_path()
+    D = break_points(x, 5)
+    assert np.isinf(D[-1]) and D[-2] == pytest.approx(0.5 * (x.max() - x.min()))
+    k_true = np.array([40.0, 25.0, 15.0, 20.0, 21.0])
+    k, rms = fit_stiffnesses(x, play(x, D) @ k_true, D)
+    np.testing.assert_allclose(k, k_true, rtol=1e-8)
+    assert rms < 1e-12
+    # the GMS model driven along x(t): thresholds α_i F_s = k_i Δ_i, the last element (Δ = ∞) the rest of F_s
+    F_s = 0.844
+    a_true = shares(k_true, D, F_s)
+    p = fr.FrictionParams(model="gms", elements=5, k=tuple(k_true), alpha=tuple(a_true), F_s=F_s, F_c=0.431,
+                          F_v=0.0, C=1000.0)
+    law = p.law
+    v = np.gradient(x, t)
+    sol = solve_ivp(lambda tt, z: law.rate(np.interp(tt, t, v), z, p), (0, t[-1]), np.zeros(5), t_eval=t,
+                    method="DOP853", rtol=1e-10, atol=1e-14, max_step=0.01)
+    assert sol.success
+    F = law.force(v, sol.y.T, p)
+    k_fit, _ = fit_stiffnesses(x, F, D)
+    np.testing.assert_allclose(k_fit, k_true, rtol=0.03)
+    np.testing.assert_allclose(shares(k_fit, D, F_s), a_true, atol=0.01)
+
+
+def test_identify_says_how_gms_is_fitted_in_one_line(tmp_path, cli):
+    r = cli("run", "configs/identify/presliding_sine.yaml", "--set", "plant.friction.model=gms", "-o", tmp_path / "r.h5")
+    assert r.rc == 0, r.err
+    r = cli("identify", tmp_path / "r.h5", "--model", "gms", "-o", tmp_path / "f.yaml")
+    assert r.rc == 2 and "--model gms: not fitted by fricctl identify yet" in r.err and r.err.count("\n") == 1, r.err
