@@ -27,7 +27,7 @@ presliding hysteresis (a closed inner loop is forgotten: the wiping-out property
 
 The right-hand side is discontinuous on each element's threshold (ż_i jumps from v to ≈ 0); both engines
 integrate it as it is (adaptive steps, the error control rejecting the steps across a switch; the
-counts are in docs/physics.md § GMS). No element damping (the paper's optional σ1,i) and no smoothing: an
+counts are in docs/physics.md § Generalized Maxwell-slip). No element damping (the paper's optional σ1,i) and no smoothing: an
 augmented design of GMS is refused (:attr:`GMS.design_refused`).
 
 Parameters: ``elements`` N (1–20), ``k`` (N/m per element) and ``alpha`` (shares summing to 1), each a list of N;
