@@ -41,11 +41,8 @@ def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int 
         raise UserError(f"--loss {loss}: expected one of {', '.join(LOSSES)}")
     if model not in MODELS + ("auto",):
         known = registry.MODELS.get(registry.canonical(model))
-        if known is not None and known.name == "gms":
-            raise UserError("--model gms: not fitted by fricctl identify yet; the element stiffnesses of a presliding "
-                            "record are a non-negative least squares on play operators at fixed break points "
-                            "(fricctl.identify.maxwell.fit_stiffnesses, docs/physics.md § Generalized Maxwell-slip), and the shares "
-                            "need F_s of a static fit (--model exponential on a staircase)")
+        if known is not None and known.identify_note:  # a model that says how it is (to be) fitted (GMS)
+            raise UserError(f"--model {model}: {known.identify_note}")
         if known is not None and known.n_states and known.steady_model in MAP_PARAMS:  # Dahl: not fitted yet
             raise UserError(f"--model {model}: not identified by fricctl yet; its steady-state map is the "
                             f"{known.steady_model} model (--model {known.steady_model}), and its "

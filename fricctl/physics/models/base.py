@@ -141,7 +141,9 @@ class FrictionModel:
     ``steady_map``
         the memoryless model its steady-sliding force is (LuGre: ``exponential``), None for its own name;
     ``design_refused``
-        the one-line reason an augmented design of it is refused (empty: the design smooths it).
+        the one-line reason an augmented design of it is refused (empty: the design smooths it);
+    ``identify_note``
+        what ``fricctl identify --model <name>`` says of a model it does not fit (empty: the generic message).
 
     A model whose state count depends on its parameters (GMS: N elements) returns the object of a record's
     count from :meth:`specialised`; :meth:`structure` (what fixes the batched engine's code),
@@ -164,6 +166,7 @@ class FrictionModel:
     identifiable: bool = False
     steady_map: str | None = None
     design_refused: str = ""
+    identify_note: str = ""
 
     # ------------------------------------------------------------------ declarations, derived
     @property

@@ -13,7 +13,7 @@ s(v) = F_c + (F_s − F_c) e^{−(v/v_s)²} and the element's share α_i of it (
 The slip law is the paper's dF_i/dt = sgn(v) C (α_i − F_i/s(v)) written with the *signed* Stribeck curve
 (F_i/(sgn(v) s(v))), i.e. dF_i/dt = C (α_i sgn(v) − F_i/s(v)): a slipping element's force tends to
 α_i s(v) sgn(v) with the time constant s(v)/C, in both directions (the unsigned form printed in some
-copies has the fixed point +α_i s(v) for v < 0 too, so a negative stroke drifts: DESIGN.md §13's "two forms").
+copies has the fixed point +α_i s(v) for v < 0 too, so a negative stroke drifts: the "two forms" that circulate).
 C is an attraction rate in N/s.
 
 The mode is decided by the current state, with no discrete per-element flag: element i slips while
@@ -101,6 +101,10 @@ class GMS(FrictionModel):
     steady_map = "exponential"  # steady sliding: every element at α_i s(v) sign(v), F = s(v) sign(v) + F_v v
     batchable = True  # tests/test_batch.py, tests/test_gms.py
     seconds_per_second = 0.1
+    identify_note = ("not fitted by fricctl identify yet; the element stiffnesses of a presliding record are a "
+                     "non-negative least squares on play operators at fixed break points "
+                     "(fricctl.identify.maxwell.fit_stiffnesses, docs/physics.md § Generalized Maxwell-slip), and the "
+                     "shares need F_s of a static fit (--model exponential on a staircase)")
     design_refused = ("an augmented design of the gms model is not available (its N element switches have no "
                       "smooth approximation declared): use controller.design.model viscous or nominal")
 
