@@ -95,10 +95,10 @@ class GMS(FrictionModel):
     label = "GMS"
     params = (P.F_c.tightened(strict=True, why="the slip law divides by the Stribeck curve s(v) ≥ F_c"),
               P.F_s, P.v_s, P.F_v, P.sigma0, P.elements, P.k, P.alpha, P.C)
-    # not declared stiff (method auto: DOP853): a slipping element relaxes at C/s(v) (230 1/s at C = 100 N/s,
-    # s = F_c), and the element switches are kinks of the field (the transition band), which an explicit method
-    # crosses by step rejection (LSODA failed on the hard switch at once: docs/physics.md § Generalized Maxwell-slip)
-    stiff = False
+    # stiff (method auto: LSODA, or Radau by the batched engine's estimate): a slipping element relaxes at C/s(v)
+    # (230 1/s at C = 100 N/s, s = F_c) and the transition band at v/(RAMP Δ_i); measured on configs/gms.yaml,
+    # 5 s: LSODA 1595 steps, 0.65 s; Radau 1011, 1.6 s; DOP853 2349, 3.9 s (docs/physics.md § Generalized Maxwell-slip)
+    stiff = True
     steady_map = "exponential"  # steady sliding: every element at α_i s(v) sign(v), F = s(v) sign(v) + F_v v
     batchable = True  # tests/test_batch.py, tests/test_gms.py
     seconds_per_second = 0.1
