@@ -55,7 +55,11 @@ def controller_text(c: dict) -> str:
 
 def default_candidates(model: str) -> list[Candidate]:
     """The default set for a fit of ``model`` (at least 12 designs, see the module docstring)."""
-    aug_sm = {"abs": "sqrt", "eps": 1.0e-4} if model == "lugre" else {"sign": "sigmoid", "a": 10.0}
+    # the augmented designs smooth what the model's force reads (its declaration): |v| (LuGre, Dahl) or sign(v)
+    from fricctl.physics.models.registry import get as friction_model
+
+    reads_abs = "abs" in friction_model(model).smoothing_fields
+    aug_sm = {"abs": "sqrt", "eps": 1.0e-4} if reads_abs else {"sign": "sigmoid", "a": 10.0}
     lqr = {"kind": "lqr", "design": {"model": "viscous"}}
     noc3 = {"kind": "noc", "order": 3, "design": {"model": "viscous"}}
     noc5 = {"kind": "noc", "order": 5, "design": {"model": "viscous"}}
