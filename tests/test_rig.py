@@ -194,6 +194,8 @@ def test_sweep_point_keys_of_ideal_rig_configs_are_those_without_the_rig_section
     for k in ("name", "description", "rig"):
         d.pop(k)
     d["simulation"].pop("roundoff_check")  # at its default (auto) it stays out of the key too
+    for k in ("elements", "k", "alpha", "C"):  # the GMS fields, at their defaults, stay out of the key too
+        d["plant"]["friction"].pop(k)
     assert point_key(cfg) == hashlib.sha256(json.dumps(d, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:32]
     ip, _ = load_config(_cfg(tmp_path, "rig: quanser_ip02\nsimulation: {t_final: 1, dt_save: 0.01}\n", "p.yaml"))
     assert point_key(ip) != point_key(cfg)

@@ -174,6 +174,8 @@ def test_sweep_point_keys():
     for k in ("name", "description", "rig"):
         d.pop(k)
     del d["simulation"]["roundoff_check"]
+    for k in ("elements", "k", "alpha", "C"):  # the GMS fields, at their defaults, stay out of the key too
+        d["plant"]["friction"].pop(k)
     text = json.dumps(d, sort_keys=True, separators=(",", ":"))
     assert point_key(cfg) == hashlib.sha256(text.encode()).hexdigest()[:32]
     assert point_key(load_config(COULOMB, ["simulation.roundoff_check=on"])[0]) != point_key(cfg)

@@ -79,7 +79,16 @@ def monkeypatch_module():
     mp.undo()
 
 
-def test_the_fit_covers_the_true_contact(chain):
+def test_the_chain_as_a_user_reads_it(chain):
+    """One test over the chain's results (one run of the chain per process: the fixture is per module and
+    xdist would run it again in every worker that takes a test of this file)."""
+    _fit_covers_the_true_contact(chain)
+    _tune_ranks_the_candidates_and_writes_the_chosen_design(chain)
+    _the_exported_header_closes_the_loop_or_says_why_not(chain)
+    _the_report_is_written(chain)
+
+
+def _fit_covers_the_true_contact(chain):
     d, _ = chain
     fit = yaml.safe_load((d / "results" / "fit.yaml").read_text())
     assert fit["plant"]["friction"]["model"] == "exponential"
@@ -90,7 +99,7 @@ def test_the_fit_covers_the_true_contact(chain):
     assert fit["fit"]["steps"][0]["bootstrap"]["draws"]["values"]  # the replicates tune samples
 
 
-def test_tune_ranks_the_candidates_and_writes_the_chosen_design(chain):
+def _tune_ranks_the_candidates_and_writes_the_chosen_design(chain):
     d, res = chain
     with h5py.File(d / "results" / "tune.h5", "r") as f:
         g = f["tune"]
@@ -104,7 +113,7 @@ def test_tune_ranks_the_candidates_and_writes_the_chosen_design(chain):
         assert (d / "results" / f).exists(), f
 
 
-def test_the_exported_header_closes_the_loop_or_says_why_not(chain):
+def _the_exported_header_closes_the_loop_or_says_why_not(chain):
     d, res = chain
     rep = json.loads((d / "results" / "tune.chosen.sil.json").read_text())
     if find_compiler() is None:
@@ -114,7 +123,7 @@ def test_the_exported_header_closes_the_loop_or_says_why_not(chain):
     assert rep["max_rel"] <= 1e-9 and rep["sample_rate_hz"] == 500.0
 
 
-def test_the_report_is_written(chain):
+def _the_report_is_written(chain):
     d, _ = chain
     md = (d / "results" / "report" / "report.md").read_text()
     for section in ("## Summary of runs", "## Sweeps", "## Compensator ranking", "## Identification results"):
