@@ -144,81 +144,11 @@ def load_fit(path: str | Path) -> FitDistribution:
     lower, upper, strict = [], [], []
     for si, st in enumerate(steps):
         where = f"{path}: fit.steps[{si}]"
-        pars = st.get("parameters") if isinstance(st, dict) else None
-        if not isinstance(pars, dict) or not pars:
-            raise ConfigError(f"{where}.parameters: missing")
-        sn = list(pars)
-        for n in sn:
-            if n not in declared:
-                raise ConfigError(f"{where}.parameters.{n}: not a parameter of the {model} model "
-                                  f"({', '.join(declared)})")
-            if n in names:
-                raise ConfigError(f"{where}.parameters.{n}: fitted in two steps")
-        vals = np.array([_num(pars[n].get("value"), f"{where}.parameters.{n}.value") for n in sn])
-        if not np.all(np.isfinite(vals)):
-            bad = sn[int(np.flatnonzero(~np.isfinite(vals))[0])]
-            raise ConfigError(f"{where}.parameters.{bad}.value: missing or not finite")
-        rng_lo, rng_hi, sd = [], [], []
-        for n, v in zip(sn, vals):
-            p = pars[n]
-            q = declared[n]
-            pr = p.get("physical_range")
-            lo = _num(pr[0], f"{where}.parameters.{n}.physical_range") if isinstance(pr, list) and len(pr) == 2 else math.nan
-            hi = _num(pr[1], f"{where}.parameters.{n}.physical_range") if isinstance(pr, list) and len(pr) == 2 else math.nan
-            lo = q.lower if math.isnan(lo) else max(lo, q.lower)
-            hi = q.upper if math.isnan(hi) else min(hi, q.upper)
-            rng_lo.append(lo)
-            rng_hi.append(hi)
-            strict.append(bool(q.strict) and lo <= q.lower)
-            s = _num(p.get("stderr"), f"{where}.parameters.{n}.stderr")
-            ab = p.get("at_bound")
-            if ab in ("lower", "upper"):
-                ci = p.get("ci95")
-                end = _num(ci[1] if ab == "lower" else ci[0], f"{where}.parameters.{n}.ci95") \
-                    if isinstance(ci, list) and len(ci) == 2 else math.nan
-                if math.isfinite(end):
-                    s_new = abs(end - v) / 1.96
-                    notes.append(f"{n} is at its {ab} bound ({v:.4g}): drawn as a half-normal from the bound with "
-                                 f"sd {s_new:.3g} (its one-sided 95 % interval ends at {end:.4g}), not its "
-                                 f"linearised stderr {s:.3g}")
-                    s = s_new
-                else:
-                    notes.append(f"{n} is at its {ab} bound ({v:.4g}) without a finite one-sided interval: its "
-                                 f"linearised stderr {s:.3g} is used, truncated at the bound")
-            sd.append(s)
-        bs = st.get("bootstrap") if isinstance(st.get("bootstrap"), dict) else {}
-        dr = bs.get("draws")
-        if isinstance(dr, dict) and dr.get("values"):
-            dn = list(dr.get("names") or sn)
-            D = np.asarray(dr["values"], dtype=float)
-            if D.ndim != 2 or D.shape[1] != len(dn) or set(dn) != set(sn):
-                raise ConfigError(f"{where}.bootstrap.draws: expected rows over the step's parameters {', '.join(sn)}")
-            draws_blocks.append(D[:, [dn.index(n) for n in sn]])
-        else:
-            draws_blocks.append(None)
-        sd = np.asarray(sd, float)
-        corr = st.get("correlation")
-        C = None
-        if isinstance(corr, dict) and corr.get("matrix") is not None:
-            cn = list(corr.get("names") or sn)
-            R = np.array([[_num(c, f"{where}.correlation.matrix") for c in row] for row in corr["matrix"]], float)
-            if R.shape != (len(cn), len(cn)) or set(cn) != set(sn):
-                raise ConfigError(f"{where}.correlation: expected a {len(sn)}×{len(sn)} matrix over {', '.join(sn)}")
-            R = R[np.ix_([cn.index(n) for n in sn], [cn.index(n) for n in sn])]
-            R = np.where(np.isfinite(R), R, 0.0)
-            np.fill_diagonal(R, 1.0)
-            C = R * np.outer(sd, sd)
-        elif len(sn) == 1 and np.isfinite(sd).all():
-            C = np.diag(sd ** 2)
-        if C is not None and not np.all(np.isfinite(C)):
-            bad = [n for n, s in zip(sn, sd) if not math.isfinite(s)]
-            if draws_blocks[-1] is None:
-                raise ConfigError(f"{where}.parameters.{(bad or sn)[0]}.stderr: not finite (the data do not determine "
-                                  f"it): no covariance to sample from; {hint}")
-            C = None
-        if C is None and draws_blocks[-1] is None:
-            raise ConfigError(f"{where}: no covariance (stderr, correlation) and no bootstrap draws to sample from; "
-                              f"{hint}")
+        sn, vals = _step_values(st, where, declared, model, names)
+        rng_lo, rng_hi, st_strict, sd = _ranges_and_sd(st["parameters"], sn, vals, declared, where, notes)
+        strict += st_strict
+        draws_blocks.append(_step_draws(st, sn, where))
+        C = _step_cov(st, sn, sd, where, draws_blocks[-1] is not None, hint)
         blocks.append((sn, vals, C))
         names += sn
         nominal += list(vals)
@@ -255,6 +185,100 @@ def load_fit(path: str | Path) -> FitDistribution:
         friction[n] = float(v)
     return FitDistribution(str(path), model, names, np.asarray(nominal, float), cov, np.asarray(lower, float),
                            np.asarray(upper, float), strict, pairs, draws, notes, friction)
+
+
+def _step_values(st, where: str, declared: dict, model: str, names: list) -> tuple[list, np.ndarray]:
+    """A step's parameter names (declared by the model, not fitted in an earlier step) and finite values."""
+    pars = st.get("parameters") if isinstance(st, dict) else None
+    if not isinstance(pars, dict) or not pars:
+        raise ConfigError(f"{where}.parameters: missing")
+    sn = list(pars)
+    for n in sn:
+        if n not in declared:
+            raise ConfigError(f"{where}.parameters.{n}: not a parameter of the {model} model "
+                              f"({', '.join(declared)})")
+        if n in names:
+            raise ConfigError(f"{where}.parameters.{n}: fitted in two steps")
+    vals = np.array([_num(pars[n].get("value"), f"{where}.parameters.{n}.value") for n in sn])
+    if not np.all(np.isfinite(vals)):
+        bad = sn[int(np.flatnonzero(~np.isfinite(vals))[0])]
+        raise ConfigError(f"{where}.parameters.{bad}.value: missing or not finite")
+    return sn, vals
+
+
+def _ranges_and_sd(pars: dict, sn: list, vals, declared: dict, where: str, notes: list):
+    """Per parameter: the sampling range (its physical_range within the model's declared bounds), whether the
+    lower end is strict, and the standard deviation (a parameter at a bound: from its one-sided interval)."""
+    rng_lo, rng_hi, strict, sd = [], [], [], []
+    for n, v in zip(sn, vals):
+        p = pars[n]
+        q = declared[n]
+        pr = p.get("physical_range")
+        lo = _num(pr[0], f"{where}.parameters.{n}.physical_range") if isinstance(pr, list) and len(pr) == 2 else math.nan
+        hi = _num(pr[1], f"{where}.parameters.{n}.physical_range") if isinstance(pr, list) and len(pr) == 2 else math.nan
+        lo = q.lower if math.isnan(lo) else max(lo, q.lower)
+        hi = q.upper if math.isnan(hi) else min(hi, q.upper)
+        rng_lo.append(lo)
+        rng_hi.append(hi)
+        strict.append(bool(q.strict) and lo <= q.lower)
+        s = _num(p.get("stderr"), f"{where}.parameters.{n}.stderr")
+        ab = p.get("at_bound")
+        if ab in ("lower", "upper"):
+            ci = p.get("ci95")
+            end = _num(ci[1] if ab == "lower" else ci[0], f"{where}.parameters.{n}.ci95") \
+                if isinstance(ci, list) and len(ci) == 2 else math.nan
+            if math.isfinite(end):
+                s_new = abs(end - v) / 1.96
+                notes.append(f"{n} is at its {ab} bound ({v:.4g}): drawn as a half-normal from the bound with "
+                             f"sd {s_new:.3g} (its one-sided 95 % interval ends at {end:.4g}), not its "
+                             f"linearised stderr {s:.3g}")
+                s = s_new
+            else:
+                notes.append(f"{n} is at its {ab} bound ({v:.4g}) without a finite one-sided interval: its "
+                             f"linearised stderr {s:.3g} is used, truncated at the bound")
+        sd.append(s)
+    return rng_lo, rng_hi, strict, np.asarray(sd, float)
+
+
+def _step_draws(st, sn: list, where: str):
+    """The step's bootstrap replicates (rows over ``sn``), None if it has none."""
+    bs = st.get("bootstrap") if isinstance(st.get("bootstrap"), dict) else {}
+    dr = bs.get("draws")
+    if not (isinstance(dr, dict) and dr.get("values")):
+        return None
+    dn = list(dr.get("names") or sn)
+    D = np.asarray(dr["values"], dtype=float)
+    if D.ndim != 2 or D.shape[1] != len(dn) or set(dn) != set(sn):
+        raise ConfigError(f"{where}.bootstrap.draws: expected rows over the step's parameters {', '.join(sn)}")
+    return D[:, [dn.index(n) for n in sn]]
+
+
+def _step_cov(st, sn: list, sd, where: str, has_draws: bool, hint: str):
+    """The step's covariance from its correlation and standard deviations (None where it has none but has
+    draws; ConfigError where it has neither)."""
+    corr = st.get("correlation")
+    C = None
+    if isinstance(corr, dict) and corr.get("matrix") is not None:
+        cn = list(corr.get("names") or sn)
+        R = np.array([[_num(c, f"{where}.correlation.matrix") for c in row] for row in corr["matrix"]], float)
+        if R.shape != (len(cn), len(cn)) or set(cn) != set(sn):
+            raise ConfigError(f"{where}.correlation: expected a {len(sn)}×{len(sn)} matrix over {', '.join(sn)}")
+        R = R[np.ix_([cn.index(n) for n in sn], [cn.index(n) for n in sn])]
+        R = np.where(np.isfinite(R), R, 0.0)
+        np.fill_diagonal(R, 1.0)
+        C = R * np.outer(sd, sd)
+    elif len(sn) == 1 and np.isfinite(sd).all():
+        C = np.diag(sd ** 2)
+    if C is not None and not np.all(np.isfinite(C)):
+        bad = [n for n, s in zip(sn, sd) if not math.isfinite(s)]
+        if not has_draws:
+            raise ConfigError(f"{where}.parameters.{(bad or sn)[0]}.stderr: not finite (the data do not determine "
+                              f"it): no covariance to sample from; {hint}")
+        C = None
+    if C is None and not has_draws:
+        raise ConfigError(f"{where}: no covariance (stderr, correlation) and no bootstrap draws to sample from; "
+                          f"{hint}")
+    return C
 
 
 __all__ = ["FitDistribution", "load_fit", "FIELD"]
