@@ -81,13 +81,20 @@ def _stat(text: str, where: str) -> str:
 
 
 @dataclass(frozen=True)
-class Objective:
+class Statistic:
+    """A statistic of a metric over a candidate's samples (``lc_amplitude:p90``; the failure share alone)."""
+
     metric: str
     stat: str
 
     @property
     def column(self) -> str:
         return FAIL if self.metric == FAIL else f"{self.metric}:{self.stat}"
+
+
+@dataclass(frozen=True)
+class Objective(Statistic):
+    """What the ranking minimises."""
 
     @property
     def text(self) -> str:
@@ -108,15 +115,11 @@ def parse_objective(text: str) -> Objective:
 
 
 @dataclass(frozen=True)
-class Constraint:
-    metric: str
-    stat: str
+class Constraint(Statistic):
+    """A bound a candidate's statistic must keep (``V_peak:worst<=10``)."""
+
     op: str
     value: float
-
-    @property
-    def column(self) -> str:
-        return FAIL if self.metric == FAIL else f"{self.metric}:{self.stat}"
 
     @property
     def text(self) -> str:
