@@ -150,7 +150,6 @@ NAMED = {
     "fricctl/experiment/compensate.py": 1,  # the lugre_observer compensator's model is LuGre by definition
     "fricctl/experiment/config/compensators.py": 1,  # … and its config says so
     "fricctl/identify/blocksim.py": 1,  # the time-series (output-error) step simulates the LuGre block
-    "fricctl/identify/dynamic.py": 1,  # … and runs for LuGre only
 }
 
 

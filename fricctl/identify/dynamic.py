@@ -146,15 +146,57 @@ def _vmax(d: Data) -> float:
     return 2 * float(np.max(np.abs(derivatives(d)[0]))) + 1e-3
 
 
-def _oe_solve(records, mass, static, y, x0, lo, hi):
-    """Minimise Σ(p_sim − y)² over φ = (ln σ0, ln σ1); returns (LsqResult, residual, Jacobian in φ)."""
+#: LuGre's static parameters (its steady map's), which the block simulation reads
+STATIC_PARAMS = ("F_c", "F_s", "v_s", "F_v")
+#: the parameters of LuGre's state, which the output-error step fits (those a model does not fix)
+OE_PARAMS = ("sigma0", "sigma1")
+#: the solver's box about the start: (low, high) factor of each, σ0 1e-3 … 1e3 ×, σ1 1e-6 … 1e3 × its start
+OE_BOX = {"sigma0": (1e-3, 1e3), "sigma1": (1e-6, 1e3)}
+
+
+def oe_free(fixed: dict | None = None) -> list:
+    """The free output-error parameters (in :data:`OE_PARAMS` order) given the model's fixed LuGre ones."""
+    return [n for n in OE_PARAMS if n not in (fixed or {})]
+
+
+def _full(phi_rows: np.ndarray, fixed: dict | None = None):
+    """(σ0, σ1) arrays (K,) of the rows of the free ln-parameters, a fixed one at its value."""
+    phi_rows = np.atleast_2d(phi_rows)
+    cols = iter(range(phi_rows.shape[1]))
+    fixed = fixed or {}
+    return tuple(np.full(phi_rows.shape[0], float(fixed[n])) if n in fixed else np.exp(phi_rows[:, next(cols)])
+                 for n in OE_PARAMS)
+
+
+def lugre_ties(model: str) -> tuple[dict, dict]:
+    """(ties, fixed) of ``model``'s declared ``lugre_fixed``: the LuGre static parameters it fixes {name: value
+    or the name of the map parameter it equals} (Dahl: F_s = F_c, any v_s), and the state ones {name: value}
+    (Dahl: σ1 = 0); both empty for LuGre."""
+    lf = registry.get(model).lugre_fixed or {}
+    return ({n: v for n, v in lf.items() if n in STATIC_PARAMS}, {n: float(v) for n, v in lf.items() if n in OE_PARAMS})
+
+
+def lugre_static(ties: dict, params: dict) -> dict:
+    """The LuGre static parameters (F_c, F_s, v_s, F_v) the block runs with: the fitted map's ``params``, with
+    the ``ties`` of :func:`lugre_ties`."""
+    def value(n):
+        v = ties.get(n, n)
+        return params[v] if isinstance(v, str) else v
+    return {n: value(n) for n in STATIC_PARAMS}
+
+
+def _oe_solve(records, mass, static, y, x0, lo, hi, fixed=None):
+    """Minimise Σ(p_sim − y)² over φ = ln of the free parameters (σ0, σ1 but those ``fixed``: {name: value});
+    returns (LsqResult, residual, Jacobian in φ)."""
     cache: dict = {}
     # step-size rule: twice the fastest measured speed (a candidate far off may move faster: see sims)
     vmaxes = [_vmax(d) for d, *_ in records]
+    free = oe_free(fixed)
+    k = len(free)
 
     def sims(phi_rows: np.ndarray) -> np.ndarray:
-        """Concatenated p_sim of every record for each row of ln(σ0), ln(σ1): (n, K)."""
-        s0, s1 = np.exp(phi_rows[:, 0]), np.exp(phi_rows[:, 1])
+        """Concatenated p_sim of every record for each row of the free ln-parameters: (n, K)."""
+        s0, s1 = _full(phi_rows, fixed)
         P = np.concatenate([simulate_lugre(t, u, mass, static, s0, s1, x0=p[0], vmax=vm)
                             for (_, t, u, p), vm in zip(records, vmaxes)])
         return np.where(np.isfinite(P), P, 1e3)  # a candidate the fixed step cannot follow: a huge residual
@@ -165,32 +207,42 @@ def _oe_solve(records, mass, static, y, x0, lo, hi):
         key = tuple(phi)
         if key not in cache:  # r and J from one vectorised pass over the 5 central-difference candidates
             h = 1e-4
-            rows = [phi] + [phi + h * e for e in np.eye(2)] + [phi - h * e for e in np.eye(2)]
+            rows = [phi] + [phi + h * e for e in np.eye(k)] + [phi - h * e for e in np.eye(k)]
             P = demean(sims(np.asarray(rows)) - y[:, None], slices)
-            J = np.column_stack([(P[:, 1 + i] - P[:, 3 + i]) / (2 * h) for i in range(2)])
+            J = np.column_stack([(P[:, 1 + i] - P[:, 1 + k + i]) / (2 * h) for i in range(k)])
             cache.clear()
             cache[key] = (P[:, 0], J)
         return cache[key]
 
-    r = fit_lsq(lambda phi: both(phi)[0], x0, ["sigma0", "sigma1"], lo, hi, jac=lambda phi: both(phi)[1])
+    r = fit_lsq(lambda phi: both(phi)[0], x0, free, lo, hi, jac=lambda phi: both(phi)[1])
     resid, J = both(r.x)
     return r, resid, J
 
 
-def _oe_step(records, mass, static, n_boot, seed, C_s=None) -> Step:
-    """σ0, σ1 of LuGre by output error on ``records`` [(Data, t, u, p)], static parameters fixed."""
-    names = ["sigma0", "sigma1"]
+def _oe_step(records, mass, static, n_boot, seed, C_s=None, fixed=None, map_names=None, ties=None,
+             block="LuGre block", shown=None) -> Step:
+    """σ0, σ1 of LuGre by output error on ``records`` [(Data, t, u, p)], static parameters fixed.
+
+    ``fixed`` {name: value}: σ0 or σ1 held (Dahl: σ1 = 0), the others fitted; ``static`` the LuGre static
+    parameters the block runs with, made of the map step's parameters ``map_names`` (``C_s``'s order; default
+    the four static ones) with ``ties`` (:func:`lugre_static`); ``shown`` the fixed parameters reported.
+    """
+    names = oe_free(fixed)
     y = np.concatenate([p for *_, p in records])
-    x0 = _oe_start(records, mass, static)
+    x0 = _oe_start(records, mass, static, fixed)
+    if len(names) == 1:  # one free parameter (Dahl's σ0): the start refined on a coarse grid (one simulation)
+        x0 = _oe_grid(records, mass, static, y, x0, fixed)
     # σ0 within 1e-3 … 1e3 × the quasi-static start value, σ1 within 1e-6 … 1e3 × its start (a record the
     # stiffest candidate would not deflect measurably has been refused before: see moving())
-    lo, hi = x0 + np.log([1e-3, 1e-6]), x0 + np.log([1e3, 1e3])
-    r, resid, Jphi = _oe_solve(records, mass, static, y, x0, lo, hi)
+    lo, hi = x0 + np.log([OE_BOX[n][0] for n in names]), x0 + np.log([OE_BOX[n][1] for n in names])
+    r, resid, Jphi = _oe_solve(records, mass, static, y, x0, lo, hi, fixed)
     theta = np.exp(r.x)
+    full = np.array([a[0] for a in _full(r.x, fixed)])
     vmaxes = [_vmax(d) for d, *_ in records]
-    cov, shares = covariance(records, mass, static, r.x, resid, Jphi, vmaxes, seed)
+    cov, shares = covariance(records, mass, static, r.x, resid, Jphi, vmaxes, seed, full=full)
     if C_s is not None:
-        C_st = static_cov(records, mass, static, C_s, r.x, Jphi, vmaxes)
+        C_st = static_cov(records, mass, static, C_s, r.x, Jphi, vmaxes, full=full, names=map_names,
+                          ties=ties)
         cov = cov + C_st
         shares["static step"] = np.sqrt(np.diag(C_st)).tolist()
     sides = ["lower" if x - a < 1e-6 else "upper" if b - x < 1e-6 else None for x, a, b in zip(r.x, lo, hi)]
@@ -198,16 +250,17 @@ def _oe_step(records, mass, static, n_boot, seed, C_s=None) -> Step:
                       at_bound=[n for n, side in zip(names, sides) if side])
     clip(stats, [PARAMS[n] for n in names], sides)
     if n_boot:
-        stats.bootstrap = _oe_bootstrap(records, mass, static, y + resid, resid, r.x, lo, hi, n_boot, seed)
+        stats.bootstrap = _oe_bootstrap(records, mass, static, y + resid, resid, r.x, lo, hi, n_boot, seed, fixed)
     r.stats, r.x = stats, theta
     pts = {"t": np.concatenate([t for _, t, _, _ in records]), "p": y, "p_sim": y + resid,
            "record": np.concatenate([np.full(t.size, i) for i, (_, t, _, _) in enumerate(records)])}
-    return Step("output error", "LuGre block simulated with the measured u (numpy RK4 over candidates); "
-                "residual p_sim − p", [str(d.path) for d, *_ in records], r, "m", fixed=dict(static), points=pts,
+    return Step("output error", f"{block} simulated with the measured u (numpy RK4 over candidates); "
+                "residual p_sim − p", [str(d.path) for d, *_ in records], r, "m",
+                fixed=dict(static) if shown is None else dict(shown), points=pts,
                 blocks=[(y.size, float(resid @ resid))], uncertainty=shares)
 
 
-def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed) -> dict:
+def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed, fixed=None) -> dict:
     """Bootstrap of the output error with noise in the input as well as the output.
 
     Replicate b refits y* = ŷ + e* driven by u* = lowpass(u_f + ε*), ε* ~ N(0, σ̂_u²), σ̂_u² the
@@ -224,7 +277,8 @@ def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed)
     slices = record_slices(records)
     sd_u = [noise_sd(t, d["u"], uf) for d, t, uf, _ in records]
     qs = [resolution(d["p"]) for d, *_ in records]
-    traj = [trajectory(yhat[sl], resid[sl], contact_band(t, mass, np.exp(phi))) for sl, (_, t, *_r) in zip(slices, records)]
+    full = [a[0] for a in _full(phi, fixed)]
+    traj = [trajectory(yhat[sl], resid[sl], contact_band(t, mass, full)) for sl, (_, t, *_r) in zip(slices, records)]
     samples = []
     for _ in range(n_boot):
         ystar = yhat.copy()
@@ -234,11 +288,11 @@ def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed)
                           else rng.choice(e, size=e.size, replace=True))
         recs = [(d, t, lowpass(t, uf + rng.normal(0, su, uf.size)) if su > 0 else uf, p)
                 for (d, t, uf, p), su in zip(records, sd_u)]
-        r, _, _ = _oe_solve(recs, mass, static, ystar, phi, lo, hi)
+        r, _, _ = _oe_solve(recs, mass, static, ystar, phi, lo, hi, fixed)
         samples.append(np.exp(r.x))
     q_lo, q_hi = np.percentile(np.asarray(samples), [2.5, 97.5], axis=0)
     theta = np.exp(phi)
-    out = {n: (float(2 * th - b), float(2 * th - a)) for n, th, a, b in zip(("sigma0", "sigma1"), theta, q_lo, q_hi)}
+    out = {n: (float(2 * th - b), float(2 * th - a)) for n, th, a, b in zip(oe_free(fixed), theta, q_lo, q_hi)}
     out["n"], out["seed"] = int(n_boot), int(seed)
     # the replicates reflected about the estimate, 2θ̂ − θ*: the distribution whose percentiles are the basic
     # interval above (fricctl tune draws from it)
@@ -248,13 +302,33 @@ def _oe_bootstrap(records, mass, static, yhat, resid, phi, lo, hi, n_boot, seed)
     return out
 
 
-def _oe_start(records, mass, static) -> np.ndarray:
-    """Start: σ0 from the quasi-static deflection p − p₀ ≈ u/σ0 (least squares), σ1 = 2 √(σ0 m) (ζ ≈ 1)."""
+def _oe_start(records, mass, static, fixed=None) -> np.ndarray:
+    """Start: σ0 from the quasi-static deflection p − p₀ ≈ u/σ0 (least squares), σ1 = 2 √(σ0 m) (ζ ≈ 1);
+    the free ones of them (ln)."""
     num = sum(float(np.sum(u * (p - p[0]))) for _, _, u, p in records)
     den = sum(float(np.sum((p - p[0]) ** 2)) for _, _, u, p in records)
     s0 = num / den if den > 0 and num > 0 else 1e3
     s0 = float(np.clip(s0, 1.0, 1e8))
-    return np.log([s0, 2 * np.sqrt(s0 * mass)])
+    start = np.log([s0, 2 * np.sqrt(s0 * mass)])
+    return start if not fixed else start[[OE_PARAMS.index(n) for n in oe_free(fixed)]]
+
+
+#: the start's grid for a one-parameter output error: start × 10^GRID_DECADES (half decades)
+GRID_DECADES = np.arange(-3.0, 1.01, 0.5)
+
+
+def _oe_grid(records, mass, static, y, x0, fixed) -> np.ndarray:
+    """The best of the start × 10^GRID_DECADES for a fit with one free parameter (σ0 of Dahl).
+
+    The quasi-static start p − p₀ ≈ u/σ0 fails for a contact that creeps (Dahl: no stiction, the record
+    drifts over the periods, so Σ u (p − p₀) may even be negative) and near the contact's resonance; from
+    a start far too stiff the fit walks further up (measured: σ0 = 1e3 → 3e4 N/m on a 121 N/m record).
+    One vectorised simulation of the grid's candidates picks the start instead."""
+    phis = x0[0] + np.log(10.0) * GRID_DECADES
+    s0, s1 = _full(phis[:, None], fixed)
+    R = np.concatenate([simulate_lugre(t, u, mass, static, s0, s1, x0=p[0], vmax=_vmax(d)) for d, t, u, p in records])
+    R = demean(np.where(np.isfinite(R), R, 1e3) - y[:, None], record_slices(records))
+    return np.array([phis[int(np.argmin(np.sum(R * R, axis=0)))]])
 
 
 def moving(d: Data, counts: int = 20) -> bool:
@@ -313,7 +387,8 @@ def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: i
                         f"breakaway_ramp.yaml): give it as a further DATA file, or use --model {steady_map(model)}")
     if model == "auto":
         # the static maps; a model with a state only with a record that determines its state's parameters
-        with_state = tuple(n for n, m in registry.MODELS.items() if m.identifiable and state_params(n))
+        with_state = tuple(n for n, m in registry.MODELS.items()
+                           if m.identifiable and m.auto_candidate and state_params(n))
         cands = tuple(MAP_PARAMS) + (with_state if records else ())
         if not records:
             notes.append("auto: no pre-sliding / break-away record: LuGre is not a candidate (its steady-state map "
@@ -325,10 +400,17 @@ def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: i
         st = map_step(V, F, m, n_boot, seed, src, method, sliding, sigma=SD, intervals=intervals)
         params = st.fit.stats.as_dict()
         steps = [st]
-        if m == "lugre":
+        if state_params(m):  # LuGre, or LuGre with parameters fixed (Dahl): output error through the LuGre block
             sst = st.fit.stats
             C_s = sst.corr * np.outer(sst.stderr, sst.stderr)
-            steps.append(_oe_step(records, mass, params, n_boot, seed, C_s=C_s))
+            ties, fixed = lugre_ties(m)
+            mdl = registry.get(m)
+            held = [f"{PARAMS[n].sym} = {PARAMS[v].sym if isinstance(v, str) else f'{v:g}'}"
+                    for n, v in {**ties, **fixed}.items() if n != "v_s"]
+            block = f"{mdl.label} block" + (f" (the LuGre block with {', '.join(held)})" if held else "")
+            steps.append(_oe_step(records, mass, lugre_static(ties, params) if ties else params, n_boot, seed,
+                                  C_s=C_s, fixed=fixed or None, map_names=tuple(MAP_PARAMS[steady_map(m)]),
+                                  ties=ties, block=block, shown=params))
             params.update(steps[-1].fit.stats.as_dict())
         elif records and model == "auto":  # the same records predicted by the hard model: the criteria compare like with like
             steps.append(_static_prediction_step(records, mass, m, params))

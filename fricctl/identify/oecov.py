@@ -125,12 +125,16 @@ def _psd(C: np.ndarray) -> np.ndarray:
     return (V * np.clip(w, 0, None)) @ V.T
 
 
-def covariance(records, mass, static, phi, resid, Jphi, vmaxes, seed: int) -> tuple[np.ndarray, dict]:
-    """C_θ of (σ0, σ1) (see the module docstring) and the standard error of each share, {name: [se σ0, se σ1]}."""
+def covariance(records, mass, static, phi, resid, Jphi, vmaxes, seed: int, full=None) -> tuple[np.ndarray, dict]:
+    """C_θ of (σ0, σ1) (see the module docstring) and the standard error of each share, {name: [se σ0, se σ1]}.
+
+    ``phi`` holds the free parameters' logarithms (σ0, σ1, or σ0 alone for Dahl), ``full`` the (σ0, σ1) the
+    block runs with (default exp(phi))."""
     rng = np.random.default_rng(seed + 7919)
     theta = np.exp(phi)
+    full = theta if full is None else full
     slices = record_slices(records)
-    Jpinv = np.linalg.pinv(Jphi)  # (2, n)
+    Jpinv = np.linalg.pinv(Jphi)  # (k, n)
     y = np.concatenate([r[3] for r in records])
     psim = y + resid
     n = resid.size
@@ -140,11 +144,11 @@ def covariance(records, mass, static, phi, resid, Jphi, vmaxes, seed: int) -> tu
         q = resolution(d["p"])
         qs.append(q)
         if q > 0:
-            E_q[sl] = quantisation_errors(trajectory(psim[sl], resid[sl], contact_band(t, mass, theta)), q, rng,
+            E_q[sl] = quantisation_errors(trajectory(psim[sl], resid[sl], contact_band(t, mass, full)), q, rng,
                                           N_QUANT_DRAWS)
     E_q = demean(E_q, slices)
-    dP = demean(input_responses(records, mass, static, theta, vmaxes, rng, N_INPUT_DRAWS), slices)
-    parts = {"quantisation": np.cov(Jpinv @ E_q), "input noise": np.cov(Jpinv @ dP)}
+    dP = demean(input_responses(records, mass, static, full, vmaxes, rng, N_INPUT_DRAWS), slices)
+    parts = {"quantisation": np.atleast_2d(np.cov(Jpinv @ E_q)), "input noise": np.atleast_2d(np.cov(Jpinv @ dP))}
     L = bandwidth(resid)
     parts["residuals (HAC)"] = newey_west(resid, Jpinv, L)
     k = min(N_INPUT_DRAWS, N_QUANT_DRAWS)
@@ -159,28 +163,37 @@ def covariance(records, mass, static, phi, resid, Jphi, vmaxes, seed: int) -> tu
     return C * T, shares
 
 
-def static_cov(records, mass, static, static_cov, phi, Jphi, vmaxes) -> np.ndarray:
+def static_cov(records, mass, static, static_cov, phi, Jphi, vmaxes, full=None, names=None, ties=None) -> np.ndarray:
     """Covariance of (σ0, σ1) from the uncertainty of the fixed static parameters (two-step route), linearised.
 
     D = ∂θ/∂θ_s = −θ̂ ⊙ J⁺ ∂p_sim/∂θ_s (central differences, one vectorised pass over the 8 perturbed
     static sets); the added covariance is D C_s Dᵀ, C_s the static step's covariance (Murphy & Topel,
     J. Business & Economic Statistics 3, 1985: the second step's covariance corrected for the first's).
+
+    ``names``: the map step's parameters (``static_cov``'s order; default the four of LuGre's exponential map);
+    ``ties``: the LuGre static parameters not among them {name: value or the map parameter it equals}
+    (Dahl: F_s = F_c, v_s any), which follow the perturbed ones; ``phi``, ``full``: as in :func:`covariance`.
     """
-    names = ("F_c", "F_s", "v_s", "F_v")
+    names = tuple(names or ("F_c", "F_s", "v_s", "F_v"))
+    ties = ties or {}
+    m = len(names)
     C = np.nan_to_num(np.asarray(static_cov, float), nan=0.0, posinf=0.0)
     theta = np.exp(phi)
+    full = theta if full is None else full
     base = np.array([static[n] for n in names])
     h = 1e-4 * np.maximum(np.abs(base), 1e-9)
-    rows = np.array([base + sgn * h[i] * e for i, e in enumerate(np.eye(4)) for sgn in (1, -1)])  # (8, 4)
-    if rows[:, 0].min() <= 0 or np.any(rows[:, 1] < rows[:, 0]):
-        return np.zeros((2, 2))
+    rows = np.array([base + sgn * h[i] * e for i, e in enumerate(np.eye(m)) for sgn in (1, -1)])  # (2m, m)
     arr = {n: rows[:, j] for j, n in enumerate(names)}
+    for n, v in ties.items():
+        arr[n] = arr[v] if isinstance(v, str) else np.full(2 * m, float(v))
+    if arr["F_c"].min() <= 0 or np.any(arr["F_s"] < arr["F_c"]):
+        return np.zeros((theta.size, theta.size))
     S = []
     for (d, t, uf, p), vmax in zip(records, vmaxes):
-        P = simulate_lugre(t, uf, mass, arr, np.full(8, theta[0]), np.full(8, theta[1]), x0=p[0], vmax=vmax)
-        S.append(np.column_stack([(P[:, 2 * i] - P[:, 2 * i + 1]) / (2 * h[i]) for i in range(4)]))
+        P = simulate_lugre(t, uf, mass, arr, np.full(2 * m, full[0]), np.full(2 * m, full[1]), x0=p[0], vmax=vmax)
+        S.append(np.column_stack([(P[:, 2 * i] - P[:, 2 * i + 1]) / (2 * h[i]) for i in range(m)]))
     D = -theta[:, None] * np.linalg.lstsq(Jphi, demean(np.concatenate(S), record_slices(records)),
-                                          rcond=None)[0]  # (2, 4)
+                                          rcond=None)[0]  # (k, m)
     return D @ C @ D.T
 
 

@@ -5,7 +5,8 @@ Routes (docs/identify.md):
 * a friction **map** (v, F): the static map fit of :mod:`fricctl.identify.static`;
 * **time series** (t, u, p [, v, F]): sliding plateaus → map points (:mod:`fricctl.identify.dynamic`)
   → the static fit; for LuGre, then σ0, σ1 by output error on the records without sliding plateaus
-  (pre-sliding, break-away), with the static parameters fixed (two-step route).
+  (pre-sliding, break-away), with the static parameters fixed (two-step route); for Dahl (LuGre with
+  F_s = F_c, σ1 = 0: its declared ``lugre_fixed``) the coulomb map, then σ0 alone by the same output error.
 
 With ``model="auto"`` every candidate the data can tell apart is fitted and the smallest BIC wins
 (:mod:`fricctl.identify.select`).
@@ -47,7 +48,8 @@ def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int 
             raise UserError(f"--model {model}: not identified by fricctl yet; its steady-state map is the "
                             f"{known.steady_model} model (--model {known.steady_model}), and its "
                             f"{', '.join(q.sym for q in state_params(model))} need an output-error fit of "
-                            "pre-sliding records, which fricctl does for lugre only")
+                            "pre-sliding records, which fricctl does for the models that are LuGre with some "
+                            "parameters fixed (their declared lugre_fixed) only")
         raise UserError(f"--model {model}: expected one of {', '.join(MODELS)}, auto")
     if mass is not None:
         check_mass(mass, paths[0])

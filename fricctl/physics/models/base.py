@@ -143,7 +143,13 @@ class FrictionModel:
     ``design_refused``
         the one-line reason an augmented design of it is refused (empty: the design smooths it);
     ``identify_note``
-        what ``fricctl identify --model <name>`` says of a model it does not fit (empty: the generic message).
+        what ``fricctl identify --model <name>`` says of a model it does not fit (empty: the generic message);
+    ``lugre_fixed``
+        for a model with a state that is LuGre with some parameters fixed (Dahl: σ1 = 0, F_s = F_c), those
+        LuGre parameters: {name: a value, or the name of the parameter it equals}; ``fricctl identify`` fits
+        the others by output error through the LuGre block (``{}`` for LuGre itself, None: not a LuGre case);
+    ``auto_candidate``
+        whether ``fricctl identify --model auto`` fits it among the candidates (an identifiable model).
 
     A model whose state count depends on its parameters (GMS: N elements) returns the object of a record's
     count from :meth:`specialised`; :meth:`structure` (what fixes the batched engine's code),
@@ -167,6 +173,8 @@ class FrictionModel:
     steady_map: str | None = None
     design_refused: str = ""
     identify_note: str = ""
+    lugre_fixed: dict | None = None
+    auto_candidate: bool = True
 
     # ------------------------------------------------------------------ declarations, derived
     @property

@@ -49,6 +49,13 @@ class Dahl(FrictionModel):
     steady_map = "coulomb"  # ż = 0: z = (F_c/σ0) sign(v), F = F_c sign(v) + F_v v
     batchable = True  # tests/test_batch.py
     seconds_per_second = 0.05
+    identifiable = True  # fricctl identify: the coulomb map from sliding plateaus, then σ0 by output error
+    # LuGre with g(v) = F_c/σ0 and no bristle damping: the identify output-error step runs the LuGre block with
+    # these fixed and ln σ0 free (v_s is immaterial once F_s = F_c; any positive value)
+    lugre_fixed = {"F_s": "F_c", "v_s": P.v_s.default, "sigma1": 0.0}
+    # not among --model auto's candidates: its map is the coulomb one auto fits already, and a further
+    # output-error fit would change auto's candidate tables on the shipped records (docs/identify.md)
+    auto_candidate = False
 
     def level(self, v, p, ops=NUMPY):
         return p.F_c + 0 * v  # steady-sliding level σ0 |z_ss| = F_c

@@ -54,6 +54,7 @@ class LuGre(FrictionModel):
     stiff = True
     batchable = True  # tests/test_batch.py
     identifiable = True
+    lugre_fixed = {}  # itself: the output-error step fits σ0 and σ1
     steady_map = "exponential"  # ż = 0: z = g(v) sign(v), F = the Stribeck force
     seconds_per_second = 0.05
 
