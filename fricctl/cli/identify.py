@@ -85,7 +85,7 @@ def print_identification(ident, out: Path) -> None:
 def identify(
     data: List[Path] = typer.Argument(..., metavar="DATA", help="CSV (header row, SI units) or fricctl run result; several "
                                       "time series: the two-step LuGre route"),
-    model: str = typer.Option("auto", "--model", help="coulomb | exponential | lugre | auto (smallest BIC)"),
+    model: str = typer.Option("auto", "--model", help="coulomb | exponential | lugre | dahl | auto (smallest BIC; dahl by name only)"),
     mass: Optional[float] = typer.Option(None, "--mass", help="moving mass of a time series (kg); a run file carries it"),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="FIT.yaml (default results/<data>.fit.yaml)"),
     n_boot: int = typer.Option(0, "--bootstrap", help="residual-bootstrap replicates for percentile intervals (0: none)"),

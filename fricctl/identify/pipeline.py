@@ -44,7 +44,7 @@ def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int 
         known = registry.MODELS.get(registry.canonical(model))
         if known is not None and known.identify_note:  # a model that says how it is (to be) fitted (GMS)
             raise UserError(f"--model {model}: {known.identify_note}")
-        if known is not None and known.n_states and known.steady_model in MAP_PARAMS:  # Dahl: not fitted yet
+        if known is not None and known.n_states and known.steady_model in MAP_PARAMS:  # a model with a state not fitted (yet)
             raise UserError(f"--model {model}: not identified by fricctl yet; its steady-state map is the "
                             f"{known.steady_model} model (--model {known.steady_model}), and its "
                             f"{', '.join(q.sym for q in state_params(model))} need an output-error fit of "

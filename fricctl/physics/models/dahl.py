@@ -13,6 +13,10 @@ Coulomb force F_c sign(v) + F_v v, the limit the model tends to as σ0 → ∞ (
 the contact never sticks (no stick/slip events), it creeps in presliding. |v| may be smoothed as
 sqrt(v² + ε) (``smoothing.abs``).
 
+``fricctl identify --model dahl`` fits it by LuGre's two-step route: the coulomb map (F_c, F_v) from
+sliding plateaus, then σ0 alone by output error on a pre-sliding record through the LuGre block with the
+parameters this model fixes (``lugre_fixed``: F_s = F_c, σ1 = 0; docs/identify.md).
+
 Both engines run it from this declaration alone: the scipy engine's loop and the batched engine's generated
 vector field ask the model object for F and ż (tests/test_batch.py checks that they agree).
 """
