@@ -156,6 +156,6 @@ def test_options_and_models_refused_with_the_reason(tmp_path, cli):
     data = _csv(tmp_path / "rig.csv", *noisy("exponential", T1))
     cols = ["--columns", "v=speed_mm_s:mm/s,F=load_kgf:kgf"]
     for extra, word in ((["--loss", "cauchy"], "--loss cauchy"), (["--intervals", "wald"], "--intervals wald"),
-                        (["--model", "dahl"], "steady-state map is the coulomb model")):
+                        (["--model", "dahl"], "determines only the coulomb part (F_c, F_v), not σ0")):
         r = cli("identify", data, *cols, *extra, "-o", tmp_path / "f.yaml")
         assert r.rc == 2 and word in r.err and len(r.err.strip().splitlines()) == 1, r.err
