@@ -102,7 +102,7 @@ def identify(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
     force: bool = typer.Option(False, "--force", help="replace an output file that is not an earlier FIT file"),
 ):
-    """Fit friction parameters (Coulomb, Stribeck, LuGre) to measured data; write FIT.yaml."""
+    """Fit friction parameters (Coulomb, Stribeck, LuGre, Dahl) to measured data; write FIT.yaml."""
     from fricctl.identify.fitfile import write_fit
     from fricctl.identify.pipeline import identify as run_identify
     from fricctl.io.paths import check_output
