@@ -5,8 +5,6 @@ pre-sliding record through the LuGre block with Dahl's fixed parameters (F_s = F
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,19 +13,11 @@ import yaml
 import fricctl.physics.friction as fr
 import fricctl.physics.models.registry as models
 from tests.conftest import invoke
+from tests.test_identify_roundtrip import RT  # benchmarks/identify_roundtrip.py, loaded once
 
-ROOT = Path(__file__).resolve().parent.parent
 TRUE = dict(F_c=0.431, F_v=3.0, sigma0=121.0)  # Table 1's Dahl parameters
 
 
-def _bench():
-    spec = importlib.util.spec_from_file_location("identify_roundtrip", ROOT / "benchmarks" / "identify_roundtrip.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-RT = _bench()
 
 
 @pytest.fixture(scope="module")
