@@ -15,7 +15,9 @@ import pytest
 numba = pytest.importorskip("numba")
 
 from fricctl.sim.batch.compiled import dopri, field, tableau
+from fricctl.sim.batch.compiled import RowProblem
 from fricctl.sim.batch.compiled.build import integrate
+from fricctl.sim.batch.compiled.record import BASE
 from fricctl.sim.batch.compiled.outcomes import BOUND_P, SUCCESS
 from fricctl.sim.batch.compiled.stepper import dp5_step
 
@@ -70,7 +72,7 @@ def _free_law():
 
 
 def _vf():
-    return (_oscillators, field.no_accel, field.no_level, False, _free_law(), np.zeros(16))
+    return (_oscillators, field.no_accel, field.no_level, False, _free_law(), np.zeros(len(BASE)))
 
 
 def _fixed_steps(x0, T, N):
@@ -173,15 +175,16 @@ def test_step_rejection_and_controller():
 def _run(deriv, accel, level, hard, x0, T, dts, rtol=1e-9, atol=1e-12, pb=np.inf, hmax=0.1):
     B, n = 1, len(x0)
     n_save = round(T / dts) + 1
-    out_x = np.full((B, n_save, n), np.nan)
-    out_u = np.full((B, n_save), np.nan)
-    out_st = np.zeros((B, n_save), np.bool_)
-    code, n_steps, n_sw = np.zeros(B, np.int64), np.zeros(B, np.int64), np.zeros(B, np.int64)
-    t_end, x_end = np.zeros(B), np.zeros((B, n))
-    integrate(deriv, accel, level, hard, np.array([x0], float), np.zeros((B, 16)), np.zeros((B, 1)),
-              np.full(B, np.inf), np.full(B, np.inf), np.full(B, pb), rtol, atol, hmax, dts, n_save, 100000, 100,
-              0, 1, 4, np.zeros((1, 1), np.int64), np.zeros(1), out_x, out_u, out_st, code, t_end, x_end,
-              n_steps, n_sw)
+    i64 = np.int64
+    out = (np.full((B, n_save, n), np.nan), np.full((B, n_save), np.nan), np.zeros((B, n_save), np.bool_),
+           np.zeros(B, i64), np.zeros(B), np.zeros((B, n)), np.zeros(B, i64), np.zeros(B, i64), np.zeros(B, i64),
+           np.zeros(B, i64))
+    rows = (np.array([x0], float), np.zeros((B, len(BASE))), np.zeros((B, 1)), np.full(B, np.inf), np.full(B, np.inf),
+            np.full(B, pb))
+    ctl = (0, 1, 4, np.zeros((1, 1), np.int64), np.zeros(1))
+    integrate(RowProblem(hard, False, "dopri5", (deriv, accel, level, field.no_comp), rows, ctl,
+                         (rtol, atol, hmax, dts), (n_save, 100000, 100), out, BASE))
+    out_x, _u, out_st, code, t_end, x_end, n_steps, n_sw, _, _ = out
     return {"x": out_x[0], "stuck": out_st[0], "code": int(code[0]), "t_end": float(t_end[0]), "x_end": x_end[0],
             "n_steps": int(n_steps[0]), "n_sw": int(n_sw[0]), "t": np.arange(n_save) * dts}
 

@@ -77,12 +77,12 @@ def comp_source(cl: CompLayout, model: str, smoothing: fr.Smoothing, hard: bool,
     import sympy as sp
     from sympy.printing.pycode import pycode
 
-    from fricctl.sim.batch.compiled import codegen
+    from fricctl.sim.batch.compiled import codegen, record
 
     S0, _cp = codegen._symbols()
-    names = list(codegen.PARAM_NAMES) + ["u_max"] + cl.names
+    names = record.layout(comp=cl.names).names  # P's columns: the fixed ones, u_max, the blocks' numbers
     S = dict(S0)
-    S.update({n: sp.Symbol(f"P_{n}", real=True) for n in names[len(codegen.PARAM_NAMES):]})
+    S.update({n: sp.Symbol(f"P_{n}", real=True) for n in names[len(record.BASE):]})
     n = n_plant + n_ctrl + sum(block_sizes) + int(cl.time)
     x = np.array([sp.Symbol(f"x_{i}", real=True) for i in range(n)], dtype=object)
     uc, u, Fin = sp.symbols("uc_in u_in F_in", real=True)

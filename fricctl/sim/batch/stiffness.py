@@ -61,10 +61,12 @@ def spectral_radius(loop) -> float:
     """ρ of the closed-loop Jacobian over the rows' probe states (module docstring)."""
     import fricctl.sim.batch.compiled.codegen as codegen  # noqa: PLR0402
     from fricctl.control import law as L
-    from fricctl.sim.batch.compiled import law_arrays, param_rows
+    from fricctl.sim.batch.compiled import law_arrays
+    from fricctl.sim.batch.compiled.record import rows
 
     jac = codegen.jacobian(loop.model, loop.smoothing, bool(loop.observer), getattr(loop, "friction_shape", ()))
-    P = param_rows(loop, False)
+    P, rec = rows(loop, False)
+    i_pref = rec.index("p_ref")
     ctrl, K, exps, coef = law_arrays(loop)
     X0 = loop.initial_state().T
     n = X0.shape[1]
@@ -86,7 +88,7 @@ def spectral_radius(loop) -> float:
                 u = K[b, 0] + K[b, 1] * x[2]
                 g[2] = K[b, 1]
             else:
-                L.design_state(x, P[b, 14], loop.n_design, zi, xd)
+                L.design_state(x, P[b, i_pref], loop.n_design, zi, xd)
                 if ctrl == 1:
                     u = L.linear_law(K[b], xd)
                     gd = K[b]

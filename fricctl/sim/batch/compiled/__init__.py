@@ -7,12 +7,14 @@ See :mod:`fricctl.sim.batch` for the method. The package:
 * :mod:`.field` — the row's closed-loop vector field (control law of :mod:`fricctl.control.law`,
   smooth or stick/slip friction), the physics taken as first-class compiled functions;
 * :mod:`.stepper`, :mod:`.events`, :mod:`.stickslip` — one step, event location (Illinois), modes;
-* :mod:`.engine` — the row integrator and its four entry points (rows lo ≤ b < hi, the GIL released);
+* :mod:`.record` — the parameter record: the columns of a row's P by name;
+* :mod:`.signature` — the entry points' grouped arguments and their types;
+* :mod:`.engine` — the row integrator and its entry point, compiled for four kinds (rows lo ≤ b < hi, the GIL released);
 * :mod:`.rodas_tableau`, :mod:`.rodas`, :mod:`.implicit` — the implicit Rodas4 method for stiff smooth
   loops (docs/solvers.md): coefficients, Jacobian/LU/step arithmetic, its row integrator and entry point;
 * :mod:`.threads` — the rows of a batch spread over threads;
 * :mod:`.build` — the entry points compiled once per install (announced, locked, verified), and
-  :func:`~.build.integrate`, the call of one from Python;
+  :func:`~.build.integrate`, the one call from Python (a :class:`RowProblem`);
 * :mod:`.codegen` — the generated physics (sympy → source in the cache folder);
 * :mod:`.outcomes` — outcome codes → run status and message.
 
@@ -22,11 +24,15 @@ imported when a batch runs.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from fricctl.control.law import monomial_table
 from fricctl.errors import NotBatchable
 from fricctl.sim.batch.compiled.outcomes import SUCCESS, outcome
+from fricctl.sim.batch.compiled.record import Record
+from fricctl.sim.batch.compiled.record import rows as record_rows
 
 
 def numba_available() -> bool:
@@ -51,18 +57,6 @@ def _policy_table(policy, nd: int):
     return exps, coef
 
 
-def param_rows(loop, hard: bool) -> np.ndarray:
-    """(B, 16 + m) parameter rows of a batch in the order of codegen.PARAM_NAMES, then the friction model's own
-    m per-row numbers (``loop.friction_rows``: GMS's k_i, α_i, C; none for the other models)."""
-    R, B, smooth = loop.rows, loop.B, loop.smoothing
-    a, eps = (0.0, 0.0) if hard else (float(smooth.a), float(smooth.eps))
-    cols = [R.cp.M, R.cp.m, R.cp.l, R.cp.J, R.cp.g, R.cp.b_p, R.fp.F_c, R.fp.F_s, R.fp.v_s, R.fp.F_v,
-            R.fp.sigma0, R.fp.sigma1, np.full(B, a), np.full(B, eps), R.p_ref, R.k_obs]
-    P = np.stack([np.broadcast_to(np.asarray(c, float), (B,)) for c in cols], axis=1)
-    own = getattr(loop, "friction_rows", None)
-    return P if own is None or own.shape[1] == 0 else np.hstack([P, own])
-
-
 def law_arrays(loop):
     """``(ctrl, K (B, nd), exps, coef)`` of a batch's control law: ctrl 0 none, 1 LQR, 2 polynomial, 3 held."""
     B, nd = loop.B, loop.n_design
@@ -81,62 +75,85 @@ def law_arrays(loop):
     return ctrl, K, exps, coef
 
 
+@dataclass
+class RowProblem:
+    """One call of the compiled integrator: a batch's rows as the grouped arguments of the entry points
+    (:mod:`.signature`), the generated functions of its structure, and the parameter record P follows.
+
+    Built by :meth:`of`; run by :func:`fricctl.sim.batch.compiled.build.integrate`, which picks the entry point
+    of ``(hard, with_comp, method)``. The outputs (``out``) are filled in place."""
+
+    hard: bool
+    with_comp: bool
+    method: str
+    functions: tuple  # (deriv, accel, level, comp or jac)
+    rows: tuple
+    ctl: tuple
+    tol: tuple
+    limits: tuple
+    out: tuple
+    record: Record
+
+    @property
+    def n_rows(self) -> int:
+        return self.rows[0].shape[0]
+
+    @classmethod
+    def of(cls, loop, hard: bool, dts, n_save, rtol, atol, hmax, max_steps, max_events, method="dopri5"):
+        """The problem of batch ``loop`` (:class:`fricctl.sim.batch.BatchLoop`) for ``hard`` friction."""
+        import fricctl.sim.batch.compiled.codegen as codegen  # noqa: PLR0402 (not through the package: no cycle)
+        from fricctl.sim.batch.compiled import field
+
+        R = loop.rows
+        B, n = loop.B, loop.n
+        P, rec = record_rows(loop, hard)
+        X0 = loop.initial_state().T
+        cl = getattr(loop, "comp", None)  # the compensators (fricctl.sim.batch.compgen), None: none
+        umax = R.u_max
+        extra = field.no_comp
+        if cl is not None:
+            extra = loop.comp_function(hard)
+            umax = np.full(B, np.inf)  # the law's demand unsaturated: u = sat(u_c + u_s) at P[u_max]
+            if cl.time:  # t as the last state
+                X0 = np.hstack([X0, np.zeros((B, 1))])
+                n = n + 1
+        nd = loop.n_design
+        ctrl, K, exps, coef = law_arrays(loop)
+        observer = bool(loop.observer) and not hard
+        shape = getattr(loop, "friction_shape", ())
+        deriv, accel, level = codegen.physics(loop.model, loop.smoothing, observer, hard, shape)
+        if method == "rodas4":
+            if hard or cl is not None:
+                raise NotBatchable("the implicit method integrates smooth friction without compensators")
+            extra = codegen.jacobian(loop.model, loop.smoothing, observer, shape)
+        c = np.ascontiguousarray
+        rows = (c(X0, dtype=float), P, c(K, dtype=float), c(umax, dtype=float), c(R.theta_bound, dtype=float),
+                c(R.pos_bound, dtype=float))
+        ctl = (int(ctrl), int(max(nd, 1)), 5 if observer else 4, c(exps), c(coef, dtype=float))
+        i64 = np.int64
+        out = (np.full((B, n_save, n), np.nan), np.full((B, n_save), np.nan), np.zeros((B, n_save), np.bool_),
+               np.zeros(B, i64), np.zeros(B), np.zeros((B, n)), np.zeros(B, i64), np.zeros(B, i64), np.zeros(B, i64),
+               np.zeros(B, i64))
+        return cls(hard, cl is not None, method, (deriv, accel, level, extra), rows, ctl,
+                   (float(rtol), float(atol), float(hmax), float(dts)), (int(n_save), int(max_steps), int(max_events)),
+                   out, rec)
+
+
 def _run(loop, hard: bool, dts, n_save, T, rtol, atol, hmax, max_steps, max_events, method="dopri5"):
     """Run the kernel on a batch; returns the per-row arrays and the (status, message) lists (and, for the
     implicit ``method``, the per-row Jacobian and LU counts in ``loop.implicit_counts``)."""
-    import fricctl.sim.batch.compiled.codegen as codegen  # noqa: PLR0402 (not through the package: no cycle)
-    from fricctl.sim.batch.compiled.build import integrate, integrate_implicit
+    from fricctl.sim.batch.compiled.build import integrate
 
     R = loop.rows
-    B, n = loop.B, loop.n
-    smooth = loop.smoothing
-    P = param_rows(loop, hard)
-    X0 = loop.initial_state().T
-    cl = getattr(loop, "comp", None)  # the compensators (fricctl.sim.batch.compgen), None: none
-    umax = R.u_max
-    comp = None
-    if cl is not None:
-        comp = loop.comp_function(hard)
-        P = np.hstack([P, cl.values])  # u_max, then the blocks' numbers
-        umax = np.full(B, np.inf)  # the law's demand unsaturated: u = sat(u_c + u_s) at P[I_UMAX]
-        if cl.time:  # t as the last state
-            X0 = np.hstack([X0, np.zeros((B, 1))])
-            n = n + 1
-    P = np.ascontiguousarray(P)
-    X0 = np.ascontiguousarray(X0)
-    nd = loop.n_design
-    ctrl, K, exps, coef = law_arrays(loop)
-    observer = bool(loop.observer) and not hard
-    shape = getattr(loop, "friction_shape", ())
-    deriv, accel, level = codegen.physics(loop.model, smooth, observer, hard, shape)
-    out_x = np.full((B, n_save, n), np.nan)
-    out_u = np.full((B, n_save), np.nan)
-    out_st = np.zeros((B, n_save), np.bool_)
-    code = np.zeros(B, np.int64)
-    t_end = np.zeros(B)
-    x_end = np.zeros((B, n))
-    n_steps = np.zeros(B, np.int64)
-    n_sw = np.zeros(B, np.int64)
-    c = np.ascontiguousarray
+    prob = RowProblem.of(loop, hard, dts, n_save, rtol, atol, hmax, max_steps, max_events, method)
+    integrate(prob)
+    out_x, out_u, out_st, code, t_end, x_end, n_steps, n_sw, n_jac, n_lu = prob.out
     if method == "rodas4":
-        if hard or comp is not None:
-            raise NotBatchable("the implicit method integrates smooth friction without compensators")
-        jac = codegen.jacobian(loop.model, smooth, observer, shape)
-        n_jac, n_lu = np.zeros(B, np.int64), np.zeros(B, np.int64)
-        integrate_implicit(deriv, jac, X0, P, K, c(umax, dtype=float), c(R.theta_bound, dtype=float),
-                           c(R.pos_bound, dtype=float), float(rtol), float(atol), float(hmax), float(dts), int(n_save),
-                           int(max_steps), int(ctrl), int(max(nd, 1)), 5 if observer else 4, c(exps),
-                           c(coef, dtype=float), out_x, out_u, code, t_end, x_end, n_steps, n_jac, n_lu)
         loop.implicit_counts = (n_jac, n_lu)
-    else:
-        integrate(deriv, accel, level, hard, X0, P, K, c(umax, dtype=float), c(R.theta_bound, dtype=float),
-                  c(R.pos_bound, dtype=float), float(rtol), float(atol), float(hmax), float(dts), int(n_save),
-                  int(max_steps), int(max_events), int(ctrl), int(max(nd, 1)), 5 if observer else 4, c(exps),
-                  c(coef, dtype=float), out_x, out_u, out_st, code, t_end, x_end, n_steps, n_sw, comp=comp)
-    if n != loop.n:  # the time state is not part of the result
+    if out_x.shape[2] != loop.n:  # the time state is not part of the result
         out_x, x_end = out_x[:, :, :loop.n], x_end[:, :loop.n]
     statuses, messages = [], []
-    for b in range(B):
+    for b in range(loop.B):
         st, msg = outcome(code[b], t=t_end[b], theta_bound=R.theta_bound[b], pos_bound=R.pos_bound[b],
                           max_steps=max_steps, max_events=max_events)
         if code[b] == SUCCESS:
@@ -162,4 +179,4 @@ def _run_batch_numba_hard(loop, dts: float, n_save: int, T: float, rtol: float, 
     return _run(loop, True, dts, n_save, T, rtol, atol, hmax, max_steps, int(loop.max_events))
 
 
-__all__ = ["_run_batch_numba", "_run_batch_numba_hard", "numba_available"]
+__all__ = ["RowProblem", "_run_batch_numba", "_run_batch_numba_hard", "numba_available"]

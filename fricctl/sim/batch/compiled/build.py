@@ -420,39 +420,21 @@ def kernel(hard: bool, with_comp: bool = False, method: str = "dopri5"):
     return ensure(*key)
 
 
-def integrate(deriv, accel, level, hard, *args, comp=None):
-    """Integrate every row of X0 (B, n) on the save grid j·dts, j < n_save (see the module docstring).
+def integrate(problem) -> None:
+    """Integrate every row of a :class:`fricctl.sim.batch.compiled.RowProblem` on its save grid j·dts,
+    j < n_save, by the entry point of its kind (hard or smooth friction, with or without compensators, the
+    explicit or the implicit method), filling ``problem.out`` in place (the groups: :mod:`.signature`).
 
-    ``args``: X0, parameters P (B, 16), gains K (B, nd), saturation umax, bounds thb, pb, rtol, atol,
-    hmax, dts, n_save, max_steps, max_events, control law ``ctrl`` (0 none, 1 LQR, 2 polynomial with
-    exps, coef), design size nd, index zi of the fed-back z, then the outputs (written in place):
-    samples out_x (B, n_save, n), out_u, out_st (stuck flags), outcome code, time and state reached,
-    attempted steps and mode switches per row. ``hard`` picks the stick/slip kernel. ``comp``: the
-    compensators' generated function (:mod:`fricctl.sim.batch.compgen`; None: the placeholder). The rows
-    are spread over :func:`fricctl.sim.batch.compiled.threads.get` threads; each row's numbers do not
-    depend on how."""
-    from fricctl.sim.batch.compiled.threads import run_rows
-
-    with_comp = comp is not None
-    if comp is None:
-        from fricctl.sim.batch.compiled.field import no_comp as comp
+    The rows are spread over :func:`fricctl.sim.batch.compiled.threads.get` threads; each row's numbers do not
+    depend on how. Ctrl-C or SIGTERM sets the kernels' stop flag: the rows return within ~1024 steps."""
     import numpy as np
 
-    stop = np.zeros(1, np.int64)  # set by run_rows on Ctrl-C / SIGTERM: the rows return within ~1024 steps
-    run_rows(kernel(hard, with_comp), args[0].shape[0], deriv, accel, level, comp, *args, stop, stop=stop)
-
-
-def integrate_implicit(deriv, jac, *args):
-    """Integrate every row of X0 with the implicit method (Rodas4, :mod:`.implicit`): ``args`` as
-    :func:`integrate`'s without max_events and the stuck flags, plus the per-row Jacobian and LU counts
-    after the step counts. Smooth friction without compensators."""
-    import numpy as np
-
-    from fricctl.sim.batch.compiled.field import no_accel, no_level
     from fricctl.sim.batch.compiled.threads import run_rows
 
+    p = problem
     stop = np.zeros(1, np.int64)
-    run_rows(kernel(False, False, "rodas4"), args[0].shape[0], deriv, no_accel, no_level, jac, *args, stop, stop=stop)
+    run_rows(kernel(p.hard, p.with_comp, p.method), p.n_rows, *p.functions, p.rows, p.ctl, p.tol, p.limits, p.out,
+             stop, stop=stop)
 
 
 def _main(argv: list[str]) -> int:
@@ -478,5 +460,5 @@ def info() -> list[dict]:
     return rows
 
 
-__all__ = ["KINDS", "LABELS", "EXPECTED_S", "kernel", "kind_key", "kind_name", "integrate", "integrate_implicit", "ensure", "prepare", "compile_seconds", "compile_estimate", "build", "info", "ready", "missing", "verify", "folder",
+__all__ = ["KINDS", "LABELS", "EXPECTED_S", "kernel", "kind_key", "kind_name", "integrate", "ensure", "prepare", "compile_seconds", "compile_estimate", "build", "info", "ready", "missing", "verify", "folder",
            "expected_seconds"]

@@ -13,7 +13,8 @@ integrator that calls them is :mod:`fricctl.sim.batch.compiled.engine`.
 * hard friction: ``accel(θ, ω, u, F, P, out)`` = :math:`(\ddot p, \ddot\theta)` and
   ``level(v, P)`` = L(v).
 
-P is the row's parameter vector in the order of :data:`PARAM_NAMES`, then the model's own per-row numbers
+P is the row's parameter vector, its columns named by :mod:`fricctl.sim.batch.compiled.record`: the fixed
+ones (:data:`PARAM_NAMES`), then the model's own per-row numbers
 (:meth:`fricctl.physics.models.base.FrictionModel.row_param_names`: GMS's k_i, α_i, C) for a model with N
 states, whose structure ``shape`` (GMS: ``(("elements", N),)``) is part of the generated code's key.
 """
@@ -33,9 +34,10 @@ from pathlib import Path
 import fricctl.physics.friction as fr
 from fricctl.errors import NotBatchable
 from fricctl.physics.plant import CartPoleParams, cartpole_accel
+from fricctl.sim.batch.compiled.record import BASE
 
-PARAM_NAMES = ("M", "m", "l", "J", "g", "b_p", "F_c", "F_s", "v_s", "F_v", "sigma0", "sigma1",
-               "a_p", "eps_p", "p_ref", "k_obs")
+#: The fixed columns of P (:data:`fricctl.sim.batch.compiled.record.BASE`, where the order is written)
+PARAM_NAMES = BASE.names
 
 _HEADER = "import math\nimport numba\nimport numpy as np\nfrom fricctl.sim.batch.compiled.field import {sigs}\n\n"
 _LOADED: dict = {}

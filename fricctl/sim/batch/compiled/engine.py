@@ -28,22 +28,12 @@ import warnings
 
 import numba
 import numpy as np
-from numba import types
 from numba.core.errors import NumbaExperimentalFeatureWarning
 
 import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 import fricctl.sim.batch.compiled.dopri as dopri  # noqa: PLR0402 (not through the package: no cycle)
 from fricctl.sim.batch.compiled.events import locate
-from fricctl.sim.batch.compiled.field import (
-    ACCEL_T,
-    COMP_T,
-    DERIV_T,
-    I_PREF,
-    LEVEL_T,
-    control,
-    rhs,
-    row_field,
-)
+from fricctl.sim.batch.compiled.field import I_PREF, control, rhs, row_field
 from fricctl.sim.batch.compiled.outcomes import (
     BOUND_P,
     BOUND_THETA,
@@ -54,6 +44,7 @@ from fricctl.sim.batch.compiled.outcomes import (
     SUCCESS,
     UNDERFLOW,
 )
+from fricctl.sim.batch.compiled.signature import EXPLICIT
 from fricctl.sim.batch.compiled.stepper import dp5_step, fill_save
 from fricctl.sim.batch.compiled.stickslip import crossed, event_fn, resolve, switch
 from fricctl.sim.batch.compiled.tableau import N_STAGES
@@ -70,9 +61,12 @@ def _row_integrator(hard: bool):
     the two would carry one symbol, and the JIT linker may bind a hard kernel's call to the smooth row
     integrator (found by the bit-for-bit check of this change: a Coulomb loop with compensators stood still)."""
 
-    def integrate_row(b, deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
-                      max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                      n_steps, n_sw, stop):
+    def integrate_row(b, deriv, accel, level, comp, rows, ctl, tol, limits, out, stop):
+        X0, P, K, umax, thb, pb = rows
+        ctrl, nd, zi, exps, coef = ctl
+        rtol, atol, hmax, dts = tol
+        n_save, max_steps, max_events = limits
+        out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw, _nj, _nl = out
         n = X0.shape[1]
         ns, nx = N_STAGES, max(nd, 1)
         # the row's scratch arrays in one buffer, and every array the steps pass on seen without its reference
@@ -185,60 +179,36 @@ _ROW_SMOOTH = _row_integrator(False)
 _ROW_HARD = _row_integrator(True)
 
 
-def _arr(dtype, ndim):
-    return types.Array(dtype, ndim, "C")
+#: Signature of the entry points (:mod:`.signature`: the generated functions, the grouped arguments, the stop
+#: flag, the block of rows); compiled for it explicitly (:func:`compile_entry`).
+SIGNATURE = EXPLICIT
+
+#: The kinds of entry point: (hard friction, with compensators) -> name (build.KINDS's)
+KIND_NAMES = {(False, False): "smooth", (True, False): "hard", (False, True): "smooth_comp", (True, True): "hard_comp"}
 
 
-_F1, _F2, _F3, _I1, _I2 = (_arr(types.float64, 1), _arr(types.float64, 2), _arr(types.float64, 3),
-                           _arr(types.int64, 1), _arr(types.int64, 2))
-_F, _I = types.float64, types.int64
-#: Signature of the entry points (the row arguments, the stop flag, then the block of rows lo ≤ b < hi).
-#: They are compiled for it explicitly (:func:`compile_entry`), so that the first-class function arguments are typed by their
-#: signatures, not by identity, and the one cache entry serves every structure.
-SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, COMP_T, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I,
-                       _I, _I, _I, _I, _I, _I2, _F1, _F3, _F2, _arr(types.boolean, 2), _I1, _F1, _F2, _I1, _I1,
-                       _I1, _I, _I)
+def _entry_point(hard: bool, with_comp: bool):
+    """The entry point of one kind: rows lo ≤ b < hi of the row integrator, the GIL released
+    (:func:`fricctl.sim.batch.compiled.threads.run_rows` spreads the blocks). ``hard`` and ``with_comp`` are
+    constants of the closure: numba prunes the three other branches before typing, so each kind's machine
+    code holds one row integrator; a loop without compensators passes None, so that the field carries no
+    call of them (:func:`~fricctl.sim.batch.compiled.field.applied`). One definition, four compiled kinds,
+    each under a name of its own (numba caches a closure by name and its cells: bools, so the cache holds)."""
 
+    def integrate(deriv, accel, level, comp, rows, ctl, tol, limits, out, stop, lo, hi):
+        for b in range(lo, hi):
+            if hard:
+                if with_comp:
+                    _ROW_HARD(b, deriv, accel, level, comp, rows, ctl, tol, limits, out, stop)
+                else:
+                    _ROW_HARD(b, deriv, accel, level, None, rows, ctl, tol, limits, out, stop)
+            elif with_comp:
+                _ROW_SMOOTH(b, deriv, accel, level, comp, rows, ctl, tol, limits, out, stop)
+            else:
+                _ROW_SMOOTH(b, deriv, accel, level, None, rows, ctl, tol, limits, out, stop)
 
-# The four entry points: rows lo ≤ b < hi, the GIL released (threads.run_rows spreads the blocks).
-@numba.njit(nogil=True, cache=True)
-def integrate_smooth(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
-                     max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw,
-                     stop, lo, hi):
-    for b in range(lo, hi):
-        _ROW_SMOOTH(b, deriv, accel, level, None, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
-                    max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                    n_steps, n_sw, stop)
-
-
-@numba.njit(nogil=True, cache=True)
-def integrate_hard(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps,
-                   max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end, n_steps, n_sw,
-                   stop, lo, hi):
-    for b in range(lo, hi):
-        _ROW_HARD(b, deriv, accel, level, None, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
-                  max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                  n_steps, n_sw, stop)
-
-
-@numba.njit(nogil=True, cache=True)
-def integrate_smooth_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
-                          max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
-                          x_end, n_steps, n_sw, stop, lo, hi):
-    for b in range(lo, hi):
-        _ROW_SMOOTH(b, deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
-                    max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                    n_steps, n_sw, stop)
-
-
-@numba.njit(nogil=True, cache=True)
-def integrate_hard_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
-                        max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end,
-                        x_end, n_steps, n_sw, stop, lo, hi):
-    for b in range(lo, hi):
-        _ROW_HARD(b, deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save,
-                  max_steps, max_events, ctrl, nd, zi, exps, coef, out_x, out_u, out_st, status, t_end, x_end,
-                  n_steps, n_sw, stop)
+    integrate.__name__ = integrate.__qualname__ = "integrate_" + KIND_NAMES[(hard, with_comp)]
+    return numba.njit(nogil=True, cache=True)(integrate)
 
 
 #: Serialises the first use of an entry point: sweeps run chunks in threads (Dask local-threads), and a
@@ -246,9 +216,8 @@ def integrate_hard_comp(deriv, accel, level, comp, X0, P, K, umax, thb, pb, rtol
 #: identity (physics inlined: results that differ in the last digits from the cached version).
 _KERNEL_LOCK = threading.Lock()
 
-#: (hard, with compensators) -> entry point; the kinds' names are build.KINDS'
-_ENTRIES = {(False, False): integrate_smooth, (True, False): integrate_hard,
-            (False, True): integrate_smooth_comp, (True, True): integrate_hard_comp}
+#: (hard, with compensators) -> entry point
+_ENTRIES = {key: _entry_point(*key) for key in KIND_NAMES}
 
 
 def compile_entry(hard: bool, with_comp: bool):

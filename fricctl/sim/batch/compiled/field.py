@@ -19,7 +19,7 @@ tuple ``(ctrl, K, n_design, z_index, exps, coef, u_max, p_ref, xd)``: ctrl 0 non
 :math:`u = K x_d`, 2 polynomial (NOC) :math:`u = \sum_k c_k \prod_i x_{d,i}^{e_{ki}}`, 3 held
 :math:`u = K_0 + K_1 v` (the command of a sampled-data loop between two samples, :mod:`fricctl.sim.sampled`); ``xd`` is
 scratch for the design state. A row's whole problem is the tuple
-``vf = (deriv, accel, level, hard, law, P)`` (P: the row's parameters, codegen.PARAM_NAMES), with compensators
+``vf = (deriv, accel, level, hard, law, P)`` (P: the row's parameters, the record of :mod:`.record`), with compensators
 ``(…, P, comp, scratch)`` (P then continues with u_max and the blocks' parameters; scratch: a (1, 1) array).
 
 Hard friction (docs/physics.md § Friction) has a mode s ∈ {−1, 0, +1}: slip with
@@ -36,13 +36,14 @@ from numba.extending import overload
 
 import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 from fricctl.control import law as _law
+from fricctl.sim.batch.compiled.record import BASE, U_MAX, layout
 
-#: Index of the viscous coefficient F_v and the position reference in the parameter row P
-#: (the order of codegen.PARAM_NAMES).
-I_FV = 9
-I_PREF = 14
-#: Index of u_max in the parameter row of a loop with compensators (after the 16 of codegen.PARAM_NAMES).
-I_UMAX = 16
+#: The columns of the parameter row P the integrator reads itself (:mod:`.record`, by name): the viscous
+#: coefficient F_v (slip force), the position reference (design state) and, with compensators, u_max
+#: (the saturation of u_c + u_s, right after the fixed columns). Constants of the compiled code.
+I_FV = BASE.index("F_v")
+I_PREF = BASE.index("p_ref")
+I_UMAX = layout(comp=()).index(U_MAX)
 
 _A1 = types.Array(types.float64, 1, "C")
 _A2 = types.Array(types.float64, 2, "C")

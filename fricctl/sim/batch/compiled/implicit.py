@@ -20,13 +20,13 @@ import warnings
 
 import numba
 import numpy as np
-from numba import types
 from numba.core.errors import NumbaExperimentalFeatureWarning
 
 import fricctl.sim.batch.compiled.cache  # noqa: F401  (numba cache keyed by content; before any @njit)
 import fricctl.sim.batch.compiled.dopri as dopri  # noqa: PLR0402 (not through the package: no cycle)
 import fricctl.sim.batch.compiled.rodas as rodas  # noqa: PLR0402
-from fricctl.sim.batch.compiled.field import ACCEL_T, DERIV_T, I_PREF, JAC_T, LEVEL_T, control, row_field
+from fricctl.sim.batch.compiled.field import I_PREF, control, row_field
+from fricctl.sim.batch.compiled.signature import IMPLICIT
 from fricctl.sim.batch.compiled.outcomes import (
     BOUND_P,
     BOUND_THETA,
@@ -40,8 +40,12 @@ from fricctl.sim.batch.compiled.outcomes import (
 
 
 @numba.njit
-def integrate_row_rodas(b, deriv, accel, level, jac, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps, ctrl, nd,
-                        zi, exps, coef, out_x, out_u, status, t_end, x_end, n_steps, n_jac, n_lu, stop):
+def integrate_row_rodas(b, deriv, accel, level, jac, rows, ctl, tol, limits, out, stop):
+    X0, P, K, umax, thb, pb = rows
+    ctrl, nd, zi, exps, coef = ctl
+    rtol, atol, hmax, dts = tol
+    n_save, max_steps, _max_events = limits
+    out_x, out_u, _out_st, status, t_end, x_end, n_steps, _n_sw, n_jac, n_lu = out
     n = X0.shape[1]
     nx = max(nd, 1)
     buf = np.empty(5 * n + 2 + nx + 6 * n + 2 * n + n + n * (n + 1) + 2 * n * n)
@@ -157,25 +161,14 @@ def integrate_row_rodas(b, deriv, accel, level, jac, X0, P, K, umax, thb, pb, rt
         x_end[b, i] = buf[i]
 
 
-def _arr(dtype, ndim):
-    return types.Array(dtype, ndim, "C")
-
-
-_F1, _F2, _F3, _I1, _I2 = (_arr(types.float64, 1), _arr(types.float64, 2), _arr(types.float64, 3),
-                           _arr(types.int64, 1), _arr(types.int64, 2))
-_F, _I = types.float64, types.int64
-#: Signature of the entry point (compiled for it explicitly: the generated functions typed by signature,
-#: one cache entry for every structure).
-SIGNATURE = types.void(DERIV_T, ACCEL_T, LEVEL_T, JAC_T, _F2, _F2, _F2, _F1, _F1, _F1, _F, _F, _F, _F, _I, _I, _I, _I, _I, _I2, _F1,
-                       _F3, _F2, _I1, _F1, _F2, _I1, _I1, _I1, _I1, _I, _I)
+#: Signature of the entry point (:mod:`.signature`, the Jacobian in the fourth slot; compiled for it explicitly).
+SIGNATURE = IMPLICIT
 
 
 @numba.njit(nogil=True, cache=True)
-def integrate_smooth_rodas(deriv, accel, level, jac, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps, ctrl, nd, zi,
-                           exps, coef, out_x, out_u, status, t_end, x_end, n_steps, n_jac, n_lu, stop, lo, hi):
+def integrate_smooth_rodas(deriv, accel, level, jac, rows, ctl, tol, limits, out, stop, lo, hi):
     for b in range(lo, hi):
-        integrate_row_rodas(b, deriv, accel, level, jac, X0, P, K, umax, thb, pb, rtol, atol, hmax, dts, n_save, max_steps, ctrl,
-                            nd, zi, exps, coef, out_x, out_u, status, t_end, x_end, n_steps, n_jac, n_lu, stop)
+        integrate_row_rodas(b, deriv, accel, level, jac, rows, ctl, tol, limits, out, stop)
 
 
 _LOCK = threading.Lock()
