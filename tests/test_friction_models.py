@@ -145,7 +145,6 @@ def test_generated_kernels_are_keyed_by_every_friction_model_module(monkeypatch)
 #: ``none`` and ``viscous`` are not searched: they are also design-model and compensator kinds.
 NAMED = {
     "fricctl/analysis/claims.py": 8,  # the seed paper's claims pick its LuGre and static-friction figures
-    "fricctl/analysis/registry.py": 1,  # legend names of category values ("LuGre"; coulomb stays lower case)
     "fricctl/design/models.py": 1,  # example_lugre_augmented(), a named example
     "fricctl/experiment/compensate.py": 1,  # the lugre_observer compensator's model is LuGre by definition
     "fricctl/experiment/config/compensators.py": 1,  # … and its config says so

@@ -382,3 +382,17 @@ def test_aad_figure_says_why_amplitudes_dwarf_the_force_on_a_stuck_cart(tmp_path
         assert ("not periodic" in f.caption) is expect, f.caption
         if expect:
             assert "9.4 N" in f.caption.replace("9.40", "9.4") or "reach 9." in f.caption
+
+
+def test_legends_name_friction_models_by_their_declared_labels():
+    """No name table: a legend asks the model object (a model added later reads by its own label)."""
+    from fricctl.analysis.registry import series_label, value_text
+    from fricctl.physics.models import registry as models
+
+    for name in models.names():
+        m = models.get(name)
+        want = "none" if m.frictionless else m.label
+        assert series_label(["plant.friction.model"], [name]) == f"friction model {want}"
+        assert value_text(name, "friction_model") == want
+    assert series_label(["plant.friction.model", "controller.kind"], ["lugre", "lqr"]) == \
+        "friction model LuGre, controller LQR"

@@ -154,7 +154,20 @@ FIELDS: dict[str, Field] = {
 }
 
 #: How category values read in a legend (kinds are acronyms).
-_VALUE_NAMES = {"lqr": "LQR", "noc": "NOC", "aad": "AAD", "lugre": "LuGre", "none": "none", "open_loop": "open loop"}
+_VALUE_NAMES = {"lqr": "LQR", "noc": "NOC", "aad": "AAD", "none": "none", "open_loop": "open loop"}
+
+
+def _model_label(value) -> str | None:
+    """A friction model's declared label (``lugre`` → ``LuGre``, ``gms`` → ``GMS``), None for an unknown name or
+    the frictionless model (whose label reads "no" in "no friction", not as a value)."""
+    from fricctl.errors import FricctlError
+    from fricctl.physics.models import registry as models
+
+    try:
+        m = models.get(str(value))
+    except (FricctlError, KeyError, ValueError):
+        return None
+    return None if m.frictionless else m.label
 
 
 def field(key: str) -> Field:
@@ -170,16 +183,21 @@ def field_label(key: str) -> str:
     return field(key).label
 
 
-def value_text(value) -> str:
-    """A category value as a legend shows it (``lqr`` → ``LQR``; numbers with 4 significant digits)."""
+def value_text(value, key: str | None = None) -> str:
+    """A category value as a legend shows it (``lqr`` → ``LQR``; numbers with 4 significant digits); the value of
+    a friction-model field (``key`` ending in ``friction.model`` or ``friction_model``) by the model's label."""
     if isinstance(value, float):
         return f"{value:.4g}"
+    if key is not None and str(key).endswith(("friction.model", "friction_model")):
+        label = _model_label(value)
+        if label:
+            return label
     return _VALUE_NAMES.get(str(value), str(value))
 
 
 def series_label(keys, values) -> str:
     """Legend text of one series: ``controller LQR, compensator AAD`` (field names, not dotted keys)."""
-    return ", ".join(f"{field(k).name} {value_text(v)}" for k, v in zip(keys, values))
+    return ", ".join(f"{field(k).name} {value_text(v, k)}" for k, v in zip(keys, values))
 
 
 def fmt(value, spec: str = "{:.4g}") -> str:

@@ -285,7 +285,7 @@ def plot_convergence_metrics(sw: SweepData, fig_dir: Path) -> FigureOut | None:
 
 def _ref_text(ref) -> str:
     if isinstance(ref, dict):
-        return ", ".join(f"{registry.field(k).name} {registry.value_text(v)}" for k, v in ref.items())
+        return ", ".join(f"{registry.field(k).name} {registry.value_text(v, k)}" for k, v in ref.items())
     return f"{ref} of the axis" if ref else "reference"
 
 

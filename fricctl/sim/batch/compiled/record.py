@@ -112,10 +112,8 @@ def rows(loop, hard: bool) -> tuple[np.ndarray, Record]:
     parts = [np.stack(cols, axis=1)]
     own = getattr(loop, "friction_rows", None)
     own_names = ()
-    if own is not None and own.shape[1]:
-        from fricctl.sim.batch.compiled.codegen import extra_names
-
-        own_names = extra_names(loop.model, getattr(loop, "friction_shape", ()))
+    if own is not None and own.shape[1]:  # named by the model object of the rows' N (GMS: k_1..k_N, α_1..α_N, C)
+        own_names = loop.problems[0].plant.friction.law.row_param_names()
         parts.append(own)
     cl = getattr(loop, "comp", None)
     comp_names = None
