@@ -240,7 +240,9 @@ def test_identification_fits_the_element_stiffnesses_of_a_presliding_record():
 
     t, x = _presliding_path()
     D = break_points(x, 5)
-    assert np.isinf(D[-1]) and D[-2] == pytest.approx(0.5 * (x.max() - x.min()))
+    half = 0.5 * (x.max() - x.min())
+    assert np.isinf(D[-1]) and 0.9 * half / 1.5 < D[-2] <= 0.9 * half  # a round spacing inside the largest stroke
+    np.testing.assert_allclose(np.diff(D[:-1]), D[0])  # evenly spaced
     k_true = np.array([40.0, 25.0, 15.0, 20.0, 21.0])
     k, rms = fit_stiffnesses(x, play(x, D) @ k_true, D)
     np.testing.assert_allclose(k, k_true, rtol=1e-8)

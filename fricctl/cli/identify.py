@@ -39,7 +39,7 @@ def edge_text(st, i: int) -> str:
 
 def print_identification(ident, out: Path) -> None:
     """Each fitted model's parameters (value, standard error, 95 % interval), residual RMS and warnings."""
-    from fricctl.identify.static import UNITS
+    from fricctl.identify.static import unit
 
     for note in ident.notes:
         echo(f"note: {note}")
@@ -60,7 +60,7 @@ def print_identification(ident, out: Path) -> None:
                 lo, hi = st.bootstrap[n]
                 boot = f"  bootstrap [{lo:.5g}, {hi:.5g}]"
             echo(f"    {n:<7} {st.values[i]:12.6g} ± {st.stderr[i]:<10.3g} 95% {interval_text(st, i)} "
-                 f"{UNITS.get(n, '')}{boot}{edge_text(st, i)}")
+                 f"{unit(n)}{boot}{edge_text(st, i)}")
         if len(st.names) > 1:
             c = st.corr
             pairs = [(abs(c[i, j]), st.names[i], st.names[j], c[i, j]) for i in range(len(st.names))
@@ -75,6 +75,12 @@ def print_identification(ident, out: Path) -> None:
         if shares:
             echo("    standard error by source: " + "; ".join(
                 f"{k} " + ", ".join(f"{x:.3g}" for x in v) for k, v in shares.items()) + " (docs/identify.md § Uncertainty)")
+        ex = step.extra
+        if "break_points_m" in ex:  # GMS: the break points and shares of the elements
+            echo("    break points Δ_i: " + ", ".join("∞" if d is None else f"{d * 1e3:.4g} mm" for d in ex["break_points_m"])
+                 + f" (largest stroke {ex['largest_stroke_m'] * 1e3:.4g} mm); shares α_i: "
+                 + ", ".join(f"{a:.4g}" for a in ex["shares"]) + f" (Σ {ex['shares_sum']:.6g})")
+            echo(f"    C: {ex['C']}")
         if step.fixed:
             echo("    fixed from the previous step: " + ", ".join(f"{k}={v:.6g}" for k, v in step.fixed.items()))
     for note in mf.notes:
@@ -85,7 +91,10 @@ def print_identification(ident, out: Path) -> None:
 def identify(
     data: List[Path] = typer.Argument(..., metavar="DATA", help="CSV (header row, SI units) or fricctl run result; several "
                                       "time series: the two-step LuGre route"),
-    model: str = typer.Option("auto", "--model", help="coulomb | exponential | lugre | dahl | auto (smallest BIC; dahl by name only)"),
+    model: str = typer.Option("auto", "--model", help="coulomb | exponential | lugre | dahl | gms | auto (smallest BIC; "
+                              "dahl and gms by name only)"),
+    elements: Optional[int] = typer.Option(None, "--elements", help="--model gms: number N of Maxwell-slip elements "
+                                           "(1-20, default 4; the last one the spring the strokes never break)"),
     mass: Optional[float] = typer.Option(None, "--mass", help="moving mass of a time series (kg); a run file carries it"),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="FIT.yaml (default results/<data>.fit.yaml)"),
     n_boot: int = typer.Option(0, "--bootstrap", help="residual-bootstrap replicates for percentile intervals (0: none)"),
@@ -102,7 +111,7 @@ def identify(
     quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the output path"),
     force: bool = typer.Option(False, "--force", help="replace an output file that is not an earlier FIT file"),
 ):
-    """Fit friction parameters (Coulomb, Stribeck, LuGre, Dahl) to measured data; write FIT.yaml."""
+    """Fit friction parameters (Coulomb, Stribeck, LuGre, Dahl, GMS) to measured data; write FIT.yaml."""
     from fricctl.identify.fitfile import write_fit
     from fricctl.identify.pipeline import identify as run_identify
     from fricctl.io.paths import check_output
@@ -117,7 +126,7 @@ def identify(
 
     check_replace_file(out, "identify", "a FIT file", force)  # before the fit: a result never, another file with --force
     ident = run_identify([Path(d) for d in data], model.lower(), mass, n_boot, seed, intervals=intervals.lower(),
-                         loss=loss.lower(), columns=columns)
+                         loss=loss.lower(), columns=columns, elements=elements)
     if figure is not None:
         from fricctl.report.figures.identify import plot_identification
 

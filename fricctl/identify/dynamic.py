@@ -340,18 +340,16 @@ def moving(d: Data, counts: int = 20) -> bool:
     return bool(np.ptp(d["p"]) > counts * float(np.min(dp)))
 
 
-def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: int, seed: int,
-                    intervals: str = "auto"):
-    """The time-series route for ``model`` (or each candidate, ``auto``); ``intervals`` those of the static
-    map step (:func:`fricctl.identify.static.fit_map`)."""
+def classify(datas: list[Data], mass: float | None):
+    """Sort the time series: records with sliding plateaus (their map points), records that move without
+    plateaus (pre-sliding, break-away: ``records`` [(Data, t, filtered u, p)]) and records that do not move
+    measurably (``still``); returns (mass, notes, V, F, SD, sliding, records, still, derivative methods)."""
     runs = [d.mass for d in datas if d.mass is not None]
     if mass is None and runs:
         mass = runs[0]
     mass = check_mass(mass, datas[0].path)
     notes = [n for d in datas for n in d.notes]
     V, F, SD, sliding, records, still, methods = [], [], [], [], [], [], set()
-    # the parameters of the model's state (LuGre: σ0 and σ1), which only a pre-sliding record determines
-    dyn = " and ".join(q.sym for q in state_params(model)) if model != "auto" else ""
     for d in datas:
         v, Fp, ranges, dropped, sd = plateaus(d, mass)
         methods.add(derivatives(d)[2])
@@ -366,6 +364,16 @@ def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: i
             records.append((d, d["t"], filtered_u(d), d["p"]))
         else:
             still.append(str(d.path))
+    return mass, notes, V, F, SD, sliding, records, still, methods
+
+
+def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: int, seed: int,
+                    intervals: str = "auto"):
+    """The time-series route for ``model`` (or each candidate, ``auto``); ``intervals`` those of the static
+    map step (:func:`fricctl.identify.static.fit_map`)."""
+    mass, notes, V, F, SD, sliding, records, still, methods = classify(datas, mass)
+    # the parameters of the model's state (LuGre: σ0 and σ1), which only a pre-sliding record determines
+    dyn = " and ".join(q.sym for q in state_params(model)) if model != "auto" else ""
     if still:
         notes.append(f"{', '.join(still)}: p moves by fewer than 20 steps of its resolution: a contact too stiff "
                      "(or a force below break-away of a static model) for σ0, σ1 to be determined from it")

@@ -26,7 +26,7 @@ import yaml
 import fricctl.physics.models.registry as models
 from fricctl.errors import ConfigError
 from fricctl.identify.lsq import LSQ_OPTIONS
-from fricctl.identify.static import UNITS
+from fricctl.identify.static import unit
 from fricctl.version import __version__
 
 #: Friction fields each identifiable model reads: its declared parameters (the others would warn "has no
@@ -43,7 +43,7 @@ def step_dict(step) -> dict:
     st = step.fit.stats
     pars = {}
     for i, n in enumerate(st.names):
-        d = {"value": float(st.values[i]), "unit": UNITS.get(n, ""), "stderr": _f(st.stderr[i]),
+        d = {"value": float(st.values[i]), "unit": unit(n), "stderr": _f(st.stderr[i]),
              "ci95": [_f(st.ci_low[i]), _f(st.ci_high[i])]}
         if st.bootstrap and n in st.bootstrap:
             d["bootstrap95"] = [float(v) for v in st.bootstrap[n]]
@@ -59,6 +59,7 @@ def step_dict(step) -> dict:
            "correlation": {"names": list(st.names), "matrix": [[_f(c) for c in row] for row in st.corr]},
            "residual_rms": float(st.rms), "residual_unit": step.residual_unit, "n": int(st.n), "dof": int(st.dof),
            "warnings": list(st.warnings), "nfev": int(step.fit.nfev), "wall_time_s": round(step.fit.wall_time, 4)}
+    out.update({k: v for k, v in step.extra.items() if k not in out})
     pts = _points(step.points)
     if pts:
         out["points"] = pts
@@ -94,7 +95,8 @@ def _points(points: dict) -> dict:
 def fit_document(ident) -> dict:
     """The FIT.yaml mapping of an :class:`fricctl.identify.pipeline.Identification`."""
     mf = ident.fits[ident.chosen]
-    friction = {"model": mf.model, **{k: float(mf.params[k]) for k in MODEL_FIELDS[mf.model]}}
+    friction = (dict(mf.friction) if mf.friction is not None
+                else {"model": mf.model, **{k: float(mf.params[k]) for k in MODEL_FIELDS[mf.model]}})
     fit = {
         "fricctl_version": __version__,
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),

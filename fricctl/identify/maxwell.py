@@ -12,7 +12,7 @@ so the friction force F = Σ_i k_i z_i is *linear* in the stiffnesses once the b
 k ≥ 0 is the non-negative least-squares solution of Z k ≈ F (:func:`fit_stiffnesses`, ``scipy.optimize.nnls``).
 A record shows only the break points its strokes reach: an element with Δ_i beyond the largest stroke is a pure
 spring, and the sum of the pure springs' stiffnesses is all the record determines of them
-(:func:`break_points` therefore puts one element at Δ = ∞). The shares follow from the thresholds k_i Δ_i and
+(:func:`break_points` therefore puts one element at Δ = ∞, the others at a round spacing inside the largest stroke). The shares follow from the thresholds k_i Δ_i and
 the static level F_s of a separate (staircase / break-away) fit: α_i = k_i Δ_i / F_s, the pure spring taking
 the rest (:func:`shares`).
 """
@@ -35,15 +35,36 @@ def play(x: np.ndarray, half_widths) -> np.ndarray:
     return Z
 
 
-def break_points(x: np.ndarray, n: int) -> np.ndarray:
-    """N break points for a record of displacement x: N − 1 evenly spaced up to the largest stroke seen
-    (half the peak-to-peak travel, the largest play that still clamps), then ∞ (the elements the record
-    cannot break, lumped as one spring)."""
+#: mantissas of the break-point spacing (a round number of m: 1, 1.5, 2, 2.5, 3, 4, 5, 6, 8 × 10^j)
+ROUND_SPACINGS = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0)
+#: the largest finite break point lies within this fraction of the largest stroke (so the strokes do clamp it)
+REACH = 0.9
+
+
+def round_down(x: float) -> float:
+    """The largest m × 10^j ≤ x with m in :data:`ROUND_SPACINGS`."""
+    j = np.floor(np.log10(x))
+    m = x / 10 ** j
+    return float(max(c for c in ROUND_SPACINGS if c <= m * (1 + 1e-12)) * 10 ** j)
+
+
+def largest_stroke(x: np.ndarray) -> float:
+    """Half the peak-to-peak travel of a record of displacement x: the largest play that the record clamps."""
     x = np.asarray(x, float)
-    half = 0.5 * float(np.max(x) - np.min(x))
-    if n < 2 or half <= 0:
+    return 0.5 * float(np.max(x) - np.min(x)) if x.size else 0.0
+
+
+def break_points(x: np.ndarray, n: int, stroke: float | None = None) -> np.ndarray:
+    """N break points for a record of displacement x: N − 1 evenly spaced at a round spacing
+    (:func:`round_down` of ``REACH`` × the largest stroke / (N − 1)), so that the last finite one lies inside
+    the strokes and a repeated record of a slightly different stroke gets the same grid; then ∞ (the elements
+    the record cannot break, lumped as one spring). ``stroke``: the largest stroke of several records
+    (default: :func:`largest_stroke` of x)."""
+    half = largest_stroke(x) if stroke is None else float(stroke)
+    if n < 2 or not half > 0:
         return np.full(max(n, 1), np.inf)
-    return np.append(half * np.arange(1, n) / (n - 1), np.inf)
+    step = round_down(REACH * half / (n - 1))
+    return np.append(step * np.arange(1, n), np.inf)
 
 
 def fit_stiffnesses(x: np.ndarray, F: np.ndarray, half_widths) -> tuple[np.ndarray, float]:
@@ -73,4 +94,4 @@ def shares(k, half_widths, F_s: float) -> np.ndarray:
     return a
 
 
-__all__ = ["play", "break_points", "fit_stiffnesses", "shares"]
+__all__ = ["play", "break_points", "largest_stroke", "round_down", "fit_stiffnesses", "shares"]

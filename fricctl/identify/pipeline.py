@@ -3,6 +3,8 @@
 Routes (docs/identify.md):
 
 * a friction **map** (v, F): the static map fit of :mod:`fricctl.identify.static`;
+* **time series** (t, u, p [, v, F]), GMS: the exponential map from the plateaus, then the element stiffnesses
+  of a presliding record by non-negative least squares on play operators (:mod:`fricctl.identify.gms`);
 * **time series** (t, u, p [, v, F]): sliding plateaus → map points (:mod:`fricctl.identify.dynamic`)
   → the static fit; for LuGre, then σ0, σ1 by output error on the records without sliding plateaus
   (pre-sliding, break-away), with the static parameters fixed (two-step route); for Dahl (LuGre with
@@ -29,12 +31,14 @@ MODELS = tuple(n for n, m in registry.MODELS.items() if m.identifiable)
 
 
 def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int = 0, seed: int = 0,
-             intervals: str = "auto", loss: str = "linear", columns: str | None = None) -> Identification:
+             intervals: str = "auto", loss: str = "linear", columns: str | None = None,
+             elements: int | None = None) -> Identification:
     """Identify friction from the data files ``paths`` (see the module docstring).
 
     ``intervals`` (``auto`` | ``profile``), ``loss`` (``linear`` | ``soft_l1`` | ``huber``, maps only):
     :func:`fricctl.identify.static.fit_map`; ``columns``: the ``--columns`` mapping of CSV columns
-    (:func:`fricctl.identify.columns.parse`).
+    (:func:`fricctl.identify.columns.parse`); ``elements``: N of ``--model gms`` (default
+    :data:`fricctl.identify.gms.DEFAULT_ELEMENTS`; refused with another model).
     """
     if intervals not in INTERVALS:
         raise UserError(f"--intervals {intervals}: expected one of {', '.join(INTERVALS)}")
@@ -51,6 +55,12 @@ def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int 
                             "pre-sliding records, which fricctl does for the models that are LuGre with some "
                             "parameters fixed (their declared lugre_fixed) only")
         raise UserError(f"--model {model}: expected one of {', '.join(MODELS)}, auto")
+    if elements is not None and model != "gms":
+        raise UserError(f"--elements {elements}: applies to --model gms only (the number of Maxwell-slip elements)")
+    if model == "gms":
+        from fricctl.identify.gms import DEFAULT_ELEMENTS, check_elements
+
+        elements = check_elements(DEFAULT_ELEMENTS if elements is None else elements)
     if mass is not None:
         check_mass(mass, paths[0])
     datas = [read_data(p, columns=columns) for p in paths]
@@ -63,6 +73,10 @@ def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int 
     if loss != "linear":
         raise UserError(f"{datas[0].path}: --loss {loss}: a robust loss applies to friction-map files (v, F); "
                         "the plateau means of a time series are averages already")
+    if model == "gms":
+        from fricctl.identify.gms import identify_gms
+
+        return identify_gms(datas, mass, elements, n_boot, seed, intervals)
     return identify_series(datas, model, mass, n_boot, seed, intervals)
 
 
@@ -72,6 +86,10 @@ def _identify_maps(datas: list[Data], model: str, n_boot: int, seed: int, interv
     F = np.concatenate([d["F"] for d in datas])
     src = str(datas[0].path)
     names = [str(d.path) for d in datas]
+    if model == "gms":
+        raise UserError(f"{src}: --model gms: a friction map determines only the exponential part (F_c, F_s, v_s, "
+                        "F_v), not the element stiffnesses k_i and shares α_i; give time series: the velocity "
+                        "staircase and a presliding record (configs/identify/staircase.yaml, gms_presliding.yaml)")
     if model != "auto" and state_params(model):  # a model with a state: the map fixes its steady map only
         sm = steady_map(model)
         raise UserError(f"{src}: --model {model}: a steady-state map determines only the {sm} part "

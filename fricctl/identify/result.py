@@ -24,6 +24,7 @@ class Step:
     points: dict = field(default_factory=dict)
     blocks: list = field(default_factory=list)  # [(n_b, RSS_b)] for the information criteria
     uncertainty: dict = field(default_factory=dict)  # the shares of the covariance (output error: oecov)
+    extra: dict = field(default_factory=dict)  # route-specific fields of the step in FIT.yaml (GMS: break points)
 
 
 @dataclass
@@ -32,6 +33,8 @@ class ModelFit:
     params: dict
     steps: list
     notes: list = field(default_factory=list)
+    #: plant.friction of FIT.yaml when the route builds it (GMS: element lists); None: the model's fields of params
+    friction: dict | None = None
 
     @property
     def k(self) -> int:

@@ -37,6 +37,14 @@ MAP_PARAMS = {n: m.field_names for n, m in models.MODELS.items() if m.identifiab
 UNITS = {n: q.unit for n, q in PARAMS.items()}
 
 
+def unit(name: str) -> str:
+    """The unit of a fitted parameter: its declaration's, or that of its list (GMS: k_3 → k, N/m)."""
+    if name in UNITS:
+        return UNITS[name]
+    base, _, idx = name.rpartition("_")
+    return UNITS.get(base, "") if idx.isdigit() else ""
+
+
 def steady_map(model: str) -> str:
     """The static map a model is fitted through: its own, or its steady-sliding one (LuGre: exponential)."""
     return models.get(model).steady_model

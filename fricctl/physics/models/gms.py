@@ -102,10 +102,10 @@ class GMS(FrictionModel):
     steady_map = "exponential"  # steady sliding: every element at α_i s(v) sign(v), F = s(v) sign(v) + F_v v
     batchable = True  # tests/test_batch.py, tests/test_gms.py
     seconds_per_second = 0.1
-    identify_note = ("not fitted by fricctl identify yet; the element stiffnesses of a presliding record are a "
-                     "non-negative least squares on play operators at fixed break points "
-                     "(fricctl.identify.maxwell.fit_stiffnesses, docs/physics.md § Generalized Maxwell-slip), and the "
-                     "shares need F_s of a static fit (--model exponential on a staircase)")
+    # fricctl identify --model gms (fricctl/identify/gms.py): the exponential map from sliding plateaus, then the
+    # element stiffnesses of a presliding record by NNLS on play operators (fricctl.identify.maxwell); by name only
+    identifiable = True
+    auto_candidate = False
     design_refused = ("an augmented design of the gms model is not available (its N element switches have no "
                       "smooth approximation declared): use controller.design.model viscous or nominal")
 
