@@ -133,6 +133,12 @@ def load_fit(path: str | Path) -> FitDistribution:
                           "plant.friction with its model)")
     model = str(fr["model"])
     law = models.get(model)
+    lists = [q.name for q in law.params if q.shape == "per_element" and isinstance(fr.get(q.name), list)]
+    if lists:  # GMS: k_i and α_i are tied through the break points (α_i = k_i Δ_i / F_s): no independent draws
+        raise ConfigError(f"{path}: plant.friction.{lists[0]}: fricctl tune cannot sample the list-valued {model} "
+                          f"parameters ({', '.join(lists)}: the element stiffnesses and shares, tied through the "
+                          "break points) yet; tune on a model with scalar parameters (e.g. fricctl identify "
+                          "--model lugre), or run the GMS fit itself with fricctl run CFG --set-file")
     fit = data.get("fit")
     steps = fit.get("steps") if isinstance(fit, dict) else None
     hint = f"run `fricctl identify DATA... --bootstrap N -o {path.name}` to fit with standard errors and draws"
