@@ -263,8 +263,10 @@ def test_identification_fits_the_element_stiffnesses_of_a_presliding_record():
     np.testing.assert_allclose(shares(k_fit, D, F_s), a_true, atol=0.01)
 
 
-def test_identify_says_how_gms_is_fitted_in_one_line(tmp_path, cli):
+def test_identify_gms_on_a_presliding_record_alone_asks_for_the_staircase_in_one_line(tmp_path, cli):
+    """fricctl identify --model gms fits the elements (tests/test_gms_identify.py); without the staircase it says
+    what is missing."""
     r = cli("run", "configs/identify/presliding_sine.yaml", "--set", "plant.friction.model=gms", "-o", tmp_path / "r.h5")
     assert r.rc == 0, r.err
     r = cli("identify", tmp_path / "r.h5", "--model", "gms", "-o", tmp_path / "f.yaml")
-    assert r.rc == 2 and "--model gms: not fitted by fricctl identify yet" in r.err and r.err.count("\n") == 1, r.err
+    assert r.rc == 2 and "--model gms: no steady sliding plateaus" in r.err and r.err.count("\n") == 1, r.err
