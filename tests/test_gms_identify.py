@@ -7,11 +7,12 @@ rig's force noise (0.01 N) and encoder quantisation (22.7 µm) added (benchmarks
 
 Stated tolerances:
 
-* k_i within 4 % of the true ones. Two sources: the GMS element is not the sharp play operator of the fit: its
+* k_i within 2 % of the true ones. Two sources: the GMS element is not the sharp play operator of the fit: its
   stick → slip corner is blended over RAMP = 2 % of its threshold and a slipping element relaxes at C = 100 N/s
-  (noise-free, these put the fitted k_i within 1 % of the truth: measured 0.05 … 0.9 %); the rig's noise: the
-  force noise and â of the 22.7 µm quantised p (Savitzky–Golay, 50 ms) leave a residual of ≈ 0.015 N, which
-  moves the k_i by 1 … 2 % (measured over seeds; the reported 95 % intervals are about that wide).
+  (noise-free, these bias the fitted k_i by up to 0.63 %, measured: +0.02, +0.12, −0.63, +0.34 %); the rig's
+  noise: the force noise and â of the 22.7 µm quantised p (Savitzky–Golay, 50 ms) leave a residual of
+  ≈ 0.016 N RMS, which moves the k_i by up to ±0.5 % more (measured over 5 noise seeds: largest error 0.69 %;
+  the reported 95 % intervals, ±0.5 … 1 %, covered the truth in 19 of the 20 cases). 2 % is 3 × the largest seen.
 * The fitted GMS run again on the presliding experiment: its friction force within 0.01 N RMS of the true
   GMS's (the record's force swings ±0.68 N): the k_i errors above, and F_s, F_v of the staircase.
 """
@@ -87,7 +88,7 @@ def test_the_fit_gives_back_the_element_stiffnesses(fitted):
     assert [s["name"] for s in steps] == ["static map", "presliding"]
     pre = steps[1]
     k = np.array([pre["parameters"][f"k_{i}"]["value"] for i in range(1, 5)])
-    np.testing.assert_allclose(k, K_TRUE, rtol=0.04)
+    np.testing.assert_allclose(k, K_TRUE, rtol=0.02)
     for i in range(1, 5):
         p = pre["parameters"][f"k_{i}"]
         assert p["unit"] == "N/m" and p["at_bound"] is None and p["stderr"] > 0
