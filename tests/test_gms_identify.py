@@ -222,3 +222,16 @@ def test_gms_is_fitted_by_name_only():
     import fricctl.physics.models.registry as models
 
     assert models.get("gms").identifiable and not models.get("gms").auto_candidate
+
+
+def test_the_figure_and_the_report_draw_the_presliding_fit(fitted, records, tmp_path):
+    """--figure and fricctl report of a GMS FIT: the map and the presliding F(x) panel; the caption lists k, α."""
+    fit, _, _ = fitted
+    fig = tmp_path / "g.png"
+    r = invoke("identify", records["stair"], records["pre"], "--model", "gms", "--mass", "1", "-o", tmp_path / "g.yaml",
+               "-q", "--figure", fig)
+    assert r.rc == 0 and fig.stat().st_size > 10_000, r.err
+    r = invoke("report", fit, "-o", tmp_path / "rep")
+    assert r.rc == 0, r.err
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "k_4 [N/m]" in md and "presliding" in md and "k = [" in md

@@ -83,7 +83,7 @@ def _draw(doc: dict, title: str):
 
     model = doc["plant"]["friction"]["model"]
     steps = fit_steps(doc)
-    series = [s for s in steps if s["name"] in ("output error", "prediction") and s.get("points")]
+    series = [s for s in steps if s["name"] in ("output error", "prediction", "presliding") and s.get("points")]
     fig, ax = new_figure(2 if series else 1, 2, size=(10.0, 7.0) if series else (10.0, 3.8))
     ax_map, ax_res = ax[0, 0], ax[0, 1]
     st = next(s for s in steps if s["name"] == "static map")
@@ -119,7 +119,25 @@ def _draw(doc: dict, title: str):
     ax_res.legend(fontsize=7)
     for a in (ax_map, ax_res):
         a.grid(True, alpha=0.3, which="both")
-    if series:
+    if series and series[0]["name"] == "presliding":  # GMS: the presliding hysteresis F(x), fitted and measured
+        s = series[0]
+        t, x = (np.asarray(s["points"][k], float) for k in ("t", "x"))
+        Fm, Ff = (np.asarray(s["points"][k], float) for k in ("F", "F_fit"))
+        ax_p, ax_e = ax[1, 0], ax[1, 1]
+        ax_p.plot(x * 1e3, Fm, ".", ms=1.5, color="C0", label="F = u − m â − F_v v̂ (measured)")
+        ax_p.plot(x * 1e3, Ff, "-", lw=0.8, color="C1", label=f"{len(s['parameters'])} Maxwell-slip elements (fit)")
+        for d in s.get("break_points_m") or []:
+            if d is not None:
+                ax_p.axvline(d * 1e3, color="0.7", lw=0.5)
+        ax_p.set_xlabel("displacement x = p − p₀ [mm] (grey: break points Δ_i)")
+        ax_p.set_ylabel("presliding force [N]")
+        ax_p.legend(fontsize=7)
+        ax_e.plot(t, (Ff - Fm) * 1e3, lw=0.8, color="C2")
+        ax_e.set_xlabel("time t [s] (records one after another)")
+        ax_e.set_ylabel("residual F_fit − F [mN]")
+        for a in (ax_p, ax_e):
+            a.grid(True, alpha=0.3)
+    elif series:
         s = series[0]
         t = np.asarray(s["points"]["t"], float)
         p = np.asarray(s["points"]["p"], float)
@@ -140,11 +158,15 @@ def _draw(doc: dict, title: str):
 
 def _caption(doc: dict, name: str) -> str:
     fb = doc["plant"]["friction"]
-    vals = ", ".join(f"{k} = {v:.4g}" for k, v in fb.items() if k != "model")
+    def text(v):
+        return "[" + ", ".join(f"{x:.4g}" for x in v) + "]" if isinstance(v, list) else f"{v:.4g}"
+
+    vals = ", ".join(f"{k} = {text(v)}" for k, v in fb.items() if k != "model")
     return (f"Identification {name}: {fb['model']} friction, {vals}. F–v map: data points, the fit and its 95 % "
             "band (delta method from the Jacobian covariance; a parameter at a bound is named in the box, with its "
             "profile-likelihood interval); with time series, the measured and simulated "
-            "position of the pre-sliding / break-away records and their residual.")
+            "position of the pre-sliding / break-away records and their residual (GMS: the presliding force "
+            "against the displacement, measured and fitted, and its residual).")
 
 
 def plot_fit_document(doc: dict, fig_dir: Path, name: str) -> FigureOut | None:
