@@ -40,6 +40,7 @@ from fricctl.identify.dynamic import MIN_PLATEAUS, T_MIN, classify, derivatives
 from fricctl.identify.lsq import LsqResult
 from fricctl.identify.maxwell import break_points, largest_stroke, play, shares
 from fricctl.identify.result import ModelFit, Step, finish, map_step
+from fricctl.identify.static import steady_map
 from fricctl.identify.uncertainty import FitStats, bandwidth, summarize
 from fricctl.physics.models.gms import MAX_ELEMENTS
 from fricctl.physics.models.params import C as C_PARAM
@@ -125,9 +126,10 @@ def _stats(Z, y, k, names, n_boot, seed) -> FitStats:
     return st
 
 
-def identify_gms(datas: list[Data], mass: float | None, elements: int, n_boot: int, seed: int,
+def identify_gms(datas: list[Data], model: str, mass: float | None, elements: int, n_boot: int, seed: int,
                  intervals: str = "auto"):
-    """The two-step GMS route (the module docstring) on the time series ``datas``."""
+    """The two-step GMS route (the module docstring) of ``model`` (a model declaring ``identify_route``
+    ``"elements"``: GMS) on the time series ``datas``."""
     n_el = check_elements(elements)
     mass, notes, V, F, SD, sliding, records, still, methods = classify(datas, mass)
     if still and not records:
@@ -148,7 +150,7 @@ def identify_gms(datas: list[Data], mass: float | None, elements: int, n_boot: i
     SD = SD if np.all(SD > 0) else None
     method = ("plateaus of steady sliding → (v̄, F̄ = mean(u − m â)) → nonlinear least squares; "
               + "; ".join(sorted(methods)))
-    st = map_step(V, F, "exponential", n_boot, seed, sliding[0], method, sliding, sigma=SD, intervals=intervals)
+    st = map_step(V, F, steady_map(model), n_boot, seed, sliding[0], method, sliding, sigma=SD, intervals=intervals)
     static = st.fit.stats.as_dict()
 
     t0 = time.perf_counter()
@@ -179,7 +181,7 @@ def identify_gms(datas: list[Data], mass: float | None, elements: int, n_boot: i
                         "break-away, or fewer --elements")
     a_cfg = alpha[keep]
     a_cfg[-1] = 1.0 - float(np.sum(a_cfg[:-1]))  # Σ α = 1 to the last bit (a config checks it to 1e-9)
-    friction = {"model": "gms", **{n: float(static[n]) for n in ("F_c", "F_s", "v_s", "F_v")},
+    friction = {"model": model, **{n: float(static[n]) for n in ("F_c", "F_s", "v_s", "F_v")},
                 "elements": int(keep.sum()), "k": [float(x) for x in k[keep]], "alpha": [float(x) for x in a_cfg],
                 "C": float(C_PARAM.default)}
     resid = Z @ k - y
@@ -207,8 +209,8 @@ def identify_gms(datas: list[Data], mass: float | None, elements: int, n_boot: i
                fixed={n: float(static[n]) for n in ("F_s", "F_v")}, points=pts,
                blocks=[(y.size, float(resid @ resid))], extra=extra)
     notes.append("gms: C (the slip law's attraction rate) is not fitted: the presliding fit is its C → ∞ limit")
-    mf = ModelFit("gms", {**static, **stats.as_dict()}, [st, pre], notes=list(st.fit.notes), friction=friction)
-    return finish(datas, {"gms": mf}, "gms", mass, notes, {"presliding": "scipy.optimize.nnls (Lawson–Hanson)"})
+    mf = ModelFit(model, {**static, **stats.as_dict()}, [st, pre], notes=list(st.fit.notes), friction=friction)
+    return finish(datas, {model: mf}, model, mass, notes, {"presliding": "scipy.optimize.nnls (Lawson–Hanson)"})
 
 
 __all__ = ["identify_gms", "check_elements", "presliding_force", "DEFAULT_ELEMENTS", "METHOD"]

@@ -55,9 +55,10 @@ def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int 
                             "pre-sliding records, which fricctl does for the models that are LuGre with some "
                             "parameters fixed (their declared lugre_fixed) only")
         raise UserError(f"--model {model}: expected one of {', '.join(MODELS)}, auto")
-    if elements is not None and model != "gms":
+    by_elements = model != "auto" and registry.get(model).identify_route == "elements"
+    if elements is not None and not by_elements:
         raise UserError(f"--elements {elements}: applies to --model gms only (the number of Maxwell-slip elements)")
-    if model == "gms":
+    if by_elements:
         from fricctl.identify.gms import DEFAULT_ELEMENTS, check_elements
 
         elements = check_elements(DEFAULT_ELEMENTS if elements is None else elements)
@@ -73,10 +74,10 @@ def identify(paths, model: str = "auto", mass: float | None = None, n_boot: int 
     if loss != "linear":
         raise UserError(f"{datas[0].path}: --loss {loss}: a robust loss applies to friction-map files (v, F); "
                         "the plateau means of a time series are averages already")
-    if model == "gms":
+    if by_elements:
         from fricctl.identify.gms import identify_gms
 
-        return identify_gms(datas, mass, elements, n_boot, seed, intervals)
+        return identify_gms(datas, model, mass, elements, n_boot, seed, intervals)
     return identify_series(datas, model, mass, n_boot, seed, intervals)
 
 
@@ -86,8 +87,8 @@ def _identify_maps(datas: list[Data], model: str, n_boot: int, seed: int, interv
     F = np.concatenate([d["F"] for d in datas])
     src = str(datas[0].path)
     names = [str(d.path) for d in datas]
-    if model == "gms":
-        raise UserError(f"{src}: --model gms: a friction map determines only the exponential part (F_c, F_s, v_s, "
+    if model != "auto" and registry.get(model).identify_route == "elements":
+        raise UserError(f"{src}: --model {model}: a friction map determines only the exponential part (F_c, F_s, v_s, "
                         "F_v), not the element stiffnesses k_i and shares α_i; give time series: the velocity "
                         "staircase and a presliding record (configs/identify/staircase.yaml, gms_presliding.yaml)")
     if model != "auto" and state_params(model):  # a model with a state: the map fixes its steady map only

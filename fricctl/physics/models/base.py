@@ -149,7 +149,10 @@ class FrictionModel:
         LuGre parameters: {name: a value, or the name of the parameter it equals}; ``fricctl identify`` fits
         the others by output error through the LuGre block (``{}`` for LuGre itself, None: not a LuGre case);
     ``auto_candidate``
-        whether ``fricctl identify --model auto`` fits it among the candidates (an identifiable model).
+        whether ``fricctl identify --model auto`` fits it among the candidates (an identifiable model);
+    ``identify_route``
+        the route of a model with a state fitted otherwise than through the LuGre block: ``"elements"`` (GMS:
+        the element stiffnesses of a presliding record, fricctl/identify/gms.py); empty: the default routes.
 
     A model whose state count depends on its parameters (GMS: N elements) returns the object of a record's
     count from :meth:`specialised`; :meth:`structure` (what fixes the batched engine's code),
@@ -175,6 +178,7 @@ class FrictionModel:
     identify_note: str = ""
     lugre_fixed: dict | None = None
     auto_candidate: bool = True
+    identify_route: str = ""
 
     # ------------------------------------------------------------------ declarations, derived
     @property

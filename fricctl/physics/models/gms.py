@@ -106,6 +106,7 @@ class GMS(FrictionModel):
     # element stiffnesses of a presliding record by NNLS on play operators (fricctl.identify.maxwell); by name only
     identifiable = True
     auto_candidate = False
+    identify_route = "elements"
     design_refused = ("an augmented design of the gms model is not available (its N element switches have no "
                       "smooth approximation declared): use controller.design.model viscous or nominal")
 
