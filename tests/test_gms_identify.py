@@ -13,8 +13,9 @@ Stated tolerances:
   noise: the force noise and â of the 22.7 µm quantised p (Savitzky–Golay, 50 ms) leave a residual of
   ≈ 0.016 N RMS, which moves the k_i by up to ±0.5 % more (measured over 5 noise seeds: largest error 0.69 %;
   the reported 95 % intervals, ±0.5 … 1 %, covered the truth in 19 of the 20 cases). 2 % is 3 × the largest seen.
-* The fitted GMS run again on the presliding experiment: its friction force within 0.01 N RMS of the true
-  GMS's (the record's force swings ±0.68 N): the k_i errors above, and F_s, F_v of the staircase.
+* The fitted GMS run again on the presliding experiment: its friction force within 0.002 N RMS of the true
+  GMS's (the force swings over 1.4 N; measured 9e-5 N RMS, 2.3e-4 N at most): the k_i errors above (of either
+  sign, they partly cancel in F) and F_s, F_v of the staircase; 0.002 N is 20 × the measured value.
 """
 
 from __future__ import annotations
@@ -110,7 +111,7 @@ def test_the_fit_gives_back_the_element_stiffnesses(fitted):
 
 def test_the_fitted_gms_runs_and_reproduces_the_records_force(fitted, records, tmp_path):
     """FIT.yaml → a config (plant.friction replaced): `fricctl validate` accepts it; `fricctl run --set-file` of
-    the presliding experiment reproduces the true GMS's friction force (0.01 N RMS, module docstring)."""
+    the presliding experiment reproduces the true GMS's friction force (0.002 N RMS, module docstring)."""
     from fricctl.io.runfile import read_run
 
     fit, doc, _ = fitted
@@ -126,7 +127,7 @@ def test_the_fitted_gms_runs_and_reproduces_the_records_force(fitted, records, t
     assert again.config["plant"]["friction"]["k"] == doc["plant"]["friction"]["k"]
     F0, F1 = truth.signals["friction"], again.signals["friction"]
     rms = float(np.sqrt(np.mean((F1 - F0) ** 2)))
-    assert np.ptp(F0) > 1.2 and rms < 0.01, rms
+    assert np.ptp(F0) > 1.2 and rms < 0.002, rms
 
 
 def test_elements_between_the_true_break_points_are_at_the_bound_and_left_out(records, tmp_path):
