@@ -240,7 +240,9 @@ def test_identification_fits_the_element_stiffnesses_of_a_presliding_record():
 
     t, x = _presliding_path()
     D = break_points(x, 5)
-    assert np.isinf(D[-1]) and D[-2] == pytest.approx(0.5 * (x.max() - x.min()))
+    half = 0.5 * (x.max() - x.min())
+    assert np.isinf(D[-1]) and 0.9 * half / 1.5 < D[-2] <= 0.9 * half  # a round spacing inside the largest stroke
+    np.testing.assert_allclose(np.diff(D[:-1]), D[0])  # evenly spaced
     k_true = np.array([40.0, 25.0, 15.0, 20.0, 21.0])
     k, rms = fit_stiffnesses(x, play(x, D) @ k_true, D)
     np.testing.assert_allclose(k, k_true, rtol=1e-8)
@@ -261,8 +263,10 @@ def test_identification_fits_the_element_stiffnesses_of_a_presliding_record():
     np.testing.assert_allclose(shares(k_fit, D, F_s), a_true, atol=0.01)
 
 
-def test_identify_says_how_gms_is_fitted_in_one_line(tmp_path, cli):
+def test_identify_gms_on_a_presliding_record_alone_asks_for_the_staircase_in_one_line(tmp_path, cli):
+    """fricctl identify --model gms fits the elements (tests/test_gms_identify.py); without the staircase it says
+    what is missing."""
     r = cli("run", "configs/identify/presliding_sine.yaml", "--set", "plant.friction.model=gms", "-o", tmp_path / "r.h5")
     assert r.rc == 0, r.err
     r = cli("identify", tmp_path / "r.h5", "--model", "gms", "-o", tmp_path / "f.yaml")
-    assert r.rc == 2 and "--model gms: not fitted by fricctl identify yet" in r.err and r.err.count("\n") == 1, r.err
+    assert r.rc == 2 and "--model gms: no steady sliding plateaus" in r.err and r.err.count("\n") == 1, r.err
