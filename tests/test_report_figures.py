@@ -261,7 +261,7 @@ def test_no_raw_keys_or_file_names_in_any_figure(tmp_path, drawn):
     for f in figs:
         assert_labels_clean(drawn[f.name], forbidden=names)
     legend = [t.get_text() for t in drawn["sigmoid_a_convergence"].axes[0].get_legend().get_texts()]
-    assert "friction model coulomb" in legend and "friction model exponential" in legend
+    assert "friction model Coulomb" in legend and "friction model exponential" in legend  # the models' declared labels
     titles = [ax.get_title() for ax in drawn["doa_lugre_doa"].axes]
     assert any(t.startswith("controller LQR:") for t in titles) and any(t.startswith("controller NOC:") for t in titles)
 
