@@ -396,3 +396,14 @@ def test_legends_name_friction_models_by_their_declared_labels():
         assert value_text(name, "friction_model") == want
     assert series_label(["plant.friction.model", "controller.kind"], ["lugre", "lqr"]) == \
         "friction model LuGre, controller LQR"
+
+
+def test_axis_labels_of_friction_parameters_come_from_their_declarations():
+    from fricctl.analysis.registry import FIELDS, field_label
+    from fricctl.physics.models.params import PARAMS
+
+    for name, q in PARAMS.items():
+        key = f"plant.friction.{name}"
+        if key not in FIELDS:
+            assert field_label(key) == (f"friction {q.sym} [{q.unit}]" if q.unit else f"friction {q.sym}")
+    assert field_label("plant.friction.v_s") == "friction v_s [m/s]"

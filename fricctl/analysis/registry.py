@@ -171,10 +171,17 @@ def _model_label(value) -> str | None:
 
 
 def field(key: str) -> Field:
-    """The registry entry of a config field (an unknown one gets its last two dotted parts as its name)."""
+    """The registry entry of a config field (a friction parameter not listed: its declared symbol and unit; another
+    unknown one gets its last two dotted parts as its name)."""
     if key in FIELDS:
         return FIELDS[key]
     parts = str(key).split(".")
+    if len(parts) == 3 and parts[:2] == ["plant", "friction"]:  # a friction parameter: its declaration's symbol, unit
+        from fricctl.physics.models.params import PARAMS
+
+        q = PARAMS.get(parts[2])
+        if q is not None:
+            return Field(f"friction {q.sym}", q.unit)
     return Field(" ".join(parts[-2:]).replace("_", " "))
 
 

@@ -9,6 +9,7 @@ turn a resolved config into a result, so a resumed sweep never mixes rows of dif
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -49,15 +50,27 @@ def _key_dict(d: dict) -> dict:
     if d.get("simulation", {}).get("roundoff_check") == "auto":  # the default keeps the keys of older files
         d["simulation"] = {k: v for k, v in d["simulation"].items() if k != "roundoff_check"}
     fr = d.get("plant", {}).get("friction")
-    if isinstance(fr, dict) and any(fr.get(k, v) == v for k, v in _GMS_DEFAULTS.items()):
-        # the GMS fields (added with that model) at their defaults keep the keys of older files
-        d["plant"] = {**d["plant"], "friction": {k: v for k, v in fr.items() if _GMS_DEFAULTS.get(k, _NO) != v}}
+    later = _later_friction_defaults()
+    if isinstance(fr, dict) and any(fr.get(k, v) == v for k, v in later.items()):
+        # a friction field added after the key format (GMS's, or a later model's) at its default keeps older keys
+        d["plant"] = {**d["plant"], "friction": {k: v for k, v in fr.items() if later.get(k, _NO) != v}}
     return d
 
 
 _NO = object()
-#: the friction fields the GMS model added, at their defaults (as model_dump(mode="json") writes them)
-_GMS_DEFAULTS = {"elements": 4, "k": [], "alpha": [], "C": 100.0}
+#: the friction fields of the point-key format as first written; any field a model adds later is left out of
+#: the key at its declared default (fricctl/physics/models/params.py), so adding a model keeps every stored key
+_KEYED_FRICTION = frozenset({"model", "F_c", "F_s", "v_s", "F_v", "sigma0", "sigma1", "smooth_plant"})
+
+
+@functools.lru_cache(maxsize=1)
+def _later_friction_defaults() -> dict:
+    """{field: its declared default as model_dump(mode="json") writes it} of the friction fields added later
+    (GMS: elements 4, k [], alpha [], C 100.0)."""
+    from fricctl.physics.models.params import PARAMS
+
+    return {n: list(q.default) if isinstance(q.default, tuple) else q.default for n, q in PARAMS.items()
+            if n not in _KEYED_FRICTION}
 
 
 #: Grids up to this size keep their validated configs in memory (about 5 kB a point); larger ones

@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import os
 import socket
+import sys
 import time
 
 import numpy as np
@@ -202,8 +203,16 @@ def run_chunk(task: dict) -> dict:
             for k, (cfg, r) in enumerate(zip(cfgs, runs)):
                 traj = _traj(r.sim.t, r.sim.x, r.u, t_grid_for(cfg)) if want_traj else None
                 rows[k] = row(r.metrics, r.sim.status, r.sim.message, f"batch-{res.engine}", per, traj, r.sim.options)
-        except Exception:  # noqa: BLE001 - fall back to the single-run path, point by point
+        except Exception as exc:  # noqa: BLE001 - said, then the single-run path point by point (or, asked for numba, errors)
             rows = [None] * len(cfgs)
+            why = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            asked = opts.get("engine", "auto") == "numba"
+            print(f"fricctl: warning: the batched engine could not run {len(cfgs)} point(s) ({why}); "
+                  + ("recorded as errors (--engine numba)" if asked else "they run on the scipy engine"),
+                  file=sys.stderr, flush=True)
+            if asked:  # the engine the user asked for cannot run them: failure as data, not another engine's numbers
+                rows = [row({"stabilized": False}, Status.ERROR, f"batched engine: {why}", "numba", 0.0)
+                        for _ in cfgs]
     for k, cfg in enumerate(cfgs):
         if rows[k] is not None:
             continue

@@ -30,6 +30,11 @@ from fricctl.errors import DesignError
 from fricctl.physics.ops import NUMPY, Smoothing
 
 
+#: The parameters every model draws from (:data:`fricctl.physics.models.params.SHARED`), which the compiled
+#: engine carries in fixed columns (fricctl/sim/batch/compiled/record.py).
+SHARED_NAMES = ("F_c", "F_s", "v_s", "F_v", "sigma0", "sigma1")
+
+
 @dataclass(frozen=True)
 class Param:
     """One declared parameter of a friction model.
@@ -156,7 +161,8 @@ class FrictionModel:
 
     A model whose state count depends on its parameters (GMS: N elements) returns the object of a record's
     count from :meth:`specialised`; :meth:`structure` (what fixes the batched engine's code),
-    :meth:`row_params` / :meth:`row_param_names` (per-row numbers beyond ``codegen.PARAM_NAMES``) and
+    :meth:`row_params` / :meth:`row_param_names` (per-row numbers beyond the compiled engine's fixed columns; by
+    default the model's own scalar parameters, :meth:`own_scalars`) and
     :meth:`with_row_symbols` (the record's fields as those numbers' symbols) carry its per-element parameters.
     """
 
@@ -212,17 +218,24 @@ class FrictionModel:
         """Record fields that fix the generated code's shape (GMS: ``elements``); none for a fixed model."""
         return {}
 
+    def own_scalars(self) -> tuple[str, ...]:
+        """The scalar parameters this model declares beyond the shared ones (:data:`SHARED_NAMES`, the compiled
+        engine's fixed columns): each becomes a per-row number of the batched engine by default."""
+        return tuple(q.name for q in self.params if q.shape == "scalar" and q.name not in SHARED_NAMES)
+
     def row_params(self, p) -> tuple:
         """Per-row numbers of record ``p`` beyond the engine's fixed parameter vector (in :meth:`row_param_names`'
-        order): none for a model of the shared parameters."""
-        return ()
+        order): by default the values of :meth:`own_scalars` (none for a model of the shared parameters only)."""
+        return tuple(float(getattr(p, n)) for n in self.own_scalars())
 
     def row_param_names(self) -> tuple[str, ...]:
-        return ()
+        """The names of :meth:`row_params` (the columns of P after the fixed ones)."""
+        return self.own_scalars()
 
     def with_row_symbols(self, S: dict) -> dict:
-        """Record fields built from the symbols ``S`` of :meth:`row_param_names` (batched engine's code)."""
-        return {}
+        """Record fields built from the symbols ``S`` of :meth:`row_param_names` (batched engine's code): so a
+        declared parameter of the model's own varies per row in the generated code, not baked in as its default."""
+        return {n: S[n] for n in self.own_scalars()}
 
     def initial_state(self, z0: float = 0.0) -> tuple[float, ...]:
         """z(0): the config's ``plant.initial.z`` for a one-state model, nothing for a memoryless one."""

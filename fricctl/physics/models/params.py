@@ -7,7 +7,7 @@ model ``plant.friction`` its fields, units, bounds and descriptions.
 
 from __future__ import annotations
 
-from fricctl.physics.models.base import Param
+from fricctl.physics.models.base import SHARED_NAMES, Param
 
 F_c = Param("F_c", "N", 0.431, "Coulomb (sliding) friction level")
 F_s = Param("F_s", "N", 0.844, "static (break-away) friction level, ≥ F_c (exponential, LuGre)", at_least="F_c",
@@ -29,7 +29,12 @@ alpha = Param("alpha", "", (), "GMS element shares α_1..α_N of the Stribeck cu
 C = Param("C", "N/s", 100.0, "GMS attraction rate: a slipping element's force tends to α_i s(v) sign(v) at "
           "dF_i/dt = C (α_i sign(v) − F_i/s(v)), time constant s(v)/C", strict=True)
 
+#: the parameters every model draws from, carried by the compiled engine's fixed columns of P
+#: (fricctl/sim/batch/compiled/record.py); any other scalar a model declares is one of its own per-row numbers
+#: (:meth:`fricctl.physics.models.base.FrictionModel.row_param_names`)
 #: every declared parameter by name, in the order of the parameter record
 PARAMS = {q.name: q for q in (F_c, F_s, v_s, F_v, sigma0, sigma1, elements, k, alpha, C)}
 
-__all__ = ["PARAMS", "F_c", "F_s", "v_s", "F_v", "sigma0", "sigma1", "elements", "k", "alpha", "C"]
+SHARED = tuple(PARAMS[n] for n in SHARED_NAMES)
+
+__all__ = ["PARAMS", "SHARED", "F_c", "F_s", "v_s", "F_v", "sigma0", "sigma1", "elements", "k", "alpha", "C"]

@@ -59,6 +59,10 @@ def check_batchable(problem: Problem) -> None:
         if law.n_states > 1:
             raise NotBatchable(f"compensator with friction model {law.name} ({law.n_states} friction states: the "
                                "compensators' generated code takes one)")
+        if law.row_param_names():
+            raise NotBatchable(f"compensator with friction model {law.name} (parameters of its own per row: "
+                               f"{', '.join(law.row_param_names()[:3])}…; the compensators' generated code reads the "
+                               "shared ones)")
         if problem.sampled is not None:
             raise NotBatchable("compensator in a sampled loop (run at the samples: fricctl.sim.sampled)")
         from fricctl.sim.batch.compgen import structure

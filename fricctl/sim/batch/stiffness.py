@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fricctl.errors import UserError
+from fricctl.errors import NotBatchable, UserError
 
 #: the batched methods (``batch.method``)
 METHODS = ("auto", "dopri5", "rodas4")
@@ -143,14 +143,18 @@ def choose(loop, method: str, rtol: float) -> tuple[str, Stiffness]:
         if refusal is not None:
             raise UserError(f"batch.method rodas4 cannot run this structure: {refusal}; use dopri5 or auto")
         return "rodas4", Stiffness("rodas4", None, "given")
+    rho = None
+    if refusal is None:
+        try:  # the estimate needs the exact Jacobian; a field sympy cannot differentiate in closed form has none
+            rho = spectral_radius(loop)
+        except NotBatchable as exc:
+            rho, refusal = None, str(exc)
     if method == "dopri5":
-        rho = spectral_radius(loop) if refusal is None else None
         if rho is not None and rho > RHO_HOPELESS:
             _warn_explicit(loop, rho)
         return "dopri5", Stiffness("dopri5", rho, "given")
     if refusal is not None:
         return "dopri5", Stiffness("dopri5", None, f"auto: {refusal}")
-    rho = spectral_radius(loop)
     if rho > RHO_STIFF:
         return "rodas4", Stiffness("rodas4", rho, f"auto: stiff (rho = {rho:.3g} 1/s > {RHO_STIFF:g})")
     return "dopri5", Stiffness("dopri5", rho, f"auto: not stiff (rho = {rho:.3g} 1/s <= {RHO_STIFF:g})")

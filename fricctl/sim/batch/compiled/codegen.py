@@ -140,6 +140,9 @@ def jac_source(model: str, smoothing: fr.Smoothing, observer: bool, shape: tuple
     entries = [sp.diff(e, w) for e in exprs for w in wrt]
     if any(e.has(sp.Derivative, sp.Subs) for e in entries):
         raise NotBatchable(f"friction model {model}: sympy gives no closed-form Jacobian of its field")
+    if any(e.has(sp.DiracDelta) for e in entries):  # the derivative of an exact sign(v) or |v| in the field
+        raise NotBatchable(f"friction model {model}: its field has an exact sign or |v| (a Dirac delta in the "
+                           "Jacobian); smooth it (plant.friction.smooth_plant) for the implicit method")
     head = "def jac(x, u_in, P, J):\n" + _unpack(xs)
     outputs = [f"    J[{i}, {k}] = {{{i * (n + 1) + k}}}" for i in range(n) for k in range(n + 1)]
     return _HEADER.format(sigs="JAC_SIG") + "\n".join(_function(head, "JAC_SIG", entries, outputs, S, extra))
@@ -150,15 +153,18 @@ def hard_source(model: str) -> str:
     fricctl.physics.plant.cartpole_accel and fricctl.physics.friction.stribeck_level over sympy."""
     import sympy as sp
 
-    S, cp = _symbols()
+    extra = extra_names(model)
+    S, cp = _symbols(extra)
     th, om, u, F, v = sp.symbols("x_th x_om u_in F_in x_v", real=True)
     fp = fr.FrictionParams(model=model, F_c=S["F_c"], F_s=S["F_s"], v_s=S["v_s"], F_v=S["F_v"],
                            sigma0=S["sigma0"], sigma1=S["sigma1"])
+    own = fp.law.with_row_symbols(S)  # the model's own parameters: per-row symbols too, not their defaults
+    fp = replace(fp, **own) if own else fp
     pdd, thdd = cartpole_accel(th, om, u, F, cp, fr.SYMPY)
     lines = _function("def accel(x_th, x_om, u_in, F_in, P, out):", "ACCEL_SIG", [pdd, thdd],
-                      ["    out[0] = {0}", "    out[1] = {1}"], S)
+                      ["    out[0] = {0}", "    out[1] = {1}"], S, extra)
     lines += _function("def level(x_v, P):", "LEVEL_SIG", [fr.stribeck_level(v, fp, fr.SYMPY)],
-                       ["    return {0}"], S)
+                       ["    return {0}"], S, extra)
     return _HEADER.format(sigs="ACCEL_SIG, LEVEL_SIG") + "\n".join(lines)
 
 

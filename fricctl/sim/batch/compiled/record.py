@@ -8,10 +8,11 @@ layout is
     [ BASE (16 columns) | the friction model's own numbers | u_max, the compensators' numbers ]
 
 * :data:`BASE`: the cart-pole parameters (:class:`fricctl.physics.plant.CartPoleParams`), the friction
-  parameters every model draws from (:mod:`fricctl.physics.models.params`), the plant smoothing's a and ε
+  parameters every model draws from (:data:`fricctl.physics.models.params.SHARED`), the plant smoothing's a and ε
   (0 for hard friction, which does not use them), the position reference and the z-observer gain;
-* the model's own per-row numbers (:meth:`fricctl.physics.models.base.FrictionModel.row_param_names`:
-  GMS's k_i, α_i, C; none for the other models);
+* the model's own per-row numbers (:meth:`fricctl.physics.models.base.FrictionModel.row_param_names`: by
+  default every scalar parameter the model declares beyond the shared ones; GMS's k_i, α_i, C; none for the
+  models shipped before GMS);
 * with compensators: ``u_max`` (the saturation of u = u_c + u_s), then each block's declared numbers
   (:mod:`fricctl.control.declared`), named ``c<i>_<name>`` by :func:`fricctl.sim.batch.compgen.layout`.
 
@@ -27,6 +28,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+
+from fricctl.physics.models.params import SHARED
 
 
 @dataclass(frozen=True)
@@ -81,8 +84,7 @@ class Record:
 COLUMNS = (
     _cartpole("M", "kg"), _cartpole("m", "kg"), _cartpole("l", "m"), _cartpole("J", "kg m²"),
     _cartpole("g", "m/s²"), _cartpole("b_p", "N m s/rad"),
-    _friction("F_c", "N"), _friction("F_s", "N"), _friction("v_s", "m/s"), _friction("F_v", "N s/m"),
-    _friction("sigma0", "N/m"), _friction("sigma1", "N s/m"),
+    *(_friction(q.name, q.unit) for q in SHARED),  # the friction parameters every model draws from (declared once)
     _smoothing("a_p", "a"), _smoothing("eps_p", "eps"),
     Column("p_ref", "m", lambda loop, hard: loop.rows.p_ref),
     Column("k_obs", "1/s", lambda loop, hard: loop.rows.k_obs),
