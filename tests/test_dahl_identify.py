@@ -87,6 +87,45 @@ def test_dahl_two_step_round_trip_through_the_cli(dahl_records, tmp_path):
 
     used = read_run(out).config["plant"]["friction"]
     assert used["model"] == "dahl" and used["sigma0"] == fb["sigma0"]
+    assert "Stribeck drop" not in r.out + r.err  # a Dahl contact: no misfit note
+
+
+def _plateaus(F_s, seed=0):
+    """Sliding plateaus (v̄, F̄) of an exponential map with F_c = 0.431, v_s = 0.105, F_v = 3 and 3 mN noise."""
+    v = np.concatenate([-np.geomspace(0.3, 0.005, 12), np.geomspace(0.005, 0.3, 12)])
+    F = np.sign(v) * (0.431 + (F_s - 0.431) * np.exp(-(v / 0.105) ** 2)) + 3.0 * v
+    return v, F + np.random.default_rng(seed).normal(0, 0.003, v.size)
+
+
+@pytest.mark.parametrize("F_s, said", [(0.844, True), (0.431, False)])
+def test_the_dahl_map_misfit_note_follows_the_stribeck_drop(F_s, said):
+    """Dahl's coulomb map (F_s = F_c) on plateaus with a Stribeck drop: its residual is many times the exponential
+    map's, and a note says so; on plateaus without a drop, none."""
+    from fricctl.identify import dynamic
+    from fricctl.identify.result import map_step
+
+    v, F = _plateaus(F_s)
+    st = map_step(v, F, "dahl", 0, 0, "test", "plateaus", ("test",), sigma=None, intervals=False)
+    notes = dynamic._map_mismatch(v, F, "dahl", st, "test", "plateaus", ("test",), None)
+    assert bool(notes) == said, notes
+    if said:
+        assert "Stribeck drop" in notes[0] and "try --model lugre" in notes[0]
+        assert dynamic._map_mismatch(v, F, "lugre", st, "test", "plateaus", ("test",), None) == []  # LuGre's own map
+
+
+@pytest.mark.slow
+def test_dahl_on_a_stribeck_contact_says_the_map_misfits(tmp_path):
+    """A LuGre contact (F_s = 0.844 > F_c = 0.431) fitted as Dahl: the coulomb map's residual is many times the
+    exponential map's, and the output says so (the review's σ0 = 4062 N/m for a true 121 came silently)."""
+    lugre = dict(F_c=0.431, F_s=0.844, v_s=0.105, F_v=3.0, sigma0=121.0, sigma1=70.0)
+    d = RT.simulate("staircase", "lugre", lugre, RT.experiment_overrides("staircase", "table1"), seed=5)
+    stair = RT.write_csv(tmp_path / "stair.csv", d)
+    d = RT.simulate("presliding_sine", "lugre", lugre, RT.experiment_overrides("presliding_sine", "table1"), seed=6)
+    sine = RT.write_csv(tmp_path / "sine.csv", d)
+    r = invoke("identify", stair, sine, "--model", "dahl", "--mass", "1", "-o", tmp_path / "f.yaml")
+    assert r.rc == 0, r.err
+    text = " ".join((r.out + r.err).split())
+    assert "Stribeck drop" in text and "try --model lugre" in text, text[-800:]
 
 
 def test_dahl_without_a_presliding_record_says_why_in_one_line(dahl_records, tmp_path):

@@ -422,10 +422,31 @@ def identify_series(datas: list[Data], model: str, mass: float | None, n_boot: i
             params.update(steps[-1].fit.stats.as_dict())
         elif records and model == "auto":  # the same records predicted by the hard model: the criteria compare like with like
             steps.append(_static_prediction_step(records, mass, m, params))
-        fits[m] = ModelFit(m, params, steps, notes=list(st.fit.notes))
+        fits[m] = ModelFit(m, params, steps, notes=list(st.fit.notes) + _map_mismatch(V, F, m, st, src, method, sliding,
+                                                                                       SD))
     solver = {"output_error": "numpy RK4, fixed step, h·λ ≤ 0.25", "hard models": "scipy DOP853 rtol 1e-8 atol 1e-10 "
               "(fricctl.sim.scipy_engine, stick/slip events)"}
     return finish(datas, fits, model, mass, notes, solver)
+
+
+#: a constrained map (Dahl's F_s = F_c) whose residual RMS is this many times the exponential map's is said to
+#: misfit the plateaus (a Stribeck drop it cannot follow)
+MISFIT_RATIO = 3.0
+
+
+def _map_mismatch(V, F, m, st, src, method, sliding, SD) -> list[str]:
+    """A note when a model with fixed LuGre parameters (Dahl) fits the sliding plateaus much worse than the
+    exponential map: the data show what the fixed parameters leave out (empty otherwise)."""
+    ties, fixed = lugre_ties(m) if state_params(m) else ({}, {})
+    if not (ties or fixed) or steady_map(m) == "exponential":
+        return []
+    ref = map_step(V, F, "exponential", 0, 0, src, method, sliding, sigma=SD, intervals=False)
+    mine, best = st.fit.stats.rms, ref.fit.stats.rms
+    if not (np.isfinite(mine) and np.isfinite(best)) or mine <= MISFIT_RATIO * max(best, 1e-12):
+        return []
+    return [f"the plateaus fit the exponential map with residual RMS {best:.3g} N against {mine:.3g} N for "
+            f"{registry.get(m).label}'s {steady_map(m)} map: a Stribeck drop this model leaves out (F_s = F_c); "
+            "its fitted parameters describe another contact (try --model lugre)"]
 
 
 def _static_prediction_step(records, mass, model, params) -> Step:
