@@ -438,15 +438,19 @@ def _map_mismatch(V, F, m, st, src, method, sliding, SD) -> list[str]:
     """A note when a model with fixed LuGre parameters (Dahl) fits the sliding plateaus much worse than the
     exponential map: the data show what the fixed parameters leave out (empty otherwise)."""
     ties, fixed = lugre_ties(m) if state_params(m) else ({}, {})
-    if not (ties or fixed) or steady_map(m) == "exponential":
+    richest = max(MAP_PARAMS, key=lambda n: len(MAP_PARAMS[n]))  # the map with the most parameters (the Stribeck one)
+    if not (ties or fixed) or steady_map(m) == richest:
         return []
-    ref = map_step(V, F, "exponential", 0, 0, src, method, sliding, sigma=SD, intervals=False)
+    ref = map_step(V, F, richest, 0, 0, src, method, sliding, sigma=SD, intervals=False)
     mine, best = st.fit.stats.rms, ref.fit.stats.rms
     if not (np.isfinite(mine) and np.isfinite(best)) or mine <= MISFIT_RATIO * max(best, 1e-12):
         return []
-    return [f"the plateaus fit the exponential map with residual RMS {best:.3g} N against {mine:.3g} N for "
-            f"{registry.get(m).label}'s {steady_map(m)} map: a Stribeck drop this model leaves out (F_s = F_c); "
-            "its fitted parameters describe another contact (try --model lugre)"]
+    full = next((n for n, mm in registry.MODELS.items() if mm.lugre_fixed == {}), None)  # LuGre itself: nothing fixed
+    held = ", ".join(f"{PARAMS[n].sym} = {PARAMS[v].sym if isinstance(v, str) else f'{v:g}'}"
+                     for n, v in {**ties, **fixed}.items() if n != "v_s" and n in MAP_PARAMS[richest])
+    return [f"the plateaus fit the {richest} map with residual RMS {best:.3g} N against {mine:.3g} N for "
+            f"{registry.get(m).label}'s {steady_map(m)} map: a Stribeck drop this model leaves out ({held}); "
+            f"its fitted parameters describe another contact" + (f" (try --model {full})" if full else "")]
 
 
 def _static_prediction_step(records, mass, model, params) -> Step:
