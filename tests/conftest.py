@@ -73,6 +73,27 @@ def complete_run():
     return check_complete_run
 
 
+# ------------------------------------------------------------------ one worker per shared module fixture
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``--dist loadgroup``, pyproject's addopts) the tests of a module that share one of
+    its module-scoped fixtures (a tune, a sweep, a report computed once) go to one worker: with plain ``load``
+    scheduling each of the two workers computed the fixture again (``tests/test_tune.py``'s tune twice, 18 s
+    each). Autouse module fixtures (bookkeeping) do not group. Tests without such a fixture are spread as before."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None or item.get_closest_marker("xdist_group"):
+            continue
+        for name in info.names_closure:
+            defs = info.name2fixturedefs.get(name) or ()
+            d = defs[-1] if defs else None
+            if d is None or d.scope != "module" or getattr(d, "_autouse", False) or not str(d.baseid).endswith(".py"):
+                continue
+            item.add_marker(pytest.mark.xdist_group(d.baseid))
+            break
+
+
 # ------------------------------------------------------------------ the suite writes only to temporary folders
 
 #: Files the test tools themselves keep in the checkout (caches); anything else new is a test writing there.
