@@ -168,7 +168,8 @@ def test_require_oscillation_refuses_only_its_own_row_of_a_batch():
     from fricctl.sim.status import Status
 
     base = {"plant": {"friction": {"model": "exponential"}}, "controller": {"kind": "lqr"},
-            "simulation": {"t_final": 20.0}}
+            "simulation": {"t_final": 15.0}}  # the tail oscillation of p: 1.4e-4 m at 15 s (2.8e-6 at 20 s, 8.7e-4 at
+    # 12 s) against min_oscillation 1e-3; at 10 s the transient still counts as an oscillation
     refuse = validate(set_dotted(base, "compensator", {"kind": "aad", "require_oscillation": True}))
     keep = validate(set_dotted(base, "compensator", {"kind": "aad"}))
     with pytest.raises(DesignError, match="require_oscillation"):

@@ -592,7 +592,9 @@ def test_ctrl_c_to_a_pool_sweep_is_one_line_fast_and_resumable(to_group, tmp_pat
     import signal
     import time
 
-    proc, out = _pool_sweep(tmp_path)
+    # 12 points (~1 s each, two workers): it is interrupted right after its first chunk, and the resume below
+    # computes the rest in this process: with 24 points that resume was most of the test's ~30 s
+    proc, out = _pool_sweep(tmp_path, n=12)
     if not _wait_for_chunks(proc, out):
         proc.kill()
         pytest.skip("the sweep ended (or never started) before it could be interrupted")
