@@ -270,9 +270,18 @@ def test_resume_after_sigkill_loses_and_recomputes_nothing(tmp_path):
     # rerun of a complete sweep: nothing recomputed; and the values equal a fresh run
     r2 = invoke(*args)
     assert r2.rc == 0 and "(10 kept, 0 run)" in r2.out
+    # a fresh run of the first point (kept from the killed process) and the last (run by the resume) gives the
+    # same values (a fresh run of all 10 points was ~40 % of this test)
+    ends = [float(df["plant.initial.theta"].iloc[0]), float(df["plant.initial.theta"].iloc[-1])]
+    doc = yaml.safe_load(p.read_text())
+    doc["axes"] = {"plant.initial.theta": ends}
+    p2 = tmp_path / "fresh.yaml"
+    p2.write_text(yaml.safe_dump(doc, sort_keys=False))
     fresh = tmp_path / "fresh.h5"
-    run_sweep(load_sweep(p), fresh, SweepOptions(progress=False, engine="scipy"))
-    np.testing.assert_allclose(load_table(fresh)["ise_position"], df["ise_position"], rtol=1e-12)
+    run_sweep(load_sweep(p2), fresh, SweepOptions(progress=False, engine="scipy"))
+    got = load_table(fresh)
+    assert list(got["plant.initial.theta"]) == ends
+    np.testing.assert_allclose(got["ise_position"], df["ise_position"].iloc[[0, -1]], rtol=1e-12)
 
 
 def test_cli_errors_are_one_line_exit_2(tmp_path):
@@ -282,9 +291,12 @@ def test_cli_errors_are_one_line_exit_2(tmp_path):
                         "-o", str(tmp_path / "x.h5")], capture_output=True, text=True)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "plant.M" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "fricctl", "sweep", str(base), "--axis", "plant.M=[0.5,-2]",
-                        "-o", str(tmp_path / "x.h5")], capture_output=True, text=True)
-    assert r.returncode == 2 and "point 1" in r.stderr and "plant.M" in r.stderr
+    # the same exit path in-process (the subprocess above is the interpreter's view of it)
+    from conftest import invoke
+
+    r = invoke("sweep", base, "--axis", "plant.M=[0.5,-2]", "-o", tmp_path / "x.h5")
+    assert r.rc == 2 and "point 1" in r.err and "plant.M" in r.err and "Traceback" not in r.err
+    assert len(r.err.strip().splitlines()) == 1
 
 
 def test_dask_local_cluster_matches_process_pool(tmp_path):
