@@ -156,12 +156,13 @@ def test_sigma_modification_keeps_the_aad_parameters_bounded_under_a_constant_di
     d = 0.8
     amps = {}
     for sigma in (0.0, 1.0):
-        cfg = _cfg({"kind": "aad", "source": "oracle", "frequencies_hz": [0.15], "gamma": 50, "sigma": sigma}, T=40.0)
+        cfg = _cfg({"kind": "aad", "source": "oracle", "frequencies_hz": [0.15], "gamma": 50, "sigma": sigma}, T=20.0)
         ctrl, info = build_controller(cfg)
         _, sim, _, extra = run_with_aad(cfg, ctrl, info, disturbance=lambda t: d)
         A = extra["aad"]["datasets"]["amplitude"][:, 0]
         amps[sigma] = A
-    # the seed's law (σ = 0) winds up: a sinusoid cannot represent a constant, θ keeps growing
+    # the seed's law (σ = 0) winds up: a sinusoid cannot represent a constant, θ keeps growing (over 20 s to
+    # 13.5 d, 3.1 d at 5 s, 7.9 d at 10 s; over 40 s it went on to 20 d: the claim needs no longer horizon)
     A0 = amps[0.0]
     assert A0[-1] > 10 * d and A0[-1] > A0[len(A0) // 2] > A0[len(A0) // 4]
     # σ-modification: |θ| ≤ |y| / (2σ − 1) for one oracle frequency (|φ|² = 1, ε = (y − θᵀφ)/2)

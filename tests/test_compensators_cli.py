@@ -48,6 +48,8 @@ def test_a_stack_runs_and_names_every_block(tmp_path, capsys):
     assert "compensator integral + lugre_observer" in so and out.exists()
 
 
+#: 20 s: the identification run's tail has settled (2.8e-6 m, no frequency picked); a shorter horizon is no
+#: cheaper (at 15 s the tail's 1.4e-4 m still gives three spurious frequencies for the adaptive run)
 STRIBECK = ("plant: {friction: {model: exponential}}\ncontroller: {kind: lqr}\ncompensator: {kind: aad}\n"
             "simulation: {t_final: 20}\n")
 
@@ -70,7 +72,8 @@ def test_aad_require_oscillation_refuses(tmp_path, capsys):
 
 def test_aad_on_an_oscillating_rig_does_not_warn(tmp_path, capsys):
     code, so, se, out = _run(tmp_path, capsys, "plant: {friction: {model: lugre}}\ncontroller: {kind: lqr}\n"
-                             "compensator: {kind: aad, require_oscillation: true}\nsimulation: {t_final: 20}\n")
+                             "compensator: {kind: aad, require_oscillation: true}\nsimulation: {t_final: 10}\n")  # LuGre's
+    # stick-slip cycle is there from the first seconds: 10 s identify 0.09, 2.89, 4.43 Hz (20 s before)
     assert code == 0, se
     assert "warning" not in so
 
