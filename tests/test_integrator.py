@@ -19,6 +19,11 @@ from fricctl.sim.batch.compiled.build import integrate
 from fricctl.sim.batch.compiled.outcomes import BOUND_P, SUCCESS
 from fricctl.sim.batch.compiled.stepper import dp5_step
 
+#: the tests here call the stepper (``dp5_step``, ``field.rhs``) from Python on their own vector fields: numba
+#: compiles that specialisation in each process (~20 s; not cacheable, the fields are typed by identity), so
+#: under pytest-xdist the module runs on one worker (--dist loadgroup) and compiles it once, not once per worker
+pytestmark = pytest.mark.xdist_group("compiled-stepper")
+
 OMEGA2 = 4.0  # θ'' = −4 θ: the second oscillator of the test state
 
 
