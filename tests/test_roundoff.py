@@ -23,13 +23,25 @@ T_FLIP = 40.0
 
 
 @pytest.fixture(scope="module")
-def coulomb():
-    cfg, _ = load_config(COULOMB, [f"simulation.t_final={T_FLIP}"])
-    return run_experiment(cfg)
+def coulomb(tmp_path_factory):
+    """fig2 Coulomb over T_FLIP through `fricctl run`, once for the module (the run and its round-off check are
+    two 40 s runs): the result file, the printed summary, its /roundoff and /metrics attributes as stored."""
+    from types import SimpleNamespace
+
+    from fricctl.io.store import read_attrs
+    from tests.conftest import invoke
+
+    path = tmp_path_factory.mktemp("roundoff") / "fig2_lqr_coulomb.h5"
+    r = invoke("run", COULOMB, "-o", path, "--set", f"simulation.t_final={T_FLIP}")
+    assert r.rc == 0, r.err
+    with h5py.File(path) as f:
+        ro, met = read_attrs(f["roundoff"]), read_attrs(f["metrics"])
+    ro["compared"] = [str(k) for k in ro["compared"]]
+    return SimpleNamespace(path=path, out=r.out, ro=ro, metrics=met)
 
 
 def test_coulomb_tail_is_flagged(coulomb):
-    ro = coulomb.extra["roundoff"]["attrs"]
+    ro = coulomb.ro
     assert ro["checked"] and ro["reason"].startswith("auto: on")
     flagged = roundoff.flagged_keys(ro)
     # which tail metrics move with the tolerance is decided by round-off (it changed with the libm/scipy
@@ -47,7 +59,7 @@ def test_coulomb_tail_is_flagged(coulomb):
 
 def test_stored_values_are_two_independent_runs(coulomb):
     """The ``.run`` values are the run's metrics; the ``.check`` values equal a separate run at the tight tolerance."""
-    ro = coulomb.extra["roundoff"]["attrs"]
+    ro = coulomb.ro
     cfg, _ = load_config(COULOMB, [f"simulation.t_final={T_FLIP}", "simulation.roundoff_check=off",
                                    f"simulation.rtol={ro['rtol_check']!r}", f"simulation.atol={ro['atol_check']!r}"])
     other = run_experiment(cfg)
@@ -105,10 +117,9 @@ def test_yaml_on_off_are_modes(tmp_path):
     assert load_config(p)[0].simulation.roundoff_check == "on"
 
 
-def test_summary_report_and_claim_mark_the_flag(tmp_path, capsys):
-    a, b = tmp_path / "fig2_lqr_coulomb.h5", tmp_path / "fig3_noc_davinci.h5"
-    assert main(["run", COULOMB, "-o", str(a), "--set", f"simulation.t_final={T_FLIP}"]) == 0
-    out = capsys.readouterr().out
+def test_summary_report_and_claim_mark_the_flag(coulomb, tmp_path, capsys):
+    a, b = coulomb.path, tmp_path / "fig3_noc_davinci.h5"  # the module's `fricctl run` of fig2 Coulomb at T_FLIP
+    out = coulomb.out
     with h5py.File(a) as f:
         assert bool(f["metrics"].attrs["tail_roundoff_sensitive"])
         flagged = roundoff.flagged_keys(dict(f["roundoff"].attrs))
