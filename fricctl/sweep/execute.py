@@ -489,9 +489,15 @@ class LocalPool:
         then SIGKILL after :data:`WORKER_STOP_S`) instead of finishing the chunk they run."""
         if self.ex is not None:
             procs = list((getattr(self.ex, "_processes", None) or {}).values())
+            manager = getattr(self.ex, "_executor_manager_thread", None)  # shutdown() drops the reference
             self.ex.shutdown(wait=False, cancel_futures=True)
             if abort:
                 stop_processes(procs)
+                # the executor's manager thread notices the ended workers and closes its wake-up pipe; wait for it,
+                # else concurrent.futures' exit hook may write to that pipe while it closes (CPython 3.11: "OSError:
+                # [Errno 9] Bad file descriptor" and a traceback after the one-line "interrupted" message)
+                if manager is not None:
+                    manager.join(WORKER_STOP_S + 2.0)
         INHERITED.pop(self.token, None)
 
 
