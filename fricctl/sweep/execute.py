@@ -19,6 +19,7 @@ recomputes everything. The result file is only ever written whole, through a tem
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import json
 import math
@@ -493,10 +494,7 @@ class LocalPool:
             self.ex.shutdown(wait=False, cancel_futures=True)
             if abort:
                 stop_processes(procs)
-                # the executor's manager thread notices the ended workers and closes its wake-up pipe; wait for it,
-                # else concurrent.futures' exit hook may write to that pipe while it closes (CPython 3.11: "OSError:
-                # [Errno 9] Bad file descriptor" and a traceback after the one-line "interrupted" message)
-                if manager is not None:
+                if manager is not None:  # it closes its wake-up pipe: else the exit hook may write to it then (EBADF)
                     manager.join(WORKER_STOP_S + 2.0)
         INHERITED.pop(self.token, None)
 
@@ -508,20 +506,16 @@ WORKER_STOP_S = 1.0
 def stop_processes(procs) -> None:
     """SIGTERM to every live process of ``procs``, SIGKILL to those alive :data:`WORKER_STOP_S` s later."""
     for p in procs:
-        try:
+        with contextlib.suppress(OSError, ValueError, AttributeError):
             if p.is_alive():
                 p.terminate()
-        except (OSError, ValueError, AttributeError):
-            pass
     deadline = time.monotonic() + WORKER_STOP_S
     for p in procs:
-        try:
+        with contextlib.suppress(OSError, ValueError, AttributeError, AssertionError):
             p.join(max(0.0, deadline - time.monotonic()))
             if p.is_alive():
                 p.kill()
                 p.join(1.0)
-        except (OSError, ValueError, AttributeError, AssertionError):
-            pass
 
 
 def _numba_threads_started() -> bool:
