@@ -364,3 +364,37 @@ def test_soak_sweep_interrupts(sweep_env, tmp_path, cli):
         out = tmp_path / f"sw{k}.h5"
         _sweep_kill_resume(sweep_env, out, 4, rng, cli)
         _assert_same_table(ref, _table(out))
+
+
+def test_an_interrupt_swallowed_by_a_callback_is_delivered_again():
+    """Ctrl-C / SIGTERM landing in a callback that cannot raise (a finaliser here; numba's compile callbacks in a
+    run) is not lost: fricctl's unraisable hook interrupts the main thread again, outside that callback, and
+    prints nothing for it; any other unraisable exception still goes to the previous hook."""
+    import sys
+
+    from fricctl.cli.app import _redeliver_interrupts
+
+    seen = []
+
+    class Finaliser:
+        def __init__(self, exc):
+            self.exc = exc
+
+        def __del__(self):
+            raise self.exc
+
+    old = sys.unraisablehook
+    sys.unraisablehook = _redeliver_interrupts(lambda u: seen.append(u.exc_type))
+    try:
+        f = Finaliser(ValueError("not an interrupt"))
+        del f
+        assert seen == [ValueError]
+        with pytest.raises(KeyboardInterrupt):
+            f = Finaliser(KeyboardInterrupt())
+            del f  # swallowed by Python here ...
+            t0 = time.time()
+            while time.time() - t0 < 5.0:  # ... and raised again within 10 ms, in this loop
+                pass
+        assert time.time() - t0 < 1.0 and seen == [ValueError]
+    finally:
+        sys.unraisablehook = old

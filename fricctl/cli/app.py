@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 import warnings
 
@@ -48,9 +49,31 @@ def _options(
     """Batch experiments on friction compensation for a stabilised inverted pendulum on a cart."""
 
 
+def _redeliver_interrupts(prev):
+    """A ``sys.unraisablehook`` that re-delivers an interrupt Python could not raise where the signal landed.
+
+    Ctrl-C and SIGTERM raise KeyboardInterrupt wherever the main thread is; inside a callback that cannot
+    propagate it (a finaliser, a weakref callback, numba's compile callbacks) Python prints "Exception ignored
+    … KeyboardInterrupt" and goes on, so the run would ignore the user's interrupt and still print a traceback.
+    This hook interrupts the main thread again instead, 10 ms later from another thread (raised at once, in the
+    hook, it would be swallowed too): the KeyboardInterrupt then comes at a point that can raise it."""
+    import _thread
+
+    def hook(unraisable):
+        if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+            threading.Timer(0.01, _thread.interrupt_main).start()
+            return
+        prev(unraisable)
+
+    return hook
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``fricctl`` with ``argv`` (default ``sys.argv[1:]``); return the exit code (0, 2 user error, 130 interrupt)."""
     installed, prev_term = _sigterm_as_interrupt()
+    prev_hook = sys.unraisablehook
+    if installed and signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # the main thread, Ctrl-C as usual
+        sys.unraisablehook = _redeliver_interrupts(prev_hook)
     rc = 1
     try:
         # numpy/scipy warnings would print source lines on stderr: record them (the filters in
@@ -61,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if installed:
             signal.signal(signal.SIGTERM, prev_term if prev_term is not None else signal.SIG_DFL)
+        sys.unraisablehook = prev_hook
         if rc != 2:  # an error exit stays one line
             _echo_warnings(caught if "caught" in locals() else [])
 
